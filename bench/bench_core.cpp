@@ -1,0 +1,81 @@
+// Core throughput: ns per trajectory sample (torque + condition number; with the split) and
+// us per whole paper trajectory. Run: build/bench/bench_core
+#include <benchmark/benchmark.h>
+
+#include "spm/evaluate.hpp"
+#include "spm/studies/baseline.hpp"
+
+namespace {
+
+using namespace spm;
+
+const std::vector<PoseSample>& paper_samples() {
+  static const auto s = sample(HarmonicTrajectory::paper(), studies::paper_time_grid());
+  return s;
+}
+
+void run_samples(benchmark::State& state, bool split) {
+  const Model model(studies::paper_baseline_design());
+  Data data(model);
+  EvalOptions opts;
+  opts.compute_split = split;
+  opts.compute_angles = false;  // torque and condition number only; theta costs 3 atan2
+  const auto& samples = paper_samples();
+  for (auto _ : state) {
+    for (const PoseSample& s : samples) {
+      const SampleStatus st = evaluate_sample(model, data, s, opts);
+      benchmark::DoNotOptimize(st);
+      benchmark::DoNotOptimize(data.tau);
+      benchmark::DoNotOptimize(data.cond);
+    }
+  }
+  const double n = static_cast<double>(samples.size());
+  state.counters["samples_per_s"] =
+      benchmark::Counter(n, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["time_per_sample"] = benchmark::Counter(
+      n, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+
+void BM_SampleTorqueAndCond(benchmark::State& state) { run_samples(state, false); }
+void BM_SampleWithSplit(benchmark::State& state) { run_samples(state, true); }
+
+void run_trajectory(benchmark::State& state, bool split, bool resample) {
+  const Model model(studies::paper_baseline_design());
+  Data data(model);
+  EvalOptions opts;
+  opts.compute_split = split;
+  const HarmonicTrajectory traj = HarmonicTrajectory::paper();
+  for (auto _ : state) {
+    if (resample) {
+      const auto samples = sample(traj, studies::paper_time_grid());
+      benchmark::DoNotOptimize(evaluate_trajectory(model, data, samples, opts));
+    } else {
+      benchmark::DoNotOptimize(evaluate_trajectory(model, data, paper_samples(), opts));
+    }
+  }
+  state.counters["designs_per_s"] =
+      benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["time_per_trajectory"] = benchmark::Counter(
+      1, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+
+void BM_PaperTrajectory(benchmark::State& state) { run_trajectory(state, false, false); }
+void BM_PaperTrajectoryWithSplit(benchmark::State& state) { run_trajectory(state, true, false); }
+void BM_PaperTrajectoryIncludingSampling(benchmark::State& state) {
+  run_trajectory(state, true, true);
+}
+
+void BM_ModelConstruction(benchmark::State& state) {
+  const DesignParams p = studies::paper_baseline_design();
+  for (auto _ : state) benchmark::DoNotOptimize(Model(p));
+}
+
+}  // namespace
+
+BENCHMARK(BM_SampleTorqueAndCond);
+BENCHMARK(BM_SampleWithSplit);
+BENCHMARK(BM_PaperTrajectory)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_PaperTrajectoryWithSplit)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_PaperTrajectoryIncludingSampling)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ModelConstruction);
+BENCHMARK_MAIN();

@@ -1,0 +1,171 @@
+// Forward-mode automatic differentiation: a dual number with N directional derivatives,
+// nestable (Dual<Dual<double, N>, N> gives exact second derivatives). Used by the
+// Euler-Lagrange check formulation (SPEC.md section 5) and for design gradients.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <type_traits>
+
+namespace spm::ad {
+
+template <class T, int N>
+struct Dual {
+  T v{};
+  std::array<T, N> d{};
+
+  Dual() { d.fill(T(0)); }
+  Dual(const T& value) : v(value) { d.fill(T(0)); }  // NOLINT: implicit, a constant
+  template <class A, std::enable_if_t<std::is_arithmetic_v<A> && !std::is_same_v<A, T>, int> = 0>
+  Dual(A value) : Dual(T(value)) {}  // NOLINT: implicit, a constant
+
+  /// A variable: value `value`, derivative 1 along direction `k`.
+  static Dual variable(const T& value, int k) {
+    Dual r(value);
+    r.d[static_cast<std::size_t>(k)] = T(1);
+    return r;
+  }
+
+  Dual& operator+=(const Dual& b) { return *this = *this + b; }
+  Dual& operator-=(const Dual& b) { return *this = *this - b; }
+  Dual& operator*=(const Dual& b) { return *this = *this * b; }
+  Dual& operator/=(const Dual& b) { return *this = *this / b; }
+
+  friend Dual operator+(const Dual& a) { return a; }
+  friend Dual operator-(const Dual& a) {
+    Dual r;
+    r.v = -a.v;
+    for (int k = 0; k < N; ++k) r.d[k] = -a.d[k];
+    return r;
+  }
+  friend Dual operator+(const Dual& a, const Dual& b) {
+    Dual r;
+    r.v = a.v + b.v;
+    for (int k = 0; k < N; ++k) r.d[k] = a.d[k] + b.d[k];
+    return r;
+  }
+  friend Dual operator-(const Dual& a, const Dual& b) {
+    Dual r;
+    r.v = a.v - b.v;
+    for (int k = 0; k < N; ++k) r.d[k] = a.d[k] - b.d[k];
+    return r;
+  }
+  friend Dual operator*(const Dual& a, const Dual& b) {
+    Dual r;
+    r.v = a.v * b.v;
+    for (int k = 0; k < N; ++k) r.d[k] = a.d[k] * b.v + a.v * b.d[k];
+    return r;
+  }
+  friend Dual operator/(const Dual& a, const Dual& b) {
+    Dual r;
+    r.v = a.v / b.v;
+    for (int k = 0; k < N; ++k) r.d[k] = (a.d[k] - r.v * b.d[k]) / b.v;
+    return r;
+  }
+  friend bool operator<(const Dual& a, const Dual& b) { return a.v < b.v; }
+  friend bool operator>(const Dual& a, const Dual& b) { return a.v > b.v; }
+  friend bool operator<=(const Dual& a, const Dual& b) { return a.v <= b.v; }
+  friend bool operator>=(const Dual& a, const Dual& b) { return a.v >= b.v; }
+  friend bool operator==(const Dual& a, const Dual& b) { return a.v == b.v; }
+  friend bool operator!=(const Dual& a, const Dual& b) { return a.v != b.v; }
+
+  /// Chain rule: f(a) with f(a.v) = fv and f'(a.v) = dfv.
+  static Dual chain(const Dual& a, const T& fv, const T& dfv) {
+    Dual r;
+    r.v = fv;
+    for (int k = 0; k < N; ++k) r.d[k] = dfv * a.d[k];
+    return r;
+  }
+
+  friend Dual sin(const Dual& a) {
+    using std::cos;
+    using std::sin;
+    return chain(a, sin(a.v), cos(a.v));
+  }
+  friend Dual cos(const Dual& a) {
+    using std::cos;
+    using std::sin;
+    return chain(a, cos(a.v), -sin(a.v));
+  }
+  friend Dual tan(const Dual& a) {
+    using std::tan;
+    const T t = tan(a.v);
+    return chain(a, t, T(1) + t * t);
+  }
+  friend Dual exp(const Dual& a) {
+    using std::exp;
+    const T e = exp(a.v);
+    return chain(a, e, e);
+  }
+  friend Dual log(const Dual& a) {
+    using std::log;
+    return chain(a, log(a.v), T(1) / a.v);
+  }
+  friend Dual sqrt(const Dual& a) {
+    using std::sqrt;
+    const T s = sqrt(a.v);
+    return chain(a, s, T(0.5) / s);
+  }
+  friend Dual acos(const Dual& a) {
+    using std::acos;
+    using std::sqrt;
+    return chain(a, acos(a.v), -T(1) / sqrt(T(1) - a.v * a.v));
+  }
+  friend Dual asin(const Dual& a) {
+    using std::asin;
+    using std::sqrt;
+    return chain(a, asin(a.v), T(1) / sqrt(T(1) - a.v * a.v));
+  }
+  friend Dual atan2(const Dual& y, const Dual& x) {
+    using std::atan2;
+    Dual r;
+    r.v = atan2(y.v, x.v);
+    const T den = x.v * x.v + y.v * y.v;
+    for (int k = 0; k < N; ++k) r.d[k] = (x.v * y.d[k] - y.v * x.d[k]) / den;
+    return r;
+  }
+  friend Dual abs(const Dual& a) { return a.v < T(0) ? -a : a; }
+  friend Dual fabs(const Dual& a) { return abs(a); }
+  friend bool isfinite(const Dual& a) {
+    using std::isfinite;
+    if (!isfinite(a.v)) return false;
+    for (int k = 0; k < N; ++k)
+      if (!isfinite(a.d[k])) return false;
+    return true;
+  }
+};
+
+/// The plain value of a scalar (a double, or a dual number at any depth).
+inline double value(double a) { return a; }
+template <class T, int N>
+double value(const Dual<T, N>& a) {
+  return value(a.v);
+}
+
+}  // namespace spm::ad
+
+namespace Eigen {
+template <class T, int N>
+struct NumTraits<spm::ad::Dual<T, N>> : GenericNumTraits<spm::ad::Dual<T, N>> {
+  using Real = spm::ad::Dual<T, N>;
+  using NonInteger = Real;
+  using Nested = Real;
+  using Literal = Real;
+  enum {
+    IsComplex = 0,
+    IsInteger = 0,
+    IsSigned = 1,
+    RequireInitialization = 1,
+    ReadCost = 1,
+    AddCost = 2 * (N + 1),
+    MulCost = 3 * (N + 1)
+  };
+  static Real epsilon() { return Real(NumTraits<T>::epsilon()); }
+  static Real dummy_precision() { return Real(NumTraits<T>::dummy_precision()); }
+  static Real highest() { return Real(NumTraits<T>::highest()); }
+  static Real lowest() { return Real(NumTraits<T>::lowest()); }
+  static int digits10() { return NumTraits<T>::digits10(); }
+};
+}  // namespace Eigen

@@ -1,0 +1,110 @@
+// Per-sample and whole-trajectory evaluation: torques, split, conditioning, and the metrics
+// of SPEC.md section 7, with an infeasibility status (reason, time, leg) instead of NaN.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "spm/dynamics.hpp"
+#include "spm/kinematics.hpp"
+#include "spm/model.hpp"
+#include "spm/trajectory.hpp"
+
+namespace spm {
+
+using Data = DataTpl<double>;
+
+struct EvalOptions {
+  /// A leg whose serial_measure |B_ii|/(sin a1 sin a2) falls below this is singular.
+  double serial_tol = 1e-6;
+  /// The pose is parallel-singular when |det A| / sin(a2)^3 falls below this.
+  double parallel_tol = 1e-6;
+  /// The split is undefined where |sin(phi)| falls below this (the Euler rates degenerate).
+  double split_sin_phi_tol = 1e-6;
+  /// Between consecutive samples, |w_k - w_{k-1} - dt (wdot_k + wdot_{k-1})/2| (the
+  /// trapezoidal prediction of the intermediate axis, wdot = thetadot u x w) above this means
+  /// the leg left its branch (a mode change between samples); a chord on the unit sphere,
+  /// about the angle in rad for small values.
+  double branch_jump_tol_rad = 0.1;
+  /// Compute tau_acc, tau_vel, tau_grav (costs about a fifth more per sample).
+  bool compute_split = true;
+  /// evaluate_sample: fill data.theta (three atan2). evaluate_trajectory sets it itself: the
+  /// angles are needed only for its time series.
+  bool compute_angles = true;
+  /// Every problem, one message each; empty when valid.
+  std::vector<std::string> validate() const;
+};
+
+enum class Reason {
+  None,
+  NonFiniteInput,
+  NoIkRoot,
+  SerialSingularity,
+  ParallelSingularity,
+  BranchJump
+};
+const char* to_string(Reason r);  ///< snake_case, e.g. "no_ik_root"
+
+struct Infeasibility {
+  Reason reason = Reason::None;
+  double t = 0;  ///< s
+  int leg = -1;  ///< 0-based; -1 when it concerns the whole mechanism
+  std::string message() const;
+};
+
+struct SampleStatus {
+  Reason reason = Reason::None;
+  int leg = -1;
+  bool split_defined = false;
+  bool ok() const { return reason == Reason::None; }
+};
+
+/// One sample: inverse_kinematics, jacobian, condition_number, rates, inverse_dynamics and,
+/// when asked and defined, dynamics_split. Fills every field of `data`; allocation-free.
+SampleStatus evaluate_sample(const Model& model, Data& data, const PoseSample& s,
+                             const EvalOptions& opts);
+
+struct Metrics {
+  std::size_t samples = 0;        ///< samples evaluated
+  std::size_t split_samples = 0;  ///< of which the split is defined
+  double peak_torque_Nm = 0;
+  Eigen::Vector3d peak_torque_per_joint_Nm = Eigen::Vector3d::Zero();
+  double rms_torque_Nm = 0;  ///< over joints and samples
+  Eigen::Vector3d rms_torque_per_joint_Nm = Eigen::Vector3d::Zero();
+  double max_cond = 0, min_cond = 0;
+  double mean_inverse_cond = 0;
+  double energy_J = 0;         ///< trapezoidal integral of sum |tau_i thetadot_i|
+  double serial_margin = 0;    ///< min over samples and legs of |B_ii|/(sin a1 sin a2)
+  double parallel_margin = 0;  ///< min over samples of |det A| / sin(a2)^3
+  double moving_mass_kg = 0;
+  /// RMS over joints and split samples of each term, and of the total over the same samples.
+  double rms_tau_acc_Nm = 0, rms_tau_vel_Nm = 0, rms_tau_grav_Nm = 0, rms_tau_split_Nm = 0;
+  /// rms_tau_grav_Nm / rms_tau_split_Nm: the share of the gravity term in the RMS torque.
+  double gravity_rms_share = 0;
+  double peak_thetadot_rad_per_s = 0;
+};
+
+/// Time series, one entry per evaluated sample; tau_* hold NaN where the split is undefined
+/// (split_defined[k] == 0), so a writer must check the flag.
+struct TimeSeries {
+  std::vector<double> t, cond;
+  std::vector<Eigen::Vector3d> x, theta, thetadot, tau, tau_acc, tau_vel, tau_grav;
+  std::vector<char> split_defined;
+  void clear();
+  void reserve(std::size_t n);
+};
+
+struct Evaluation {
+  bool feasible = false;
+  Infeasibility infeasibility;  ///< when not feasible: the first infeasible sample
+  Metrics metrics;              ///< over the samples before it when not feasible
+};
+
+/// Evaluates every sample, stopping at the first infeasible one. Fills `series` if given.
+Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const PoseSample> samples,
+                               const EvalOptions& opts, TimeSeries* series = nullptr);
+
+}  // namespace spm

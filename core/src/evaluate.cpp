@@ -1,0 +1,255 @@
+#include "spm/evaluate.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <sstream>
+
+namespace spm {
+
+const char* to_string(KinStatus s) {
+  switch (s) {
+    case KinStatus::Ok:
+      return "ok";
+    case KinStatus::NoIkRoot:
+      return "no_ik_root";
+    case KinStatus::SerialSingularity:
+      return "serial_singularity";
+    case KinStatus::ParallelSingularity:
+      return "parallel_singularity";
+  }
+  return "unknown";
+}
+
+const char* to_string(Reason r) {
+  switch (r) {
+    case Reason::None:
+      return "none";
+    case Reason::NonFiniteInput:
+      return "non_finite";
+    case Reason::NoIkRoot:
+      return "no_ik_root";
+    case Reason::SerialSingularity:
+      return "serial_singularity";
+    case Reason::ParallelSingularity:
+      return "parallel_singularity";
+    case Reason::BranchJump:
+      return "branch_jump";
+  }
+  return "unknown";
+}
+
+std::string Infeasibility::message() const {
+  std::ostringstream os;
+  os.precision(10);
+  switch (reason) {
+    case Reason::None:
+      return "feasible";
+    case Reason::NonFiniteInput:
+      os << "non-finite pose, rate or result";
+      break;
+    case Reason::NoIkRoot:
+      os << "no real inverse-kinematics root";
+      break;
+    case Reason::SerialSingularity:
+      os << "serial singularity (|B_ii| below tolerance)";
+      break;
+    case Reason::ParallelSingularity:
+      os << "parallel singularity (det A below tolerance)";
+      break;
+    case Reason::BranchJump:
+      os << "leg left its branch between samples (mode change)";
+      break;
+  }
+  if (leg >= 0) os << " on leg " << leg + 1;
+  os << " at t = " << t << " s";
+  return os.str();
+}
+
+std::vector<std::string> EvalOptions::validate() const {
+  std::vector<std::string> e;
+  auto check = [&](const char* name, double v, bool allow_zero) {
+    if (!std::isfinite(v) || v < 0 || (!allow_zero && v == 0))
+      e.push_back(std::string(name) + " = " + std::to_string(v) + " must be " +
+                  (allow_zero ? "finite and >= 0" : "finite and > 0"));
+  };
+  check("serial_tol", serial_tol, true);
+  check("parallel_tol", parallel_tol, true);
+  check("split_sin_phi_tol", split_sin_phi_tol, true);
+  check("branch_jump_tol_rad", branch_jump_tol_rad, false);
+  return e;
+}
+
+namespace {
+bool finite(const PoseSample& s) {
+  return std::isfinite(s.t) && s.x.allFinite() && s.xdot.allFinite() && s.xddot.allFinite() &&
+         s.omega.allFinite() && s.omegadot.allFinite() && s.accel.allFinite() && s.Rp.allFinite();
+}
+}  // namespace
+
+SampleStatus evaluate_sample(const Model& model, Data& data, const PoseSample& s,
+                             const EvalOptions& opts) {
+  SampleStatus st;
+  if (!finite(s)) {
+    st.reason = Reason::NonFiniteInput;
+    return st;
+  }
+  const KinStatus ik = inverse_kinematics_axes(model, data, s.Rp);
+  if (ik != KinStatus::Ok) {
+    st.reason = ik == KinStatus::NoIkRoot ? Reason::NoIkRoot : Reason::SerialSingularity;
+    st.leg = data.ik_leg;
+    return st;
+  }
+  if (opts.compute_angles) joint_angles(model, data);
+  jacobian(model, data);
+  for (int i = 0; i < 3; ++i)
+    if (!(data.serial_measure[i] >= opts.serial_tol) || data.serial_measure[i] == 0) {
+      st.reason = Reason::SerialSingularity;
+      st.leg = i;
+      return st;
+    }
+  if (!(data.parallel_measure >= opts.parallel_tol) || data.parallel_measure == 0) {
+    st.reason = Reason::ParallelSingularity;
+    return st;
+  }
+  condition_number(model, data);
+  rates(model, data, s.omega, s.omegadot);
+  inverse_dynamics(model, data);
+  if (opts.compute_split && std::abs(s.sin_phi) >= opts.split_sin_phi_tol && s.sin_phi != 0) {
+    dynamics_split(model, data, s.accel);
+    st.split_defined = true;
+  }
+  if (!data.tau.allFinite() || !std::isfinite(data.cond) || !data.thetadot.allFinite() ||
+      (st.split_defined && !(data.tau_acc.allFinite() && data.tau_grav.allFinite())))
+    st.reason = Reason::NonFiniteInput;
+  return st;
+}
+
+void TimeSeries::clear() {
+  t.clear();
+  cond.clear();
+  x.clear();
+  theta.clear();
+  thetadot.clear();
+  tau.clear();
+  tau_acc.clear();
+  tau_vel.clear();
+  tau_grav.clear();
+  split_defined.clear();
+}
+
+void TimeSeries::reserve(std::size_t n) {
+  t.reserve(n);
+  cond.reserve(n);
+  x.reserve(n);
+  theta.reserve(n);
+  thetadot.reserve(n);
+  tau.reserve(n);
+  tau_acc.reserve(n);
+  tau_vel.reserve(n);
+  tau_grav.reserve(n);
+  split_defined.reserve(n);
+}
+
+Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const PoseSample> samples,
+                               const EvalOptions& opts, TimeSeries* series) {
+  Evaluation ev;
+  Metrics& m = ev.metrics;
+  m.moving_mass_kg = model.moving_mass;
+  if (series) {
+    series->clear();
+    series->reserve(samples.size());
+  }
+  Eigen::Vector3d sum_sq = Eigen::Vector3d::Zero();
+  double sum_sq_acc = 0, sum_sq_vel = 0, sum_sq_grav = 0, sum_sq_split = 0, sum_inv_cond = 0;
+  double prev_power = 0, prev_t = 0;
+  std::array<Eigen::Vector3d, 3> prev_w, prev_wdot;
+  EvalOptions o = opts;
+  o.compute_angles = series != nullptr;
+  m.serial_margin = std::numeric_limits<double>::infinity();
+  m.parallel_margin = std::numeric_limits<double>::infinity();
+  m.min_cond = std::numeric_limits<double>::infinity();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (std::size_t k = 0; k < samples.size(); ++k) {
+    const PoseSample& s = samples[k];
+    SampleStatus st = evaluate_sample(model, data, s, o);
+    std::array<Eigen::Vector3d, 3> wdot;
+    if (st.ok()) {
+      const double dt = s.t - prev_t;
+      for (int i = 0; i < 3; ++i) {
+        wdot[i] = data.thetadot[i] * data.uxw[i];
+        if (k > 0 && (data.w[i] - prev_w[i] - 0.5 * dt * (wdot[i] + prev_wdot[i])).norm() >
+                         opts.branch_jump_tol_rad) {
+          st.reason = Reason::BranchJump;
+          st.leg = i;
+          break;
+        }
+      }
+    }
+    if (!st.ok()) {
+      ev.infeasibility = {st.reason, s.t, st.leg};
+      break;
+    }
+    ++m.samples;
+    for (int i = 0; i < 3; ++i) {
+      const double a = std::abs(data.tau[i]);
+      m.peak_torque_per_joint_Nm[i] = std::max(m.peak_torque_per_joint_Nm[i], a);
+      sum_sq[i] += a * a;
+      m.serial_margin = std::min(m.serial_margin, data.serial_measure[i]);
+      m.peak_thetadot_rad_per_s = std::max(m.peak_thetadot_rad_per_s, std::abs(data.thetadot[i]));
+    }
+    m.parallel_margin = std::min(m.parallel_margin, data.parallel_measure);
+    m.max_cond = std::max(m.max_cond, data.cond);
+    m.min_cond = std::min(m.min_cond, data.cond);
+    sum_inv_cond += 1.0 / data.cond;
+    if (st.split_defined) {
+      ++m.split_samples;
+      sum_sq_acc += data.tau_acc.squaredNorm();
+      sum_sq_vel += data.tau_vel.squaredNorm();
+      sum_sq_grav += data.tau_grav.squaredNorm();
+      sum_sq_split += data.tau.squaredNorm();
+    }
+    const double power = data.tau.cwiseProduct(data.thetadot).cwiseAbs().sum();
+    if (k > 0) m.energy_J += 0.5 * (s.t - prev_t) * (power + prev_power);
+    prev_power = power;
+    prev_t = s.t;
+    prev_w = data.w;
+    prev_wdot = wdot;
+    if (series) {
+      series->t.push_back(s.t);
+      series->x.push_back(s.x);
+      series->theta.push_back(data.theta);
+      series->thetadot.push_back(data.thetadot);
+      series->tau.push_back(data.tau);
+      series->cond.push_back(data.cond);
+      series->split_defined.push_back(st.split_defined ? 1 : 0);
+      const Eigen::Vector3d undefined = Eigen::Vector3d::Constant(nan);
+      series->tau_acc.push_back(st.split_defined ? data.tau_acc : undefined);
+      series->tau_vel.push_back(st.split_defined ? data.tau_vel : undefined);
+      series->tau_grav.push_back(st.split_defined ? data.tau_grav : undefined);
+    }
+  }
+  ev.feasible = ev.infeasibility.reason == Reason::None;
+  if (m.samples > 0) {
+    const double n = static_cast<double>(m.samples);
+    m.peak_torque_Nm = m.peak_torque_per_joint_Nm.maxCoeff();
+    m.rms_torque_per_joint_Nm = (sum_sq / n).cwiseSqrt();
+    m.rms_torque_Nm = std::sqrt(sum_sq.sum() / (3.0 * n));
+    m.mean_inverse_cond = sum_inv_cond / n;
+  } else {
+    m.serial_margin = m.parallel_margin = m.min_cond = 0;
+  }
+  if (m.split_samples > 0) {
+    const double n3 = 3.0 * static_cast<double>(m.split_samples);
+    m.rms_tau_acc_Nm = std::sqrt(sum_sq_acc / n3);
+    m.rms_tau_vel_Nm = std::sqrt(sum_sq_vel / n3);
+    m.rms_tau_grav_Nm = std::sqrt(sum_sq_grav / n3);
+    m.rms_tau_split_Nm = std::sqrt(sum_sq_split / n3);
+    m.gravity_rms_share = m.rms_tau_split_Nm > 0 ? m.rms_tau_grav_Nm / m.rms_tau_split_Nm : 0.0;
+  }
+  return ev;
+}
+
+}  // namespace spm

@@ -1,0 +1,11 @@
+add_library(spm_studies STATIC src/csv_trajectory.cpp src/baseline.cpp)
+add_library(spm::studies ALIAS spm_studies)
+target_include_directories(spm_studies PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(spm_studies PUBLIC spm::optim spm::core)
+target_compile_definitions(spm_studies PUBLIC SPM_VERSION="${PROJECT_VERSION}")
+spm_warnings(spm_studies)
+
+add_executable(spm-baseline src/baseline_main.cpp)
+target_link_libraries(spm-baseline PRIVATE spm::studies)
+set_target_properties(spm-baseline PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+spm_warnings(spm-baseline)

@@ -1,0 +1,22 @@
+// The paper's example (SPEC.md section 6) and a terminal summary of an evaluation.
+#pragma once
+
+#include <iosfwd>
+
+#include "spm/evaluate.hpp"
+#include "spm/model.hpp"
+#include "spm/trajectory.hpp"
+
+namespace spm::studies {
+
+/// alpha1 = alpha2 = 90 deg, beta = 45 deg, gamma = 30 deg, R = 1 m; densities are not in the
+/// paper: 1 kg/m for both links and 1 kg/m^3 for the platform (assumed, stated in every report).
+DesignParams paper_baseline_design();
+/// t in [0, 6.5] s, dt = 0.01 s: 651 samples.
+TimeGrid paper_time_grid();
+
+/// Prints the design, masses, metrics and a few samples of the time series.
+void print_evaluation(std::ostream& os, const Model& model, const Evaluation& ev,
+                      const TimeSeries& series);
+
+}  // namespace spm::studies

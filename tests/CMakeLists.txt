@@ -1,0 +1,21 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+function(spm_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE spm::studies spm::core GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE SPM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  spm_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+spm_test(test_core
+  core/test_model.cpp
+  core/test_mass.cpp
+  core/test_kinematics.cpp
+  core/test_dynamics.cpp
+  core/test_trajectory.cpp
+  core/test_evaluate.cpp)
+
+spm_test(test_studies
+  studies/test_csv_trajectory.cpp)

@@ -1,0 +1,102 @@
+// Shared test utilities: random designs and poses, Gauss-Legendre rules, rotations.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include "spm/euler.hpp"
+#include "spm/evaluate.hpp"
+#include "spm/model.hpp"
+#include "spm/trajectory.hpp"
+
+namespace spm::test {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+inline double uniform(std::mt19937_64& rng, double lo, double hi) {
+  return std::uniform_real_distribution<double>(lo, hi)(rng);
+}
+
+/// A random design away from the edges of the ranges.
+inline DesignParams random_design(std::mt19937_64& rng) {
+  DesignParams p;
+  p.alpha1 = uniform(rng, 50, 130) * kDeg;
+  p.alpha2 = uniform(rng, 50, 130) * kDeg;
+  p.beta = uniform(rng, 25, 80) * kDeg;
+  p.gamma = uniform(rng, 20, 70) * kDeg;
+  p.radius = uniform(rng, 0.3, 2.0);
+  p.rho1 = uniform(rng, 0.5, 3.0);
+  p.rho2 = uniform(rng, 0.5, 3.0);
+  p.rhoP = uniform(rng, 0.5, 3000.0);
+  p.gravity = Eigen::Vector3d(uniform(rng, -3, 3), uniform(rng, -3, 3), uniform(rng, -10, -8));
+  for (int i = 0; i < 3; ++i) p.mode[i] = rng() % 2 ? 1 : -1;
+  return p;
+}
+
+/// Euler angles with |sin phi| >= 0.2 where the model's IK succeeds with margins >= 0.1.
+/// Returns false after `tries` failures.
+inline bool random_feasible_pose(const Model& model, std::mt19937_64& rng, Eigen::Vector3d& x,
+                                 int tries = 2000) {
+  Data data(model);
+  for (int k = 0; k < tries; ++k) {
+    const double psi = uniform(rng, -std::numbers::pi, std::numbers::pi);
+    const double phi = (rng() % 2 ? 1 : -1) * uniform(rng, 0.2, 0.9);
+    const double delta = -psi + uniform(rng, -0.6, 0.6);
+    x = Eigen::Vector3d(psi, phi, delta);
+    if (inverse_kinematics(model, data, rotation_zxz(psi, phi, delta)) != KinStatus::Ok) continue;
+    jacobian(model, data);
+    if (data.serial_measure.minCoeff() > 0.1 && data.parallel_measure > 0.1) return true;
+  }
+  return false;
+}
+
+/// A random design together with a feasible pose of it (designs without one are redrawn).
+inline void random_design_and_pose(std::mt19937_64& rng, DesignParams& p, Eigen::Vector3d& x) {
+  for (;;) {
+    p = random_design(rng);
+    if (random_feasible_pose(Model(p), rng, x, 500)) return;
+  }
+}
+
+/// Gauss-Legendre nodes and weights on [a, b].
+inline void gauss_legendre(int n, double a, double b, std::vector<double>& x,
+                           std::vector<double>& w) {
+  x.assign(n, 0);
+  w.assign(n, 0);
+  for (int i = 0; i < n; ++i) {
+    double z = std::cos(std::numbers::pi * (i + 0.75) / (n + 0.5)), dp = 0;
+    for (int it = 0; it < 100; ++it) {
+      double p0 = 1, p1 = z;
+      for (int k = 2; k <= n; ++k) {
+        const double p2 = ((2 * k - 1) * z * p1 - (k - 1) * p0) / k;
+        p0 = p1;
+        p1 = p2;
+      }
+      if (n == 1) p0 = 1;
+      dp = n * (z * p1 - p0) / (z * z - 1);
+      const double dz = p1 / dp;
+      z -= dz;
+      if (std::abs(dz) < 1e-16) break;
+    }
+    x[i] = 0.5 * (a + b) + 0.5 * (b - a) * z;
+    w[i] = (b - a) / ((1 - z * z) * dp * dp);
+  }
+}
+
+/// Rotation exp(h * axis^) (axis need not be unit).
+inline Eigen::Matrix3d expmap(const Eigen::Vector3d& r) {
+  const double a = r.norm();
+  if (a == 0) return Eigen::Matrix3d::Identity();
+  return Eigen::AngleAxisd(a, r / a).toRotationMatrix();
+}
+
+/// Relative error |a - b|_inf / max(|b|_inf, floor).
+template <class A, class B>
+double rel_err(const A& a, const B& b, double floor = 1e-300) {
+  return (a - b).cwiseAbs().maxCoeff() / std::max(b.cwiseAbs().maxCoeff(), floor);
+}
+
+}  // namespace spm::test
