@@ -17,6 +17,12 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 function(spm_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
                                            -Wno-sign-conversion -Werror)
+  # GCC 12's -Wrestrict and -Warray-bounds misfire inside libstdc++'s string and map code at
+  # -O2/-O3 (GCC bugs 105329, 105651): they stay off for GCC 12 only.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_GREATER_EQUAL 12
+     AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    target_compile_options(${target} PRIVATE -Wno-restrict -Wno-array-bounds)
+  endif()
 endfunction()
 
 add_subdirectory(core)

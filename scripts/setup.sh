@@ -7,6 +7,10 @@ SPM_PACKAGES=(
   libeigen3-dev
   libgtest-dev
   libbenchmark-dev
+  nlohmann-json3-dev
+  libcli11-dev
+  libtbb-dev
+  gnuplot-nox
 )
 
 spm_missing_packages() {

@@ -18,4 +18,8 @@ spm_test(test_core
   core/test_evaluate.cpp)
 
 spm_test(test_studies
-  studies/test_csv_trajectory.cpp)
+  studies/test_csv_trajectory.cpp
+  studies/test_spmopt.cpp)
+add_dependencies(test_studies spmopt)
+target_compile_definitions(test_studies PRIVATE SPM_SPMOPT="$<TARGET_FILE:spmopt>"
+                                                SPM_CONFIGS_DIR="${PROJECT_SOURCE_DIR}/configs")

@@ -133,6 +133,7 @@ void TimeSeries::clear() {
   x.clear();
   theta.clear();
   thetadot.clear();
+  thetaddot.clear();
   tau.clear();
   tau_acc.clear();
   tau_vel.clear();
@@ -146,6 +147,7 @@ void TimeSeries::reserve(std::size_t n) {
   x.reserve(n);
   theta.reserve(n);
   thetadot.reserve(n);
+  thetaddot.reserve(n);
   tau.reserve(n);
   tau_acc.reserve(n);
   tau_vel.reserve(n);
@@ -222,6 +224,7 @@ Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const P
       series->x.push_back(s.x);
       series->theta.push_back(data.theta);
       series->thetadot.push_back(data.thetadot);
+      series->thetaddot.push_back(data.thetaddot);
       series->tau.push_back(data.tau);
       series->cond.push_back(data.cond);
       series->split_defined.push_back(st.split_defined ? 1 : 0);

@@ -10,6 +10,7 @@ namespace spm::studies {
 CsvError::CsvError(const std::string& file, std::size_t line, const std::string& msg)
     : std::runtime_error(file + ":" + std::to_string(line) + ": " + msg),
       file_(file),
+      msg_(msg),
       line_(line) {}
 
 namespace {

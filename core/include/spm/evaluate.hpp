@@ -91,7 +91,7 @@ struct Metrics {
 /// (split_defined[k] == 0), so a writer must check the flag.
 struct TimeSeries {
   std::vector<double> t, cond;
-  std::vector<Eigen::Vector3d> x, theta, thetadot, tau, tau_acc, tau_vel, tau_grav;
+  std::vector<Eigen::Vector3d> x, theta, thetadot, thetaddot, tau, tau_acc, tau_vel, tau_grav;
   std::vector<char> split_defined;
   void clear();
   void reserve(std::size_t n);

@@ -1,9 +1,6 @@
-// The paper's example (SPEC.md section 6) and a terminal summary of an evaluation.
+// The paper's example (SPEC.md section 6): its design and time grid.
 #pragma once
 
-#include <iosfwd>
-
-#include "spm/evaluate.hpp"
 #include "spm/model.hpp"
 #include "spm/trajectory.hpp"
 
@@ -14,9 +11,5 @@ namespace spm::studies {
 DesignParams paper_baseline_design();
 /// t in [0, 6.5] s, dt = 0.01 s: 651 samples.
 TimeGrid paper_time_grid();
-
-/// Prints the design, masses, metrics and a few samples of the time series.
-void print_evaluation(std::ostream& os, const Model& model, const Evaluation& ev,
-                      const TimeSeries& series);
 
 }  // namespace spm::studies

@@ -19,9 +19,10 @@ class CsvError : public std::runtime_error {
   CsvError(const std::string& file, std::size_t line, const std::string& msg);
   const std::string& file() const { return file_; }
   std::size_t line() const { return line_; }
+  const std::string& message() const { return msg_; }  ///< without "FILE:LINE: "
 
  private:
-  std::string file_;
+  std::string file_, msg_;
   std::size_t line_;
 };
 

@@ -1,0 +1,95 @@
+// Study configs (JSON): parsing and validation with every error naming its JSON path.
+// The format is documented in docs/CONFIG.md.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "spm/evaluate.hpp"
+#include "spm/model.hpp"
+#include "spm/trajectory.hpp"
+#include "spm/workspace.hpp"
+
+namespace spm::studies {
+
+/// One problem: a JSON pointer ("/design/alpha1_deg", "" for the whole document, or
+/// "FILE:LINE" for a trajectory file) and what is wrong, with the value and what was expected.
+struct ConfigIssue {
+  std::string path;
+  std::string message;
+  std::string str() const {
+    return (path.empty() ? std::string("(document)") : path) + ": " + message;
+  }
+};
+
+class ConfigError : public std::runtime_error {
+ public:
+  ConfigError(std::string file, std::vector<ConfigIssue> issues);
+  const std::vector<ConfigIssue>& issues() const { return issues_; }
+  const std::string& file() const { return file_; }
+
+ private:
+  std::string file_;
+  std::vector<ConfigIssue> issues_;
+};
+
+enum class StudyKind { Evaluate, Sweep };
+
+struct TrajectoryConfig {
+  enum class Kind { Harmonic, Csv };
+  Kind kind = Kind::Harmonic;
+  std::array<HarmonicAngle, 3> harmonic;
+  std::string csv_file;  ///< resolved path
+  TimeGrid grid;
+};
+
+/// One swept design key: `steps` values evenly from `from` to `to` (config units).
+struct SweepAxis {
+  std::string key;
+  double from = 0, to = 0;
+  int steps = 1;
+  double value(int k) const {
+    return steps == 1 ? from : from + (to - from) * static_cast<double>(k) / (steps - 1);
+  }
+};
+
+struct StudyConfig {
+  std::string config_path;  ///< as given
+  std::string name;         ///< study.name, or the config file's stem
+  StudyKind kind = StudyKind::Evaluate;
+  DesignParams design;
+  TrajectoryConfig trajectory;
+  EvalOptions eval;
+  std::optional<WorkspaceRegion> workspace;
+  std::vector<SweepAxis> sweep;
+  int threads = 0;          ///< 0: all cores
+  nlohmann::json resolved;  ///< the config with every default filled in, paths resolved
+};
+
+/// Reads and validates `path`. Throws ConfigError listing every problem found.
+StudyConfig load_config(const std::string& path);
+
+/// Validates an already-parsed document; relative files resolve against `base_dir`.
+StudyConfig parse_config(const nlohmann::json& doc, const std::string& config_path,
+                         const std::string& base_dir);
+
+/// Builds the trajectory a config describes (reads the CSV file for kind csv).
+std::unique_ptr<Trajectory> make_trajectory(const TrajectoryConfig& t);
+
+/// The numeric design keys (config names with units) that a sweep or optimizer may vary.
+const std::vector<std::string>& numeric_design_keys();
+/// Value of a numeric design key in config units; sets it (no validation).
+double get_design_key(const DesignParams& p, const std::string& key);
+void set_design_key(DesignParams& p, const std::string& key, double value);
+/// The design as the config's "design" block (config units).
+nlohmann::json design_to_json(const DesignParams& p);
+
+/// Closest candidate to `word` within a small edit distance, or "".
+std::string did_you_mean(const std::string& word, const std::vector<std::string>& candidates);
+
+}  // namespace spm::studies

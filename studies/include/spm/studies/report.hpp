@@ -1,0 +1,37 @@
+// The files of a study's output folder: CSV tables and the self-contained HTML report.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "spm/studies/config.hpp"
+#include "spm/studies/run.hpp"
+
+namespace spm::studies {
+
+/// Header of timeseries.csv (a fixed contract).
+extern const char* const kTimeseriesHeader;
+
+std::string timeseries_csv(const TimeSeries& s);
+std::string sweep_csv(const StudyConfig& cfg, const SweepResult& r);
+
+/// report.html of an evaluate study (plots by gnuplot; without gnuplot, a note instead).
+std::string evaluate_report(const StudyConfig& cfg, const Model& model,
+                            const std::vector<PoseSample>& samples, const EvaluateResult& r);
+/// report.html of a sweep study.
+std::string sweep_report(const StudyConfig& cfg, const SweepResult& r);
+
+/// The "paper findings" verdicts, shared by the report and the terminal.
+struct PaperFindings {
+  bool smooth_and_regular = false;  ///< feasible, serial and parallel margins >= 0.1
+  double max_rate_step = 0;         ///< largest |thetadot_k - thetadot_{k-1}|, rad/s
+  double peak_rate = 0, peak_accel = 0;
+  bool gravity_small = false;  ///< rms(grav) below rms(acc) and below rms(vel)
+  double grav_over_acc = 0, grav_over_vel = 0;
+  /// Time scaling t -> k t multiplies tau_acc and tau_vel by k^2 and leaves tau_grav: the
+  /// gravity RMS falls below the acceleration (velocity) RMS for k above these.
+  double speedup_acc = 0, speedup_vel = 0;
+};
+PaperFindings paper_findings(const EvaluateResult& r);
+
+}  // namespace spm::studies

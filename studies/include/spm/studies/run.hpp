@@ -1,0 +1,60 @@
+// Running a study: evaluate one design or sweep a design grid, write the outputs.
+#pragma once
+
+#include <iosfwd>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "spm/evaluate.hpp"
+#include "spm/studies/config.hpp"
+#include "spm/workspace.hpp"
+
+namespace spm::studies {
+
+struct RunOptions {
+  std::string out_dir;  ///< created if missing
+  int threads = -1;     ///< -1: the config's study.threads; 0: all cores
+  bool quiet = false;   ///< no terminal summary
+};
+
+/// An evaluate study's results.
+struct EvaluateResult {
+  std::vector<PoseSample> samples;  ///< the trajectory, sampled once
+  Evaluation ev;
+  TimeSeries series;
+  std::optional<WorkspaceResult> workspace;
+  /// The paper's gravity claim measured: the split's RMS at other radii (same densities).
+  struct RadiusRow {
+    double radius_m;
+    bool feasible;
+    double rms_acc, rms_vel, rms_grav;
+  };
+  std::vector<RadiusRow> radius_scan;
+  double wall_s = 0;
+};
+
+struct SweepPoint {
+  std::vector<double> values;  ///< one per axis, config units
+  Evaluation ev;
+  std::optional<WorkspaceResult> workspace;
+  double moving_mass_kg = 0;
+};
+
+struct SweepResult {
+  std::vector<SweepPoint> points;  ///< row-major: the last axis varies fastest
+  int threads = 0;
+  double wall_s = 0;
+};
+
+/// The metrics of SPEC.md section 7 as JSON (null where undefined).
+nlohmann::json metrics_json(const Metrics& m, const std::optional<WorkspaceResult>& ws);
+
+EvaluateResult run_evaluate(const StudyConfig& cfg);
+SweepResult run_sweep(const StudyConfig& cfg, int threads);
+
+/// Runs the study and writes its outputs into opts.out_dir; the terminal summary goes to `log`.
+/// Throws std::runtime_error on an output problem.
+void run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log);
+
+}  // namespace spm::studies

@@ -1,0 +1,661 @@
+#include "spm/studies/config.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <numbers>
+#include <regex>
+#include <set>
+#include <sstream>
+
+#include "spm/studies/csv_trajectory.hpp"
+
+namespace spm::studies {
+
+using json = nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kMaxSamples = 10'000'000;
+constexpr double kMaxSweepPoints = 1'000'000;
+constexpr double kMaxWorkspaceSamples = 10'000'000;
+
+std::string num(double v) {
+  std::ostringstream os;
+  os.precision(15);
+  os << v;
+  return os.str();
+}
+
+std::string type_name(const json& j) {
+  if (j.is_number_integer() || j.is_number_unsigned()) return "an integer";
+  if (j.is_number()) return "a number";
+  if (j.is_string()) return "a string";
+  if (j.is_boolean()) return "a boolean";
+  if (j.is_null()) return "null";
+  if (j.is_array()) return "an array";
+  return "an object";
+}
+
+std::string show(const json& j) {
+  std::string s = j.dump();
+  if (s.size() > 60) s = s.substr(0, 57) + "...";
+  return s;
+}
+
+std::string join(const std::vector<std::string>& v, const char* sep = ", ") {
+  std::string s;
+  for (std::size_t k = 0; k < v.size(); ++k) s += (k ? sep : "") + v[k];
+  return s;
+}
+
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j)
+      cur[j] =
+          std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] != b[j - 1] ? 1u : 0u)});
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+/// Error collector.
+struct Ctx {
+  std::vector<ConfigIssue> issues;
+  void error(const std::string& path, const std::string& msg) { issues.push_back({path, msg}); }
+};
+
+/// Reads one JSON object, remembering which keys were read, to report the others as unknown.
+class Obj {
+ public:
+  Obj(Ctx& ctx, const json* j, std::string path) : ctx_(ctx), j_(j), path_(std::move(path)) {
+    if (j_ && !j_->is_object()) {
+      ctx_.error(path_, "expected an object, got " + type_name(*j_) + " " + show(*j_));
+      j_ = nullptr;
+    }
+  }
+  bool ok() const { return j_ != nullptr; }
+  const std::string& path() const { return path_; }
+  std::string at(const std::string& key) const { return path_ + "/" + key; }
+  bool has(const std::string& key) const { return j_ && j_->contains(key); }
+
+  /// The member, or nullptr (an error when required).
+  const json* get(const std::string& key, bool required) {
+    allowed_.push_back(key);
+    if (!j_) return nullptr;
+    auto it = j_->find(key);
+    if (it == j_->end()) {
+      if (required) ctx_.error(at(key), "required key is missing");
+      return nullptr;
+    }
+    return &*it;
+  }
+
+  /// A finite number in [lo, hi] (open ends when `open`); `def` when optional and absent.
+  std::optional<double> number(const std::string& key, bool required, std::optional<double> def,
+                               double lo, double hi, bool open_lo, bool open_hi, const char* unit) {
+    const json* v = get(key, required);
+    if (!v) return def;
+    if (!v->is_number()) {
+      ctx_.error(at(key), "expected a number" + std::string(unit[0] ? " (" : "") + unit +
+                              (unit[0] ? ")" : "") + ", got " + type_name(*v) + " " + show(*v));
+      return std::nullopt;
+    }
+    const double x = v->get<double>();
+    const bool bad_lo = open_lo ? !(x > lo) : !(x >= lo);
+    const bool bad_hi = open_hi ? !(x < hi) : !(x <= hi);
+    if (!std::isfinite(x) || bad_lo || bad_hi) {
+      std::string range;
+      if (hi == kInf)
+        range = open_lo ? "> " + num(lo) : ">= " + num(lo);
+      else if (lo == -kInf)
+        range = open_hi ? "< " + num(hi) : "<= " + num(hi);
+      else
+        range = std::string(open_lo ? "(" : "[") + num(lo) + ", " + num(hi) + (open_hi ? ")" : "]");
+      ctx_.error(at(key), show(*v) + " is out of range: expected a finite number " + range +
+                              (unit[0] ? " " : "") + unit);
+      return std::nullopt;
+    }
+    return x;
+  }
+  std::optional<double> finite(const std::string& key, bool required, std::optional<double> def,
+                               const char* unit) {
+    return number(key, required, def, -kInf, kInf, true, true, unit);
+  }
+
+  std::optional<long long> integer(const std::string& key, bool required,
+                                   std::optional<long long> def, long long lo, long long hi) {
+    const json* v = get(key, required);
+    if (!v) return def;
+    if (!v->is_number_integer() && !v->is_number_unsigned()) {
+      ctx_.error(at(key), "expected an integer, got " + type_name(*v) + " " + show(*v));
+      return std::nullopt;
+    }
+    if (v->is_number_unsigned() &&
+        v->get<unsigned long long>() > static_cast<unsigned long long>(hi)) {
+      ctx_.error(at(key), show(*v) + " is out of range: expected an integer in [" +
+                              std::to_string(lo) + ", " + std::to_string(hi) + "]");
+      return std::nullopt;
+    }
+    const long long x = v->get<long long>();
+    if (x < lo || x > hi) {
+      ctx_.error(at(key), show(*v) + " is out of range: expected an integer in [" +
+                              std::to_string(lo) + ", " + std::to_string(hi) + "]");
+      return std::nullopt;
+    }
+    return x;
+  }
+
+  std::optional<std::string> string(const std::string& key, bool required,
+                                    std::optional<std::string> def = std::nullopt) {
+    const json* v = get(key, required);
+    if (!v) return def;
+    if (!v->is_string()) {
+      ctx_.error(at(key), "expected a string, got " + type_name(*v) + " " + show(*v));
+      return std::nullopt;
+    }
+    return v->get<std::string>();
+  }
+
+  /// One of `choices`.
+  std::optional<std::string> choice(const std::string& key, bool required,
+                                    const std::vector<std::string>& choices,
+                                    std::optional<std::string> def = std::nullopt) {
+    const auto s = string(key, required, def);
+    if (!s || !has(key)) return s;
+    if (std::find(choices.begin(), choices.end(), *s) == choices.end()) {
+      std::string msg = "\"" + *s + "\" is not one of " + join(choices);
+      const std::string hint = did_you_mean(*s, choices);
+      if (!hint.empty()) msg += " (did you mean \"" + hint + "\"?)";
+      ctx_.error(at(key), msg);
+      return std::nullopt;
+    }
+    return s;
+  }
+
+  /// Reports every key that no get() asked for.
+  void finish() {
+    if (!j_) return;
+    for (auto it = j_->begin(); it != j_->end(); ++it) {
+      if (std::find(allowed_.begin(), allowed_.end(), it.key()) != allowed_.end()) continue;
+      std::string msg = "unknown key";
+      const std::string hint = did_you_mean(it.key(), allowed_);
+      if (!hint.empty())
+        msg += " (did you mean \"" + hint + "\"?)";
+      else
+        msg += "; allowed here: " + join(allowed_);
+      ctx_.error(at(it.key()), msg);
+    }
+  }
+
+ private:
+  Ctx& ctx_;
+  const json* j_;
+  std::string path_;
+  std::vector<std::string> allowed_;
+};
+
+/// A fixed-length array of numbers.
+template <std::size_t N>
+std::optional<std::array<double, N>> number_array(Ctx& ctx, const json* v, const std::string& path,
+                                                  const char* unit) {
+  if (!v) return std::nullopt;
+  if (!v->is_array() || v->size() != N) {
+    ctx.error(path, "expected an array of " + std::to_string(N) + " numbers (" + unit + "), got " +
+                        type_name(*v) + " " + show(*v));
+    return std::nullopt;
+  }
+  std::array<double, N> out{};
+  bool ok = true;
+  for (std::size_t k = 0; k < N; ++k) {
+    const json& e = (*v)[k];
+    if (!e.is_number() || !std::isfinite(e.get<double>())) {
+      ctx.error(path + "/" + std::to_string(k), "expected a finite number (" + std::string(unit) +
+                                                    "), got " + type_name(e) + " " + show(e));
+      ok = false;
+    } else {
+      out[k] = e.get<double>();
+    }
+  }
+  if (!ok) return std::nullopt;
+  return out;
+}
+
+struct DesignKey {
+  const char* key;
+  double lo, hi;
+  bool open_hi;
+  const char* unit;
+  double scale;  // config unit -> SI
+  double DesignParams::*member;
+};
+
+const std::vector<DesignKey>& design_keys() {
+  static const std::vector<DesignKey> keys = {
+      {"alpha1_deg", 0, 180, true, "deg", kDeg, &DesignParams::alpha1},
+      {"alpha2_deg", 0, 180, true, "deg", kDeg, &DesignParams::alpha2},
+      {"beta_deg", 0, 180, true, "deg", kDeg, &DesignParams::beta},
+      {"gamma_deg", 0, 90, true, "deg", kDeg, &DesignParams::gamma},
+      {"radius_m", 0, kInf, false, "m", 1.0, &DesignParams::radius},
+      {"proximal_density_kg_per_m", 0, kInf, false, "kg/m", 1.0, &DesignParams::rho1},
+      {"distal_density_kg_per_m", 0, kInf, false, "kg/m", 1.0, &DesignParams::rho2},
+      {"platform_density_kg_per_m3", 0, kInf, false, "kg/m^3", 1.0, &DesignParams::rhoP},
+  };
+  return keys;
+}
+
+const DesignKey* find_design_key(const std::string& key) {
+  for (const auto& k : design_keys())
+    if (key == k.key) return &k;
+  return nullptr;
+}
+
+/// Fills `p` (SI) and `resolved` (config units, as written, with the defaults).
+void parse_design(Ctx& ctx, Obj& design, DesignParams& p, json& resolved) {
+  resolved = json::object();
+  for (const auto& k : design_keys()) {
+    const auto v = design.number(k.key, true, std::nullopt, k.lo, k.hi, true, k.open_hi, k.unit);
+    if (v) {
+      p.*k.member = *v * k.scale;
+      resolved[k.key] = *v;
+    }
+  }
+  if (const json* m = design.get("working_mode", false)) {
+    const std::string path = design.at("working_mode");
+    if (!m->is_array() || m->size() != 3) {
+      ctx.error(path, "expected an array of 3 modes, each 1 or -1, got " + type_name(*m) + " " +
+                          show(*m));
+    } else {
+      for (int i = 0; i < 3; ++i) {
+        const json& e = (*m)[static_cast<std::size_t>(i)];
+        if (!e.is_number_integer() || (e.get<long long>() != 1 && e.get<long long>() != -1))
+          ctx.error(path + "/" + std::to_string(i), "expected 1 or -1, got " + show(e));
+        else
+          p.mode[static_cast<std::size_t>(i)] = static_cast<int>(e.get<long long>());
+      }
+    }
+  }
+  if (const auto xi = number_array<3>(ctx, design.get("theta_reference_deg", false),
+                                      design.at("theta_reference_deg"), "deg"))
+    for (int i = 0; i < 3; ++i)
+      p.theta_reference[static_cast<std::size_t>(i)] = (*xi)[static_cast<std::size_t>(i)] * kDeg;
+  resolved["working_mode"] = {p.mode[0], p.mode[1], p.mode[2]};
+  const json* xi_raw =
+      design.has("theta_reference_deg") ? design.get("theta_reference_deg", false) : nullptr;
+  resolved["theta_reference_deg"] = xi_raw && xi_raw->is_array() ? *xi_raw : json{0.0, 0.0, 0.0};
+  design.finish();
+}
+
+std::optional<HarmonicTerm> parse_term(Ctx& ctx, const json* j, const std::string& path) {
+  Obj t(ctx, j, path);
+  if (!t.ok()) return std::nullopt;
+  HarmonicTerm term;
+  const auto fn = t.choice("fn", true, {"sin", "cos"});
+  const auto a = t.finite("amplitude_rad", true, std::nullopt, "rad");
+  const auto w = t.finite("omega_rad_per_s", true, std::nullopt, "rad/s");
+  const auto ph = t.finite("phase_rad", false, 0.0, "rad");
+  t.finish();
+  if (!fn || !a || !w || !ph) return std::nullopt;
+  term.fn = *fn == "sin" ? HarmonicTerm::Fn::Sin : HarmonicTerm::Fn::Cos;
+  term.amplitude = *a;
+  term.omega = *w;
+  term.phase = *ph;
+  return term;
+}
+
+json term_json(const HarmonicTerm& t) {
+  return {{"fn", t.fn == HarmonicTerm::Fn::Sin ? "sin" : "cos"},
+          {"amplitude_rad", t.amplitude},
+          {"omega_rad_per_s", t.omega},
+          {"phase_rad", t.phase}};
+}
+
+std::optional<HarmonicAngle> parse_angle(Ctx& ctx, const json* j, const std::string& path) {
+  if (!j) return std::nullopt;
+  if (!j->is_object()) {
+    ctx.error(path, "expected an object (one term, or {\"offset_rad\", \"terms\"}), got " +
+                        type_name(*j) + " " + show(*j));
+    return std::nullopt;
+  }
+  HarmonicAngle angle;
+  if (!j->contains("terms") && !j->contains("offset_rad")) {
+    const auto t = parse_term(ctx, j, path);
+    if (!t) return std::nullopt;
+    angle.terms.push_back(*t);
+    return angle;
+  }
+  Obj o(ctx, j, path);
+  const auto off = o.finite("offset_rad", false, 0.0, "rad");
+  const json* terms = o.get("terms", true);
+  o.finish();
+  bool ok = off.has_value();
+  if (terms) {
+    if (!terms->is_array()) {
+      ctx.error(o.at("terms"),
+                "expected an array of terms, got " + type_name(*terms) + " " + show(*terms));
+      ok = false;
+    } else {
+      for (std::size_t k = 0; k < terms->size(); ++k) {
+        const auto t = parse_term(ctx, &(*terms)[k], o.at("terms") + "/" + std::to_string(k));
+        if (t)
+          angle.terms.push_back(*t);
+        else
+          ok = false;
+      }
+    }
+  } else {
+    ok = false;
+  }
+  if (!ok) return std::nullopt;
+  angle.offset = *off;
+  return angle;
+}
+
+void check_grid(Ctx& ctx, const std::string& path, const TimeGrid& g) {
+  if (!(g.t_end > g.t_start)) {
+    ctx.error(path + "/t_end_s",
+              num(g.t_end) + " must be greater than t_start_s = " + num(g.t_start));
+    return;
+  }
+  const double n = (g.t_end - g.t_start) / g.dt + 1;
+  if (n > kMaxSamples)
+    ctx.error(path + "/dt_s", num(g.dt) + " s gives " + num(std::floor(n)) +
+                                  " samples over [t_start_s, t_end_s]; the limit is 10000000");
+}
+
+void parse_trajectory(Ctx& ctx, Obj& tr, const std::string& base_dir, TrajectoryConfig& out,
+                      json& resolved) {
+  const auto kind = tr.choice("kind", true, {"harmonic_zxz", "csv"});
+  const auto t0 = tr.finite("t_start_s", kind && *kind == "harmonic_zxz", std::nullopt, "s");
+  const auto t1 = tr.finite("t_end_s", kind && *kind == "harmonic_zxz", std::nullopt, "s");
+  const auto dt = tr.number("dt_s", true, std::nullopt, 0, kInf, true, false, "s");
+  resolved = json::object();
+  if (!kind) {
+    tr.finish();
+    return;
+  }
+  resolved["kind"] = *kind;
+  if (*kind == "harmonic_zxz") {
+    out.kind = TrajectoryConfig::Kind::Harmonic;
+    const char* names[3] = {"psi", "phi", "delta"};
+    for (int a = 0; a < 3; ++a) {
+      const auto ang = parse_angle(ctx, tr.get(names[a], true), tr.at(names[a]));
+      if (!ang) continue;
+      out.harmonic[static_cast<std::size_t>(a)] = *ang;
+      json terms = json::array();
+      for (const auto& t : ang->terms) terms.push_back(term_json(t));
+      resolved[names[a]] = {{"offset_rad", ang->offset}, {"terms", terms}};
+    }
+    tr.finish();
+    if (t0 && t1 && dt) {
+      out.grid = TimeGrid{*t0, *t1, *dt};
+      check_grid(ctx, tr.path(), out.grid);
+    }
+  } else {
+    out.kind = TrajectoryConfig::Kind::Csv;
+    const auto file = tr.string("file", true);
+    tr.finish();
+    if (!file) return;
+    fs::path p(*file);
+    if (p.is_relative()) p = fs::path(base_dir) / p;
+    out.csv_file = p.lexically_normal().string();
+    resolved["file"] = out.csv_file;
+    try {
+      const EulerSamples s = read_euler_csv(out.csv_file);
+      const double a = t0.value_or(s.t.front()), b = t1.value_or(s.t.back());
+      if (t0 && *t0 < s.t.front())
+        ctx.error(tr.at("t_start_s"),
+                  num(*t0) + " s is before the file's first time " + num(s.t.front()) + " s");
+      if (t1 && *t1 > s.t.back())
+        ctx.error(tr.at("t_end_s"),
+                  num(*t1) + " s is after the file's last time " + num(s.t.back()) + " s");
+      if (dt) {
+        out.grid = TimeGrid{a, b, *dt};
+        check_grid(ctx, tr.path(), out.grid);
+      }
+    } catch (const CsvError& e) {
+      ctx.error(e.file() + ":" + std::to_string(e.line()),
+                e.message() + " (trajectory file of " + tr.at("file") + ")");
+    }
+  }
+  resolved["t_start_s"] = out.grid.t_start;
+  resolved["t_end_s"] = out.grid.t_end;
+  resolved["dt_s"] = out.grid.dt;
+}
+
+}  // namespace
+
+ConfigError::ConfigError(std::string file, std::vector<ConfigIssue> issues)
+    : std::runtime_error([&] {
+        std::string s;
+        for (const auto& i : issues) s += file + ": " + i.str() + "\n";
+        return s;
+      }()),
+      file_(std::move(file)),
+      issues_(std::move(issues)) {}
+
+std::string did_you_mean(const std::string& word, const std::vector<std::string>& candidates) {
+  std::string best;
+  std::size_t best_d = std::numeric_limits<std::size_t>::max();
+  for (const auto& c : candidates) {
+    const std::size_t d = edit_distance(word, c);
+    if (d < best_d) {
+      best_d = d;
+      best = c;
+    }
+  }
+  const std::size_t limit = std::max<std::size_t>(2, word.size() / 3);
+  return best_d <= limit ? best : "";
+}
+
+const std::vector<std::string>& numeric_design_keys() {
+  static const std::vector<std::string> keys = [] {
+    std::vector<std::string> k;
+    for (const auto& d : design_keys()) k.push_back(d.key);
+    return k;
+  }();
+  return keys;
+}
+
+double get_design_key(const DesignParams& p, const std::string& key) {
+  const DesignKey* k = find_design_key(key);
+  if (!k) throw std::invalid_argument("unknown design key " + key);
+  return p.*k->member / k->scale;
+}
+
+void set_design_key(DesignParams& p, const std::string& key, double value) {
+  const DesignKey* k = find_design_key(key);
+  if (!k) throw std::invalid_argument("unknown design key " + key);
+  p.*k->member = value * k->scale;
+}
+
+json design_to_json(const DesignParams& p) {
+  json d = json::object();
+  for (const auto& k : design_keys()) d[k.key] = p.*k.member / k.scale;
+  d["working_mode"] = {p.mode[0], p.mode[1], p.mode[2]};
+  d["theta_reference_deg"] = {p.theta_reference[0] / kDeg, p.theta_reference[1] / kDeg,
+                              p.theta_reference[2] / kDeg};
+  return d;
+}
+
+StudyConfig parse_config(const json& doc, const std::string& config_path,
+                         const std::string& base_dir) {
+  Ctx ctx;
+  StudyConfig cfg;
+  cfg.config_path = config_path;
+  Obj root(ctx, &doc, "");
+  if (!root.ok()) throw ConfigError(config_path, ctx.issues);
+  json resolved = json::object();
+
+  // study
+  Obj study(ctx, root.get("study", true), "/study");
+  const auto kind = study.choice("kind", true, {"evaluate", "sweep"});
+  const std::string stem = fs::path(config_path).stem().string();
+  const auto name = study.string("name", false, stem);
+  if (name && !std::regex_match(*name, std::regex("[A-Za-z0-9_.-]{1,100}")))
+    ctx.error(study.at("name"), "\"" + *name +
+                                    "\" must be 1-100 characters of letters, digits, '_', '.', '-' "
+                                    "(it names the output folder)");
+  if (name) cfg.name = *name;
+  if (kind) cfg.kind = *kind == "sweep" ? StudyKind::Sweep : StudyKind::Evaluate;
+  const auto threads = study.integer("threads", false, 0, 0, 4096);
+  if (threads) cfg.threads = static_cast<int>(*threads);
+  json jstudy = {{"kind", kind.value_or("?")}, {"name", cfg.name}, {"threads", cfg.threads}};
+  if (kind && *kind == "sweep") {
+    const json* vary = study.get("vary", true);
+    const std::string vpath = study.at("vary");
+    if (vary && (!vary->is_object() || vary->empty() || vary->size() > 2)) {
+      ctx.error(
+          vpath,
+          "expected an object of one or two design keys, each {\"from\", \"to\", \"steps\"}, got " +
+              show(*vary));
+    } else if (vary) {
+      double points = 1;
+      json jvary = json::object();
+      for (auto it = vary->begin(); it != vary->end(); ++it) {
+        const std::string kpath = vpath + "/" + it.key();
+        const DesignKey* dk = find_design_key(it.key());
+        if (!dk) {
+          std::string msg = "\"" + it.key() + "\" is not a numeric design key";
+          const std::string hint = did_you_mean(it.key(), numeric_design_keys());
+          msg += hint.empty() ? "; one of " + join(numeric_design_keys())
+                              : " (did you mean \"" + hint + "\"?)";
+          ctx.error(kpath, msg);
+          continue;
+        }
+        Obj ax(ctx, &it.value(), kpath);
+        if (!ax.ok()) continue;
+        const auto from =
+            ax.number("from", true, std::nullopt, dk->lo, dk->hi, true, dk->open_hi, dk->unit);
+        const auto to =
+            ax.number("to", true, std::nullopt, dk->lo, dk->hi, true, dk->open_hi, dk->unit);
+        const auto steps = ax.integer("steps", true, std::nullopt, 1, 100000);
+        ax.finish();
+        if (!from || !to || !steps) continue;
+        if (*steps > 1 && !(*to > *from))
+          ctx.error(kpath + "/to",
+                    num(*to) + " must be greater than from = " + num(*from) + " when steps > 1");
+        points *= static_cast<double>(*steps);
+        cfg.sweep.push_back(SweepAxis{it.key(), *from, *to, static_cast<int>(*steps)});
+        jvary[it.key()] = {{"from", *from}, {"to", *to}, {"steps", *steps}};
+      }
+      if (points > kMaxSweepPoints)
+        ctx.error(vpath, num(points) + " grid points exceed the limit of 1000000");
+      jstudy["vary"] = jvary;
+    }
+  }
+  study.finish();
+  resolved["study"] = jstudy;
+
+  // design and gravity
+  Obj design(ctx, root.get("design", true), "/design");
+  json jdesign = json::object();
+  if (design.ok()) parse_design(ctx, design, cfg.design, jdesign);
+  if (const auto g =
+          number_array<3>(ctx, root.get("gravity_m_per_s2", false), "/gravity_m_per_s2", "m/s^2"))
+    cfg.design.gravity = Eigen::Vector3d((*g)[0], (*g)[1], (*g)[2]);
+  resolved["design"] = jdesign;
+  resolved["gravity_m_per_s2"] = {cfg.design.gravity[0], cfg.design.gravity[1],
+                                  cfg.design.gravity[2]};
+
+  // trajectory
+  Obj tr(ctx, root.get("trajectory", true), "/trajectory");
+  json jtr;
+  if (tr.ok()) parse_trajectory(ctx, tr, base_dir, cfg.trajectory, jtr);
+  resolved["trajectory"] = jtr;
+
+  // evaluation options
+  Obj ev(ctx, root.get("evaluation", false), "/evaluation");
+  if (ev.ok()) {
+    const auto st = ev.number("serial_tol", false, cfg.eval.serial_tol, 0, 1, false, false, "");
+    const auto pt = ev.number("parallel_tol", false, cfg.eval.parallel_tol, 0, 1, false, false, "");
+    const auto sp =
+        ev.number("split_sin_phi_tol", false, cfg.eval.split_sin_phi_tol, 0, 1, false, false, "");
+    const auto bj =
+        ev.number("branch_jump_tol", false, cfg.eval.branch_jump_tol_rad, 0, 2, true, false, "");
+    ev.finish();
+    if (st) cfg.eval.serial_tol = *st;
+    if (pt) cfg.eval.parallel_tol = *pt;
+    if (sp) cfg.eval.split_sin_phi_tol = *sp;
+    if (bj) cfg.eval.branch_jump_tol_rad = *bj;
+  }
+  resolved["evaluation"] = {{"serial_tol", cfg.eval.serial_tol},
+                            {"parallel_tol", cfg.eval.parallel_tol},
+                            {"split_sin_phi_tol", cfg.eval.split_sin_phi_tol},
+                            {"branch_jump_tol", cfg.eval.branch_jump_tol_rad}};
+
+  // workspace
+  if (root.has("workspace")) {
+    Obj ws(ctx, root.get("workspace", false), "/workspace");
+    if (ws.ok()) {
+      WorkspaceRegion r;
+      const auto tilt = ws.number("tilt_max_deg", true, std::nullopt, 0, 180, false, false, "deg");
+      const auto tor =
+          number_array<2>(ctx, ws.get("torsion_deg", false), ws.at("torsion_deg"), "deg");
+      const auto n =
+          ws.integer("samples", false, 1000, 1, static_cast<long long>(kMaxWorkspaceSamples));
+      ws.finish();
+      if (tor && !((*tor)[1] >= (*tor)[0]))
+        ctx.error(ws.at("torsion_deg"),
+                  "[" + num((*tor)[0]) + ", " + num((*tor)[1]) + "] must have lo <= hi");
+      if (tilt && n) {
+        r.tilt_max = *tilt * kDeg;
+        if (tor) {
+          r.torsion_lo = (*tor)[0] * kDeg;
+          r.torsion_hi = (*tor)[1] * kDeg;
+        }
+        r.samples = static_cast<std::size_t>(*n);
+        cfg.workspace = r;
+        resolved["workspace"] = {{"tilt_max_deg", *tilt},
+                                 {"torsion_deg", {r.torsion_lo / kDeg, r.torsion_hi / kDeg}},
+                                 {"samples", *n}};
+      }
+    }
+  }
+  root.get("$schema", false);  // tolerated, ignored
+  root.get("comment", false);  // free text, ignored
+  root.finish();
+
+  // The core's own validation, as a backstop (messages mapped to config keys).
+  if (ctx.issues.empty())
+    for (const auto& e : validate(cfg.design)) ctx.error("/design", e);
+  if (!ctx.issues.empty()) throw ConfigError(config_path, ctx.issues);
+  cfg.resolved = resolved;
+  return cfg;
+}
+
+StudyConfig load_config(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw ConfigError(path, {{"", "cannot open the config file"}});
+  json doc;
+  try {
+    doc = json::parse(in);
+  } catch (const json::parse_error& e) {
+    std::string what = e.what();
+    const auto p = what.find("parse error");
+    throw ConfigError(path,
+                      {{"", "invalid JSON: " + (p == std::string::npos ? what : what.substr(p))}});
+  } catch (const json::exception& e) {
+    throw ConfigError(path, {{"", std::string("invalid JSON: ") + e.what()}});
+  }
+  const fs::path base = fs::absolute(fs::path(path)).parent_path();
+  return parse_config(doc, path, base.string());
+}
+
+std::unique_ptr<Trajectory> make_trajectory(const TrajectoryConfig& t) {
+  if (t.kind == TrajectoryConfig::Kind::Harmonic)
+    return std::make_unique<HarmonicTrajectory>(t.harmonic);
+  EulerSamples s = read_euler_csv(t.csv_file);
+  return std::make_unique<SplineTrajectory>(std::move(s.t), std::move(s.x));
+}
+
+}  // namespace spm::studies

@@ -1,0 +1,562 @@
+#include "spm/studies/report.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <numbers>
+#include <sstream>
+
+#include "spm/kinematics.hpp"
+#include "spm/studies/output.hpp"
+#include "spm/studies/plot.hpp"
+
+namespace spm::studies {
+
+using json = nlohmann::json;
+
+const char* const kTimeseriesHeader =
+    "t_s,psi_rad,phi_rad,delta_rad,theta1_rad,theta2_rad,theta3_rad,thetadot1_rad_per_s,"
+    "thetadot2_rad_per_s,thetadot3_rad_per_s,tau1_Nm,tau2_Nm,tau3_Nm,tau_acc1_Nm,tau_acc2_Nm,"
+    "tau_acc3_Nm,tau_vel1_Nm,tau_vel2_Nm,tau_vel3_Nm,tau_grav1_Nm,tau_grav2_Nm,tau_grav3_Nm,cond_J";
+
+namespace {
+
+constexpr double kRad2Deg = 180.0 / std::numbers::pi;
+
+void put3(std::string& row, const Eigen::Vector3d& v, bool defined = true) {
+  for (int i = 0; i < 3; ++i) {
+    row += ',';
+    if (defined) row += fmt17(v[i]);
+  }
+}
+
+/// Space-separated gnuplot data: NaN where undefined.
+std::string gp_num(double v) { return std::isfinite(v) ? fmt17(v) : std::string("NaN"); }
+
+std::string series_data(const TimeSeries& s) {
+  std::string d = "# t thetadot1..3 tau1..3 acc1..3 vel1..3 grav1..3 cond\n";
+  for (std::size_t k = 0; k < s.t.size(); ++k) {
+    d += gp_num(s.t[k]);
+    for (const auto* v : {&s.thetadot[k], &s.tau[k], &s.tau_acc[k], &s.tau_vel[k], &s.tau_grav[k]})
+      for (int i = 0; i < 3; ++i) d += ' ' + gp_num((*v)[i]);
+    d += ' ' + gp_num(s.cond[k]) + '\n';
+  }
+  return d;
+}
+
+const char* kColors[3] = {"#1f77b4", "#d62728", "#2ca02c"};
+
+std::string line_plot(Gnuplot& gp, const std::string& file, const std::string& title,
+                      const std::string& ylabel, int first_col, const std::string& name,
+                      int dashed_first_col = 0, const std::string& dashed_name = "") {
+  std::string s = "set title " + gp_quote(title) + "\nset xlabel 'time t (s)'\nset ylabel " +
+                  gp_quote(ylabel) + "\nset grid\nset key outside right top\nplot ";
+  for (int i = 0; i < 3; ++i) {
+    s += (i ? ", " : "") + gp_quote(file) + " using 1:" + std::to_string(first_col + i) +
+         " with lines lw 2 lc rgb '" + kColors[i] + "' title " +
+         gp_quote(name + std::to_string(i + 1));
+  }
+  if (dashed_first_col)
+    for (int i = 0; i < 3; ++i)
+      s += ", " + gp_quote(file) + " using 1:" + std::to_string(dashed_first_col + i) +
+           " with lines lw 2 dt 2 lc rgb '" + kColors[i] + "' title " +
+           gp_quote(dashed_name + std::to_string(i + 1));
+  return gp.svg(s);
+}
+
+Eigen::Vector3d slerp(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double s) {
+  const double om = std::acos(std::clamp(a.dot(b), -1.0, 1.0));
+  if (om < 1e-9) return a;
+  return (std::sin((1 - s) * om) * a + std::sin(s * om) * b) / std::sin(om);
+}
+
+std::string pt(const Eigen::Vector3d& p) {
+  return fmt17(p[0]) + ' ' + fmt17(p[1]) + ' ' + fmt17(p[2]) + '\n';
+}
+
+std::string mechanism_plot(Gnuplot& gp, const Model& model, const PoseSample& s0) {
+  Data d(model);
+  if (inverse_kinematics(model, d, s0.Rp) != KinStatus::Ok) return "";
+  const double R = model.params().radius;
+  std::string axes_u, axes_w, axes_v, prox, dist, plat, base, labels;
+  for (int i = 0; i < 3; ++i) {
+    axes_u += pt(Eigen::Vector3d::Zero()) + pt(1.3 * R * model.u[i]) + "\n\n";
+    axes_w += pt(Eigen::Vector3d::Zero()) + pt(1.15 * R * d.w[i]) + "\n\n";
+    axes_v += pt(Eigen::Vector3d::Zero()) + pt(1.3 * R * d.v[i]) + "\n\n";
+    for (int k = 0; k <= 40; ++k) prox += pt(R * slerp(model.u[i], d.w[i], k / 40.0));
+    prox += "\n\n";
+    for (int k = 0; k <= 40; ++k) dist += pt(R * slerp(d.w[i], d.v[i], k / 40.0));
+    dist += "\n\n";
+    plat += pt(Eigen::Vector3d::Zero()) + pt(R * d.v[i]) + "\n\n";
+    base += pt(Eigen::Vector3d::Zero()) + pt(R * model.u[i]) + "\n\n";
+    const std::string n = std::to_string(i + 1);
+    labels += "set label 'u_" + n + "' at " + fmt17(1.38 * R * model.u[i][0]) + "," +
+              fmt17(1.38 * R * model.u[i][1]) + "," + fmt17(1.38 * R * model.u[i][2]) + " center\n";
+    labels += "set label 'w_" + n + "' at " + fmt17(1.22 * R * d.w[i][0]) + "," +
+              fmt17(1.22 * R * d.w[i][1]) + "," + fmt17(1.22 * R * d.w[i][2]) + " center\n";
+    labels += "set label 'v_" + n + "' at " + fmt17(1.38 * R * d.v[i][0]) + "," +
+              fmt17(1.38 * R * d.v[i][1]) + "," + fmt17(1.38 * R * d.v[i][2]) + " center\n";
+  }
+  for (int i = 0; i <= 3; ++i) {
+    plat += pt(R * d.v[i % 3]);
+    base += pt(R * model.u[i % 3]);
+  }
+  const std::string fu = gp.data("mech_u.dat", axes_u), fw = gp.data("mech_w.dat", axes_w),
+                    fv = gp.data("mech_v.dat", axes_v), fp = gp.data("mech_prox.dat", prox),
+                    fd = gp.data("mech_dist.dat", dist), fpl = gp.data("mech_plat.dat", plat),
+                    fb = gp.data("mech_base.dat", base);
+  const std::string tic = fmtg(R / 2, 3);
+  std::string s =
+      "set view 62, 32\nset xtics " + tic + "\nset ytics " + tic + "\nset ztics " + tic +
+      "\n"
+      "set format x '%g'\nset format y '%g'\nset format z '%g'\nunset title\n"
+      "set view 62, 32\nset view equal xyz\nset xyplane 0\nset xlabel 'x (m)'\nset ylabel 'y (m)'\n"
+      "set zlabel 'z (m)'\nset key outside right top\nset ticslevel 0\n" +
+      labels + "splot " + gp_quote(fu) +
+      " with lines dt 2 lw 1.5 lc rgb '#555555' title 'base axes u_i', " + gp_quote(fw) +
+      " with lines dt 3 lw 1.5 lc rgb '#9467bd' title 'intermediate axes w_i', " + gp_quote(fv) +
+      " with lines dt 2 lw 1.5 lc rgb '#2ca02c' title 'platform axes v_i', " + gp_quote(fp) +
+      " with lines lw 4 lc rgb '#1f77b4' title 'proximal links (alpha_1)', " + gp_quote(fd) +
+      " with lines lw 4 lc rgb '#d62728' title 'distal links (alpha_2)', " + gp_quote(fpl) +
+      " with lines lw 2 lc rgb '#2ca02c' title 'platform pyramid', " + gp_quote(fb) +
+      " with lines lw 1 lc rgb '#888888' title 'base pyramid'";
+  return gp.svg(s, 760, 560, true);
+}
+
+std::string css() {
+  return "<style>body{font-family:Helvetica,Arial,sans-serif;max-width:1000px;margin:2em "
+         "auto;color:#222;"
+         "line-height:1.45}table{border-collapse:collapse;margin:0.6em 0}td,th{border:1px solid "
+         "#ccc;padding:3px 8px;"
+         "text-align:right}th{background:#f2f2f2}td.l,th.l{text-align:left}figure{margin:1.2em "
+         "0}figcaption{"
+         "font-size:0.92em;color:#444}pre{background:#f7f7f7;padding:0.8em;overflow:auto;font-size:"
+         "0.85em}"
+         ".bad{color:#b00;font-weight:bold}.ok{color:#070;font-weight:bold}.note{background:#"
+         "fff8e0;padding:0.5em "
+         "0.8em;border-left:4px solid #e0b000}svg{max-width:100%;height:auto}</style>";
+}
+
+std::string head(const std::string& title) {
+  return "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" +
+         html_escape(title) + "</title>" + css() + "</head><body>\n";
+}
+
+std::string figure(const std::string& svg, const std::string& caption) {
+  if (svg.empty()) return "";
+  return "<figure>" + svg + "<figcaption>" + caption + "</figcaption></figure>\n";
+}
+
+std::string tr(const std::string& a, const std::string& b, const std::string& c = "") {
+  return "<tr><td class=\"l\">" + a + "</td><td>" + b + "</td><td class=\"l\">" + c +
+         "</td></tr>\n";
+}
+
+std::string design_table(const Model& model) {
+  const auto& p = model.params();
+  std::string h =
+      "<table><tr><th class=\"l\">parameter</th><th>value</th><th class=\"l\">unit</th></tr>\n";
+  h += tr("alpha1 (proximal arc)", fmtg(p.alpha1 * kRad2Deg, 10), "deg");
+  h += tr("alpha2 (distal arc)", fmtg(p.alpha2 * kRad2Deg, 10), "deg");
+  h += tr("beta (base cone half-angle)", fmtg(p.beta * kRad2Deg, 10), "deg");
+  h += tr("gamma (platform cone half-angle)", fmtg(p.gamma * kRad2Deg, 10), "deg");
+  h += tr("radius R", fmtg(p.radius, 10), "m");
+  h += tr("proximal link density", fmtg(p.rho1, 10), "kg/m");
+  h += tr("distal link density", fmtg(p.rho2, 10), "kg/m");
+  h += tr("platform density", fmtg(p.rhoP, 10), "kg/m^3");
+  h += tr("gravity", fmtg(p.gravity[0]) + ", " + fmtg(p.gravity[1]) + ", " + fmtg(p.gravity[2]),
+          "m/s^2");
+  h += tr("working modes",
+          std::to_string(p.mode[0]) + ", " + std::to_string(p.mode[1]) + ", " +
+              std::to_string(p.mode[2]),
+          "sign((u x w) . v)");
+  h += tr("mass of one proximal link", fmtg(model.proximal.mass, 8), "kg");
+  h += tr("mass of one distal link", fmtg(model.distal.mass, 8), "kg");
+  h += tr("platform mass", fmtg(model.platform_mass, 8), "kg");
+  h += tr("moving mass (3 legs + platform)", fmtg(model.moving_mass, 8), "kg");
+  h += tr("platform inertia about O (I11 = I22, I33)",
+          fmtg(model.platform_inertia[0], 8) + ", " + fmtg(model.platform_inertia[2], 8), "kg m^2");
+  return h + "</table>\n";
+}
+
+std::string metrics_table(const Metrics& m, const std::optional<WorkspaceResult>& ws) {
+  std::string h =
+      "<table><tr><th class=\"l\">metric (SPEC.md section 7)</th><th>value</th><th "
+      "class=\"l\">unit</th></tr>\n";
+  auto v3 = [](const Eigen::Vector3d& v) {
+    return fmtg(v[0], 8) + ", " + fmtg(v[1], 8) + ", " + fmtg(v[2], 8);
+  };
+  h += tr("peak_torque_Nm", fmtg(m.peak_torque_Nm, 10), "N m");
+  h += tr("peak_torque_per_joint_Nm", v3(m.peak_torque_per_joint_Nm), "N m");
+  h += tr("rms_torque_Nm", fmtg(m.rms_torque_Nm, 10), "N m");
+  h += tr("rms_torque_per_joint_Nm", v3(m.rms_torque_per_joint_Nm), "N m");
+  h += tr("max_cond (min)", fmtg(m.max_cond, 10) + " (" + fmtg(m.min_cond, 8) + ")", "");
+  h += tr("mean_inverse_cond", fmtg(m.mean_inverse_cond, 10), "");
+  h += tr("energy_J", fmtg(m.energy_J, 10), "J");
+  h += tr("serial_margin", fmtg(m.serial_margin, 8), "");
+  h += tr("parallel_margin", fmtg(m.parallel_margin, 8), "");
+  h += tr("moving_mass_kg", fmtg(m.moving_mass_kg, 10), "kg");
+  if (m.split_samples > 0) {
+    h += tr("rms_tau_acc_Nm / rms_tau_vel_Nm / rms_tau_grav_Nm",
+            fmtg(m.rms_tau_acc_Nm, 8) + " / " + fmtg(m.rms_tau_vel_Nm, 8) + " / " +
+                fmtg(m.rms_tau_grav_Nm, 8),
+            "N m");
+    h += tr("gravity_rms_share", fmtg(m.gravity_rms_share, 8), "rms(tau_grav) / rms(tau)");
+  }
+  if (ws) {
+    h += tr("gci", fmtg(ws->gci, 8), "mean 1/kappa over the workspace region");
+    h += tr("workspace_reachable_share", fmtg(ws->reachable_share, 8), "");
+  }
+  return h + "</table>\n";
+}
+
+std::string footer(const StudyConfig& cfg) {
+  return "<h2>Configuration (resolved)</h2>\n<p>Tool: spmopt " SPM_VERSION ". Config file: " +
+         html_escape(cfg.config_path) +
+         ". Seed: none (the study has no random element; workspace samples are a "
+         "Halton sequence).</p>\n<pre>" +
+         html_escape(cfg.resolved.dump(2)) + "</pre>\n</body></html>\n";
+}
+
+}  // namespace
+
+std::string timeseries_csv(const TimeSeries& s) {
+  std::string out = std::string(kTimeseriesHeader) + "\n";
+  out.reserve(s.t.size() * 420);
+  for (std::size_t k = 0; k < s.t.size(); ++k) {
+    std::string row = fmt17(s.t[k]);
+    put3(row, s.x[k]);
+    put3(row, s.theta[k]);
+    put3(row, s.thetadot[k]);
+    put3(row, s.tau[k]);
+    const bool def = s.split_defined[k] != 0;
+    put3(row, s.tau_acc[k], def);
+    put3(row, s.tau_vel[k], def);
+    put3(row, s.tau_grav[k], def);
+    row += ',' + fmt17(s.cond[k]) + '\n';
+    out += row;
+  }
+  return out;
+}
+
+PaperFindings paper_findings(const EvaluateResult& r) {
+  PaperFindings f;
+  const Metrics& m = r.ev.metrics;
+  f.smooth_and_regular = r.ev.feasible && m.serial_margin >= 0.1 && m.parallel_margin >= 0.1;
+  for (std::size_t k = 0; k < r.series.t.size(); ++k) {
+    f.peak_rate = std::max(f.peak_rate, r.series.thetadot[k].cwiseAbs().maxCoeff());
+    f.peak_accel = std::max(f.peak_accel, r.series.thetaddot[k].cwiseAbs().maxCoeff());
+    if (k > 0)
+      f.max_rate_step = std::max(
+          f.max_rate_step, (r.series.thetadot[k] - r.series.thetadot[k - 1]).cwiseAbs().maxCoeff());
+  }
+  if (m.split_samples > 0) {
+    f.grav_over_acc = m.rms_tau_acc_Nm > 0 ? m.rms_tau_grav_Nm / m.rms_tau_acc_Nm : 0;
+    f.grav_over_vel = m.rms_tau_vel_Nm > 0 ? m.rms_tau_grav_Nm / m.rms_tau_vel_Nm : 0;
+    f.gravity_small = m.rms_tau_grav_Nm < m.rms_tau_acc_Nm && m.rms_tau_grav_Nm < m.rms_tau_vel_Nm;
+    f.speedup_acc = std::sqrt(f.grav_over_acc);
+    f.speedup_vel = std::sqrt(f.grav_over_vel);
+  }
+  return f;
+}
+
+std::string evaluate_report(const StudyConfig& cfg, const Model& model,
+                            const std::vector<PoseSample>& samples, const EvaluateResult& r) {
+  const Metrics& m = r.ev.metrics;
+  std::string h = head("spmopt report: " + cfg.name);
+  h += "<h1>" + html_escape(cfg.name) + ": evaluation of one design</h1>\n";
+  h += "<p>Inverse dynamics of the spherical 3-RRR over the prescribed orientation trajectory (" +
+       std::to_string(samples.size()) + " samples, t = " + fmtg(cfg.trajectory.grid.t_start) +
+       " .. " + fmtg(cfg.trajectory.grid.time(samples.size() - 1)) +
+       " s, dt = " + fmtg(cfg.trajectory.grid.dt) + " s). " +
+       "Conventions: SPEC.md; choices: docs/MODEL.md.</p>\n";
+  if (r.ev.feasible)
+    h += "<p class=\"ok\">Feasible: the design follows the whole trajectory.</p>\n";
+  else
+    h += "<p class=\"bad\">Infeasible: " + html_escape(r.ev.infeasibility.message()) +
+         ". The plots and metrics below cover the " + std::to_string(m.samples) +
+         " samples before it.</p>\n";
+  h += "<h2>Design</h2>\n" + design_table(model);
+  h += "<p class=\"note\">The seed paper gives no link or platform densities. The densities above "
+       "are this "
+       "config's assumptions; every torque scales linearly with them (all three together), and the "
+       "split between "
+       "gravity and inertial terms depends on their ratios and on the radius.</p>\n";
+  std::string plots;
+  if (!Gnuplot::available()) {
+    h += "<p class=\"bad\">gnuplot was not found on this machine: the plots are omitted (install "
+         "gnuplot-nox).</p>\n";
+  } else if (!r.series.t.empty()) {
+    Gnuplot gp;
+    const std::string file = gp.data("series.dat", series_data(r.series));
+    h += "<h2>Mechanism</h2>\n" + figure(mechanism_plot(gp, model, samples.front()),
+                                         "The mechanism at t = " + fmtg(samples.front().t) +
+                                             " s, projected: the nine axes through O, base axes "
+                                             "u_i (dashed grey), intermediate axes w_i, "
+                                             "platform axes v_i, proximal arcs (blue) from u_i to "
+                                             "w_i and distal arcs (red) from w_i to v_i.");
+    h += "<h2>The paper's figures for this design</h2>\n";
+    h += figure(line_plot(gp, file, "Actuated joint rates (paper Fig. 4)", "thetadot (rad/s)", 2,
+                          "thetadot"),
+                "Actuated joint rates thetadot_i = (J omega)_i.");
+    h += figure(
+        line_plot(gp, file, "Acceleration term (paper Fig. 5)", "tau_acc (N m)", 8, "tau_acc"),
+        "Acceleration term (J_x^T)^-1 M(x) xddot of eq. (15).");
+    h += figure(line_plot(gp, file, "Velocity term (paper Fig. 6)", "tau_vel (N m)", 11, "tau_vel"),
+                "Velocity (Coriolis and centrifugal) term (J_x^T)^-1 c(x, xdot).");
+    h += figure(
+        line_plot(gp, file, "Actuator torques with the gravity term (paper Fig. 7)", "torque (N m)",
+                  5, "tau", 14, "tau_grav"),
+        "Total actuator torques tau_i (solid) and their gravity terms (J_x^T)^-1 F(x) (dashed).");
+    h += figure(gp.svg("set title 'Condition number of J = B^-1 A'\nset xlabel 'time t (s)'\nset "
+                       "ylabel 'kappa(J) (2-norm)'\n"
+                       "set grid\nunset key\nplot " +
+                       gp_quote(file) + " using 1:17 with lines lw 2 lc rgb '#444444'"),
+                "2-norm condition number of the Jacobian over time (1 is isotropic).");
+  }
+  // Paper findings
+  const PaperFindings f = paper_findings(r);
+  h += "<h2>Paper findings, checked for this design</h2>\n";
+  h += "<h3>1. Are the actuated joint rates smooth and singularity-free? (Fig. 4)</h3>\n<p>";
+  if (f.smooth_and_regular)
+    h += "<span class=\"ok\">Yes.</span> ";
+  else
+    h += "<span class=\"bad\">No.</span> ";
+  h += "Peak |thetadot| = " + fmtg(f.peak_rate, 5) +
+       " rad/s, peak |thetaddot| = " + fmtg(f.peak_accel, 5) +
+       " rad/s^2; the largest change of a rate between consecutive samples is " +
+       fmtg(f.max_rate_step, 4) + " rad/s. The smallest serial margin |B_ii|/(sin a1 sin a2) is " +
+       fmtg(m.serial_margin, 4) + " and the smallest parallel margin |det A|/sin^3 a2 is " +
+       fmtg(m.parallel_margin, 4) +
+       " (both 1 for orthogonal axes, 0 at a singularity; the verdict asks at least 0.1 and "
+       "feasibility); the "
+       "condition number stays within [" +
+       fmtg(m.min_cond, 5) + ", " + fmtg(m.max_cond, 5) + "].</p>\n";
+  h += "<h3>2. Is the gravity term small against the acceleration and velocity terms? (Figs. "
+       "5-7)</h3>\n<p>";
+  if (m.split_samples == 0) {
+    h += "The split is undefined on every sample (sin(phi) = 0).</p>\n";
+  } else {
+    h += std::string(f.gravity_small ? "<span class=\"ok\">Yes</span>"
+                                     : "<span class=\"bad\">No</span>") +
+         ", for the densities given: RMS over joints and samples of the acceleration term " +
+         fmtg(m.rms_tau_acc_Nm, 5) + " N m, of the velocity term " + fmtg(m.rms_tau_vel_Nm, 5) +
+         " N m, of the gravity term " + fmtg(m.rms_tau_grav_Nm, 5) +
+         " N m (gravity / acceleration = " + fmtg(f.grav_over_acc, 4) +
+         ", gravity / velocity = " + fmtg(f.grav_over_vel, 4) + "; gravity carries " +
+         fmtg(100 * m.gravity_rms_share, 4) +
+         "% of the RMS torque). The verdict asks the gravity RMS to be below both.</p>\n";
+    h += "<p>Where the paper's claim holds: running the same path k times faster multiplies the "
+         "acceleration and "
+         "velocity terms by k^2 and leaves gravity unchanged, so the gravity RMS falls below the "
+         "acceleration RMS "
+         "for k &gt; " +
+         fmtg(f.speedup_acc, 4) + " and below the velocity RMS for k &gt; " +
+         fmtg(f.speedup_vel, 4) +
+         ". Scaling all densities together changes nothing in these ratios. The size matters: the "
+         "same "
+         "densities at other radii give</p>\n";
+    h += "<table><tr><th>R (m)</th><th>RMS tau_acc (N m)</th><th>RMS tau_vel (N m)</th><th>RMS "
+         "tau_grav (N m)</th>"
+         "<th>gravity below both?</th></tr>\n";
+    for (const auto& row : r.radius_scan) {
+      if (!row.feasible) {
+        h += "<tr><td>" + fmtg(row.radius_m, 4) + "</td><td colspan=\"4\">infeasible</td></tr>\n";
+        continue;
+      }
+      const bool small = row.rms_grav < row.rms_acc && row.rms_grav < row.rms_vel;
+      h += "<tr><td>" + fmtg(row.radius_m, 4) + "</td><td>" + fmtg(row.rms_acc, 5) + "</td><td>" +
+           fmtg(row.rms_vel, 5) + "</td><td>" + fmtg(row.rms_grav, 5) + "</td><td>" +
+           (small ? "yes" : "no") + "</td></tr>\n";
+    }
+    h += "</table>\n";
+  }
+  h += "<h2>Metrics</h2>\n" + metrics_table(m, r.workspace);
+  if (r.workspace)
+    h += "<p>Workspace: " + std::to_string(r.workspace->samples) +
+         " orientations (Halton, uniform in the Haar measure) within the tilt-and-torsion region "
+         "of the config; "
+         "unreachable or singular orientations count 1/kappa = 0.</p>\n";
+  return h + footer(cfg);
+}
+
+std::string sweep_csv(const StudyConfig& cfg, const SweepResult& r) {
+  std::string out;
+  for (const auto& ax : cfg.sweep) out += ax.key + ",";
+  out +=
+      "feasible,peak_torque_Nm,peak_torque_joint1_Nm,peak_torque_joint2_Nm,peak_torque_joint3_Nm,"
+      "rms_torque_Nm,"
+      "rms_torque_joint1_Nm,rms_torque_joint2_Nm,rms_torque_joint3_Nm,max_cond,min_cond,mean_"
+      "inverse_cond,energy_J,"
+      "serial_margin,parallel_margin,moving_mass_kg,rms_tau_acc_Nm,rms_tau_vel_Nm,rms_tau_grav_Nm,"
+      "gravity_rms_share";
+  if (cfg.workspace) out += ",gci,workspace_reachable_share";
+  out += ",infeasible_reason,infeasible_t_s,infeasible_leg\n";
+  for (const auto& p : r.points) {
+    std::string row;
+    for (double v : p.values) row += fmt17(v) + ",";
+    const Metrics& m = p.ev.metrics;
+    const bool f = p.ev.feasible;
+    auto put = [&](double v, bool defined) { row += "," + (defined ? fmt17(v) : std::string()); };
+    row += f ? "true" : "false";
+    put(m.peak_torque_Nm, f);
+    for (int i = 0; i < 3; ++i) put(m.peak_torque_per_joint_Nm[i], f);
+    put(m.rms_torque_Nm, f);
+    for (int i = 0; i < 3; ++i) put(m.rms_torque_per_joint_Nm[i], f);
+    put(m.max_cond, f);
+    put(m.min_cond, f);
+    put(m.mean_inverse_cond, f);
+    put(m.energy_J, f);
+    put(m.serial_margin, f);
+    put(m.parallel_margin, f);
+    put(p.moving_mass_kg, true);
+    const bool split = f && m.split_samples > 0;
+    put(m.rms_tau_acc_Nm, split);
+    put(m.rms_tau_vel_Nm, split);
+    put(m.rms_tau_grav_Nm, split);
+    put(m.gravity_rms_share, split);
+    if (cfg.workspace) {
+      put(p.workspace->gci, true);
+      put(p.workspace->reachable_share, true);
+    }
+    if (f) {
+      row += ",,,";
+    } else {
+      row += std::string(",") + to_string(p.ev.infeasibility.reason) + "," +
+             fmt17(p.ev.infeasibility.t) + "," +
+             (p.ev.infeasibility.leg >= 0 ? std::to_string(p.ev.infeasibility.leg + 1)
+                                          : std::string());
+    }
+    out += row + "\n";
+  }
+  return out;
+}
+
+std::string sweep_report(const StudyConfig& cfg, const SweepResult& r) {
+  std::string h = head("spmopt report: " + cfg.name);
+  std::size_t feasible = 0;
+  for (const auto& p : r.points) feasible += p.ev.feasible ? 1 : 0;
+  h += "<h1>" + html_escape(cfg.name) + ": design-space sweep</h1>\n";
+  h += "<p>" + std::to_string(r.points.size()) + " designs over ";
+  for (std::size_t a = 0; a < cfg.sweep.size(); ++a)
+    h += (a ? " and " : "") + cfg.sweep[a].key + " from " + fmtg(cfg.sweep[a].from) + " to " +
+         fmtg(cfg.sweep[a].to) + " (" + std::to_string(cfg.sweep[a].steps) + " steps)";
+  h += "; " + std::to_string(feasible) + " feasible over the whole trajectory. Evaluated on " +
+       std::to_string(r.threads) + " threads in " + fmtg(r.wall_s, 4) +
+       " s. Each design: the config's design with the swept keys replaced.</p>\n";
+  Model base(cfg.design);
+  h += "<h2>Base design</h2>\n" + design_table(base);
+  struct M {
+    const char* key;
+    const char* label;
+    bool log;
+    double (*get)(const SweepPoint&);
+  };
+  std::vector<M> metrics = {
+      {"peak_torque_Nm", "peak torque (N m)", false,
+       [](const SweepPoint& p) { return p.ev.metrics.peak_torque_Nm; }},
+      {"rms_torque_Nm", "RMS torque (N m)", false,
+       [](const SweepPoint& p) { return p.ev.metrics.rms_torque_Nm; }},
+      {"max_cond", "max condition number", true,
+       [](const SweepPoint& p) { return p.ev.metrics.max_cond; }},
+      {"mean_inverse_cond", "mean 1/kappa", false,
+       [](const SweepPoint& p) { return p.ev.metrics.mean_inverse_cond; }},
+  };
+  if (cfg.workspace)
+    metrics.push_back({"gci", "GCI over the workspace", false,
+                       [](const SweepPoint& p) { return p.workspace->gci; }});
+  if (!Gnuplot::available()) {
+    h += "<p class=\"bad\">gnuplot was not found on this machine: the plots are omitted (install "
+         "gnuplot-nox).</p>\n";
+  } else {
+    Gnuplot gp;
+    h += "<h2>Performance atlas</h2>\n";
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    for (const auto& mt : metrics) {
+      const bool always = std::string(mt.key) == "gci";
+      std::string data, bad;
+      if (cfg.sweep.size() == 1) {
+        for (const auto& p : r.points) {
+          const bool ok = p.ev.feasible || always;
+          data += fmt17(p.values[0]) + ' ' + gp_num(ok ? mt.get(p) : nan) + '\n';
+          if (!ok) bad += fmt17(p.values[0]) + " 0\n";
+        }
+      } else {
+        const int n2 = cfg.sweep[1].steps;
+        for (std::size_t k = 0; k < r.points.size(); ++k) {
+          const auto& p = r.points[k];
+          const bool ok = p.ev.feasible || always;
+          data += fmt17(p.values[0]) + ' ' + fmt17(p.values[1]) + ' ' +
+                  gp_num(ok ? mt.get(p) : nan) + '\n';
+          if ((k + 1) % static_cast<std::size_t>(n2) == 0) data += '\n';
+          if (!ok) bad += fmt17(p.values[0]) + ' ' + fmt17(p.values[1]) + '\n';
+        }
+      }
+      const std::string fd = gp.data(std::string(mt.key) + ".dat", data);
+      const std::string fb =
+          gp.data(std::string(mt.key) + "_bad.dat", bad.empty() ? "NaN NaN\n" : bad);
+      std::string s;
+      if (cfg.sweep.size() == 1) {
+        s = "set title " + gp_quote(std::string(mt.label) + " against " + cfg.sweep[0].key) +
+            "\nset xlabel " + gp_quote(cfg.sweep[0].key) + "\nset ylabel " + gp_quote(mt.label) +
+            "\nset grid\nset key outside right top\n" + (mt.log ? "set logscale y\n" : "") +
+            "set y2range [0:1]\nunset y2tics\nplot " + gp_quote(fd) +
+            " using 1:2 with linespoints lw 2 pt 7 ps 0.6 lc rgb '#1f77b4' title 'feasible', " +
+            gp_quote(fb) +
+            " using 1:(0.03) axes x1y2 with points pt 2 ps 1.2 lc rgb '#d62728' title "
+            "'infeasible'\n";
+      } else {
+        s = "set title " +
+            gp_quote(std::string(mt.label) + (always ? "" : " (crosses: infeasible)")) +
+            "\nset xlabel " + gp_quote(cfg.sweep[0].key) + "\nset ylabel " +
+            gp_quote(cfg.sweep[1].key) + "\nset cblabel " + gp_quote(mt.label) +
+            "\nset palette rgb 33,13,10\nset object 1 rectangle from graph 0,0 to graph 1,1 "
+            "behind fillcolor rgb '#dddddd' fillstyle solid noborder\nset autoscale fix\n" +
+            (mt.log ? "set logscale cb\n" : "") + "set key outside right bottom\nplot " +
+            gp_quote(fd) + " using 1:2:3 with image pixels notitle, " + gp_quote(fb) +
+            " using 1:2 with points pt 2 ps 0.8 lc rgb '#000000' title 'infeasible'\n";
+      }
+      const std::string caption =
+          always ? std::string(mt.label) +
+                       ": a property of the workspace, not of the trajectory, so shown for every "
+                       "design."
+                 : std::string(mt.label) + (cfg.sweep.size() == 1
+                                                ? "; infeasible designs marked on the axis."
+                                                : "; grey cells with crosses: infeasible designs.");
+      h += figure(gp.svg(s, 760, cfg.sweep.size() == 1 ? 360 : 520), caption);
+    }
+  }
+  // Best designs
+  h += "<h2>Best feasible designs</h2>\n<table><tr><th class=\"l\">metric</th><th>best value</th>";
+  for (const auto& ax : cfg.sweep) h += "<th>" + ax.key + "</th>";
+  h += "</tr>\n";
+  for (const auto& mt : metrics) {
+    const bool maximize =
+        std::string(mt.key) == "mean_inverse_cond" || std::string(mt.key) == "gci";
+    const SweepPoint* b = nullptr;
+    for (const auto& p : r.points)
+      if (p.ev.feasible && (!b || (maximize ? mt.get(p) > mt.get(*b) : mt.get(p) < mt.get(*b))))
+        b = &p;
+    if (!b) continue;
+    h += "<tr><td class=\"l\">" + std::string(mt.key) + (maximize ? " (max)" : " (min)") +
+         "</td><td>" + fmtg(mt.get(*b), 8) + "</td>";
+    for (double v : b->values) h += "<td>" + fmtg(v, 8) + "</td>";
+    h += "</tr>\n";
+  }
+  h += "</table>\n";
+  // Infeasibility reasons
+  std::map<std::string, std::size_t> reasons;
+  for (const auto& p : r.points)
+    if (!p.ev.feasible) ++reasons[to_string(p.ev.infeasibility.reason)];
+  if (!reasons.empty()) {
+    h += "<h2>Infeasible designs by reason</h2>\n<table><tr><th "
+         "class=\"l\">reason</th><th>designs</th></tr>\n";
+    for (const auto& [k, v] : reasons)
+      h += "<tr><td class=\"l\">" + k + "</td><td>" + std::to_string(v) + "</td></tr>\n";
+    h += "</table>\n";
+  }
+  return h + footer(cfg);
+}
+
+}  // namespace spm::studies

@@ -1,0 +1,258 @@
+#include "spm/studies/run.hpp"
+
+#include <oneapi/tbb/global_control.h>
+#include <oneapi/tbb/info.h>
+#include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/task_arena.h>
+
+#include <chrono>
+#include <filesystem>
+#include <ostream>
+
+#include "spm/studies/output.hpp"
+#include "spm/studies/report.hpp"
+
+namespace spm::studies {
+
+using json = nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+json vec_json(const Eigen::Vector3d& v) { return {v[0], v[1], v[2]}; }
+json tool_json() { return {{"name", "spmopt"}, {"version", SPM_VERSION}}; }
+json infeasible_json(const Infeasibility& inf) {
+  return {{"reason", to_string(inf.reason)},
+          {"t_s", inf.t},
+          {"leg", inf.leg >= 0 ? json(inf.leg + 1) : json(nullptr)},
+          {"message", inf.message()}};
+}
+}  // namespace
+
+json metrics_json(const Metrics& m, const std::optional<WorkspaceResult>& ws) {
+  json j = {{"peak_torque_Nm", m.peak_torque_Nm},
+            {"peak_torque_per_joint_Nm", vec_json(m.peak_torque_per_joint_Nm)},
+            {"rms_torque_Nm", m.rms_torque_Nm},
+            {"rms_torque_per_joint_Nm", vec_json(m.rms_torque_per_joint_Nm)},
+            {"max_cond", m.max_cond},
+            {"min_cond", m.min_cond},
+            {"mean_inverse_cond", m.mean_inverse_cond},
+            {"energy_J", m.energy_J},
+            {"serial_margin", m.serial_margin},
+            {"parallel_margin", m.parallel_margin},
+            {"moving_mass_kg", m.moving_mass_kg},
+            {"peak_thetadot_rad_per_s", m.peak_thetadot_rad_per_s},
+            {"samples", m.samples},
+            {"split_samples", m.split_samples}};
+  if (m.split_samples > 0) {
+    j["rms_tau_acc_Nm"] = m.rms_tau_acc_Nm;
+    j["rms_tau_vel_Nm"] = m.rms_tau_vel_Nm;
+    j["rms_tau_grav_Nm"] = m.rms_tau_grav_Nm;
+    j["gravity_rms_share"] = m.gravity_rms_share;
+  } else {
+    j["rms_tau_acc_Nm"] = j["rms_tau_vel_Nm"] = j["rms_tau_grav_Nm"] = j["gravity_rms_share"] =
+        nullptr;
+  }
+  if (ws) {
+    j["gci"] = ws->gci;
+    j["workspace_reachable_share"] = ws->reachable_share;
+  }
+  return j;
+}
+
+EvaluateResult run_evaluate(const StudyConfig& cfg) {
+  const auto t0 = std::chrono::steady_clock::now();
+  EvaluateResult r;
+  const Model model(cfg.design);
+  const auto traj = make_trajectory(cfg.trajectory);
+  r.samples = sample(*traj, cfg.trajectory.grid);
+  const auto& samples = r.samples;
+  Data data(model);
+  r.ev = evaluate_trajectory(model, data, samples, cfg.eval, &r.series);
+  if (cfg.workspace)
+    r.workspace = workspace_gci(model, data, workspace_orientations(*cfg.workspace), cfg.eval);
+  // The gravity term against the inertial terms at other sizes, densities unchanged.
+  for (double scale : {0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0}) {
+    DesignParams p = cfg.design;
+    p.radius = cfg.design.radius * scale;
+    const Model m(p);
+    const Evaluation e = evaluate_trajectory(m, data, samples, cfg.eval);
+    r.radius_scan.push_back({p.radius, e.feasible && e.metrics.split_samples > 0,
+                             e.metrics.rms_tau_acc_Nm, e.metrics.rms_tau_vel_Nm,
+                             e.metrics.rms_tau_grav_Nm});
+  }
+  r.wall_s = seconds_since(t0);
+  return r;
+}
+
+SweepResult run_sweep(const StudyConfig& cfg, int threads) {
+  const auto t0 = std::chrono::steady_clock::now();
+  SweepResult r;
+  const auto traj = make_trajectory(cfg.trajectory);
+  const auto samples = sample(*traj, cfg.trajectory.grid);
+  std::vector<Eigen::Matrix3d> orientations;
+  if (cfg.workspace) orientations = workspace_orientations(*cfg.workspace);
+  std::size_t n = 1;
+  for (const auto& ax : cfg.sweep) n *= static_cast<std::size_t>(ax.steps);
+  r.points.resize(n);
+  const int max_threads = tbb::info::default_concurrency();
+  r.threads = threads <= 0 ? max_threads : threads;
+  tbb::task_arena arena(r.threads);
+  arena.execute([&] {
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, n), [&](const tbb::blocked_range<std::size_t>& range) {
+          for (std::size_t idx = range.begin(); idx != range.end(); ++idx) {
+            SweepPoint& pt = r.points[idx];
+            DesignParams p = cfg.design;
+            std::size_t rem = idx;
+            pt.values.assign(cfg.sweep.size(), 0.0);
+            for (std::size_t a = cfg.sweep.size(); a-- > 0;) {
+              const auto& ax = cfg.sweep[a];
+              const int k = static_cast<int>(rem % static_cast<std::size_t>(ax.steps));
+              rem /= static_cast<std::size_t>(ax.steps);
+              pt.values[a] = ax.value(k);
+              set_design_key(p, ax.key, pt.values[a]);
+            }
+            const Model model(p);  // in range by construction of the axes
+            Data data(model);
+            pt.ev = evaluate_trajectory(model, data, samples, cfg.eval);
+            pt.moving_mass_kg = model.moving_mass;
+            if (cfg.workspace) pt.workspace = workspace_gci(model, data, orientations, cfg.eval);
+          }
+        });
+  });
+  r.wall_s = seconds_since(t0);
+  return r;
+}
+
+namespace {
+
+void print_metrics_table(std::ostream& log, const Metrics& m,
+                         const std::optional<WorkspaceResult>& ws) {
+  auto row = [&](const char* name, const std::string& v, const char* unit) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "  %-26s %16s %s\n", name, v.c_str(), unit);
+    log << buf;
+  };
+  row("peak torque", fmtg(m.peak_torque_Nm, 8), "N m");
+  row("RMS torque", fmtg(m.rms_torque_Nm, 8), "N m");
+  if (m.split_samples > 0) {
+    row("RMS acceleration term", fmtg(m.rms_tau_acc_Nm, 8), "N m");
+    row("RMS velocity term", fmtg(m.rms_tau_vel_Nm, 8), "N m");
+    row("RMS gravity term", fmtg(m.rms_tau_grav_Nm, 8), "N m");
+    row("gravity share of RMS", fmtg(m.gravity_rms_share, 6), "");
+  }
+  row("condition number min", fmtg(m.min_cond, 8), "");
+  row("condition number max", fmtg(m.max_cond, 8), "");
+  row("mean 1/kappa", fmtg(m.mean_inverse_cond, 8), "");
+  row("actuator energy", fmtg(m.energy_J, 8), "J");
+  row("serial margin", fmtg(m.serial_margin, 6), "");
+  row("parallel margin", fmtg(m.parallel_margin, 6), "");
+  row("moving mass", fmtg(m.moving_mass_kg, 8), "kg");
+  if (ws) row("GCI (workspace)", fmtg(ws->gci, 6), "");
+}
+
+}  // namespace
+
+void run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log) {
+  const fs::path out(opts.out_dir);
+  json summary = {{"tool", tool_json()},
+                  {"study", cfg.resolved["study"]},
+                  {"seed", nullptr},
+                  {"config_file", fs::absolute(cfg.config_path).lexically_normal().string()}};
+  if (cfg.kind == StudyKind::Evaluate) {
+    const EvaluateResult r = run_evaluate(cfg);
+    const Model model(cfg.design);
+    const auto& samples = r.samples;
+    summary["feasible"] = r.ev.feasible;
+    if (r.ev.feasible) {
+      summary["metrics"] = metrics_json(r.ev.metrics, r.workspace);
+    } else {
+      summary["infeasible"] = infeasible_json(r.ev.infeasibility);
+      summary["metrics"] = nullptr;
+      summary["metrics_before_infeasible"] = metrics_json(r.ev.metrics, r.workspace);
+    }
+    summary["masses_kg"] = {{"proximal_link", model.proximal.mass},
+                            {"distal_link", model.distal.mass},
+                            {"platform", model.platform_mass},
+                            {"moving_total", model.moving_mass}};
+    const PaperFindings f = paper_findings(r);
+    summary["paper_findings"] = {{"rates_smooth_and_singularity_free", f.smooth_and_regular},
+                                 {"gravity_term_small", f.gravity_small},
+                                 {"gravity_over_acceleration_rms", f.grav_over_acc},
+                                 {"gravity_over_velocity_rms", f.grav_over_vel},
+                                 {"speedup_for_acceleration_to_exceed_gravity", f.speedup_acc},
+                                 {"speedup_for_velocity_to_exceed_gravity", f.speedup_vel}};
+    summary["wall_time_s"] = r.wall_s;
+    summary["config"] = cfg.resolved;
+    write_file_atomic((out / "timeseries.csv").string(), timeseries_csv(r.series));
+    write_file_atomic((out / "summary.json").string(), summary.dump(2) + "\n");
+    write_file_atomic((out / "report.html").string(), evaluate_report(cfg, model, samples, r));
+    if (!opts.quiet) {
+      log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (evaluate, " << r.series.t.size()
+          << " of " << samples.size() << " samples, " << fmtg(r.wall_s * 1e3, 3) << " ms)\n";
+      if (r.ev.feasible)
+        log << "  feasible over the whole trajectory\n";
+      else
+        log << "  INFEASIBLE: " << r.ev.infeasibility.message() << "\n";
+      print_metrics_table(log, r.ev.metrics, r.workspace);
+    }
+  } else {
+    const int threads = opts.threads >= 0 ? opts.threads : cfg.threads;
+    const SweepResult r = run_sweep(cfg, threads);
+    std::size_t feasible = 0;
+    for (const auto& p : r.points) feasible += p.ev.feasible ? 1 : 0;
+    summary["points"] = r.points.size();
+    summary["feasible_points"] = feasible;
+    summary["threads"] = r.threads;
+    summary["wall_time_s"] = r.wall_s;
+    // Best feasible point per metric.
+    json best = json::object();
+    auto pick = [&](const char* name, auto value, bool maximize) {
+      const SweepPoint* b = nullptr;
+      for (const auto& p : r.points)
+        if (p.ev.feasible && (!b || (maximize ? value(p) > value(*b) : value(p) < value(*b))))
+          b = &p;
+      if (!b) return;
+      json at = json::object();
+      for (std::size_t a = 0; a < cfg.sweep.size(); ++a) at[cfg.sweep[a].key] = b->values[a];
+      best[name] = {{"value", value(*b)}, {"at", at}};
+    };
+    pick(
+        "peak_torque_Nm", [](const SweepPoint& p) { return p.ev.metrics.peak_torque_Nm; }, false);
+    pick(
+        "rms_torque_Nm", [](const SweepPoint& p) { return p.ev.metrics.rms_torque_Nm; }, false);
+    pick(
+        "max_cond", [](const SweepPoint& p) { return p.ev.metrics.max_cond; }, false);
+    pick(
+        "mean_inverse_cond", [](const SweepPoint& p) { return p.ev.metrics.mean_inverse_cond; },
+        true);
+    if (cfg.workspace)
+      pick(
+          "gci", [](const SweepPoint& p) { return p.workspace->gci; }, true);
+    summary["best"] = best;
+    summary["config"] = cfg.resolved;
+    write_file_atomic((out / "sweep.csv").string(), sweep_csv(cfg, r));
+    write_file_atomic((out / "summary.json").string(), summary.dump(2) + "\n");
+    write_file_atomic((out / "report.html").string(), sweep_report(cfg, r));
+    if (!opts.quiet) {
+      log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (sweep, " << r.points.size()
+          << " points, " << feasible << " feasible, " << r.threads << " threads, "
+          << fmtg(r.wall_s, 3) << " s)\n";
+      for (auto it = best.begin(); it != best.end(); ++it) {
+        std::string at;
+        for (auto a = it.value()["at"].begin(); a != it.value()["at"].end(); ++a)
+          at += (at.empty() ? "" : ", ") + a.key() + " = " + fmtg(a.value().get<double>(), 6);
+        char buf[200];
+        std::snprintf(buf, sizeof buf, "  best %-20s %14s at %s\n", it.key().c_str(),
+                      fmtg(it.value()["value"].get<double>(), 8).c_str(), at.c_str());
+        log << buf;
+      }
+    }
+  }
+  if (!opts.quiet) log << "  report: " << (out / "report.html").string() << "\n";
+}
+
+}  // namespace spm::studies

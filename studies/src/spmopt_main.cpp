@@ -1,0 +1,77 @@
+// The spmopt command: run or validate a study config.
+//   spmopt run CONFIG.json [--out DIR] [--threads N] [--quiet]
+//   spmopt validate CONFIG.json
+// Exit codes: 0 success, 2 bad config or command line (or an output folder that cannot be
+// written), 1 internal error.
+#include <CLI/CLI.hpp>
+#include <exception>
+#include <filesystem>
+#include <iostream>
+
+#include "spm/studies/config.hpp"
+#include "spm/studies/output.hpp"
+#include "spm/studies/run.hpp"
+
+namespace {
+
+int report_config_error(const spm::studies::ConfigError& e) {
+  std::cerr << "spmopt: invalid config " << e.file() << " (" << e.issues().size()
+            << (e.issues().size() == 1 ? " problem" : " problems") << "):\n";
+  for (const auto& i : e.issues()) std::cerr << "  " << i.str() << "\n";
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"spmopt " SPM_VERSION
+               ": inverse dynamics and design studies of spherical 3-RRR parallel manipulators"};
+  app.set_version_flag("--version", std::string("spmopt ") + SPM_VERSION);
+  app.require_subcommand(1);
+  std::string config, out;
+  int threads = -1;
+  bool quiet = false;
+  CLI::App* run =
+      app.add_subcommand("run", "run the study a config describes and write its outputs");
+  run->add_option("config", config, "study config (JSON)")->required();
+  run->add_option("--out", out, "output folder (default: out/<study name>/)");
+  run->add_option("--threads", threads,
+                  "worker threads (0: all cores; default: the config's study.threads)")
+      ->check(CLI::NonNegativeNumber);
+  run->add_flag("--quiet", quiet, "no terminal summary");
+  CLI::App* validate = app.add_subcommand("validate", "check a config and exit without running");
+  validate->add_option("config", config, "study config (JSON)")->required();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
+  try {
+    const spm::studies::StudyConfig cfg = spm::studies::load_config(config);
+    if (validate->parsed()) {
+      std::cout << "spmopt: " << config << " is valid ("
+                << (cfg.kind == spm::studies::StudyKind::Sweep ? "sweep" : "evaluate")
+                << " study \"" << cfg.name << "\", " << cfg.trajectory.grid.size()
+                << " samples per trajectory)\n";
+      return 0;
+    }
+    spm::studies::RunOptions opts;
+    opts.out_dir = out.empty() ? (std::filesystem::path("out") / cfg.name).string() : out;
+    opts.threads = threads;
+    opts.quiet = quiet;
+    try {
+      spm::studies::prepare_output_dir(opts.out_dir);
+    } catch (const std::exception& e) {
+      std::cerr << "spmopt: " << e.what() << "\n";
+      return 2;
+    }
+    spm::studies::run_study(cfg, opts, std::cout);
+    return 0;
+  } catch (const spm::studies::ConfigError& e) {
+    return report_config_error(e);
+  } catch (const std::exception& e) {
+    std::cerr << "spmopt: internal error: " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,354 @@
+// End-to-end tests of the spmopt command: the shipped configs through the binary, the files'
+// contents checked against the library, the bad-input corpus, the command line.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "spm/evaluate.hpp"
+#include "spm/studies/config.hpp"
+#include "spm/studies/report.hpp"
+
+namespace spm::studies {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+struct Result {
+  int rc;
+  std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+fs::path temp_dir() {
+  std::string t = (fs::temp_directory_path() / "spmopt-test-XXXXXX").string();
+  if (!::mkdtemp(t.data())) throw std::runtime_error("mkdtemp");
+  return t;
+}
+
+Result spmopt(const std::string& args) {
+  const fs::path d = temp_dir();
+  const std::string cmd = std::string(SPM_SPMOPT) + " " + args + " > " + (d / "out").string() +
+                          " 2> " + (d / "err").string();
+  const int st = std::system(cmd.c_str());
+  Result r{WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(d / "out"), slurp(d / "err")};
+  fs::remove_all(d);
+  return r;
+}
+
+std::vector<std::vector<std::string>> read_csv(const fs::path& p, std::string* header) {
+  std::ifstream in(p);
+  std::string line;
+  std::getline(in, line);
+  if (header) *header = line;
+  std::vector<std::vector<std::string>> rows;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::string c;
+    std::istringstream ls(line);
+    while (std::getline(ls, c, ',')) cells.push_back(c);
+    if (!line.empty() && line.back() == ',') cells.emplace_back();
+    rows.push_back(cells);
+  }
+  return rows;
+}
+
+const std::string kConfigs = SPM_CONFIGS_DIR;
+
+TEST(Spmopt, PaperBaselineOutputsMatchTheLibrary) {
+  const fs::path out = temp_dir() / "baseline";
+  const Result r = spmopt("run " + kConfigs + "/paper_baseline.json --out " + out.string());
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("peak torque"), std::string::npos);
+  EXPECT_NE(r.out.find("report: " + (out / "report.html").string()), std::string::npos);
+  // The library's own evaluation of the same config.
+  const StudyConfig cfg = load_config(kConfigs + "/paper_baseline.json");
+  const Model model(cfg.design);
+  const auto samples = sample(*make_trajectory(cfg.trajectory), cfg.trajectory.grid);
+  Data data(model);
+  TimeSeries s;
+  const Evaluation ev = evaluate_trajectory(model, data, samples, cfg.eval, &s);
+  ASSERT_TRUE(ev.feasible);
+  // timeseries.csv: exact header, 651 rows of 23 fields, values round-trip to the last bit.
+  std::string header;
+  const auto rows = read_csv(out / "timeseries.csv", &header);
+  EXPECT_EQ(header, kTimeseriesHeader);
+  ASSERT_EQ(rows.size(), 651u);
+  for (std::size_t k = 0; k < rows.size(); k += 50) {
+    ASSERT_EQ(rows[k].size(), 23u);
+    EXPECT_EQ(std::stod(rows[k][0]), s.t[k]);
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_EQ(std::stod(rows[k][4 + i]), s.theta[k][i]);
+      EXPECT_EQ(std::stod(rows[k][7 + i]), s.thetadot[k][i]);
+      EXPECT_EQ(std::stod(rows[k][10 + i]), s.tau[k][i]);
+      EXPECT_EQ(std::stod(rows[k][13 + i]), s.tau_acc[k][i]);
+      EXPECT_EQ(std::stod(rows[k][19 + i]), s.tau_grav[k][i]);
+    }
+    EXPECT_EQ(std::stod(rows[k][22]), s.cond[k]);
+  }
+  // summary.json
+  const json sum = json::parse(slurp(out / "summary.json"));
+  EXPECT_EQ(sum["feasible"], true);
+  EXPECT_EQ(sum["tool"]["version"], SPM_VERSION);
+  const json& m = sum["metrics"];
+  EXPECT_EQ(m["peak_torque_Nm"].get<double>(), ev.metrics.peak_torque_Nm);
+  EXPECT_EQ(m["rms_torque_Nm"].get<double>(), ev.metrics.rms_torque_Nm);
+  EXPECT_EQ(m["max_cond"].get<double>(), ev.metrics.max_cond);
+  EXPECT_EQ(m["mean_inverse_cond"].get<double>(), ev.metrics.mean_inverse_cond);
+  EXPECT_EQ(m["energy_J"].get<double>(), ev.metrics.energy_J);
+  EXPECT_EQ(m["serial_margin"].get<double>(), ev.metrics.serial_margin);
+  EXPECT_EQ(m["moving_mass_kg"].get<double>(), model.moving_mass);
+  EXPECT_EQ(m["gravity_rms_share"].get<double>(), ev.metrics.gravity_rms_share);
+  EXPECT_EQ(m["peak_torque_per_joint_Nm"][2].get<double>(), ev.metrics.peak_torque_per_joint_Nm[2]);
+  EXPECT_EQ(m["rms_torque_per_joint_Nm"][0].get<double>(), ev.metrics.rms_torque_per_joint_Nm[0]);
+  EXPECT_TRUE(m.contains("gci"));
+  EXPECT_EQ(sum["config"]["design"]["gamma_deg"].get<double>(), 30.0);
+  EXPECT_EQ(sum["config"]["trajectory"]["phi"]["terms"][0]["phase_rad"].get<double>(), -20.0);
+  // Unit densities at R = 1 m: gravity dominates; the findings say so.
+  EXPECT_EQ(sum["paper_findings"]["rates_smooth_and_singularity_free"], true);
+  EXPECT_EQ(sum["paper_findings"]["gravity_term_small"], false);
+  // report.html: self-contained, the mechanism and the paper's figures, no script, no network.
+  const std::string html = slurp(out / "report.html");
+  std::size_t svgs = 0;
+  for (std::size_t p = html.find("<svg"); p != std::string::npos; p = html.find("<svg", p + 1))
+    ++svgs;
+  EXPECT_EQ(svgs, 6u);  // mechanism, Figs. 4-7, condition number
+  for (const char* text :
+       {"Paper findings", "Fig. 4", "Fig. 5", "Fig. 6", "Fig. 7", "Mechanism",
+        "gives no link or platform densities", "paper_baseline", "smooth and singularity-free"})
+    EXPECT_NE(html.find(text), std::string::npos) << text;
+  EXPECT_EQ(html.find("<script"), std::string::npos);
+  EXPECT_EQ(html.find("src=\"http"), std::string::npos);
+  EXPECT_EQ(html.find("<link"), std::string::npos);
+  EXPECT_EQ(html.find("nan"), std::string::npos);
+  fs::remove_all(out.parent_path());
+}
+
+TEST(Spmopt, RealisticPrototypeIsFeasibleAndScalesAsExpected) {
+  const fs::path out = temp_dir() / "realistic";
+  const Result r =
+      spmopt("run " + kConfigs + "/paper_realistic.json --quiet --out " + out.string());
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_TRUE(r.out.empty());  // --quiet
+  const json sum = json::parse(slurp(out / "summary.json"));
+  EXPECT_EQ(sum["feasible"], true);
+  EXPECT_EQ(sum["config"]["design"]["radius_m"].get<double>(), 0.15);
+  // Same geometry as the baseline, so the same conditioning (it does not depend on size).
+  EXPECT_NEAR(sum["metrics"]["max_cond"].get<double>(), 1.9596023, 1e-6);
+  // Masses: 6 links of 0.432 kg/m x 0.15 m x pi/2, platform 2700 x 0.15^3 x sqrt(3)/4 sin^2(30)
+  // cos(30).
+  const double links = 6 * 0.432 * 0.15 * std::numbers::pi / 2;
+  const double plat =
+      2700 * std::pow(0.15, 3) * std::sqrt(3.0) / 4 * 0.25 * std::cos(std::numbers::pi / 6);
+  EXPECT_NEAR(sum["metrics"]["moving_mass_kg"].get<double>(), links + plat, 1e-12);
+  EXPECT_NEAR(sum["masses_kg"]["platform"].get<double>(), plat, 1e-12);
+  fs::remove_all(out.parent_path());
+}
+
+TEST(Spmopt, AtlasSweepIsReproducibleAcrossThreadCountsAndMatchesDirectEvaluation) {
+  const fs::path d = temp_dir();
+  const Result r1 = spmopt("run " + kConfigs + "/atlas_alpha1_alpha2.json --threads 1 --out " +
+                           (d / "t1").string());
+  const Result r2 = spmopt("run " + kConfigs + "/atlas_alpha1_alpha2.json --threads 2 --out " +
+                           (d / "t2").string());
+  ASSERT_EQ(r1.rc, 0) << r1.err;
+  ASSERT_EQ(r2.rc, 0) << r2.err;
+  const std::string csv1 = slurp(d / "t1" / "sweep.csv");
+  EXPECT_EQ(csv1, slurp(d / "t2" / "sweep.csv"));
+  std::string header;
+  const auto rows = read_csv(d / "t1" / "sweep.csv", &header);
+  ASSERT_EQ(rows.size(), 961u);
+  EXPECT_EQ(header.rfind("alpha1_deg,alpha2_deg,feasible,peak_torque_Nm,", 0), 0u);
+  const json sum = json::parse(slurp(d / "t1" / "summary.json"));
+  EXPECT_EQ(sum["threads"], 1);
+  std::size_t feasible = 0;
+  for (const auto& row : rows) feasible += row[2] == "true" ? 1 : 0;
+  EXPECT_EQ(sum["feasible_points"].get<std::size_t>(), feasible);
+  EXPECT_GT(feasible, 800u);
+  EXPECT_LT(feasible, 961u);  // the corners of the atlas cannot follow the path
+  // Row (alpha1 = 84, alpha2 = 108) against a direct evaluation of that design.
+  const StudyConfig cfg = load_config(kConfigs + "/atlas_alpha1_alpha2.json");
+  DesignParams p = cfg.design;
+  set_design_key(p, "alpha1_deg", 84);
+  set_design_key(p, "alpha2_deg", 108);
+  const Model model(p);
+  Data data(model);
+  const auto samples = sample(*make_trajectory(cfg.trajectory), cfg.trajectory.grid);
+  const Evaluation ev = evaluate_trajectory(model, data, samples, cfg.eval);
+  bool found = false;
+  for (const auto& row : rows)
+    if (row[0] == "84" && row[1] == "108") {
+      found = true;
+      EXPECT_EQ(row[2], ev.feasible ? "true" : "false");
+      EXPECT_EQ(std::stod(row[3]), ev.metrics.peak_torque_Nm);
+      EXPECT_EQ(std::stod(row[7]), ev.metrics.rms_torque_Nm);
+      EXPECT_EQ(std::stod(row[11]), ev.metrics.max_cond);
+    }
+  EXPECT_TRUE(found);
+  // Infeasible rows: empty metrics and a reason.
+  for (const auto& row : rows)
+    if (row[2] == "false") {
+      EXPECT_TRUE(row[3].empty());
+      EXPECT_FALSE(row[row.size() - 3].empty());
+    }
+  const std::string html = slurp(d / "t1" / "report.html");
+  std::size_t svgs = 0;
+  for (std::size_t p2 = html.find("<svg"); p2 != std::string::npos; p2 = html.find("<svg", p2 + 1))
+    ++svgs;
+  EXPECT_EQ(svgs, 5u);  // peak, RMS, max cond, mean 1/kappa, GCI
+  EXPECT_NE(html.find("Best feasible designs"), std::string::npos);
+  EXPECT_NE(html.find("no_ik_root"), std::string::npos);
+  fs::remove_all(d);
+}
+
+TEST(Spmopt, OneParameterSweepAndCsvTrajectory) {
+  const fs::path d = temp_dir();
+  std::ofstream(d / "traj.csv") << slurp(SPM_TEST_DATA_DIR "/paper_trajectory_coarse.csv");
+  json cfg = json::parse(slurp(kConfigs + "/paper_realistic.json"));
+  cfg["study"] = {{"kind", "sweep"},
+                  {"name", "beta_line"},
+                  {"vary", {{"beta_deg", {{"from", 30}, {"to", 80}, {"steps", 11}}}}}};
+  cfg["trajectory"] = {{"kind", "csv"}, {"file", "traj.csv"}, {"dt_s", 0.01}};
+  cfg.erase("workspace");
+  std::ofstream(d / "cfg.json") << cfg.dump(1);
+  const Result v = spmopt("validate " + (d / "cfg.json").string());
+  EXPECT_EQ(v.rc, 0) << v.err;
+  EXPECT_NE(v.out.find("is valid"), std::string::npos);
+  const Result r = spmopt("run " + (d / "cfg.json").string() + " --out " + (d / "o").string());
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const auto rows = read_csv(d / "o" / "sweep.csv", nullptr);
+  ASSERT_EQ(rows.size(), 11u);
+  EXPECT_EQ(rows[0][0], "30");
+  EXPECT_EQ(rows[10][0], "80");
+  const std::string html = slurp(d / "o" / "report.html");
+  std::size_t svgs = 0;
+  for (std::size_t p = html.find("<svg"); p != std::string::npos; p = html.find("<svg", p + 1))
+    ++svgs;
+  EXPECT_EQ(svgs, 4u);
+  fs::remove_all(d);
+}
+
+TEST(Spmopt, InfeasibleDesignIsAResultNotAnError) {
+  const fs::path d = temp_dir();
+  json cfg = json::parse(slurp(kConfigs + "/paper_baseline.json"));
+  cfg["design"]["alpha1_deg"] = 55;
+  cfg["design"]["alpha2_deg"] = 55;
+  cfg["trajectory"]["phi"] = {{"fn", "sin"}, {"amplitude_rad", 0.6}, {"omega_rad_per_s", 1.0}};
+  std::ofstream(d / "cfg.json") << cfg.dump(1);
+  const Result r = spmopt("run " + (d / "cfg.json").string() + " --out " + (d / "o").string());
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("INFEASIBLE"), std::string::npos);
+  const json sum = json::parse(slurp(d / "o" / "summary.json"));
+  EXPECT_EQ(sum["feasible"], false);
+  EXPECT_TRUE(sum["metrics"].is_null());
+  EXPECT_TRUE(sum["infeasible"]["reason"] == "no_ik_root" ||
+              sum["infeasible"]["reason"] == "serial_singularity");
+  EXPECT_GT(sum["infeasible"]["t_s"].get<double>(), 0);
+  EXPECT_TRUE(sum["infeasible"]["leg"].is_number_integer());
+  const auto rows = read_csv(d / "o" / "timeseries.csv", nullptr);
+  EXPECT_EQ(rows.size(), sum["metrics_before_infeasible"]["samples"].get<std::size_t>());
+  EXPECT_NE(slurp(d / "o" / "report.html").find("Infeasible"), std::string::npos);
+  fs::remove_all(d);
+}
+
+TEST(Spmopt, BadInputCorpusExitsTwoNamesThePathAndWritesNothing) {
+  std::ifstream list(SPM_TEST_DATA_DIR "/bad/expected.tsv");
+  std::string line;
+  int checked = 0;
+  while (std::getline(list, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    const auto tab = line.find('\t');
+    const std::string file = line.substr(0, tab), expected = line.substr(tab + 1);
+    const fs::path d = temp_dir();
+    const fs::path out = d / "out";
+    const Result r = spmopt("run " SPM_TEST_DATA_DIR "/bad/" + file + " --out " + out.string());
+    EXPECT_EQ(r.rc, 2) << file;
+    EXPECT_NE(r.err.find(expected), std::string::npos)
+        << file << "\nexpected: " << expected << "\ngot: " << r.err;
+    EXPECT_FALSE(fs::exists(out)) << file << " created its output folder";
+    // validate says the same
+    const Result v = spmopt("validate " SPM_TEST_DATA_DIR "/bad/" + file);
+    EXPECT_EQ(v.rc, 2) << file;
+    fs::remove_all(d);
+    ++checked;
+  }
+  EXPECT_GE(checked, 40);
+}
+
+TEST(Spmopt, EveryProblemIsReportedAtOnce) {
+  const fs::path d = temp_dir();
+  json cfg = json::parse(slurp(kConfigs + "/paper_baseline.json"));
+  cfg["design"]["alpha1_deg"] = 200;
+  cfg["design"]["radius_m"] = -1;
+  cfg["trajectory"]["dt_s"] = 0;
+  cfg["extra"] = 1;
+  std::ofstream(d / "cfg.json") << cfg.dump(1);
+  const Result r = spmopt("validate " + (d / "cfg.json").string());
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("4 problems"), std::string::npos) << r.err;
+  for (const char* p : {"/design/alpha1_deg", "/design/radius_m", "/trajectory/dt_s", "/extra"})
+    EXPECT_NE(r.err.find(p), std::string::npos) << p;
+  fs::remove_all(d);
+}
+
+TEST(Spmopt, UnwritableOutputFolderExitsTwo) {
+  const fs::path d = temp_dir();
+  std::ofstream(d / "a_file") << "x";
+  Result r = spmopt("run " + kConfigs + "/paper_baseline.json --out " + (d / "a_file").string());
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("a_file exists and is not a folder"), std::string::npos) << r.err;
+  r = spmopt("run " + kConfigs + "/paper_baseline.json --out " + (d / "a_file" / "sub").string());
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("cannot create output folder"), std::string::npos) << r.err;
+  if (::geteuid() != 0) {  // root writes anywhere
+    fs::create_directories(d / "ro");
+    fs::permissions(d / "ro", fs::perms::owner_read | fs::perms::owner_exec);
+    r = spmopt("run " + kConfigs + "/paper_baseline.json --out " + (d / "ro").string());
+    EXPECT_EQ(r.rc, 2);
+    EXPECT_NE(r.err.find("is not writable"), std::string::npos) << r.err;
+    fs::permissions(d / "ro", fs::perms::owner_all);
+  }
+  fs::remove_all(d);
+}
+
+TEST(Spmopt, RerunReplacesFilesWholeAndLeavesNoTemporaries) {
+  const fs::path d = temp_dir();
+  const std::string args =
+      "run " + kConfigs + "/paper_baseline.json --quiet --out " + (d / "o").string();
+  ASSERT_EQ(spmopt(args).rc, 0);
+  const std::string first = slurp(d / "o" / "timeseries.csv");
+  ASSERT_EQ(spmopt(args).rc, 0);
+  EXPECT_EQ(slurp(d / "o" / "timeseries.csv"), first);  // deterministic
+  for (const auto& e : fs::directory_iterator(d / "o"))
+    EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << e.path();
+  fs::remove_all(d);
+}
+
+TEST(Spmopt, CommandLine) {
+  Result r = spmopt("--version");
+  EXPECT_EQ(r.rc, 0);
+  EXPECT_NE(r.out.find(SPM_VERSION), std::string::npos);
+  r = spmopt("--help");
+  EXPECT_EQ(r.rc, 0);
+  EXPECT_NE(r.out.find("validate"), std::string::npos);
+  EXPECT_EQ(spmopt("").rc, 2);                   // no subcommand
+  EXPECT_EQ(spmopt("run").rc, 2);                // no config
+  EXPECT_EQ(spmopt("frobnicate x.json").rc, 2);  // unknown subcommand
+  EXPECT_EQ(spmopt("run " + kConfigs + "/paper_baseline.json --threads -3").rc, 2);
+  EXPECT_EQ(spmopt("run /nonexistent.json").rc, 2);
+  EXPECT_EQ(spmopt("validate " + kConfigs + "/atlas_alpha1_alpha2.json").rc, 0);
+}
+
+}  // namespace
+}  // namespace spm::studies
