@@ -37,6 +37,8 @@ const char* to_string(Reason r) {
       return "parallel_singularity";
     case Reason::BranchJump:
       return "branch_jump";
+    case Reason::EmptyTrajectory:
+      return "empty_trajectory";
   }
   return "unknown";
 }
@@ -57,11 +59,14 @@ std::string Infeasibility::message() const {
       os << "serial singularity (|B_ii| below tolerance)";
       break;
     case Reason::ParallelSingularity:
-      os << "parallel singularity (det A below tolerance)";
+      os << "parallel singularity (det A below tolerance, or changing sign since the previous "
+            "sample)";
       break;
     case Reason::BranchJump:
       os << "leg left its branch between samples (mode change)";
       break;
+    case Reason::EmptyTrajectory:
+      return "the trajectory has no samples";
   }
   if (leg >= 0) os << " on leg " << leg + 1;
   os << " at t = " << t << " s";
@@ -88,6 +93,18 @@ bool finite(const PoseSample& s) {
          s.omega.allFinite() && s.omegadot.allFinite() && s.accel.allFinite() && s.Rp.allFinite();
 }
 }  // namespace
+
+bool all_finite(const Metrics& m) {
+  return std::isfinite(m.peak_torque_Nm) && m.peak_torque_per_joint_Nm.allFinite() &&
+         std::isfinite(m.rms_torque_Nm) && m.rms_torque_per_joint_Nm.allFinite() &&
+         std::isfinite(m.max_cond) && std::isfinite(m.min_cond) &&
+         std::isfinite(m.mean_inverse_cond) && std::isfinite(m.energy_J) &&
+         std::isfinite(m.serial_margin) && std::isfinite(m.parallel_margin) &&
+         std::isfinite(m.moving_mass_kg) && std::isfinite(m.rms_tau_acc_Nm) &&
+         std::isfinite(m.rms_tau_vel_Nm) && std::isfinite(m.rms_tau_grav_Nm) &&
+         std::isfinite(m.rms_tau_split_Nm) && std::isfinite(m.gravity_rms_share) &&
+         std::isfinite(m.peak_thetadot_rad_per_s);
+}
 
 SampleStatus evaluate_sample(const Model& model, Data& data, const PoseSample& s,
                              const EvalOptions& opts) {
@@ -166,7 +183,7 @@ Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const P
   }
   Eigen::Vector3d sum_sq = Eigen::Vector3d::Zero();
   double sum_sq_acc = 0, sum_sq_vel = 0, sum_sq_grav = 0, sum_sq_split = 0, sum_inv_cond = 0;
-  double prev_power = 0, prev_t = 0;
+  double prev_power = 0, prev_t = 0, prev_detA = 0;
   std::array<Eigen::Vector3d, 3> prev_w, prev_wdot;
   EvalOptions o = opts;
   o.compute_angles = series != nullptr;
@@ -189,6 +206,9 @@ Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const P
           break;
         }
       }
+      // A is continuous along a branch: a sign change of det A proves a crossing.
+      if (st.ok() && k > 0 && (data.detA > 0) != (prev_detA > 0))
+        st.reason = Reason::ParallelSingularity;
     }
     if (!st.ok()) {
       ev.infeasibility = {st.reason, s.t, st.leg};
@@ -219,6 +239,7 @@ Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const P
     prev_t = s.t;
     prev_w = data.w;
     prev_wdot = wdot;
+    prev_detA = data.detA;
     if (series) {
       series->t.push_back(s.t);
       series->x.push_back(s.x);
@@ -251,6 +272,13 @@ Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const P
     m.rms_tau_grav_Nm = std::sqrt(sum_sq_grav / n3);
     m.rms_tau_split_Nm = std::sqrt(sum_sq_split / n3);
     m.gravity_rms_share = m.rms_tau_split_Nm > 0 ? m.rms_tau_grav_Nm / m.rms_tau_split_Nm : 0.0;
+  }
+  if (samples.empty()) {
+    ev.feasible = false;
+    ev.infeasibility = {Reason::EmptyTrajectory, 0.0, -1};
+  } else if (ev.feasible && !all_finite(m)) {  // e.g. absurd densities overflowing a sum
+    ev.feasible = false;
+    ev.infeasibility = {Reason::NonFiniteInput, prev_t, -1};
   }
   return ev;
 }

@@ -69,6 +69,13 @@ const DesignParams& checked(const DesignParams& p) {
 DesignError::DesignError(std::vector<std::string> errors)
     : std::invalid_argument(join(errors)), errors_(std::move(errors)) {}
 
-Model::Model(const DesignParams& p) : ModelTpl<double>(checked(p), true) {}
+Model::Model(const DesignParams& p) : ModelTpl<double>(checked(p), true) {
+  // Finite inputs can still overflow (a density of 1e300): the derived constants must be finite.
+  if (!std::isfinite(moving_mass) || !platform_inertia.allFinite() || !std::isfinite(proximal.k) ||
+      !std::isfinite(distal.k))
+    throw DesignError({"radius, rho1, rho2, rhoP = " + fmt(p.radius) + ", " + fmt(p.rho1) + ", " +
+                       fmt(p.rho2) + ", " + fmt(p.rhoP) +
+                       ": the masses or inertias overflow (not finite)"});
+}
 
 }  // namespace spm

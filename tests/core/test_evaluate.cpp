@@ -4,7 +4,9 @@
 #include <iostream>
 
 #include "../test_util.hpp"
+#include "spm/euler.hpp"
 #include "spm/evaluate.hpp"
+#include "spm/lagrange.hpp"
 #include "spm/studies/baseline.hpp"
 
 namespace spm {
@@ -182,6 +184,165 @@ TEST(Evaluate, OptionsValidateCollectsEveryError) {
   o.branch_jump_tol_rad = 0;
   o.parallel_tol = NAN;
   EXPECT_EQ(o.validate().size(), 3u);
+}
+
+}  // namespace
+}  // namespace spm
+
+namespace spm {
+namespace {
+
+HarmonicTrajectory scaled_paper(double sc) {
+  using Fn = HarmonicTerm::Fn;
+  return HarmonicTrajectory({HarmonicAngle{0, {{Fn::Sin, 0.56 * sc, 1.2, -59.9}}},
+                             HarmonicAngle{0, {{Fn::Cos, -0.4 * sc, 0.4, -20}}},
+                             HarmonicAngle{0, {{Fn::Sin, -0.36 * sc, 0.6, -30}}}});
+}
+
+TEST(Evaluate, ParallelSingularityCrossedBetweenSamplesIsInfeasible) {
+  // A design whose det A changes sign between t = 2.30 and 2.31 s on the paper path x 1.25
+  // (found by review): no sample lands near det A = 0, so only the sign test sees it.
+  DesignParams p;
+  p.alpha1 = 119.4 * test::kDeg;
+  p.alpha2 = 62.0 * test::kDeg;
+  p.beta = 23.6 * test::kDeg;
+  p.gamma = 50.0 * test::kDeg;
+  p.mode = {1, -1, 1};
+  const Model model(p);
+  const auto samples = sample(scaled_paper(1.25), TimeGrid{0, 6.5, 0.01});
+  Data data(model);
+  const Evaluation ev = evaluate_trajectory(model, data, samples, EvalOptions{});
+  EXPECT_FALSE(ev.feasible);
+  EXPECT_EQ(ev.infeasibility.reason, Reason::ParallelSingularity);
+  EXPECT_NEAR(ev.infeasibility.t, 2.31, 1e-9);
+  EXPECT_EQ(ev.infeasibility.leg, -1);
+}
+
+TEST(Evaluate, OverflowingMetricsAreNonFiniteNotFeasible) {
+  DesignParams p = studies::paper_baseline_design();
+  p.rho1 = p.rho2 = 1e160;  // torques ~1e160: their squares overflow
+  const Model model(p);
+  const auto samples = sample(HarmonicTrajectory::paper(), studies::paper_time_grid());
+  Data data(model);
+  const Evaluation ev = evaluate_trajectory(model, data, samples, EvalOptions{});
+  EXPECT_FALSE(ev.feasible);
+  EXPECT_EQ(ev.infeasibility.reason, Reason::NonFiniteInput);
+  // Derived constants that overflow are rejected when the model is built.
+  p.rhoP = 1e308;
+  p.radius = 10;
+  EXPECT_THROW(Model{p}, DesignError);
+}
+
+TEST(Evaluate, EmptyTrajectoryIsNotFeasible) {
+  const Model model(studies::paper_baseline_design());
+  Data data(model);
+  const Evaluation ev =
+      evaluate_trajectory(model, data, std::span<const PoseSample>{}, EvalOptions{});
+  EXPECT_FALSE(ev.feasible);
+  EXPECT_EQ(ev.infeasibility.reason, Reason::EmptyTrajectory);
+}
+
+TEST(Evaluate, EveryMetricMatchesAnIndependentPassOverTheSamples) {
+  std::mt19937_64 rng(41);
+  const auto samples = sample(HarmonicTrajectory::paper(), TimeGrid{0, 6.5, 0.05});
+  int checked = 0;
+  for (int n = 0; n < 40 && checked < 5; ++n) {
+    const DesignParams p = test::random_design(rng);
+    const Model model(p);
+    Data data(model);
+    TimeSeries s;
+    const Evaluation ev = evaluate_trajectory(model, data, samples, EvalOptions{}, &s);
+    if (!ev.feasible) continue;
+    ++checked;
+    Eigen::Vector3d peak = Eigen::Vector3d::Zero(), sq = Eigen::Vector3d::Zero();
+    double minc = 1e300, maxc = 0, peak_rate = 0, serial = 1e300, parallel = 1e300, sqg = 0,
+           sqt = 0;
+    Data d(model);
+    for (std::size_t k = 0; k < samples.size(); ++k) {
+      ASSERT_TRUE(evaluate_sample(model, d, samples[k], EvalOptions{}).ok());
+      for (int i = 0; i < 3; ++i) {
+        peak[i] = std::max(peak[i], std::abs(d.tau[i]));
+        sq[i] += d.tau[i] * d.tau[i];
+        peak_rate = std::max(peak_rate, std::abs(d.thetadot[i]));
+        serial = std::min(serial, d.serial_measure[i]);
+      }
+      parallel = std::min(parallel, d.parallel_measure);
+      minc = std::min(minc, d.cond);
+      maxc = std::max(maxc, d.cond);
+      sqg += d.tau_grav.squaredNorm();
+      sqt += d.tau.squaredNorm();
+      // The series carries the split of each sample; it matches the Lagrange formulation.
+      if (k % 40 == 0) {
+        const lagrange::Terms L =
+            lagrange::terms(p, samples[k].x, samples[k].xdot, samples[k].xddot);
+        ASSERT_TRUE(L.ok);
+        const double scale = L.tau_acc.norm() + L.tau_vel.norm() + L.tau_grav.norm();
+        EXPECT_LT((s.tau_acc[k] - L.tau_acc).norm(), 1e-9 * scale);
+        EXPECT_LT((s.tau_vel[k] - L.tau_vel).norm(), 1e-9 * scale);
+        EXPECT_LT((s.tau_grav[k] - L.tau_grav).norm(), 1e-9 * scale);
+      }
+    }
+    const Metrics& m = ev.metrics;
+    const double N = static_cast<double>(samples.size());
+    EXPECT_EQ(m.peak_torque_per_joint_Nm, peak);
+    for (int i = 0; i < 3; ++i)
+      EXPECT_NEAR(m.rms_torque_per_joint_Nm[i], std::sqrt(sq[i] / N), 1e-12 * peak[i]);
+    EXPECT_EQ(m.min_cond, minc);
+    EXPECT_EQ(m.max_cond, maxc);
+    EXPECT_EQ(m.peak_thetadot_rad_per_s, peak_rate);
+    EXPECT_EQ(m.serial_margin, serial);
+    EXPECT_EQ(m.parallel_margin, parallel);
+    EXPECT_NEAR(m.gravity_rms_share, std::sqrt(sqg / sqt), 1e-12);
+    EXPECT_GT(m.serial_margin, 0);
+    EXPECT_LE(m.serial_margin, 1);
+    EXPECT_GT(m.parallel_margin, 0);
+    EXPECT_LE(m.parallel_margin, 1);
+  }
+  EXPECT_EQ(checked, 5);
+}
+
+TEST(Evaluate, SingularityMeasuresAreNormalizedToOne) {
+  // |B_ii| <= sin a1 sin a2 and |det A| <= sin(a2)^3 (Hadamard), with equality at orthogonal axes.
+  std::mt19937_64 rng(42);
+  for (int n = 0; n < 200; ++n) {
+    DesignParams p;
+    Eigen::Vector3d x;
+    test::random_design_and_pose(rng, p, x);
+    const Model model(p);
+    Data d(model);
+    ASSERT_EQ(inverse_kinematics(model, d, rotation_zxz(x[0], x[1], x[2])), KinStatus::Ok);
+    jacobian(model, d);
+    EXPECT_LE(d.serial_measure.maxCoeff(), 1 + 1e-12);
+    EXPECT_LE(d.parallel_measure, 1 + 1e-12);
+    EXPECT_NEAR(d.serial_measure[0],
+                std::abs(model.u[0].cross(d.w[0]).dot(d.v[0])) / (model.s_a1 * model.s_a2), 1e-14);
+  }
+  DesignParams agile;
+  agile.beta = agile.gamma = std::acos(1 / std::sqrt(3.0));
+  const Model model(agile);
+  Data d(model);
+  ASSERT_EQ(inverse_kinematics(model, d, test::expmap(Eigen::Vector3d(0, 0, std::numbers::pi / 3))),
+            KinStatus::Ok);
+  jacobian(model, d);
+  EXPECT_NEAR(d.parallel_measure, 1.0, 1e-12);
+  EXPECT_NEAR(d.serial_measure.minCoeff(), 1.0, 1e-12);
+}
+
+TEST(Evaluate, GravityActsDownwardsOnThePotentialEnergy) {
+  // Platform only (links of negligible density), gravity -9.81 z: V = m_P 9.81 z_c with the
+  // centre of mass at Rp (0, 0, 3/4 R cos gamma), positive when it is above O.
+  DesignParams p = studies::paper_baseline_design();
+  p.rho1 = p.rho2 = 1e-30;
+  p.rhoP = 500;
+  p.radius = 0.4;
+  const Model model(p);
+  EXPECT_EQ(model.gravity, p.gravity);
+  Data d(model);
+  const Eigen::Matrix3d Rp = rotation_zxz(0.3, 0.4, -0.2);
+  ASSERT_EQ(inverse_kinematics(model, d, Rp), KinStatus::Ok);
+  const double zc = (Rp * Eigen::Vector3d(0, 0, 0.75 * 0.4 * std::cos(p.gamma)))[2];
+  ASSERT_GT(zc, 0);
+  EXPECT_NEAR(potential_energy(model, d), model.platform_mass * 9.81 * zc, 1e-12);
 }
 
 }  // namespace

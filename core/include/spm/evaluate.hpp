@@ -44,7 +44,8 @@ enum class Reason {
   NoIkRoot,
   SerialSingularity,
   ParallelSingularity,
-  BranchJump
+  BranchJump,
+  EmptyTrajectory
 };
 const char* to_string(Reason r);  ///< snake_case, e.g. "no_ik_root"
 
@@ -87,6 +88,9 @@ struct Metrics {
   double peak_thetadot_rad_per_s = 0;
 };
 
+/// True when every field is finite.
+bool all_finite(const Metrics& m);
+
 /// Time series, one entry per evaluated sample; tau_* hold NaN where the split is undefined
 /// (split_defined[k] == 0), so a writer must check the flag.
 struct TimeSeries {
@@ -104,6 +108,9 @@ struct Evaluation {
 };
 
 /// Evaluates every sample, stopping at the first infeasible one. Fills `series` if given.
+/// Besides the per-sample checks: det A changing sign between two samples is a parallel
+/// singularity crossed (reported at the later sample); a metric that overflows is reported as
+/// non_finite at the last sample; no samples at all is empty_trajectory.
 Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const PoseSample> samples,
                                const EvalOptions& opts, TimeSeries* series = nullptr);
 
