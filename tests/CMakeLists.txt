@@ -23,3 +23,8 @@ spm_test(test_studies
 add_dependencies(test_studies spmopt)
 target_compile_definitions(test_studies PRIVATE SPM_SPMOPT="$<TARGET_FILE:spmopt>"
                                                 SPM_CONFIGS_DIR="${PROJECT_SOURCE_DIR}/configs")
+
+spm_test(test_optim
+  optim/test_solvers.cpp
+  optim/test_design_problem.cpp)
+target_link_libraries(test_optim PRIVATE spm::optim)

@@ -147,6 +147,8 @@ SampleStatus evaluate_sample(const Model& model, Data& data, const PoseSample& s
 void TimeSeries::clear() {
   t.clear();
   cond.clear();
+  parallel.clear();
+  serial.clear();
   x.clear();
   theta.clear();
   thetadot.clear();
@@ -161,6 +163,8 @@ void TimeSeries::clear() {
 void TimeSeries::reserve(std::size_t n) {
   t.reserve(n);
   cond.reserve(n);
+  parallel.reserve(n);
+  serial.reserve(n);
   x.reserve(n);
   theta.reserve(n);
   thetadot.reserve(n);
@@ -248,6 +252,8 @@ Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const P
       series->thetaddot.push_back(data.thetaddot);
       series->tau.push_back(data.tau);
       series->cond.push_back(data.cond);
+      series->parallel.push_back(data.parallel_measure);
+      series->serial.push_back(data.serial_measure);
       series->split_defined.push_back(st.split_defined ? 1 : 0);
       const Eigen::Vector3d undefined = Eigen::Vector3d::Constant(nan);
       series->tau_acc.push_back(st.split_defined ? data.tau_acc : undefined);

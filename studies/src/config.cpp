@@ -230,34 +230,9 @@ std::optional<std::array<double, N>> number_array(Ctx& ctx, const json* v, const
   return out;
 }
 
-struct DesignKey {
-  const char* key;
-  double lo, hi;
-  bool open_hi;
-  const char* unit;
-  double scale;  // config unit -> SI
-  double DesignParams::*member;
-};
-
-const std::vector<DesignKey>& design_keys() {
-  static const std::vector<DesignKey> keys = {
-      {"alpha1_deg", 0, 180, true, "deg", kDeg, &DesignParams::alpha1},
-      {"alpha2_deg", 0, 180, true, "deg", kDeg, &DesignParams::alpha2},
-      {"beta_deg", 0, 180, true, "deg", kDeg, &DesignParams::beta},
-      {"gamma_deg", 0, 90, true, "deg", kDeg, &DesignParams::gamma},
-      {"radius_m", 0, kInf, false, "m", 1.0, &DesignParams::radius},
-      {"proximal_density_kg_per_m", 0, kInf, false, "kg/m", 1.0, &DesignParams::rho1},
-      {"distal_density_kg_per_m", 0, kInf, false, "kg/m", 1.0, &DesignParams::rho2},
-      {"platform_density_kg_per_m3", 0, kInf, false, "kg/m^3", 1.0, &DesignParams::rhoP},
-  };
-  return keys;
-}
-
-const DesignKey* find_design_key(const std::string& key) {
-  for (const auto& k : design_keys())
-    if (key == k.key) return &k;
-  return nullptr;
-}
+using optim::DesignKey;
+using optim::design_keys;
+using optim::find_design_key;
 
 /// Fills `p` (SI) and `resolved` (config units, as written, with the defaults).
 void parse_design(Ctx& ctx, Obj& design, DesignParams& p, json& resolved) {
@@ -455,27 +430,6 @@ std::string did_you_mean(const std::string& word, const std::vector<std::string>
   }
   const std::size_t limit = std::max<std::size_t>(2, word.size() / 3);
   return best_d <= limit ? best : "";
-}
-
-const std::vector<std::string>& numeric_design_keys() {
-  static const std::vector<std::string> keys = [] {
-    std::vector<std::string> k;
-    for (const auto& d : design_keys()) k.push_back(d.key);
-    return k;
-  }();
-  return keys;
-}
-
-double get_design_key(const DesignParams& p, const std::string& key) {
-  const DesignKey* k = find_design_key(key);
-  if (!k) throw std::invalid_argument("unknown design key " + key);
-  return p.*k->member / k->scale;
-}
-
-void set_design_key(DesignParams& p, const std::string& key, double value) {
-  const DesignKey* k = find_design_key(key);
-  if (!k) throw std::invalid_argument("unknown design key " + key);
-  p.*k->member = value * k->scale;
 }
 
 json design_to_json(const DesignParams& p) {

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "spm/evaluate.hpp"
+#include "spm/optim/design_space.hpp"
 #include "spm/model.hpp"
 #include "spm/trajectory.hpp"
 #include "spm/workspace.hpp"
@@ -81,11 +82,9 @@ StudyConfig parse_config(const nlohmann::json& doc, const std::string& config_pa
 /// Builds the trajectory a config describes (reads the CSV file for kind csv).
 std::unique_ptr<Trajectory> make_trajectory(const TrajectoryConfig& t);
 
-/// The numeric design keys (config names with units) that a sweep or optimizer may vary.
-const std::vector<std::string>& numeric_design_keys();
-/// Value of a numeric design key in config units; sets it (no validation).
-double get_design_key(const DesignParams& p, const std::string& key);
-void set_design_key(DesignParams& p, const std::string& key, double value);
+using optim::get_design_key;
+using optim::numeric_design_keys;
+using optim::set_design_key;
 /// The design as the config's "design" block (config units).
 nlohmann::json design_to_json(const DesignParams& p);
 

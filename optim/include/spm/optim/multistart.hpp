@@ -1,0 +1,66 @@
+// Multi-start optimization: each start is an explicit task with its own seed derived from the
+// study's, run in parallel on a TBB arena (NLopt) or one after another with parallel
+// evaluations inside (Ipopt, never two solves at once). Results do not depend on the thread count.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "spm/optim/nlp.hpp"
+#include "spm/optim/problem.hpp"
+
+namespace spm::optim {
+
+/// Live counters for a progress display (read by another thread).
+struct Progress {
+  std::atomic<std::size_t> evaluations{0}, starts_done{0};
+  std::atomic<double> best_scaled{std::numeric_limits<double>::infinity()};  ///< minimized, scaled
+};
+
+struct StartResult {
+  int index = 0;
+  std::uint64_t seed = 0;
+  std::vector<double> x_start, x_end;  ///< config units
+  SolveResult solve;                   ///< the solver's status, evaluations, time
+  PointEval end;                       ///< the model at x_end
+  std::vector<PointEval> history;  ///< every evaluation of this start, in order (the start first)
+  bool failed = false;             ///< the solver threw or ended with an error status
+  std::string error;
+};
+
+struct OptimizeResult {
+  Formulation formulation = Formulation::Direct;
+  double f_scale = 1;   ///< objective scale (its magnitude at the design block's point)
+  PointEval reference;  ///< the design block's point
+  std::vector<StartResult> starts;
+  bool found = false;  ///< some evaluation is feasible
+  int best_start = -1;
+  std::size_t best_eval = 0;  ///< index in that start's history
+  PointEval best;
+  int threads = 1;
+  double seconds = 0;
+  std::size_t evaluations = 0, gradient_evaluations = 0;
+};
+
+struct MultiStartOptions {
+  int starts = 1;
+  std::uint64_t seed = 1;
+  int threads = 0;  ///< 0: all cores
+  Progress* progress = nullptr;
+};
+
+/// SplitMix64 of (seed, index): the seed of task `index`.
+std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t index);
+/// Start 0 is the design block's point; the others a Halton sequence inside the bounds,
+/// shifted by a rotation drawn from `seed` (quasi-random, reproducible).
+std::vector<std::vector<double>> start_points(const ProblemSpec& spec, int starts,
+                                              std::uint64_t seed);
+
+/// Throws std::invalid_argument when the algorithm cannot take the problem.
+OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
+                        const MultiStartOptions& ms);
+
+}  // namespace spm::optim

@@ -1,0 +1,78 @@
+// A generic nonlinear program and the solvers that take it: NLopt's algorithms and Ipopt.
+//   minimize f(z)  subject to  g_lo <= g(z) <= g_hi,  z_lo <= z <= z_hi
+// No exception crosses a solver callback: the adapters catch, stop the solver, and rethrow
+// after it returns (as NLopt's own C++ wrapper does).
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <utility>
+#include <variant>
+#include <vector>
+
+namespace spm::optim {
+
+class NlpProblem {
+ public:
+  virtual ~NlpProblem() = default;
+  virtual int n() const = 0;
+  virtual int m() const = 0;
+  virtual void bounds(double* z_lo, double* z_hi) const = 0;
+  /// +-infinity for a one-sided row; g_lo == g_hi for an equality.
+  virtual void constraint_bounds(double* g_lo, double* g_hi) const = 0;
+  /// f and g at z; false when the point cannot be evaluated (the solver then backs off or is
+  /// given a penalty). Must not throw through a solver; the adapters guard it anyway.
+  virtual bool eval(const double* z, double& f, double* g) = 0;
+  /// grad f (n) and the Jacobian of g, row-major (m x n). False as for eval.
+  virtual bool gradient(const double* z, double* grad_f, double* jac_g) = 0;
+  /// NLopt only: the objective reported where eval fails (a large finite penalty; the
+  /// constraints are then reported violated by `violation()`).
+  virtual double penalty() const { return 1e4; }
+  virtual double violation() const { return 1.0; }
+};
+
+using OptionValue = std::variant<double, long long, std::string>;
+
+/// What the solver was asked (each field maps to a solver option; see docs/CONFIG.md).
+struct SolverOptions {
+  std::string algorithm = "nlopt:LN_COBYLA";  ///< "nlopt:<NAME>" or "ipopt"
+  int max_evals = 1000;    ///< hard cap on objective evaluations (NLopt maxeval; Ipopt stops too)
+  double xtol_rel = 1e-6;  ///< NLopt xtol_rel
+  double ftol_rel = 0;     ///< NLopt ftol_rel (0: off)
+  double maxtime = 0;      ///< s, NLopt maxtime / Ipopt max_cpu_time (0: off)
+  int population = 0;      ///< NLopt population (0: its default)
+  std::uint64_t seed = 1;  ///< NLopt's random seed (set in the thread that solves)
+  double tol = 1e-8;       ///< Ipopt tol
+  int max_iter = 3000;     ///< Ipopt max_iter
+  std::string hessian_approximation = "limited-memory";  ///< Ipopt
+  int print_level = 0;                                   ///< Ipopt print_level
+  /// Passed through by name: NLopt algorithm parameters (nlopt_set_param) or Ipopt options.
+  std::vector<std::pair<std::string, OptionValue>> extra;
+};
+
+struct AlgorithmInfo {
+  std::string name;          ///< "nlopt:LN_COBYLA", "ipopt"
+  bool gradient = false;     ///< uses derivatives
+  bool global = false;       ///< global search (needs finite bounds)
+  bool constraints = false;  ///< takes nonlinear constraints natively (else through AUGLAG)
+};
+/// Every algorithm spmopt offers.
+const std::vector<AlgorithmInfo>& algorithms();
+const AlgorithmInfo* find_algorithm(const std::string& name);
+
+struct SolveResult {
+  std::vector<double> z;  ///< the solver's final point
+  double f = std::numeric_limits<double>::quiet_NaN();
+  std::string status;    ///< the solver's own status name, e.g. "XTOL_REACHED", "Solve_Succeeded"
+  bool success = false;  ///< the status is a success (converged or stopped by a limit)
+  std::string used;      ///< what ran, e.g. "NLOPT_AUGLAG + LN_BOBYQA"
+  int evals = 0, gradient_evals = 0;
+  double seconds = 0;
+};
+
+/// Solves `p` from z0 with `opts.algorithm`. Throws std::invalid_argument for an unknown
+/// algorithm or option; rethrows whatever an evaluation threw.
+SolveResult solve(NlpProblem& p, const std::vector<double>& z0, const SolverOptions& opts);
+
+}  // namespace spm::optim

@@ -1,0 +1,134 @@
+// The design optimization problem: free design keys within bounds, one metric to minimize or
+// maximize, bounds on others (SPEC.md section 7 metrics), turned into an NlpProblem.
+//
+// Formulations. Derivative-free algorithms get the metrics themselves ("direct"). Gradient-based
+// ones get an epigraph form for the max-type metrics, which are not smooth: minimizing
+// peak_torque_Nm becomes  min t  s.t. (tau_ik / s)^2 <= t^2  for every sample k and joint i;
+// max_cond <= B becomes  kappa_k / B <= 1  for every sample; serial_margin >= B becomes
+// measure_ik / B >= 1  for every sample and leg; and so on. Smooth metrics stay as they are.
+#pragma once
+
+#include <Eigen/Core>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "spm/evaluate.hpp"
+#include "spm/model.hpp"
+#include "spm/optim/nlp.hpp"
+#include "spm/trajectory.hpp"
+#include "spm/workspace.hpp"
+
+namespace spm::optim {
+
+/// Smooth: differentiable where feasible. Max: a maximum over samples (and joints). Min: a
+/// minimum over samples (and legs).
+enum class MetricKind { Smooth, Max, Min };
+struct MetricInfo {
+  const char* name;
+  MetricKind kind;
+  bool workspace;  ///< needs a workspace region (gci)
+};
+const std::vector<MetricInfo>& optimizable_metrics();
+const MetricInfo* find_metric(const std::string& name);
+/// The value of a metric (NaN where undefined, e.g. the split's RMS without split samples).
+double metric_value(const std::string& name, const Metrics& m,
+                    const std::optional<WorkspaceResult>& ws);
+
+struct Variable {
+  std::string key;  ///< a numeric design key, config units
+  double lo = 0, hi = 0;
+};
+struct Bound {
+  std::string metric;
+  std::optional<double> min, max;
+};
+
+struct ProblemSpec {
+  DesignParams base;  ///< fixed values, and the start point of the free variables
+  std::vector<Variable> variables;
+  std::string objective = "rms_torque_Nm";
+  bool maximize = false;
+  std::vector<Bound> constraints;
+  EvalOptions eval;
+  std::shared_ptr<const std::vector<PoseSample>> samples;
+  std::shared_ptr<const std::vector<Eigen::Matrix3d>> orientations;  ///< null: no workspace
+  double constraint_tol = 1e-6;  ///< relative violation still counted as satisfied
+  /// Every problem: unknown keys or metrics, empty or inverted bounds, a start outside its bounds.
+  std::vector<std::string> validate() const;
+  std::vector<double> start() const;  ///< the base design's values of the free variables
+};
+
+/// One evaluation of the model at x (config units).
+struct PointEval {
+  std::vector<double> x;
+  bool design_feasible = false;  ///< follows the trajectory
+  Infeasibility infeasibility;
+  Metrics metrics;
+  std::optional<WorkspaceResult> workspace;
+  double objective = 0;             ///< the metric's value (NaN when not design_feasible)
+  std::vector<double> constraints;  ///< each bound's metric value
+  double violation = 0;             ///< largest relative violation of a bound (0: all met)
+  bool feasible = false;            ///< design_feasible and violation <= constraint_tol
+};
+
+/// Evaluates the model at x. `series` receives the per-sample values when given.
+PointEval evaluate_point(const ProblemSpec& spec, const std::vector<double>& x,
+                         TimeSeries* series = nullptr);
+
+enum class Formulation { Direct, Epigraph };
+const char* to_string(Formulation f);
+/// The formulation `algorithm` gets for this problem, or an error message naming what it cannot
+/// take.
+std::optional<std::string> choose_formulation(const ProblemSpec& spec,
+                                              const AlgorithmInfo& algorithm, Formulation& out);
+
+/// The NLP over z in [0, 1]^n (z = (x - lo)/(hi - lo)), plus the epigraph variable t when the
+/// objective is max-type. Objective scaled by its magnitude at the start point. Records every
+/// evaluation in `history`. One instance per solve (not thread-safe).
+class DesignProblem : public NlpProblem {
+ public:
+  /// `f_scale`: the objective's magnitude at a reference point (the same for every start).
+  DesignProblem(const ProblemSpec& spec, Formulation form, double f_scale);
+  int n() const override;
+  int m() const override { return static_cast<int>(rows_.size()); }
+  void bounds(double* z_lo, double* z_hi) const override;
+  void constraint_bounds(double* g_lo, double* g_hi) const override;
+  bool eval(const double* z, double& f, double* g) override;
+  bool gradient(const double* z, double* grad_f, double* jac_g) override;
+
+  /// z of x; the epigraph t (if any) from `at_x`, the evaluation at x.
+  std::vector<double> z_of(const std::vector<double>& x, const PointEval& at_x) const;
+  std::vector<double> x_of(const double* z) const;
+  /// The objective as the solver sees it (minimized, scaled) for a point.
+  double scaled_objective(const PointEval& p) const;
+
+  std::vector<PointEval> history;
+  std::function<void(const PointEval&)> on_eval;  ///< called after each model evaluation
+
+ private:
+  struct Row {
+    enum Kind { Metric, TorqueSq, Cond, Serial, Parallel } kind;
+    int bound = -1;  ///< Metric rows: which bound; min (-1) or max (+1) side in `side`
+    int side = 0;
+    std::size_t sample = 0;
+    int leg = 0;
+    double scale = 1;        ///< bound value B (or s for objective rows)
+    bool objective = false;  ///< an epigraph row of the objective (uses t)
+  };
+  void build_rows();
+  const ProblemSpec& spec_;
+  Formulation form_;
+  const MetricInfo* obj_;
+  bool epigraph_t_ = false;
+  double f_scale_ = 1;
+  std::vector<Row> rows_;
+  // Cache of the last evaluation.
+  std::vector<double> z_last_;
+  PointEval last_;
+  TimeSeries series_;
+};
+
+}  // namespace spm::optim

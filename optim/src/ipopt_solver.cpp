@@ -1,0 +1,257 @@
+// Ipopt adapter: dense Jacobian, limited-memory Hessian, a global lock so that no two Ipopt
+// solves ever run at once in this process (Ipopt 3.11's sequential MUMPS is not thread-safe),
+// no exception across a callback.
+#include <IpIpoptApplication.hpp>
+#include <IpTNLP.hpp>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <mutex>
+#include <stdexcept>
+
+#include "spm/optim/nlp.hpp"
+
+namespace spm::optim {
+
+namespace {
+
+std::mutex& ipopt_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+const char* status_name(Ipopt::ApplicationReturnStatus s) {
+  using namespace Ipopt;
+  switch (s) {
+    case Solve_Succeeded:
+      return "Solve_Succeeded";
+    case Solved_To_Acceptable_Level:
+      return "Solved_To_Acceptable_Level";
+    case Infeasible_Problem_Detected:
+      return "Infeasible_Problem_Detected";
+    case Search_Direction_Becomes_Too_Small:
+      return "Search_Direction_Becomes_Too_Small";
+    case Diverging_Iterates:
+      return "Diverging_Iterates";
+    case User_Requested_Stop:
+      return "User_Requested_Stop";
+    case Feasible_Point_Found:
+      return "Feasible_Point_Found";
+    case Maximum_Iterations_Exceeded:
+      return "Maximum_Iterations_Exceeded";
+    case Restoration_Failed:
+      return "Restoration_Failed";
+    case Error_In_Step_Computation:
+      return "Error_In_Step_Computation";
+    case Maximum_CpuTime_Exceeded:
+      return "Maximum_CpuTime_Exceeded";
+    case Not_Enough_Degrees_Of_Freedom:
+      return "Not_Enough_Degrees_Of_Freedom";
+    case Invalid_Problem_Definition:
+      return "Invalid_Problem_Definition";
+    case Invalid_Option:
+      return "Invalid_Option";
+    case Invalid_Number_Detected:
+      return "Invalid_Number_Detected";
+    case Unrecoverable_Exception:
+      return "Unrecoverable_Exception";
+    case NonIpopt_Exception_Thrown:
+      return "NonIpopt_Exception_Thrown";
+    case Insufficient_Memory:
+      return "Insufficient_Memory";
+    case Internal_Error:
+      return "Internal_Error";
+  }
+  return "Unknown_Status";
+}
+
+class Adapter : public Ipopt::TNLP {
+ public:
+  Adapter(NlpProblem& p, const std::vector<double>& z0, int max_evals)
+      : p_(p),
+        n_(p.n()),
+        m_(p.m()),
+        z0_(z0),
+        max_evals_(max_evals),
+        g_(m_),
+        grad_(n_),
+        jac_(static_cast<std::size_t>(m_) * n_) {}
+
+  bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac_g,
+                    Ipopt::Index& nnz_h_lag, IndexStyleEnum& index_style) override {
+    n = n_;
+    m = m_;
+    nnz_jac_g = n_ * m_;
+    nnz_h_lag = 0;
+    index_style = C_STYLE;
+    return true;
+  }
+  bool get_bounds_info(Ipopt::Index n, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index m,
+                       Ipopt::Number* g_l, Ipopt::Number* g_u) override {
+    p_.bounds(x_l, x_u);
+    if (m > 0) p_.constraint_bounds(g_l, g_u);
+    for (Ipopt::Index r = 0; r < m; ++r) {
+      if (!std::isfinite(g_l[r])) g_l[r] = -2e19;
+      if (!std::isfinite(g_u[r])) g_u[r] = 2e19;
+    }
+    (void)n;
+    return true;
+  }
+  bool get_starting_point(Ipopt::Index n, bool init_x, Ipopt::Number* x, bool, Ipopt::Number*,
+                          Ipopt::Number*, Ipopt::Index, bool, Ipopt::Number*) override {
+    if (init_x)
+      for (Ipopt::Index j = 0; j < n; ++j) x[j] = z0_[j];
+    return true;
+  }
+  bool eval_f(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Number& obj) override {
+    if (!values(x)) return false;
+    obj = f_;
+    return true;
+  }
+  bool eval_grad_f(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number* grad) override {
+    if (!gradients(x)) return false;
+    for (Ipopt::Index j = 0; j < n; ++j) grad[j] = grad_[j];
+    return true;
+  }
+  bool eval_g(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Index m,
+              Ipopt::Number* g) override {
+    if (!values(x)) return false;
+    for (Ipopt::Index r = 0; r < m; ++r) g[r] = g_[r];
+    return true;
+  }
+  bool eval_jac_g(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Index m, Ipopt::Index,
+                  Ipopt::Index* iRow, Ipopt::Index* jCol, Ipopt::Number* values) override {
+    if (!values) {  // dense structure, row-major
+      Ipopt::Index k = 0;
+      for (Ipopt::Index r = 0; r < m; ++r)
+        for (Ipopt::Index j = 0; j < n; ++j) {
+          iRow[k] = r;
+          jCol[k] = j;
+          ++k;
+        }
+      return true;
+    }
+    if (!gradients(x)) return false;
+    for (std::size_t k = 0; k < jac_.size(); ++k) values[k] = jac_[k];
+    return true;
+  }
+  void finalize_solution(Ipopt::SolverReturn, Ipopt::Index n, const Ipopt::Number* x,
+                         const Ipopt::Number*, const Ipopt::Number*, Ipopt::Index,
+                         const Ipopt::Number*, const Ipopt::Number*, Ipopt::Number obj,
+                         const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
+    z_final_.assign(x, x + n);
+    f_final_ = obj;
+  }
+  bool intermediate_callback(Ipopt::AlgorithmMode, Ipopt::Index, Ipopt::Number, Ipopt::Number,
+                             Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number,
+                             Ipopt::Number, Ipopt::Number, Ipopt::Index, const Ipopt::IpoptData*,
+                             Ipopt::IpoptCalculatedQuantities*) override {
+    return !stop_;
+  }
+
+  std::exception_ptr error;
+  bool capped = false;
+  int evals = 0, grad_evals = 0;
+  std::vector<double> z_final_;
+  double f_final_ = 0;
+
+ private:
+  bool same(const std::vector<double>& a, const double* z) const {
+    if (a.size() != static_cast<std::size_t>(n_)) return false;
+    for (int j = 0; j < n_; ++j)
+      if (a[j] != z[j]) return false;
+    return true;
+  }
+  bool values(const double* z) {
+    if (same(zv_, z)) return ok_v_;
+    if (stop_) return false;
+    if (evals >= max_evals_) {
+      capped = stop_ = true;
+      return false;
+    }
+    zv_.assign(z, z + n_);
+    ++evals;
+    try {
+      ok_v_ = p_.eval(z, f_, g_.data());
+    } catch (...) {
+      error = std::current_exception();
+      ok_v_ = false;
+      stop_ = true;
+    }
+    return ok_v_;
+  }
+  bool gradients(const double* z) {
+    if (same(zg_, z)) return ok_g_;
+    if (!values(z)) return false;
+    zg_.assign(z, z + n_);
+    ++grad_evals;
+    try {
+      ok_g_ = p_.gradient(z, grad_.data(), jac_.data());
+    } catch (...) {
+      error = std::current_exception();
+      ok_g_ = false;
+      stop_ = true;
+    }
+    return ok_g_;
+  }
+
+  NlpProblem& p_;
+  int n_, m_;
+  std::vector<double> z0_;
+  int max_evals_;
+  std::vector<double> zv_, zg_, g_, grad_, jac_;
+  double f_ = 0;
+  bool ok_v_ = false, ok_g_ = false, stop_ = false;
+};
+
+}  // namespace
+
+SolveResult solve_ipopt(NlpProblem& p, const std::vector<double>& z0, const SolverOptions& opts) {
+  if (opts.hessian_approximation != "limited-memory")
+    throw std::invalid_argument(
+        "Ipopt hessian_approximation \"" + opts.hessian_approximation +
+        "\": only \"limited-memory\" is available (no exact Hessian is computed)");
+  const std::lock_guard<std::mutex> lock(ipopt_mutex());  // never two Ipopt solves at once
+  const auto t0 = std::chrono::steady_clock::now();
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  auto o = app->Options();
+  o->SetStringValue("sb", "yes");
+  o->SetIntegerValue("print_level", opts.print_level);
+  o->SetNumericValue("tol", opts.tol);
+  o->SetIntegerValue("max_iter", opts.max_iter);
+  o->SetStringValue("hessian_approximation", opts.hessian_approximation);
+  if (opts.maxtime > 0) o->SetNumericValue("max_cpu_time", opts.maxtime);
+  for (const auto& [name, v] : opts.extra) {
+    bool ok = false;
+    if (const double* d = std::get_if<double>(&v)) ok = o->SetNumericValue(name, *d);
+    if (const long long* i = std::get_if<long long>(&v))
+      ok = o->SetIntegerValue(name, static_cast<Ipopt::Index>(*i));
+    if (const std::string* s = std::get_if<std::string>(&v)) ok = o->SetStringValue(name, *s);
+    if (!ok) throw std::invalid_argument("Ipopt rejected option " + name);
+  }
+  if (app->Initialize() != Ipopt::Solve_Succeeded)
+    throw std::runtime_error("Ipopt failed to initialize");
+  Adapter* raw = new Adapter(p, z0, opts.max_evals);
+  Ipopt::SmartPtr<Ipopt::TNLP> tnlp = raw;
+  const Ipopt::ApplicationReturnStatus st = app->OptimizeTNLP(tnlp);
+  if (raw->error) std::rethrow_exception(raw->error);
+  SolveResult res;
+  res.used = "ipopt";
+  res.z = raw->z_final_.empty() ? z0 : raw->z_final_;
+  res.f = raw->f_final_;
+  res.evals = raw->evals;
+  res.gradient_evals = raw->grad_evals;
+  if (raw->capped) {
+    res.status = "Maximum_Evaluations_Reached (User_Requested_Stop)";
+    res.success = true;
+  } else {
+    res.status = status_name(st);
+    res.success = st == Ipopt::Solve_Succeeded || st == Ipopt::Solved_To_Acceptable_Level ||
+                  st == Ipopt::Feasible_Point_Found || st == Ipopt::Maximum_Iterations_Exceeded ||
+                  st == Ipopt::Maximum_CpuTime_Exceeded;
+  }
+  res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return res;
+}
+
+}  // namespace spm::optim

@@ -1,0 +1,146 @@
+#include "spm/optim/multistart.hpp"
+
+#include <oneapi/tbb/info.h>
+#include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/task_arena.h>
+
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+namespace spm::optim {
+
+namespace {
+std::uint64_t splitmix64(std::uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+double halton(std::size_t index, unsigned base) {
+  double f = 1, r = 0;
+  while (index > 0) {
+    f /= base;
+    r += f * static_cast<double>(index % base);
+    index /= base;
+  }
+  return r;
+}
+const unsigned kPrimes[8] = {2, 3, 5, 7, 11, 13, 17, 19};
+
+void update_best(std::atomic<double>& best, double v) {
+  double cur = best.load();
+  while (v < cur && !best.compare_exchange_weak(cur, v)) {
+  }
+}
+}  // namespace
+
+std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t index) {
+  return splitmix64(seed ^ splitmix64(index + 0x632BE59BD9B4E019ull));
+}
+
+std::vector<std::vector<double>> start_points(const ProblemSpec& spec, int starts,
+                                              std::uint64_t seed) {
+  std::vector<std::vector<double>> pts;
+  pts.push_back(spec.start());
+  const std::size_t nv = spec.variables.size();
+  std::vector<double> shift(nv);
+  for (std::size_t j = 0; j < nv; ++j)
+    shift[j] = static_cast<double>(splitmix64(seed * 0x2545F4914F6CDD1Dull + j) >> 11) * 0x1.0p-53;
+  for (int k = 1; k < starts; ++k) {
+    std::vector<double> x(nv);
+    for (std::size_t j = 0; j < nv; ++j) {
+      double u = halton(static_cast<std::size_t>(k), kPrimes[j]) + shift[j];
+      u -= std::floor(u);
+      const Variable& v = spec.variables[j];
+      x[j] = v.lo + u * (v.hi - v.lo);
+    }
+    pts.push_back(x);
+  }
+  return pts;
+}
+
+OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
+                        const MultiStartOptions& ms) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const AlgorithmInfo* algo = find_algorithm(solver.algorithm);
+  if (!algo) throw std::invalid_argument("unknown algorithm " + solver.algorithm);
+  OptimizeResult out;
+  if (const auto why = choose_formulation(spec, *algo, out.formulation))
+    throw std::invalid_argument(*why);
+  out.reference = evaluate_point(spec, spec.start());
+  if (out.reference.design_feasible && std::isfinite(out.reference.objective) &&
+      out.reference.objective != 0)
+    out.f_scale = std::abs(out.reference.objective);
+  const auto pts = start_points(spec, std::max(1, ms.starts), ms.seed);
+  out.starts.resize(pts.size());
+  auto run_start = [&](std::size_t s) {
+    StartResult& r = out.starts[s];
+    r.index = static_cast<int>(s);
+    r.seed = derive_seed(ms.seed, s);
+    r.x_start = pts[s];
+    DesignProblem problem(spec, out.formulation, out.f_scale);
+    problem.on_eval = [&](const PointEval& p) {
+      if (!ms.progress) return;
+      ++ms.progress->evaluations;
+      if (p.feasible) update_best(ms.progress->best_scaled, problem.scaled_objective(p));
+    };
+    const PointEval p0 = s == 0 ? out.reference : evaluate_point(spec, r.x_start);
+    problem.history.push_back(p0);
+    if (problem.on_eval) problem.on_eval(p0);
+    SolverOptions so = solver;
+    so.seed = r.seed;
+    so.max_evals = std::max(1, solver.max_evals - 1);  // the start point counts
+    try {
+      r.solve = solve(problem, problem.z_of(r.x_start, p0), so);
+      r.x_end = problem.x_of(r.solve.z.data());
+      r.failed = !r.solve.success;
+    } catch (const std::exception& e) {
+      r.failed = true;
+      r.error = e.what();
+      r.solve.status = "EXCEPTION";
+      r.x_end = r.x_start;
+    }
+    r.end = evaluate_point(spec, r.x_end);
+    r.history = std::move(problem.history);
+    if (ms.progress) ++ms.progress->starts_done;
+  };
+  const int hw = tbb::info::default_concurrency();
+  out.threads = ms.threads <= 0 ? hw : ms.threads;
+  tbb::task_arena arena(out.threads);
+  arena.execute([&] {
+    if (algo->name == "ipopt") {
+      for (std::size_t s = 0; s < pts.size(); ++s)
+        run_start(s);  // evaluations inside run in parallel
+    } else {
+      tbb::parallel_for(std::size_t{0}, pts.size(), [&](std::size_t s) { run_start(s); });
+    }
+  });
+  // Best feasible evaluation, preferring starts whose solver did not fail; ties: first found.
+  for (int pass = 0; pass < 2 && !out.found; ++pass) {
+    double best = std::numeric_limits<double>::infinity();
+    for (const StartResult& r : out.starts) {
+      if (pass == 0 && r.failed) continue;
+      for (std::size_t k = 0; k < r.history.size(); ++k) {
+        const PointEval& p = r.history[k];
+        if (!p.feasible) continue;
+        const double v = (spec.maximize ? -p.objective : p.objective);
+        if (v < best) {
+          best = v;
+          out.found = true;
+          out.best_start = r.index;
+          out.best_eval = k;
+          out.best = p;
+        }
+      }
+    }
+  }
+  for (const StartResult& r : out.starts) {
+    out.evaluations += r.history.size();
+    out.gradient_evaluations += static_cast<std::size_t>(r.solve.gradient_evals);
+  }
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+}  // namespace spm::optim

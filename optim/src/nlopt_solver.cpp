@@ -1,0 +1,231 @@
+// NLopt adapter (C API): bounds, inequality and equality rows, AUGLAG for the algorithms that
+// take no nonlinear constraints, a hard evaluation cap, no exception across a callback.
+#include <nlopt.h>
+
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <memory>
+#include <stdexcept>
+
+#include "spm/optim/nlp.hpp"
+
+namespace spm::optim {
+
+namespace {
+
+struct Ctx {
+  NlpProblem& p;
+  int n, m;
+  std::vector<double> g_lo, g_hi;
+  // NLopt rows: (row of g, +1: g - hi <= 0, -1: lo - g <= 0); equalities g - lo = 0.
+  std::vector<std::pair<int, int>> ineq;
+  std::vector<int> eq;
+  int max_evals;
+  nlopt_opt outer = nullptr;
+  std::exception_ptr error;
+  bool capped = false;
+  int evals = 0, grad_evals = 0;
+  // Caches: NLopt calls the objective and the constraints separately at the same point.
+  std::vector<double> z_val, z_grad, g, grad_f, jac;
+  double f = 0;
+  bool val_ok = false, grad_ok = false;
+
+  Ctx(NlpProblem& prob, int cap) : p(prob), n(prob.n()), m(prob.m()), max_evals(cap) {
+    g_lo.resize(m);
+    g_hi.resize(m);
+    if (m > 0) p.constraint_bounds(g_lo.data(), g_hi.data());
+    for (int r = 0; r < m; ++r) {
+      if (g_lo[r] == g_hi[r]) {
+        eq.push_back(r);
+        continue;
+      }
+      if (std::isfinite(g_hi[r])) ineq.push_back({r, +1});
+      if (std::isfinite(g_lo[r])) ineq.push_back({r, -1});
+    }
+    g.resize(m);
+    grad_f.resize(n);
+    jac.resize(static_cast<std::size_t>(m) * n);
+  }
+
+  bool same(const std::vector<double>& a, const double* z) const {
+    if (a.size() != static_cast<std::size_t>(n)) return false;
+    for (int j = 0; j < n; ++j)
+      if (a[j] != z[j]) return false;
+    return true;
+  }
+  void stop() {
+    if (outer) nlopt_force_stop(outer);
+  }
+  /// Values at z (cached). False if the point cannot be evaluated or must not be.
+  bool values(const double* z) {
+    if (same(z_val, z)) return val_ok;
+    if (evals >= max_evals) {
+      capped = true;
+      stop();
+      return false;
+    }
+    z_val.assign(z, z + n);
+    ++evals;
+    try {
+      val_ok = p.eval(z, f, g.data());
+    } catch (...) {
+      error = std::current_exception();
+      val_ok = false;
+      stop();
+    }
+    return val_ok;
+  }
+  bool gradients(const double* z) {
+    if (same(z_grad, z)) return grad_ok;
+    if (!values(z)) return false;
+    z_grad.assign(z, z + n);
+    ++grad_evals;
+    try {
+      grad_ok = p.gradient(z, grad_f.data(), jac.data());
+    } catch (...) {
+      error = std::current_exception();
+      grad_ok = false;
+      stop();
+    }
+    return grad_ok;
+  }
+};
+
+double objective(unsigned n, const double* z, double* grad, void* data) {
+  Ctx& c = *static_cast<Ctx*>(data);
+  const bool ok = grad ? c.gradients(z) && c.values(z) : c.values(z);
+  if (!ok) {
+    if (grad)
+      for (unsigned j = 0; j < n; ++j) grad[j] = 0;
+    return c.p.penalty();
+  }
+  if (grad)
+    for (unsigned j = 0; j < n; ++j) grad[j] = c.grad_f[j];
+  return c.f;
+}
+
+void inequalities(unsigned mr, double* result, unsigned n, const double* z, double* grad,
+                  void* data) {
+  Ctx& c = *static_cast<Ctx*>(data);
+  const bool ok = grad ? c.gradients(z) && c.values(z) : c.values(z);
+  for (unsigned k = 0; k < mr; ++k) {
+    const auto [r, sgn] = c.ineq[k];
+    result[k] = ok ? (sgn > 0 ? c.g[r] - c.g_hi[r] : c.g_lo[r] - c.g[r]) : c.p.violation();
+    if (grad)
+      for (unsigned j = 0; j < n; ++j)
+        grad[k * n + j] = ok ? sgn * c.jac[static_cast<std::size_t>(r) * n + j] : 0.0;
+  }
+}
+
+void equalities(unsigned mr, double* result, unsigned n, const double* z, double* grad,
+                void* data) {
+  Ctx& c = *static_cast<Ctx*>(data);
+  const bool ok = grad ? c.gradients(z) && c.values(z) : c.values(z);
+  for (unsigned k = 0; k < mr; ++k) {
+    const int r = c.eq[k];
+    result[k] = ok ? c.g[r] - c.g_lo[r] : c.p.violation();
+    if (grad)
+      for (unsigned j = 0; j < n; ++j)
+        grad[k * n + j] = ok ? c.jac[static_cast<std::size_t>(r) * n + j] : 0.0;
+  }
+}
+
+struct OptDeleter {
+  void operator()(nlopt_opt o) const { nlopt_destroy(o); }
+};
+using OptPtr = std::unique_ptr<std::remove_pointer_t<nlopt_opt>, OptDeleter>;
+
+void check(nlopt_result r, const std::string& what) {
+  if (r < 0)
+    throw std::invalid_argument("NLopt rejected " + what + " (" + nlopt_result_to_string(r) + ")");
+}
+
+void configure(nlopt_opt o, const SolverOptions& opts, const std::vector<double>& lo,
+               const std::vector<double>& hi, bool extra) {
+  check(nlopt_set_lower_bounds(o, lo.data()), "the lower bounds");
+  check(nlopt_set_upper_bounds(o, hi.data()), "the upper bounds");
+  check(nlopt_set_xtol_rel(o, opts.xtol_rel), "xtol_rel");
+  if (opts.ftol_rel > 0) check(nlopt_set_ftol_rel(o, opts.ftol_rel), "ftol_rel");
+  check(nlopt_set_maxeval(o, opts.max_evals), "maxeval");
+  if (opts.maxtime > 0) check(nlopt_set_maxtime(o, opts.maxtime), "maxtime");
+  if (opts.population > 0)
+    check(nlopt_set_population(o, static_cast<unsigned>(opts.population)), "population");
+  if (extra)
+    for (const auto& [name, v] : opts.extra) {
+      const double* d = std::get_if<double>(&v);
+      const long long* i = std::get_if<long long>(&v);
+      if (!d && !i) throw std::invalid_argument("NLopt parameter " + name + " must be a number");
+      check(nlopt_set_param(o, name.c_str(), d ? *d : static_cast<double>(*i)),
+            "parameter " + name);
+    }
+}
+
+}  // namespace
+
+SolveResult solve_nlopt(NlpProblem& p, const std::vector<double>& z0, const SolverOptions& opts) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string name = opts.algorithm.substr(6);  // after "nlopt:"
+  const AlgorithmInfo* info = find_algorithm(opts.algorithm);
+  const nlopt_algorithm base = nlopt_algorithm_from_string(name.c_str());
+  if (static_cast<int>(base) < 0 || !info)
+    throw std::invalid_argument("unknown NLopt algorithm " + name);
+  Ctx c(p, opts.max_evals);
+  const unsigned n = static_cast<unsigned>(c.n);
+  std::vector<double> lo(n), hi(n);
+  p.bounds(lo.data(), hi.data());
+  const bool rows = !c.ineq.empty() || !c.eq.empty();
+  const bool mma_eq = base == NLOPT_LD_MMA && !c.eq.empty();
+  const bool wrap = rows && (!info->constraints || mma_eq);
+  OptPtr local;
+  OptPtr outer;
+  SolveResult res;
+  if (wrap) {
+    outer.reset(nlopt_create(mma_eq ? NLOPT_AUGLAG_EQ : NLOPT_AUGLAG, n));
+    local.reset(nlopt_create(base, n));
+    configure(local.get(), opts, lo, hi, true);
+    configure(outer.get(), opts, lo, hi, false);
+    check(nlopt_set_local_optimizer(outer.get(), local.get()), "the AUGLAG subsidiary " + name);
+    res.used = std::string(mma_eq ? "NLOPT_AUGLAG_EQ" : "NLOPT_AUGLAG") + " + " + name;
+  } else {
+    outer.reset(nlopt_create(base, n));
+    configure(outer.get(), opts, lo, hi, true);
+    res.used = name;
+  }
+  c.outer = outer.get();
+  check(nlopt_set_min_objective(outer.get(), objective, &c), "the objective");
+  if (!c.ineq.empty()) {
+    const std::vector<double> tol(c.ineq.size(), 1e-8);
+    check(nlopt_add_inequality_mconstraint(outer.get(), static_cast<unsigned>(c.ineq.size()),
+                                           inequalities, &c, tol.data()),
+          "inequality constraints for " + name);
+  }
+  if (!c.eq.empty()) {
+    const std::vector<double> tol(c.eq.size(), 1e-8);
+    check(nlopt_add_equality_mconstraint(outer.get(), static_cast<unsigned>(c.eq.size()),
+                                         equalities, &c, tol.data()),
+          "equality constraints for " + name);
+  }
+  // NLopt's random numbers are per thread: seed here, in the thread that solves.
+  nlopt_srand(static_cast<unsigned long>(opts.seed));
+  std::vector<double> z = z0;
+  for (unsigned j = 0; j < n; ++j) z[j] = std::min(std::max(z[j], lo[j]), hi[j]);
+  double f = 0;
+  const nlopt_result r = nlopt_optimize(outer.get(), z.data(), &f);
+  if (c.error) std::rethrow_exception(c.error);
+  res.z = z;
+  res.f = f;
+  res.evals = c.evals;
+  res.gradient_evals = c.grad_evals;
+  if (r == NLOPT_FORCED_STOP && c.capped) {
+    res.status = "MAXEVAL_REACHED";
+    res.success = true;
+  } else {
+    res.status = nlopt_result_to_string(r);
+    res.success = r > 0;
+  }
+  res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return res;
+}
+
+}  // namespace spm::optim

@@ -1,0 +1,452 @@
+#include "spm/optim/problem.hpp"
+
+#include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/task_arena.h>
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "spm/gradient.hpp"
+#include "spm/optim/design_space.hpp"
+
+namespace spm::optim {
+
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kTMax = 1e6;  // bound of the epigraph variable (scaled units)
+
+std::string num(double v) {
+  std::ostringstream os;
+  os.precision(12);
+  os << v;
+  return os.str();
+}
+
+/// Runs f(k) for k < n in parallel, isolated so that a waiting thread never picks up another
+/// solve's task (which would change that thread's NLopt random state).
+struct ParallelForEach {
+  template <class F>
+  void operator()(std::size_t n, F&& f) const {
+    tbb::this_task_arena::isolate([&] {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 16),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t k = r.begin(); k != r.end(); ++k) f(k);
+                        });
+    });
+  }
+};
+
+double bound_scale(double b) { return b != 0 ? std::abs(b) : 1.0; }
+}  // namespace
+
+const std::vector<MetricInfo>& optimizable_metrics() {
+  static const std::vector<MetricInfo> m = {
+      {"peak_torque_Nm", MetricKind::Max, false},
+      {"rms_torque_Nm", MetricKind::Smooth, false},
+      {"max_cond", MetricKind::Max, false},
+      {"min_cond", MetricKind::Min, false},
+      {"mean_inverse_cond", MetricKind::Smooth, false},
+      {"energy_J", MetricKind::Smooth, false},
+      {"serial_margin", MetricKind::Min, false},
+      {"parallel_margin", MetricKind::Min, false},
+      {"moving_mass_kg", MetricKind::Smooth, false},
+      {"gravity_rms_share", MetricKind::Smooth, false},
+      {"rms_tau_acc_Nm", MetricKind::Smooth, false},
+      {"rms_tau_vel_Nm", MetricKind::Smooth, false},
+      {"rms_tau_grav_Nm", MetricKind::Smooth, false},
+      {"gci", MetricKind::Smooth, true},
+  };
+  return m;
+}
+
+const MetricInfo* find_metric(const std::string& name) {
+  for (const auto& m : optimizable_metrics())
+    if (name == m.name) return &m;
+  return nullptr;
+}
+
+double metric_value(const std::string& name, const Metrics& m,
+                    const std::optional<WorkspaceResult>& ws) {
+  const bool split = m.split_samples > 0;
+  if (name == "peak_torque_Nm") return m.peak_torque_Nm;
+  if (name == "rms_torque_Nm") return m.rms_torque_Nm;
+  if (name == "max_cond") return m.max_cond;
+  if (name == "min_cond") return m.min_cond;
+  if (name == "mean_inverse_cond") return m.mean_inverse_cond;
+  if (name == "energy_J") return m.energy_J;
+  if (name == "serial_margin") return m.serial_margin;
+  if (name == "parallel_margin") return m.parallel_margin;
+  if (name == "moving_mass_kg") return m.moving_mass_kg;
+  if (name == "gravity_rms_share") return split ? m.gravity_rms_share : kNaN;
+  if (name == "rms_tau_acc_Nm") return split ? m.rms_tau_acc_Nm : kNaN;
+  if (name == "rms_tau_vel_Nm") return split ? m.rms_tau_vel_Nm : kNaN;
+  if (name == "rms_tau_grav_Nm") return split ? m.rms_tau_grav_Nm : kNaN;
+  if (name == "gci") return ws ? ws->gci : kNaN;
+  return kNaN;
+}
+
+std::vector<std::string> ProblemSpec::validate() const {
+  std::vector<std::string> e;
+  if (variables.empty()) e.push_back("variables: at least one design key must be free");
+  for (std::size_t j = 0; j < variables.size(); ++j) {
+    const Variable& v = variables[j];
+    const DesignKey* k = find_design_key(v.key);
+    if (!k) {
+      e.push_back("variables/" + v.key + ": not a numeric design key");
+      continue;
+    }
+    for (std::size_t i = 0; i < j; ++i)
+      if (variables[i].key == v.key) e.push_back("variables/" + v.key + ": appears twice");
+    if (!(std::isfinite(v.lo) && std::isfinite(v.hi)) || !(v.hi > v.lo))
+      e.push_back("variables/" + v.key + ": bounds [" + num(v.lo) + ", " + num(v.hi) +
+                  "] must be finite with lo < hi");
+    else if (!(v.lo > k->lo) || (k->open_hi ? !(v.hi < k->hi) : !(v.hi <= k->hi)))
+      e.push_back("variables/" + v.key + ": bounds [" + num(v.lo) + ", " + num(v.hi) +
+                  "] leave the key's range (" + num(k->lo) + ", " + num(k->hi) + ") " + k->unit);
+    else {
+      const double x0 = get_design_key(base, v.key);
+      if (!(x0 >= v.lo && x0 <= v.hi))
+        e.push_back("variables/" + v.key + ": the start " + num(x0) +
+                    " (the design block's value) is outside [" + num(v.lo) + ", " + num(v.hi) +
+                    "]");
+    }
+  }
+  if (variables.size() > static_cast<std::size_t>(kMaxDesignDirections))
+    e.push_back("variables: at most " + std::to_string(kMaxDesignDirections) + " design keys");
+  const MetricInfo* obj = find_metric(objective);
+  if (!obj) e.push_back("objective/metric: unknown metric \"" + objective + "\"");
+  if (obj && obj->workspace && !orientations)
+    e.push_back("objective/metric: gci needs a workspace block");
+  for (std::size_t c = 0; c < constraints.size(); ++c) {
+    const Bound& b = constraints[c];
+    const std::string at = "constraints/" + std::to_string(c);
+    const MetricInfo* mi = find_metric(b.metric);
+    if (!mi) e.push_back(at + "/metric: unknown metric \"" + b.metric + "\"");
+    if (mi && mi->workspace && !orientations)
+      e.push_back(at + "/metric: gci needs a workspace block");
+    if (!b.min && !b.max) e.push_back(at + ": needs \"min\", \"max\" or both");
+    if (b.min && b.max && !(*b.max >= *b.min))
+      e.push_back(at + ": min " + num(*b.min) + " is above max " + num(*b.max));
+  }
+  if (!samples || samples->empty()) e.push_back("trajectory: no samples");
+  return e;
+}
+
+std::vector<double> ProblemSpec::start() const {
+  std::vector<double> x;
+  for (const auto& v : variables) x.push_back(get_design_key(base, v.key));
+  return x;
+}
+
+PointEval evaluate_point(const ProblemSpec& spec, const std::vector<double>& x,
+                         TimeSeries* series) {
+  PointEval p;
+  p.x = x;
+  p.objective = kNaN;
+  p.constraints.assign(spec.constraints.size(), kNaN);
+  DesignParams d = spec.base;
+  for (std::size_t j = 0; j < x.size(); ++j) set_design_key(d, spec.variables[j].key, x[j]);
+  try {
+    const Model model(d);
+    Data data(model);
+    const Evaluation ev = evaluate_trajectory(model, data, *spec.samples, spec.eval, series);
+    p.metrics = ev.metrics;
+    p.infeasibility = ev.infeasibility;
+    p.design_feasible = ev.feasible;
+    if (spec.orientations) p.workspace = workspace_gci(model, data, *spec.orientations, spec.eval);
+  } catch (const DesignError&) {
+    p.infeasibility = {Reason::NonFiniteInput, 0.0, -1};
+    return p;
+  }
+  if (!p.design_feasible) {
+    p.violation = kInf;
+    return p;
+  }
+  p.objective = metric_value(spec.objective, p.metrics, p.workspace);
+  double viol = 0;
+  for (std::size_t c = 0; c < spec.constraints.size(); ++c) {
+    const Bound& b = spec.constraints[c];
+    const double v = metric_value(b.metric, p.metrics, p.workspace);
+    p.constraints[c] = v;
+    if (!std::isfinite(v)) {
+      viol = kInf;
+      continue;
+    }
+    if (b.min) viol = std::max(viol, (*b.min - v) / bound_scale(*b.min));
+    if (b.max) viol = std::max(viol, (v - *b.max) / bound_scale(*b.max));
+  }
+  p.violation = std::max(0.0, viol);
+  p.feasible = std::isfinite(p.objective) && p.violation <= spec.constraint_tol;
+  return p;
+}
+
+const char* to_string(Formulation f) { return f == Formulation::Direct ? "direct" : "epigraph"; }
+
+std::optional<std::string> choose_formulation(const ProblemSpec& spec, const AlgorithmInfo& a,
+                                              Formulation& out) {
+  if (!a.gradient) {
+    out = Formulation::Direct;
+    return std::nullopt;
+  }
+  out = Formulation::Epigraph;
+  const MetricInfo* obj = find_metric(spec.objective);
+  if (obj && ((obj->kind == MetricKind::Max && spec.maximize) ||
+              (obj->kind == MetricKind::Min && !spec.maximize)))
+    return "objective " + spec.objective + " is a " +
+           (obj->kind == MetricKind::Max ? "maximum" : "minimum") + " over the samples; " +
+           (spec.maximize ? "maximizing" : "minimizing") +
+           " it is not smooth and has no "
+           "epigraph form, so the gradient-based " +
+           a.name + " cannot take it: use a derivative-free algorithm";
+  for (std::size_t c = 0; c < spec.constraints.size(); ++c) {
+    const Bound& b = spec.constraints[c];
+    const MetricInfo* mi = find_metric(b.metric);
+    if (!mi) continue;
+    if ((mi->kind == MetricKind::Max && b.min) || (mi->kind == MetricKind::Min && b.max))
+      return "constraint " + std::to_string(c) + " (" + b.metric + (b.min ? " >= " : " <= ") +
+             "...) bounds a " + (mi->kind == MetricKind::Max ? "maximum" : "minimum") +
+             " over the samples from the wrong side: not smooth, no epigraph form, so the "
+             "gradient-based " +
+             a.name + " cannot take it: use a derivative-free algorithm";
+  }
+  return std::nullopt;
+}
+
+DesignProblem::DesignProblem(const ProblemSpec& spec, Formulation form, double f_scale)
+    : spec_(spec), form_(form), obj_(find_metric(spec.objective)) {
+  epigraph_t_ = form_ == Formulation::Epigraph && obj_->kind != MetricKind::Smooth;
+  f_scale_ = std::isfinite(f_scale) && f_scale > 0 ? f_scale : 1.0;
+  build_rows();
+}
+
+int DesignProblem::n() const {
+  return static_cast<int>(spec_.variables.size()) + (epigraph_t_ ? 1 : 0);
+}
+
+void DesignProblem::build_rows() {
+  const std::size_t ns = spec_.samples->size();
+  auto per_sample = [&](Row::Kind kind, int legs, int side, double scale, bool objective) {
+    for (std::size_t k = 0; k < ns; ++k)
+      for (int i = 0; i < legs; ++i) rows_.push_back(Row{kind, -1, side, k, i, scale, objective});
+  };
+  auto kind_of = [](const std::string& m) {
+    if (m == "peak_torque_Nm") return Row::TorqueSq;
+    if (m == "max_cond" || m == "min_cond") return Row::Cond;
+    if (m == "serial_margin") return Row::Serial;
+    return Row::Parallel;
+  };
+  for (std::size_t c = 0; c < spec_.constraints.size(); ++c) {
+    const Bound& b = spec_.constraints[c];
+    const MetricInfo* mi = find_metric(b.metric);
+    const bool samplewise = form_ == Formulation::Epigraph && mi->kind != MetricKind::Smooth;
+    for (int side : {-1, +1}) {
+      const std::optional<double>& B = side < 0 ? b.min : b.max;
+      if (!B) continue;
+      if (samplewise) {
+        const Row::Kind k = kind_of(b.metric);
+        per_sample(k, k == Row::TorqueSq || k == Row::Serial ? 3 : 1, side, *B, false);
+      } else {
+        rows_.push_back(Row{Row::Metric, static_cast<int>(c), side, 0, 0, bound_scale(*B), false});
+      }
+    }
+  }
+  if (epigraph_t_) {
+    const Row::Kind k = kind_of(spec_.objective);
+    per_sample(k, k == Row::TorqueSq || k == Row::Serial ? 3 : 1, spec_.maximize ? -1 : +1,
+               f_scale_, true);
+  }
+}
+
+void DesignProblem::bounds(double* lo, double* hi) const {
+  const std::size_t nv = spec_.variables.size();
+  for (std::size_t j = 0; j < nv; ++j) {
+    lo[j] = 0;
+    hi[j] = 1;
+  }
+  if (epigraph_t_) {
+    lo[nv] = 0;
+    hi[nv] = kTMax;
+  }
+}
+
+void DesignProblem::constraint_bounds(double* g_lo, double* g_hi) const {
+  for (std::size_t r = 0; r < rows_.size(); ++r) {
+    g_lo[r] = -kInf;
+    g_hi[r] = 0;
+  }
+}
+
+std::vector<double> DesignProblem::x_of(const double* z) const {
+  std::vector<double> x(spec_.variables.size());
+  for (std::size_t j = 0; j < x.size(); ++j) {
+    const Variable& v = spec_.variables[j];
+    x[j] = v.lo + std::min(std::max(z[j], 0.0), 1.0) * (v.hi - v.lo);
+  }
+  return x;
+}
+
+std::vector<double> DesignProblem::z_of(const std::vector<double>& x, const PointEval& p) const {
+  std::vector<double> z(static_cast<std::size_t>(n()));
+  for (std::size_t j = 0; j < x.size(); ++j) {
+    const Variable& v = spec_.variables[j];
+    z[j] = (x[j] - v.lo) / (v.hi - v.lo);
+  }
+  if (epigraph_t_) {
+    const double t = p.design_feasible && std::isfinite(p.objective) ? p.objective / f_scale_ : 1.0;
+    z[x.size()] = std::min(kTMax, std::max(0.0, spec_.maximize ? t * (1 - 1e-3) : t * (1 + 1e-3)));
+  }
+  return z;
+}
+
+double DesignProblem::scaled_objective(const PointEval& p) const {
+  return (spec_.maximize ? -p.objective : p.objective) / f_scale_;
+}
+
+bool DesignProblem::eval(const double* z, double& f, double* g) {
+  const std::size_t nz = static_cast<std::size_t>(n());
+  const bool cached = z_last_.size() == nz && std::equal(z_last_.begin(), z_last_.end(), z);
+  if (!cached) {
+    z_last_.assign(z, z + nz);
+    last_ = evaluate_point(spec_, x_of(z), form_ == Formulation::Epigraph ? &series_ : nullptr);
+    history.push_back(last_);
+    if (on_eval) on_eval(last_);
+  }
+  const PointEval& p = last_;
+  if (!p.design_feasible || !std::isfinite(p.objective)) return false;
+  const double t = epigraph_t_ ? z[spec_.variables.size()] : 0.0;
+  f = epigraph_t_ ? (spec_.maximize ? -t : t) : scaled_objective(p);
+  for (std::size_t r = 0; r < rows_.size(); ++r) {
+    const Row& w = rows_[r];
+    double v = 0;
+    switch (w.kind) {
+      case Row::Metric: {
+        const double m = p.constraints[static_cast<std::size_t>(w.bound)];
+        const Bound& b = spec_.constraints[static_cast<std::size_t>(w.bound)];
+        v = w.side < 0 ? (*b.min - m) / w.scale : (m - *b.max) / w.scale;
+        if (!std::isfinite(v)) return false;
+        break;
+      }
+      case Row::TorqueSq: {
+        const double q = series_.tau[w.sample][w.leg] / w.scale;
+        v = w.objective ? q * q - t * t : q * q - 1;
+        break;
+      }
+      case Row::Cond: {
+        const double q = series_.cond[w.sample] / w.scale;
+        v = w.objective ? (w.side > 0 ? q - t : t - q) : (w.side > 0 ? q - 1 : 1 - q);
+        break;
+      }
+      case Row::Serial:
+      case Row::Parallel: {
+        const double s =
+            w.kind == Row::Serial ? series_.serial[w.sample][w.leg] : series_.parallel[w.sample];
+        v = w.objective ? t - s / w.scale : (w.scale > 0 ? 1 - s / w.scale : w.scale - s);
+        break;
+      }
+    }
+    g[r] = v;
+  }
+  return true;
+}
+
+bool DesignProblem::gradient(const double* z, double* grad_f, double* jac) {
+  double f;
+  std::vector<double> g(rows_.size());
+  if (!eval(z, f, g.data())) return false;
+  const std::size_t nv = spec_.variables.size(), nz = static_cast<std::size_t>(n());
+  // Seed the free parameters: d param / d z_j = (hi - lo) * unit scale.
+  DesignParamsTpl<DesignDual> pd = spec_.base.cast<DesignDual>();
+  const std::vector<double> x = x_of(z);
+  for (std::size_t j = 0; j < nv; ++j) {
+    const DesignKey* k = find_design_key(spec_.variables[j].key);
+    DesignDual& member = [&]() -> DesignDual& {
+      switch (k->index) {
+        case 0:
+          return pd.alpha1;
+        case 1:
+          return pd.alpha2;
+        case 2:
+          return pd.beta;
+        case 3:
+          return pd.gamma;
+        case 4:
+          return pd.radius;
+        case 5:
+          return pd.rho1;
+        case 6:
+          return pd.rho2;
+        default:
+          return pd.rhoP;
+      }
+    }();
+    member = DesignDual(x[j] * k->scale);
+    member.d[j] = (spec_.variables[j].hi - spec_.variables[j].lo) * k->scale;
+  }
+  TrajectoryGradient tg;
+  trajectory_gradient(pd, *spec_.samples, spec_.eval, tg, ParallelForEach{});
+  std::optional<DesignDual> gci;
+  auto metric_dual = [&](const std::string& name) -> DesignDual {
+    if (name == "rms_torque_Nm") return tg.rms_torque;
+    if (name == "mean_inverse_cond") return tg.mean_inverse_cond;
+    if (name == "energy_J") return tg.energy;
+    if (name == "moving_mass_kg") return tg.moving_mass;
+    if (name == "gravity_rms_share") return tg.gravity_rms_share;
+    if (name == "rms_tau_acc_Nm") return tg.rms_tau_acc;
+    if (name == "rms_tau_vel_Nm") return tg.rms_tau_vel;
+    if (name == "rms_tau_grav_Nm") return tg.rms_tau_grav;
+    if (name == "gci") {
+      if (!gci)
+        gci = workspace_gci_gradient(pd, *spec_.orientations, spec_.eval, ParallelForEach{});
+      return *gci;
+    }
+    throw std::logic_error("no gradient for metric " + name);
+  };
+  for (std::size_t j = 0; j < nz; ++j) grad_f[j] = 0;
+  if (epigraph_t_) {
+    grad_f[nv] = spec_.maximize ? -1 : 1;
+  } else {
+    const DesignDual o = metric_dual(spec_.objective);
+    for (std::size_t j = 0; j < nv; ++j) grad_f[j] = (spec_.maximize ? -o.d[j] : o.d[j]) / f_scale_;
+  }
+  const double t = epigraph_t_ ? z[nv] : 0.0;
+  for (std::size_t r = 0; r < rows_.size(); ++r) {
+    const Row& w = rows_[r];
+    double* row = jac + r * nz;
+    for (std::size_t j = 0; j < nz; ++j) row[j] = 0;
+    switch (w.kind) {
+      case Row::Metric: {
+        const DesignDual m =
+            metric_dual(spec_.constraints[static_cast<std::size_t>(w.bound)].metric);
+        for (std::size_t j = 0; j < nv; ++j) row[j] = (w.side < 0 ? -m.d[j] : m.d[j]) / w.scale;
+        break;
+      }
+      case Row::TorqueSq: {
+        const DesignDual& tau = tg.tau[w.sample][w.leg];
+        for (std::size_t j = 0; j < nv; ++j) row[j] = 2 * tau.v * tau.d[j] / (w.scale * w.scale);
+        if (w.objective) row[nv] = -2 * t;
+        break;
+      }
+      case Row::Cond: {
+        const DesignDual& c = tg.cond[w.sample];
+        const double sgn = w.side > 0 ? 1 : -1;
+        for (std::size_t j = 0; j < nv; ++j) row[j] = sgn * c.d[j] / w.scale;
+        if (w.objective) row[nv] = -sgn;
+        break;
+      }
+      case Row::Serial:
+      case Row::Parallel: {
+        const DesignDual& s =
+            w.kind == Row::Serial ? tg.serial[w.sample][w.leg] : tg.parallel[w.sample];
+        const double div = w.objective || w.scale > 0 ? w.scale : 1.0;
+        for (std::size_t j = 0; j < nv; ++j) row[j] = -s.d[j] / div;
+        if (w.objective) row[nv] = 1;
+        break;
+      }
+    }
+  }
+  return true;
+}
+
+}  // namespace spm::optim

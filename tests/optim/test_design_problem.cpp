@@ -1,0 +1,167 @@
+// The design problem: exact gradients against central differences, formulations, starts.
+#include <gtest/gtest.h>
+
+#include "../test_util.hpp"
+#include "spm/optim/multistart.hpp"
+#include "spm/optim/problem.hpp"
+#include "spm/studies/baseline.hpp"
+
+namespace spm::optim {
+namespace {
+
+ProblemSpec paper_spec() {
+  ProblemSpec s;
+  s.base = studies::paper_baseline_design();
+  s.base.radius = 0.15;
+  s.base.rho1 = s.base.rho2 = 0.432;
+  s.base.rhoP = 2700;
+  s.samples = std::make_shared<const std::vector<PoseSample>>(
+      sample(HarmonicTrajectory::paper(), TimeGrid{0, 6.5, 0.05}));
+  s.variables = {{"alpha1_deg", 60, 120},
+                 {"alpha2_deg", 60, 120},
+                 {"beta_deg", 20, 70},
+                 {"gamma_deg", 15, 60},
+                 {"proximal_density_kg_per_m", 0.2, 1.0}};
+  return s;
+}
+
+/// Central differences of eval over z, Richardson-extrapolated (h, h/2): O(h^4).
+void fd_gradient(DesignProblem& p, const std::vector<double>& z, std::vector<double>& gf,
+                 std::vector<double>& J) {
+  const int n = p.n(), m = p.m();
+  gf.assign(n, 0);
+  J.assign(static_cast<std::size_t>(m) * n, 0);
+  auto diff = [&](int j, double h, std::vector<double>& df, std::vector<double>& dg) {
+    std::vector<double> zp = z, zm = z, gp(m), gm(m);
+    zp[j] += h;
+    zm[j] -= h;
+    double fp, fm;
+    ASSERT_TRUE(p.eval(zp.data(), fp, gp.data()));
+    ASSERT_TRUE(p.eval(zm.data(), fm, gm.data()));
+    df.assign(1, (fp - fm) / (2 * h));
+    dg.resize(m);
+    for (int r = 0; r < m; ++r) dg[r] = (gp[r] - gm[r]) / (2 * h);
+  };
+  for (int j = 0; j < n; ++j) {
+    std::vector<double> f1, g1, f2, g2;
+    diff(j, 1e-4, f1, g1);
+    diff(j, 5e-5, f2, g2);
+    gf[j] = (4 * f2[0] - f1[0]) / 3;
+    for (int r = 0; r < m; ++r) J[static_cast<std::size_t>(r) * n + j] = (4 * g2[r] - g1[r]) / 3;
+  }
+}
+
+TEST(DesignProblem, ExactGradientsMatchCentralDifferences) {
+  ProblemSpec s = paper_spec();
+  s.orientations = std::make_shared<const std::vector<Eigen::Matrix3d>>(
+      workspace_orientations(WorkspaceRegion{0.4, -0.3, 0.3, 200}));
+  struct Case {
+    const char* objective;
+    bool maximize;
+    std::vector<Bound> bounds;
+  };
+  const std::vector<Case> cases = {
+      {"rms_torque_Nm",
+       false,
+       {{"mean_inverse_cond", 0.4, std::nullopt}, {"moving_mass_kg", std::nullopt, 3.0}}},
+      {"peak_torque_Nm",
+       false,
+       {{"max_cond", std::nullopt, 8.0}, {"serial_margin", 0.1, std::nullopt}}},
+      {"serial_margin",
+       true,
+       {{"gravity_rms_share", std::nullopt, 0.9999}, {"energy_J", std::nullopt, 50.0}}},
+      {"gci", true, {{"parallel_margin", 0.05, std::nullopt}, {"min_cond", 1.01, std::nullopt}}},
+  };
+  for (const Case& c : cases) {
+    s.objective = c.objective;
+    s.maximize = c.maximize;
+    s.constraints = c.bounds;
+    ASSERT_TRUE(s.validate().empty());
+    Formulation form;
+    ASSERT_FALSE(choose_formulation(s, *find_algorithm("ipopt"), form));
+    ASSERT_EQ(form, Formulation::Epigraph);
+    const PointEval p0 = evaluate_point(s, s.start());
+    ASSERT_TRUE(p0.design_feasible);
+    DesignProblem p(s, form, std::abs(p0.objective));
+    // An interior point away from the start (so every variable is exercised).
+    std::vector<double> x = s.start();
+    x[0] += 3.1;
+    x[1] -= 2.3;
+    x[2] += 1.7;
+    x[3] += 2.2;
+    x[4] += 0.05;
+    const PointEval px = evaluate_point(s, x);
+    ASSERT_TRUE(px.design_feasible);
+    const std::vector<double> z = p.z_of(x, px);
+    std::vector<double> gf(p.n()), J(static_cast<std::size_t>(p.m()) * p.n()), fgf, fJ;
+    ASSERT_TRUE(p.gradient(z.data(), gf.data(), J.data()));
+    fd_gradient(p, z, fgf, fJ);
+    // Richardson central differences: truncation ~h^4, rounding ~1e-16/h = 1e-12 of the scale.
+    double scale_f = 0;
+    for (double v : fgf) scale_f = std::max(scale_f, std::abs(v));
+    for (int j = 0; j < p.n(); ++j)
+      EXPECT_NEAR(gf[j], fgf[j], 1e-6 * std::max(1.0, scale_f)) << c.objective << " df/dz" << j;
+    double worst = 0;
+    for (std::size_t k = 0; k < J.size(); ++k) {
+      const double e = std::abs(J[k] - fJ[k]) / std::max(1.0, std::abs(fJ[k]));
+      worst = std::max(worst, e);
+    }
+    EXPECT_LT(worst, 1e-6) << c.objective << " (" << p.m() << " rows)";
+  }
+}
+
+TEST(DesignProblem, GradientAlgorithmsRefuseNonSmoothForms) {
+  ProblemSpec s = paper_spec();
+  Formulation f;
+  s.objective = "peak_torque_Nm";
+  s.maximize = true;
+  EXPECT_TRUE(choose_formulation(s, *find_algorithm("ipopt"), f).has_value());
+  EXPECT_FALSE(choose_formulation(s, *find_algorithm("nlopt:LN_COBYLA"), f).has_value());
+  EXPECT_EQ(f, Formulation::Direct);
+  s.maximize = false;
+  s.constraints = {{"serial_margin", std::nullopt, 0.5}};
+  EXPECT_TRUE(choose_formulation(s, *find_algorithm("nlopt:LD_SLSQP"), f).has_value());
+}
+
+TEST(DesignProblem, ValidationNamesEveryProblem) {
+  ProblemSpec s = paper_spec();
+  s.variables = {{"alpha1_deg", 100, 120},
+                 {"alpha1_deg", 60, 120},
+                 {"alpha3_deg", 1, 2},
+                 {"beta_deg", 50, 40},
+                 {"gamma_deg", 10, 95}};
+  s.objective = "torque";
+  s.constraints = {{"max_cond", 9.0, 8.0},
+                   {"gci", 0.1, std::nullopt},
+                   {"rms_torque_Nm", std::nullopt, std::nullopt}};
+  const auto e = s.validate();
+  const std::string all = [&] {
+    std::string a;
+    for (const auto& m : e) a += m + "\n";
+    return a;
+  }();
+  for (const char* what :
+       {"alpha1_deg: the start 90", "alpha1_deg: appears twice", "alpha3_deg: not a numeric",
+        "beta_deg: bounds [50, 40]", "gamma_deg: bounds [10, 95] leave",
+        "unknown metric \"torque\"", "min 9 is above max 8", "gci needs a workspace",
+        "needs \"min\", \"max\""})
+    EXPECT_NE(all.find(what), std::string::npos) << what << "\n" << all;
+}
+
+TEST(DesignProblem, StartPointsAreReproducibleInsideTheBounds) {
+  const ProblemSpec s = paper_spec();
+  const auto a = start_points(s, 16, 1), b = start_points(s, 16, 1), c = start_points(s, 16, 2);
+  EXPECT_EQ(a, b);
+  EXPECT_NE(a, c);
+  EXPECT_EQ(a[0], s.start());
+  for (const auto& x : a)
+    for (std::size_t j = 0; j < x.size(); ++j) {
+      EXPECT_GE(x[j], s.variables[j].lo);
+      EXPECT_LE(x[j], s.variables[j].hi);
+    }
+  EXPECT_NE(derive_seed(1, 0), derive_seed(1, 1));
+  EXPECT_EQ(derive_seed(5, 3), derive_seed(5, 3));
+}
+
+}  // namespace
+}  // namespace spm::optim
