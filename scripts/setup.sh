@@ -11,6 +11,8 @@ SPM_PACKAGES=(
   libcli11-dev
   libtbb-dev
   gnuplot-nox
+  libnlopt-cxx-dev
+  coinor-libipopt-dev
 )
 
 spm_missing_packages() {

@@ -230,8 +230,8 @@ std::optional<std::array<double, N>> number_array(Ctx& ctx, const json* v, const
   return out;
 }
 
-using optim::DesignKey;
 using optim::design_keys;
+using optim::DesignKey;
 using optim::find_design_key;
 
 /// Fills `p` (SI) and `resolved` (config units, as written, with the defaults).
@@ -407,6 +407,230 @@ void parse_trajectory(Ctx& ctx, Obj& tr, const std::string& base_dir, Trajectory
   resolved["dt_s"] = out.grid.dt;
 }
 
+std::vector<std::string> metric_names() {
+  std::vector<std::string> n;
+  for (const auto& m : optim::optimizable_metrics()) n.push_back(m.name);
+  return n;
+}
+
+std::optional<std::string> metric_choice(Ctx& ctx, Obj& o) {
+  const auto m = o.string("metric", true);
+  if (!m) return m;
+  if (!optim::find_metric(*m)) {
+    std::string msg = "\"" + *m + "\" is not a metric that can be optimized or bounded; one of " +
+                      join(metric_names());
+    const std::string hint = did_you_mean(*m, metric_names());
+    if (!hint.empty()) msg = "\"" + *m + "\" is not a metric (did you mean \"" + hint + "\"?)";
+    ctx.error(o.at("metric"), msg);
+    return std::nullopt;
+  }
+  return m;
+}
+
+OptimizeConfig parse_optimize(Ctx& ctx, Obj& study, json& jstudy) {
+  OptimizeConfig oc;
+  // variables: {"key": [lo, hi], ...}
+  const json* vars = study.get("variables", true);
+  const std::string vpath = study.at("variables");
+  json jvars = json::object();
+  if (vars && (!vars->is_object() || vars->empty())) {
+    ctx.error(vpath, "expected an object of design keys, each [lo, hi], got " + show(*vars));
+  } else if (vars) {
+    for (auto it = vars->begin(); it != vars->end(); ++it) {
+      const std::string kpath = vpath + "/" + it.key();
+      const optim::DesignKey* dk = find_design_key(it.key());
+      if (!dk) {
+        std::string msg = "\"" + it.key() + "\" is not a numeric design key";
+        const std::string hint = did_you_mean(it.key(), numeric_design_keys());
+        msg += hint.empty() ? "; one of " + join(numeric_design_keys())
+                            : " (did you mean \"" + hint + "\"?)";
+        ctx.error(kpath, msg);
+        continue;
+      }
+      const auto b = number_array<2>(ctx, &it.value(), kpath, dk->unit);
+      if (!b) continue;
+      const double lo = (*b)[0], hi = (*b)[1];
+      if (!(hi > lo)) {
+        ctx.error(kpath, "[" + num(lo) + ", " + num(hi) + "] is " +
+                             (hi == lo ? "empty" : "inverted") +
+                             ": expected [lo, hi] with lo < hi");
+        continue;
+      }
+      if (!(lo > dk->lo) || (dk->open_hi ? !(hi < dk->hi) : !(hi <= dk->hi))) {
+        ctx.error(kpath, "[" + num(lo) + ", " + num(hi) + "] leaves the key's range (" +
+                             num(dk->lo) + ", " + num(dk->hi) + (dk->open_hi ? ")" : "]") + " " +
+                             dk->unit);
+        continue;
+      }
+      oc.variables.push_back({it.key(), lo, hi});
+      jvars[it.key()] = {lo, hi};
+    }
+  }
+  jstudy["variables"] = jvars;
+  // objective
+  Obj obj(ctx, study.get("objective", true), study.at("objective"));
+  if (obj.ok()) {
+    const auto m = metric_choice(ctx, obj);
+    const auto sense = obj.choice("sense", false, {"min", "max"}, "min");
+    obj.finish();
+    if (m) oc.objective = *m;
+    if (sense) oc.maximize = *sense == "max";
+    jstudy["objective"] = {{"metric", oc.objective}, {"sense", oc.maximize ? "max" : "min"}};
+  }
+  // constraints
+  const json* cons = study.get("constraints", false);
+  json jcons = json::array();
+  if (cons && !cons->is_array()) {
+    ctx.error(study.at("constraints"),
+              "expected an array of {\"metric\", \"min\" and/or \"max\"}, got " + show(*cons));
+  } else if (cons) {
+    for (std::size_t c = 0; c < cons->size(); ++c) {
+      Obj co(ctx, &(*cons)[c], study.at("constraints") + "/" + std::to_string(c));
+      if (!co.ok()) continue;
+      const auto m = metric_choice(ctx, co);
+      const auto mn = co.finite("min", false, std::nullopt, "");
+      const auto mx = co.finite("max", false, std::nullopt, "");
+      co.finish();
+      if (!co.has("min") && !co.has("max")) {
+        ctx.error(co.path(), "needs \"min\", \"max\" or both");
+        continue;
+      }
+      if (mn && mx && !(*mx >= *mn)) {
+        ctx.error(co.path(), "min " + num(*mn) + " is above max " + num(*mx));
+        continue;
+      }
+      if (!m) continue;
+      oc.constraints.push_back({*m, mn, mx});
+      json jc = {{"metric", *m}};
+      if (mn) jc["min"] = *mn;
+      if (mx) jc["max"] = *mx;
+      jcons.push_back(jc);
+    }
+  }
+  jstudy["constraints"] = jcons;
+  // algorithm
+  Obj al(ctx, study.get("algorithm", true), study.at("algorithm"));
+  if (al.ok()) {
+    std::vector<std::string> names;
+    for (const auto& a : optim::algorithms()) names.push_back(a.name);
+    const auto name = al.choice("name", true, names);
+    optim::SolverOptions& so = oc.solver;
+    const bool ipopt = name && *name == "ipopt";
+    const auto max_evals = al.integer("max_evals", false, so.max_evals, 1, 100000000);
+    const auto starts = al.integer("starts", false, 1, 1, 100000);
+    const auto seed = al.integer("seed", false, 1, 0, std::numeric_limits<long long>::max());
+    const auto ctol = al.number("constraint_tol", false, oc.constraint_tol, 0, 1, false, false, "");
+    const auto maxtime = al.number("maxtime", false, 0.0, 0, kInf, false, false, "s");
+    // NLopt-only and Ipopt-only keys: an error when given for the other solver.
+    auto only = [&](const char* key, bool for_ipopt) {
+      if (name && al.has(key) && for_ipopt != ipopt)
+        ctx.error(al.at(key), std::string("applies to ") +
+                                  (for_ipopt ? "ipopt" : "NLopt algorithms") + " only, not " +
+                                  *name);
+    };
+    only("xtol_rel", false);
+    only("ftol_rel", false);
+    only("population", false);
+    only("tol", true);
+    only("max_iter", true);
+    only("hessian_approximation", true);
+    only("print_level", true);
+    const auto xtol = al.number("xtol_rel", false, so.xtol_rel, 0, 1, false, false, "");
+    const auto ftol = al.number("ftol_rel", false, so.ftol_rel, 0, 1, false, false, "");
+    const auto pop = al.integer("population", false, 0, 0, 1000000);
+    const auto tol = al.number("tol", false, so.tol, 0, 1, true, false, "");
+    const auto max_iter = al.integer("max_iter", false, so.max_iter, 0, 100000000);
+    const auto hess =
+        al.choice("hessian_approximation", false, {"limited-memory"}, so.hessian_approximation);
+    const auto pl = al.integer("print_level", false, so.print_level, 0, 12);
+    const json* extra = al.get("options", false);
+    al.finish();
+    json jal = json::object();
+    if (name) so.algorithm = *name;
+    if (max_evals) so.max_evals = static_cast<int>(*max_evals);
+    if (starts) oc.starts = static_cast<int>(*starts);
+    if (seed) oc.seed = static_cast<std::uint64_t>(*seed);
+    if (ctol) oc.constraint_tol = *ctol;
+    if (maxtime) so.maxtime = *maxtime;
+    if (xtol) so.xtol_rel = *xtol;
+    if (ftol) so.ftol_rel = *ftol;
+    if (pop) so.population = static_cast<int>(*pop);
+    if (tol) so.tol = *tol;
+    if (max_iter) so.max_iter = static_cast<int>(*max_iter);
+    if (hess) so.hessian_approximation = *hess;
+    if (pl) so.print_level = static_cast<int>(*pl);
+    json jextra = json::object();
+    if (extra && !extra->is_object()) {
+      ctx.error(al.at("options"),
+                "expected an object of solver options by name, got " + show(*extra));
+    } else if (extra) {
+      for (auto it = extra->begin(); it != extra->end(); ++it) {
+        const json& v = it.value();
+        if (v.is_number_integer())
+          so.extra.push_back({it.key(), static_cast<long long>(v.get<long long>())});
+        else if (v.is_number() && std::isfinite(v.get<double>()))
+          so.extra.push_back({it.key(), v.get<double>()});
+        else if (v.is_string() && ipopt)
+          so.extra.push_back({it.key(), v.get<std::string>()});
+        else {
+          ctx.error(al.at("options") + "/" + it.key(),
+                    "expected a finite number" + std::string(ipopt ? " or a string" : "") +
+                        ", got " + type_name(v) + " " + show(v));
+          continue;
+        }
+        jextra[it.key()] = v;
+      }
+    }
+    jal = {{"name", so.algorithm}, {"max_evals", so.max_evals},           {"starts", oc.starts},
+           {"seed", oc.seed},      {"constraint_tol", oc.constraint_tol}, {"maxtime", so.maxtime},
+           {"options", jextra}};
+    if (ipopt) {
+      jal["tol"] = so.tol;
+      jal["max_iter"] = so.max_iter;
+      jal["hessian_approximation"] = so.hessian_approximation;
+      jal["print_level"] = so.print_level;
+    } else {
+      jal["xtol_rel"] = so.xtol_rel;
+      jal["ftol_rel"] = so.ftol_rel;
+      jal["population"] = so.population;
+    }
+    jstudy["algorithm"] = jal;
+  }
+  return oc;
+}
+
+/// Checks that need the design and the workspace: starts inside bounds, gci, the algorithm.
+void check_optimize(Ctx& ctx, const StudyConfig& cfg) {
+  const OptimizeConfig& oc = *cfg.optimize;
+  for (const auto& v : oc.variables) {
+    const double x0 = get_design_key(cfg.design, v.key);
+    if (!(x0 >= v.lo && x0 <= v.hi))
+      ctx.error("/study/variables/" + v.key, "the start " + num(x0) + " (/design/" + v.key +
+                                                 ") is outside [" + num(v.lo) + ", " + num(v.hi) +
+                                                 "]");
+  }
+  if (oc.variables.size() > 8) ctx.error("/study/variables", "at most 8 design keys can be free");
+  const optim::MetricInfo* obj = optim::find_metric(oc.objective);
+  if (obj && obj->workspace && !cfg.workspace)
+    ctx.error("/study/objective/metric", "gci needs a \"workspace\" block");
+  for (std::size_t c = 0; c < oc.constraints.size(); ++c) {
+    const optim::MetricInfo* mi = optim::find_metric(oc.constraints[c].metric);
+    if (mi && mi->workspace && !cfg.workspace)
+      ctx.error("/study/constraints/" + std::to_string(c) + "/metric",
+                "gci needs a \"workspace\" block");
+  }
+  const optim::AlgorithmInfo* a = optim::find_algorithm(oc.solver.algorithm);
+  if (a && obj) {
+    optim::ProblemSpec spec;
+    spec.objective = oc.objective;
+    spec.maximize = oc.maximize;
+    spec.constraints = oc.constraints;
+    optim::Formulation f;
+    if (const auto why = optim::choose_formulation(spec, *a, f))
+      ctx.error("/study/algorithm/name", *why);
+  }
+}
+
 }  // namespace
 
 ConfigError::ConfigError(std::string file, std::vector<ConfigIssue> issues)
@@ -452,7 +676,7 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
 
   // study
   Obj study(ctx, root.get("study", true), "/study");
-  const auto kind = study.choice("kind", true, {"evaluate", "sweep"});
+  const auto kind = study.choice("kind", true, {"evaluate", "sweep", "optimize"});
   const std::string stem = fs::path(config_path).stem().string();
   const auto name = study.string("name", false, stem);
   if (name && !std::regex_match(*name, std::regex("[A-Za-z0-9_.-]{1,100}")))
@@ -460,7 +684,10 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
                                     "\" must be 1-100 characters of letters, digits, '_', '.', '-' "
                                     "(it names the output folder)");
   if (name) cfg.name = *name;
-  if (kind) cfg.kind = *kind == "sweep" ? StudyKind::Sweep : StudyKind::Evaluate;
+  if (kind)
+    cfg.kind = *kind == "sweep"      ? StudyKind::Sweep
+               : *kind == "optimize" ? StudyKind::Optimize
+                                     : StudyKind::Evaluate;
   const auto threads = study.integer("threads", false, 0, 0, 4096);
   if (threads) cfg.threads = static_cast<int>(*threads);
   json jstudy = {{"kind", kind.value_or("?")}, {"name", cfg.name}, {"threads", cfg.threads}};
@@ -507,6 +734,7 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
       jstudy["vary"] = jvary;
     }
   }
+  if (kind && *kind == "optimize") cfg.optimize = parse_optimize(ctx, study, jstudy);
   study.finish();
   resolved["study"] = jstudy;
 
@@ -575,6 +803,7 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
       }
     }
   }
+  if (cfg.optimize) check_optimize(ctx, cfg);
   root.get("$schema", false);  // tolerated, ignored
   root.get("comment", false);  // free text, ignored
   root.finish();

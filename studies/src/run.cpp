@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <ostream>
 
+#include "spm/studies/optimize_study.hpp"
 #include "spm/studies/output.hpp"
 #include "spm/studies/report.hpp"
 
@@ -63,9 +64,14 @@ json metrics_json(const Metrics& m, const std::optional<WorkspaceResult>& ws) {
 }
 
 EvaluateResult run_evaluate(const StudyConfig& cfg) {
+  return evaluate_design(cfg, cfg.design, true);
+}
+
+EvaluateResult evaluate_design(const StudyConfig& cfg, const DesignParams& design,
+                               bool radius_scan) {
   const auto t0 = std::chrono::steady_clock::now();
   EvaluateResult r;
-  const Model model(cfg.design);
+  const Model model(design);
   const auto traj = make_trajectory(cfg.trajectory);
   r.samples = sample(*traj, cfg.trajectory.grid);
   const auto& samples = r.samples;
@@ -74,15 +80,16 @@ EvaluateResult run_evaluate(const StudyConfig& cfg) {
   if (cfg.workspace)
     r.workspace = workspace_gci(model, data, workspace_orientations(*cfg.workspace), cfg.eval);
   // The gravity term against the inertial terms at other sizes, densities unchanged.
-  for (double scale : {0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0}) {
-    DesignParams p = cfg.design;
-    p.radius = cfg.design.radius * scale;
-    const Model m(p);
-    const Evaluation e = evaluate_trajectory(m, data, samples, cfg.eval);
-    r.radius_scan.push_back({p.radius, e.feasible && e.metrics.split_samples > 0,
-                             e.metrics.rms_tau_acc_Nm, e.metrics.rms_tau_vel_Nm,
-                             e.metrics.rms_tau_grav_Nm});
-  }
+  if (radius_scan)
+    for (double scale : {0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0}) {
+      DesignParams p = design;
+      p.radius = design.radius * scale;
+      const Model m(p);
+      const Evaluation e = evaluate_trajectory(m, data, samples, cfg.eval);
+      r.radius_scan.push_back({p.radius, e.feasible && e.metrics.split_samples > 0,
+                               e.metrics.rms_tau_acc_Nm, e.metrics.rms_tau_vel_Nm,
+                               e.metrics.rms_tau_grav_Nm});
+    }
   r.wall_s = seconds_since(t0);
   return r;
 }
@@ -162,6 +169,10 @@ void run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log
                   {"study", cfg.resolved["study"]},
                   {"seed", nullptr},
                   {"config_file", fs::absolute(cfg.config_path).lexically_normal().string()}};
+  if (cfg.kind == StudyKind::Optimize) {
+    run_optimize_study(cfg, opts, log);
+    return;
+  }
   if (cfg.kind == StudyKind::Evaluate) {
     const EvaluateResult r = run_evaluate(cfg);
     const Model model(cfg.design);

@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -332,6 +333,106 @@ TEST(Spmopt, RerunReplacesFilesWholeAndLeavesNoTemporaries) {
   EXPECT_EQ(slurp(d / "o" / "timeseries.csv"), first);  // deterministic
   for (const auto& e : fs::directory_iterator(d / "o"))
     EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << e.path();
+  fs::remove_all(d);
+}
+
+void check_optimize_outputs(const fs::path& out, std::size_t starts) {
+  const json r = json::parse(slurp(out / "result.json"));
+  EXPECT_EQ(r["tool"]["version"], SPM_VERSION);
+  EXPECT_TRUE(r.contains("seed"));
+  ASSERT_FALSE(r["best"].is_null());
+  EXPECT_EQ(r["best"]["feasible"], true);
+  const double best = r["best"]["objective"].get<double>(),
+               ref = r["reference"]["objective"].get<double>();
+  EXPECT_LT(best, ref);
+  EXPECT_NEAR(r["improvement_relative"].get<double>(), (ref - best) / ref, 1e-12);
+  for (const auto& c : r["best"]["constraints"]) {
+    if (c.contains("min")) {
+      EXPECT_GE(c["value"].get<double>(), c["min"].get<double>() * (1 - 1e-6)) << c.dump();
+    }
+    if (c.contains("max")) {
+      EXPECT_LE(c["value"].get<double>(), c["max"].get<double>() * (1 + 1e-6)) << c.dump();
+    }
+    EXPECT_TRUE(c.contains("active"));
+  }
+  ASSERT_EQ(r["starts"].size(), starts);
+  std::size_t evals = 0;
+  for (const auto& st : r["starts"]) {
+    EXPECT_FALSE(st["status"].get<std::string>().empty());
+    evals += st["evaluations"].get<std::size_t>();
+  }
+  EXPECT_EQ(r["evaluations"].get<std::size_t>(), evals);
+  std::string header;
+  const auto rows = read_csv(out / "history.csv", &header);
+  EXPECT_EQ(rows.size(), evals);
+  EXPECT_EQ(header.rfind("start,index,", 0), 0u);
+  const std::string html = slurp(out / "report.html");
+  std::size_t svgs = 0;
+  for (std::size_t p = html.find("<svg"); p != std::string::npos; p = html.find("<svg", p + 1))
+    ++svgs;
+  EXPECT_EQ(svgs, 4u);  // convergence, torques, gravity terms, condition number
+  for (const char* text :
+       {"Convergence", "Best design beside the design block", "Starts", "Formulation"})
+    EXPECT_NE(html.find(text), std::string::npos) << text;
+  // best.design is usable as is: an evaluate study of it reproduces best.metrics.
+  json cfg = r["config"];
+  cfg["study"] = {{"kind", "evaluate"}, {"name", "check_best"}};
+  cfg["design"] = r["best"]["design"];
+  const fs::path d = temp_dir();
+  std::ofstream(d / "best.json") << cfg.dump(1);
+  const Result e =
+      spmopt("run " + (d / "best.json").string() + " --quiet --out " + (d / "o").string());
+  ASSERT_EQ(e.rc, 0) << e.err;
+  const json sum = json::parse(slurp(d / "o" / "summary.json"));
+  EXPECT_EQ(sum["metrics"]["rms_torque_Nm"].get<double>(),
+            r["best"]["metrics"]["rms_torque_Nm"].get<double>());
+  EXPECT_EQ(sum["metrics"]["max_cond"].get<double>(),
+            r["best"]["metrics"]["max_cond"].get<double>());
+  fs::remove_all(d);
+}
+
+TEST(Spmopt, OptimizeStudiesImproveOnThePaperDesignWithinTheirBudget) {
+  const fs::path d = temp_dir();
+  for (const auto& [config, starts] :
+       {std::pair<const char*, std::size_t>{"optimize_rms_torque", 16}, {"optimize_ipopt", 4}}) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const Result r =
+        spmopt("run " + kConfigs + "/" + config + ".json --out " + (d / config).string());
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ASSERT_EQ(r.rc, 0) << r.err;
+    EXPECT_LT(seconds, 120.0) << config;
+    EXPECT_NE(r.out.find("better)"), std::string::npos) << r.out;
+    check_optimize_outputs(d / config, starts);
+  }
+  fs::remove_all(d);
+}
+
+TEST(Spmopt, OptimizeIsReproducibleAcrossThreadCounts) {
+  const fs::path d = temp_dir();
+  json cfg = json::parse(slurp(kConfigs + "/optimize_rms_torque.json"));
+  cfg["study"]["algorithm"]["max_evals"] = 300;
+  cfg["study"]["algorithm"]["starts"] = 6;
+  cfg["study"]["algorithm"]["name"] = "nlopt:GN_ISRES";  // stochastic: NLopt's per-thread seed
+  std::ofstream(d / "cfg.json") << cfg.dump(1);
+  ASSERT_EQ(spmopt("run " + (d / "cfg.json").string() + " --quiet --threads 1 --out " +
+                   (d / "a").string())
+                .rc,
+            0);
+  ASSERT_EQ(spmopt("run " + (d / "cfg.json").string() + " --quiet --threads 2 --out " +
+                   (d / "b").string())
+                .rc,
+            0);
+  EXPECT_EQ(slurp(d / "a" / "history.csv"), slurp(d / "b" / "history.csv"));
+  const json a = json::parse(slurp(d / "a" / "result.json")),
+             b = json::parse(slurp(d / "b" / "result.json"));
+  EXPECT_EQ(a["best"], b["best"]);
+  EXPECT_EQ(a["threads"], 1);
+  EXPECT_EQ(b["threads"], 2);
+  for (std::size_t s = 0; s < a["starts"].size(); ++s) {
+    EXPECT_EQ(a["starts"][s]["end"], b["starts"][s]["end"]);
+    EXPECT_EQ(a["starts"][s]["status"], b["starts"][s]["status"]);
+  }
   fs::remove_all(d);
 }
 

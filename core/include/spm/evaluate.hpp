@@ -95,8 +95,8 @@ bool all_finite(const Metrics& m);
 /// (split_defined[k] == 0), so a writer must check the flag.
 struct TimeSeries {
   std::vector<double> t, cond;
-  std::vector<double> parallel;          ///< parallel measure per sample
-  std::vector<Eigen::Vector3d> serial;   ///< serial measures per sample
+  std::vector<double> parallel;         ///< parallel measure per sample
+  std::vector<Eigen::Vector3d> serial;  ///< serial measures per sample
   std::vector<Eigen::Vector3d> x, theta, thetadot, thetaddot, tau, tau_acc, tau_vel, tau_grav;
   std::vector<char> split_defined;
   void clear();

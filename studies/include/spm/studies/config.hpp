@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -11,8 +12,10 @@
 #include <vector>
 
 #include "spm/evaluate.hpp"
-#include "spm/optim/design_space.hpp"
 #include "spm/model.hpp"
+#include "spm/optim/design_space.hpp"
+#include "spm/optim/nlp.hpp"
+#include "spm/optim/problem.hpp"
 #include "spm/trajectory.hpp"
 #include "spm/workspace.hpp"
 
@@ -39,7 +42,19 @@ class ConfigError : public std::runtime_error {
   std::vector<ConfigIssue> issues_;
 };
 
-enum class StudyKind { Evaluate, Sweep };
+enum class StudyKind { Evaluate, Sweep, Optimize };
+
+/// study.kind == "optimize": the problem and the solver (docs/CONFIG.md).
+struct OptimizeConfig {
+  std::vector<optim::Variable> variables;
+  std::string objective;
+  bool maximize = false;
+  std::vector<optim::Bound> constraints;
+  optim::SolverOptions solver;
+  int starts = 1;
+  std::uint64_t seed = 1;
+  double constraint_tol = 1e-6;
+};
 
 struct TrajectoryConfig {
   enum class Kind { Harmonic, Csv };
@@ -68,6 +83,7 @@ struct StudyConfig {
   EvalOptions eval;
   std::optional<WorkspaceRegion> workspace;
   std::vector<SweepAxis> sweep;
+  std::optional<OptimizeConfig> optimize;
   int threads = 0;          ///< 0: all cores
   nlohmann::json resolved;  ///< the config with every default filled in, paths resolved
 };

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "spm/optim/multistart.hpp"
 #include "spm/studies/config.hpp"
 #include "spm/studies/run.hpp"
 
@@ -20,6 +21,12 @@ std::string evaluate_report(const StudyConfig& cfg, const Model& model,
                             const std::vector<PoseSample>& samples, const EvaluateResult& r);
 /// report.html of a sweep study.
 std::string sweep_report(const StudyConfig& cfg, const SweepResult& r);
+
+/// report.html of an optimize study: convergence of every start, the best design beside the
+/// design block's (parameters, metrics, torques), the constraints and which are active.
+std::string optimize_report(const StudyConfig& cfg, const optim::ProblemSpec& spec,
+                            const optim::OptimizeResult& r, const EvaluateResult& reference,
+                            const EvaluateResult& best);
 
 /// The "paper findings" verdicts, shared by the report and the terminal.
 struct PaperFindings {

@@ -51,6 +51,9 @@ struct SweepResult {
 nlohmann::json metrics_json(const Metrics& m, const std::optional<WorkspaceResult>& ws);
 
 EvaluateResult run_evaluate(const StudyConfig& cfg);
+/// An evaluate study of `design` on the config's trajectory (and workspace).
+EvaluateResult evaluate_design(const StudyConfig& cfg, const DesignParams& design,
+                               bool radius_scan);
 SweepResult run_sweep(const StudyConfig& cfg, int threads);
 
 /// Runs the study and writes its outputs into opts.out_dir; the terminal summary goes to `log`.

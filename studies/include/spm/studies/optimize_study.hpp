@@ -1,0 +1,22 @@
+// The optimize study: the config's problem through optim::optimize, result.json, history.csv,
+// report.html and a progress display.
+#pragma once
+
+#include <iosfwd>
+
+#include "spm/optim/multistart.hpp"
+#include "spm/optim/problem.hpp"
+#include "spm/studies/config.hpp"
+#include "spm/studies/run.hpp"
+
+namespace spm::studies {
+
+/// The optimization problem a config describes (trajectory sampled, workspace drawn).
+optim::ProblemSpec make_problem(const StudyConfig& cfg);
+
+/// The config's design block with the free keys set to x (config units): usable as is.
+nlohmann::json design_block(const StudyConfig& cfg, const std::vector<double>& x);
+
+void run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log);
+
+}  // namespace spm::studies

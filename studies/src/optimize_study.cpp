@@ -1,0 +1,284 @@
+#include "spm/studies/optimize_study.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <filesystem>
+#include <mutex>
+#include <ostream>
+#include <thread>
+
+#include "spm/studies/output.hpp"
+#include "spm/studies/report.hpp"
+
+namespace spm::studies {
+
+using json = nlohmann::json;
+namespace fs = std::filesystem;
+
+optim::ProblemSpec make_problem(const StudyConfig& cfg) {
+  const OptimizeConfig& oc = *cfg.optimize;
+  optim::ProblemSpec s;
+  s.base = cfg.design;
+  s.variables = oc.variables;
+  s.objective = oc.objective;
+  s.maximize = oc.maximize;
+  s.constraints = oc.constraints;
+  s.eval = cfg.eval;
+  s.constraint_tol = oc.constraint_tol;
+  s.samples = std::make_shared<const std::vector<PoseSample>>(
+      sample(*make_trajectory(cfg.trajectory), cfg.trajectory.grid));
+  if (cfg.workspace)
+    s.orientations = std::make_shared<const std::vector<Eigen::Matrix3d>>(
+        workspace_orientations(*cfg.workspace));
+  return s;
+}
+
+json design_block(const StudyConfig& cfg, const std::vector<double>& x) {
+  json d = cfg.resolved["design"];
+  for (std::size_t j = 0; j < x.size(); ++j) d[cfg.optimize->variables[j].key] = x[j];
+  return d;
+}
+
+namespace {
+
+json vars_json(const StudyConfig& cfg, const std::vector<double>& x) {
+  json j = json::object();
+  for (std::size_t k = 0; k < x.size(); ++k) j[cfg.optimize->variables[k].key] = x[k];
+  return j;
+}
+
+json point_json(const StudyConfig& cfg, const optim::ProblemSpec& spec, const optim::PointEval& p) {
+  json j = {{"design", design_block(cfg, p.x)},
+            {"feasible", p.feasible},
+            {"follows_trajectory", p.design_feasible},
+            {"objective", p.design_feasible ? json(p.objective) : json(nullptr)}};
+  if (p.design_feasible) {
+    j["metrics"] = metrics_json(p.metrics, p.workspace);
+  } else {
+    j["metrics"] = nullptr;
+    j["infeasible"] = {
+        {"reason", to_string(p.infeasibility.reason)},
+        {"t_s", p.infeasibility.t},
+        {"leg", p.infeasibility.leg >= 0 ? json(p.infeasibility.leg + 1) : json(nullptr)},
+        {"message", p.infeasibility.message()}};
+  }
+  json cons = json::array();
+  for (std::size_t c = 0; c < spec.constraints.size(); ++c) {
+    const optim::Bound& b = spec.constraints[c];
+    const double v = p.constraints[c];
+    json jc = {{"metric", b.metric}, {"value", std::isfinite(v) ? json(v) : json(nullptr)}};
+    if (b.min) jc["min"] = *b.min;
+    if (b.max) jc["max"] = *b.max;
+    if (std::isfinite(v)) {
+      // Margin: relative distance to the nearest bound (negative when violated).
+      double margin = std::numeric_limits<double>::infinity();
+      if (b.min) margin = std::min(margin, (v - *b.min) / (*b.min != 0 ? std::abs(*b.min) : 1.0));
+      if (b.max) margin = std::min(margin, (*b.max - v) / (*b.max != 0 ? std::abs(*b.max) : 1.0));
+      jc["margin"] = margin;
+      jc["active"] = std::abs(margin) < 1e-3;
+    }
+    cons.push_back(jc);
+  }
+  j["constraints"] = cons;
+  return j;
+}
+
+std::string history_csv(const StudyConfig& cfg, const optim::ProblemSpec& spec,
+                        const optim::OptimizeResult& r) {
+  std::string out = "start,index";
+  for (const auto& v : spec.variables) out += "," + v.key;
+  out += ",objective_" + spec.objective;
+  for (std::size_t c = 0; c < spec.constraints.size(); ++c)
+    out += ",c" + std::to_string(c) + "_" + spec.constraints[c].metric;
+  out += ",feasible,follows_trajectory,infeasible_reason\n";
+  for (const auto& s : r.starts)
+    for (std::size_t k = 0; k < s.history.size(); ++k) {
+      const optim::PointEval& p = s.history[k];
+      std::string row = std::to_string(s.index) + "," + std::to_string(k);
+      for (double v : p.x) row += "," + fmt17(v);
+      row += "," + fmt17(p.objective);
+      for (double v : p.constraints) row += "," + fmt17(v);
+      row += std::string(",") + (p.feasible ? "true" : "false") + "," +
+             (p.design_feasible ? "true" : "false") + "," +
+             (p.design_feasible ? "" : to_string(p.infeasibility.reason));
+      out += row + "\n";
+    }
+  (void)cfg;
+  return out;
+}
+
+/// A progress line on a terminal, plain lines otherwise; stops when `done` is set.
+class ProgressDisplay {
+ public:
+  ProgressDisplay(std::ostream& log, optim::Progress& p, int starts, bool maximize, double scale,
+                  bool quiet)
+      : log_(log),
+        p_(p),
+        starts_(starts),
+        maximize_(maximize),
+        scale_(scale),
+        tty_(::isatty(STDOUT_FILENO) != 0) {
+    if (quiet) return;
+    t0_ = std::chrono::steady_clock::now();
+    thread_ = std::thread([this] { loop(); });
+  }
+  ~ProgressDisplay() { stop(); }
+  void stop() {
+    {
+      std::lock_guard<std::mutex> l(m_);
+      done_ = true;
+    }
+    cv_.notify_all();
+    if (thread_.joinable()) thread_.join();
+  }
+
+ private:
+  std::string line() const {
+    const double best = p_.best_scaled.load();
+    char buf[200];
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+    std::snprintf(buf, sizeof buf, "  starts %zu/%d, evaluations %zu, best %s, %.1f s",
+                  p_.starts_done.load(), starts_, p_.evaluations.load(),
+                  std::isfinite(best) ? fmtg((maximize_ ? -best : best) * scale_, 8).c_str()
+                                      : "(none feasible yet)",
+                  elapsed);
+    return buf;
+  }
+  void loop() {
+    std::size_t last_done = 0;
+    std::unique_lock<std::mutex> l(m_);
+    while (!cv_.wait_for(l, std::chrono::milliseconds(250), [this] { return done_; })) {
+      if (tty_) {
+        log_ << "\r" << line() << "   " << std::flush;
+      } else if (p_.starts_done.load() != last_done) {
+        last_done = p_.starts_done.load();
+        log_ << line() << "\n" << std::flush;
+      }
+    }
+    if (tty_) log_ << "\r" << line() << "   \n" << std::flush;
+  }
+  std::ostream& log_;
+  optim::Progress& p_;
+  int starts_;
+  bool maximize_;
+  double scale_;
+  bool tty_;
+  std::chrono::steady_clock::time_point t0_;
+  std::thread thread_;
+  std::mutex m_;
+  std::condition_variable cv_;
+  bool done_ = false;
+};
+
+}  // namespace
+
+void run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log) {
+  const OptimizeConfig& oc = *cfg.optimize;
+  const optim::ProblemSpec spec = make_problem(cfg);
+  const int threads = opts.threads >= 0 ? opts.threads : cfg.threads;
+  optim::Progress progress;
+  optim::MultiStartOptions ms;
+  ms.starts = oc.starts;
+  ms.seed = oc.seed;
+  ms.threads = threads;
+  ms.progress = &progress;
+  if (!opts.quiet)
+    log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (optimize "
+        << (oc.maximize ? "max " : "min ") << oc.objective << ", " << oc.solver.algorithm << ", "
+        << oc.starts << " starts of at most " << oc.solver.max_evals << " evaluations)\n";
+  const optim::PointEval ref = optim::evaluate_point(spec, spec.start());
+  const double scale = ref.design_feasible && std::isfinite(ref.objective) && ref.objective != 0
+                           ? std::abs(ref.objective)
+                           : 1.0;
+  optim::OptimizeResult r;
+  {
+    ProgressDisplay display(log, progress, oc.starts, oc.maximize, scale, opts.quiet);
+    r = optim::optimize(spec, oc.solver, ms);
+  }
+  const fs::path out(opts.out_dir);
+  json result = {{"tool", {{"name", "spmopt"}, {"version", SPM_VERSION}}},
+                 {"seed", oc.seed},
+                 {"threads", r.threads},
+                 {"wall_time_s", r.seconds},
+                 {"evaluations", r.evaluations},
+                 {"gradient_evaluations", r.gradient_evaluations},
+                 {"formulation", to_string(r.formulation)},
+                 {"formulation_note",
+                  r.formulation == optim::Formulation::Epigraph
+                      ? "gradient-based: max-type metrics in epigraph form, one constraint per "
+                        "sample and joint (or leg); smooth metrics as they are"
+                      : "derivative-free: the metrics themselves"},
+                 {"algorithm", cfg.resolved["study"]["algorithm"]}};
+  result["reference"] = point_json(cfg, spec, r.reference);
+  result["best"] = r.found ? point_json(cfg, spec, r.best) : json(nullptr);
+  if (r.found) {
+    result["best"]["start"] = r.best_start;
+    result["best"]["evaluation"] = r.best_eval;
+    if (r.reference.feasible && r.reference.objective != 0)
+      result["improvement_relative"] = (oc.maximize ? r.best.objective - r.reference.objective
+                                                    : r.reference.objective - r.best.objective) /
+                                       std::abs(r.reference.objective);
+  }
+  json starts = json::array();
+  for (const auto& s : r.starts) {
+    json js = {{"index", s.index},
+               {"seed", s.seed},
+               {"start", vars_json(cfg, s.x_start)},
+               {"end", vars_json(cfg, s.x_end)},
+               {"status", s.solve.status},
+               {"solver", s.solve.used},
+               {"success", s.solve.success},
+               {"failed", s.failed},
+               {"evaluations", s.history.size()},
+               {"gradient_evaluations", s.solve.gradient_evals},
+               {"seconds", s.solve.seconds},
+               {"end_feasible", s.end.feasible},
+               {"end_objective", s.end.design_feasible ? json(s.end.objective) : json(nullptr)}};
+    if (!s.error.empty()) js["error"] = s.error;
+    starts.push_back(js);
+  }
+  result["starts"] = starts;
+  result["config"] = cfg.resolved;
+  // The best design beside the design block's, for the report.
+  const EvaluateResult ref_eval = evaluate_design(cfg, cfg.design, false);
+  DesignParams best_design = cfg.design;
+  if (r.found)
+    for (std::size_t j = 0; j < r.best.x.size(); ++j)
+      set_design_key(best_design, spec.variables[j].key, r.best.x[j]);
+  const EvaluateResult best_eval = evaluate_design(cfg, best_design, false);
+  write_file_atomic((out / "history.csv").string(), history_csv(cfg, spec, r));
+  write_file_atomic((out / "result.json").string(), result.dump(2) + "\n");
+  write_file_atomic((out / "report.html").string(),
+                    optimize_report(cfg, spec, r, ref_eval, best_eval));
+  if (!opts.quiet) {
+    std::size_t failed = 0;
+    for (const auto& s : r.starts) failed += s.failed ? 1 : 0;
+    log << "  " << r.evaluations << " evaluations in " << fmtg(r.seconds, 4) << " s on "
+        << r.threads << " threads (" << to_string(r.formulation) << " formulation); " << failed
+        << " of " << r.starts.size() << " starts failed\n";
+    log << "  design block: " << oc.objective << " = "
+        << (r.reference.design_feasible ? fmtg(r.reference.objective, 8)
+                                        : std::string("infeasible"))
+        << (r.reference.feasible ? "" : " (violates the constraints)") << "\n";
+    if (r.found) {
+      log << "  best (start " << r.best_start << "): " << oc.objective << " = "
+          << fmtg(r.best.objective, 8);
+      if (result.contains("improvement_relative"))
+        log << " (" << fmtg(100 * result["improvement_relative"].get<double>(), 4) << "% better)";
+      log << "\n   ";
+      for (std::size_t j = 0; j < r.best.x.size(); ++j)
+        log << " " << spec.variables[j].key << " = " << fmtg(r.best.x[j], 8);
+      log << "\n";
+    } else {
+      log << "  no feasible design found\n";
+    }
+    log << "  report: " << (out / "report.html").string() << "\n";
+  }
+}
+
+}  // namespace spm::studies
