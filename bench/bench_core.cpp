@@ -3,6 +3,7 @@
 #include <benchmark/benchmark.h>
 
 #include "spm/evaluate.hpp"
+#include "spm/gradient.hpp"
 #include "spm/studies/baseline.hpp"
 
 namespace {
@@ -65,6 +66,23 @@ void BM_PaperTrajectoryIncludingSampling(benchmark::State& state) {
   run_trajectory(state, true, true);
 }
 
+void BM_PaperTrajectoryGradient(benchmark::State& state) {
+  // Exact design gradients (8 directions) of every metric and per-sample value, one thread.
+  DesignParamsTpl<DesignDual> p = studies::paper_baseline_design().cast<DesignDual>();
+  p.alpha1.d[0] = p.alpha2.d[1] = p.beta.d[2] = p.gamma.d[3] = 1;
+  p.radius.d[4] = p.rho1.d[5] = p.rho2.d[6] = p.rhoP.d[7] = 1;
+  TrajectoryGradient g;
+  const auto serial = [](std::size_t n, auto&& f) {
+    for (std::size_t k = 0; k < n; ++k) f(k);
+  };
+  for (auto _ : state) {
+    trajectory_gradient(p, paper_samples(), EvalOptions{}, g, serial);
+    benchmark::DoNotOptimize(g.rms_torque);
+  }
+  state.counters["gradients_per_s"] =
+      benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
+}
+
 void BM_ModelConstruction(benchmark::State& state) {
   const DesignParams p = studies::paper_baseline_design();
   for (auto _ : state) benchmark::DoNotOptimize(Model(p));
@@ -77,5 +95,6 @@ BENCHMARK(BM_SampleWithSplit);
 BENCHMARK(BM_PaperTrajectory)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PaperTrajectoryWithSplit)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PaperTrajectoryIncludingSampling)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_PaperTrajectoryGradient)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ModelConstruction);
 BENCHMARK_MAIN();

@@ -1,5 +1,6 @@
 find_package(NLopt REQUIRED)
 find_package(TBB REQUIRED)
+find_package(Pagmo REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 
@@ -9,10 +10,11 @@ add_library(spm_optim STATIC
   src/nlopt_solver.cpp
   src/ipopt_solver.cpp
   src/problem.cpp
-  src/multistart.cpp)
+  src/multistart.cpp
+  src/pareto.cpp)
 add_library(spm::optim ALIAS spm_optim)
 target_include_directories(spm_optim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(spm_optim PUBLIC spm::core TBB::tbb PRIVATE NLopt::nlopt PkgConfig::IPOPT)
+target_link_libraries(spm_optim PUBLIC spm::core TBB::tbb PRIVATE NLopt::nlopt PkgConfig::IPOPT Pagmo::pagmo)
 # Ipopt's pkg-config cflags carry -DHAVE_CSTDDEF, which its headers need; PkgConfig::IPOPT
 # brings them. Its headers are third-party: include them as system headers.
 get_target_property(_ipopt_inc PkgConfig::IPOPT INTERFACE_INCLUDE_DIRECTORIES)

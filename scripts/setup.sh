@@ -13,6 +13,7 @@ SPM_PACKAGES=(
   gnuplot-nox
   libnlopt-cxx-dev
   coinor-libipopt-dev
+  libpagmo-dev
 )
 
 spm_missing_packages() {

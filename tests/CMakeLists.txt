@@ -27,5 +27,6 @@ target_compile_definitions(test_studies PRIVATE SPM_SPMOPT="$<TARGET_FILE:spmopt
 spm_test(test_optim
   optim/test_solvers.cpp
   optim/test_design_problem.cpp
-  optim/test_optimize.cpp)
+  optim/test_optimize.cpp
+  optim/test_pareto.cpp)
 target_link_libraries(test_optim PRIVATE spm::optim)

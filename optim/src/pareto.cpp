@@ -1,0 +1,148 @@
+#include "spm/optim/pareto.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <pagmo/utils/hypervolume.hpp>
+#include <stdexcept>
+
+namespace spm::optim {
+
+bool dominates(const ObjectiveVector& a, const ObjectiveVector& b) {
+  bool better = false;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if (a[i] > b[i]) return false;
+    if (a[i] < b[i]) better = true;
+  }
+  return better;
+}
+
+std::vector<std::size_t> non_dominated(const std::vector<ObjectiveVector>& f) {
+  std::vector<char> finite(f.size(), 1);
+  for (std::size_t i = 0; i < f.size(); ++i)
+    for (double v : f[i]) finite[i] = finite[i] && std::isfinite(v);
+  std::vector<std::size_t> out;
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    if (!finite[i]) continue;
+    bool keep = true;
+    for (std::size_t j = 0; j < f.size() && keep; ++j) {
+      if (j == i || !finite[j]) continue;
+      if (dominates(f[j], f[i])) keep = false;
+      if (j < i && f[j] == f[i]) keep = false;  // a duplicate of an earlier point
+    }
+    if (keep) out.push_back(i);
+  }
+  return out;
+}
+
+double hypervolume(const std::vector<ObjectiveVector>& f, const ObjectiveVector& ref) {
+  std::vector<pagmo::vector_double> pts;
+  for (const auto& p : f) {
+    bool inside = p.size() == ref.size();
+    for (std::size_t i = 0; inside && i < p.size(); ++i)
+      inside = std::isfinite(p[i]) && p[i] < ref[i];
+    if (inside) pts.push_back(p);
+  }
+  if (pts.empty()) return 0.0;
+  const pagmo::hypervolume hv(pts, false);
+  return hv.compute(ref);
+}
+
+ObjectiveVector padded_nadir(const std::vector<ObjectiveVector>& front, double pad) {
+  if (front.empty()) throw std::invalid_argument("padded_nadir of an empty front");
+  const std::size_t m = front[0].size();
+  ObjectiveVector lo(m, std::numeric_limits<double>::infinity()),
+      hi(m, -std::numeric_limits<double>::infinity());
+  for (const auto& p : front)
+    for (std::size_t i = 0; i < m; ++i) {
+      lo[i] = std::min(lo[i], p[i]);
+      hi[i] = std::max(hi[i], p[i]);
+    }
+  ObjectiveVector ref(m);
+  for (std::size_t i = 0; i < m; ++i) {
+    const double range = hi[i] - lo[i];
+    ref[i] = hi[i] + pad * (range > 0 ? range : (hi[i] != 0 ? std::abs(hi[i]) : 1.0));
+  }
+  return ref;
+}
+
+namespace {
+void ranges(const std::vector<ObjectiveVector>& front, ObjectiveVector& lo, ObjectiveVector& span) {
+  const std::size_t m = front[0].size();
+  lo.assign(m, std::numeric_limits<double>::infinity());
+  ObjectiveVector hi(m, -std::numeric_limits<double>::infinity());
+  for (const auto& p : front)
+    for (std::size_t i = 0; i < m; ++i) {
+      lo[i] = std::min(lo[i], p[i]);
+      hi[i] = std::max(hi[i], p[i]);
+    }
+  span.resize(m);
+  for (std::size_t i = 0; i < m; ++i) span[i] = hi[i] > lo[i] ? hi[i] - lo[i] : 1.0;
+}
+}  // namespace
+
+double spacing(const std::vector<ObjectiveVector>& front) {
+  if (front.size() < 3) return 0.0;
+  ObjectiveVector lo, span;
+  ranges(front, lo, span);
+  std::vector<double> d(front.size(), std::numeric_limits<double>::infinity());
+  for (std::size_t i = 0; i < front.size(); ++i)
+    for (std::size_t j = 0; j < front.size(); ++j) {
+      if (i == j) continue;
+      double s = 0;
+      for (std::size_t k = 0; k < lo.size(); ++k)
+        s += std::abs(front[i][k] - front[j][k]) / span[k];
+      d[i] = std::min(d[i], s);
+    }
+  double mean = 0;
+  for (double v : d) mean += v;
+  mean /= static_cast<double>(d.size());
+  double var = 0;
+  for (double v : d) var += (v - mean) * (v - mean);
+  return std::sqrt(var / static_cast<double>(d.size() - 1));
+}
+
+std::size_t knee(const std::vector<ObjectiveVector>& front) {
+  if (front.empty()) throw std::invalid_argument("knee of an empty front");
+  const std::size_t m = front[0].size();
+  if (m < 2 || m > 3) throw std::invalid_argument("knee needs two or three objectives");
+  ObjectiveVector lo, span;
+  ranges(front, lo, span);
+  auto norm = [&](const ObjectiveVector& p) {
+    Eigen::Vector3d q = Eigen::Vector3d::Zero();
+    for (std::size_t i = 0; i < m; ++i) q[static_cast<Eigen::Index>(i)] = (p[i] - lo[i]) / span[i];
+    return q;
+  };
+  // Extremes: the best point in each objective.
+  std::vector<Eigen::Vector3d> ext;
+  for (std::size_t i = 0; i < m; ++i) {
+    std::size_t b = 0;
+    for (std::size_t k = 1; k < front.size(); ++k)
+      if (front[k][i] < front[b][i]) b = k;
+    ext.push_back(norm(front[b]));
+  }
+  Eigen::Vector3d n;
+  if (m == 2) {
+    const Eigen::Vector3d d = ext[1] - ext[0];
+    n = Eigen::Vector3d(-d[1], d[0], 0);
+  } else {
+    n = (ext[1] - ext[0]).cross(ext[2] - ext[0]);
+  }
+  if (n.norm() == 0) return 0;
+  n.normalize();
+  // Orient the normal towards the ideal point (the origin of the normalized space).
+  if (n.dot(Eigen::Vector3d::Zero() - ext[0]) < 0) n = -n;
+  std::size_t best = 0;
+  double best_d = -std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < front.size(); ++k) {
+    const double dist = n.dot(norm(front[k]) - ext[0]);
+    if (dist > best_d) {
+      best_d = dist;
+      best = k;
+    }
+  }
+  return best;
+}
+
+}  // namespace spm::optim

@@ -1,0 +1,71 @@
+// Dominance, non-dominated filtering, hypervolume, spacing and knee against hand-computed cases.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "spm/optim/pareto.hpp"
+
+namespace spm::optim {
+namespace {
+
+TEST(Pareto, DominanceAndTheNonDominatedSetWithDuplicatesRemoved) {
+  EXPECT_TRUE(dominates({1, 2}, {2, 2}));
+  EXPECT_FALSE(dominates({1, 2}, {1, 2}));
+  EXPECT_FALSE(dominates({1, 3}, {2, 2}));
+  const std::vector<ObjectiveVector> f = {{1, 3}, {2, 2},   {2, 2},   {3, 3},
+                                          {3, 1}, {0.5, 5}, {NAN, 0}, {2.5, 2}};
+  // (3,3) dominated by (2,2); the second (2,2) a duplicate; (2.5,2) dominated by (2,2); NaN
+  // skipped.
+  EXPECT_EQ(non_dominated(f), (std::vector<std::size_t>{0, 1, 4, 5}));
+  // Three objectives.
+  const std::vector<ObjectiveVector> g = {{1, 1, 1}, {0, 2, 2}, {1, 1, 2}, {2, 0, 0}};
+  EXPECT_EQ(non_dominated(g), (std::vector<std::size_t>{0, 1, 3}));
+}
+
+TEST(Pareto, HypervolumeOfHandComputedCases) {
+  // Staircase (1,3), (2,2), (3,1) under (4,4): 3*1 + 2*1 + 1*1 = 6.
+  EXPECT_DOUBLE_EQ(hypervolume({{1, 3}, {2, 2}, {3, 1}}, {4, 4}), 6.0);
+  // A dominated point and one outside the reference box add nothing.
+  EXPECT_DOUBLE_EQ(hypervolume({{1, 3}, {2, 2}, {3, 1}, {3, 3}, {5, 0}}, {4, 4}), 6.0);
+  // Three objectives: boxes [1,2]x[1,3]x[1,4] = 6 and [0,2]x[2,3]x[0,4] = 8, overlap
+  // [1,2]x[2,3]x[1,4] = 3.
+  EXPECT_DOUBLE_EQ(hypervolume({{1, 1, 1}, {0, 2, 0}}, {2, 3, 4}), 6.0 + 8.0 - 3.0);
+  EXPECT_EQ(hypervolume({}, {1, 1}), 0.0);
+  // Monte Carlo check of a random 2-D front (tolerance: 4 standard errors of 200000 samples).
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<ObjectiveVector> pts;
+  for (int k = 0; k < 30; ++k) {
+    const double a = u(rng);
+    pts.push_back({a, 1 - std::sqrt(a) + 0.1 * u(rng)});
+  }
+  const ObjectiveVector ref{1.2, 1.3};
+  const double hv = hypervolume(pts, ref);
+  int in = 0;
+  const int N = 200000;
+  for (int k = 0; k < N; ++k) {
+    const ObjectiveVector q{u(rng) * 1.2, u(rng) * 1.3};
+    for (const auto& p : pts)
+      if (p[0] <= q[0] && p[1] <= q[1]) {
+        ++in;
+        break;
+      }
+  }
+  const double p = static_cast<double>(in) / N, box = 1.2 * 1.3;
+  EXPECT_NEAR(hv, p * box, 4 * std::sqrt(p * (1 - p) / N) * box);
+}
+
+TEST(Pareto, PaddedNadirSpacingAndKnee) {
+  const std::vector<ObjectiveVector> f = {{0, 10}, {1, 4}, {2, 2}, {6, 0}};
+  EXPECT_EQ(padded_nadir(f), (ObjectiveVector{6.6, 11.0}));
+  // Evenly spaced points on a line: every nearest-neighbour distance equal, spacing 0.
+  EXPECT_NEAR(spacing({{0, 3}, {1, 2}, {2, 1}, {3, 0}}), 0.0, 1e-15);
+  EXPECT_GT(spacing({{0, 3}, {0.1, 2.9}, {2, 1}, {3, 0}}), 0.1);
+  // The knee of a convex front is its most bulging point: (1, 4) normalized is (1/6, 0.4),
+  // (2, 2) is (1/3, 0.2); distances to x + y = 1: (1 - 0.5667)/sqrt2 and (1 - 0.5333)/sqrt2.
+  EXPECT_EQ(knee(f), 2u);
+  EXPECT_EQ(knee({{0, 1, 1}, {1, 0, 1}, {1, 1, 0}, {0.2, 0.2, 0.2}}), 3u);
+}
+
+}  // namespace
+}  // namespace spm::optim
