@@ -7,6 +7,7 @@
 #include <cmath>
 #include <exception>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 
 #include "spm/optim/nlp.hpp"
@@ -205,6 +206,20 @@ class Adapter : public Ipopt::TNLP {
 };
 
 }  // namespace
+
+std::optional<std::string> check_ipopt_option(const std::string& name, const OptionValue& v) {
+  const std::lock_guard<std::mutex> lock(ipopt_mutex());
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = new Ipopt::IpoptApplication(false);  // no console
+  auto o = app->Options();
+  bool ok = false;
+  if (const double* d = std::get_if<double>(&v)) ok = o->SetNumericValue(name, *d);
+  if (const long long* i = std::get_if<long long>(&v))
+    ok = o->SetIntegerValue(name, static_cast<Ipopt::Index>(*i));
+  if (const std::string* str = std::get_if<std::string>(&v)) ok = o->SetStringValue(name, *str);
+  if (ok) return std::nullopt;
+  return "Ipopt does not take option " + name +
+         " with this value (unknown name, wrong type or out of range)";
+}
 
 SolveResult solve_ipopt(NlpProblem& p, const std::vector<double>& z0, const SolverOptions& opts) {
   if (opts.hessian_approximation != "limited-memory")

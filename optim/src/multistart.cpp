@@ -85,14 +85,21 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
       ++ms.progress->evaluations;
       if (p.feasible) update_best(ms.progress->best_scaled, problem.scaled_objective(p));
     };
-    const PointEval p0 = s == 0 ? out.reference : evaluate_point(spec, r.x_start);
-    problem.history.push_back(p0);
-    if (problem.on_eval) problem.on_eval(p0);
+    std::vector<double> z0;
+    problem.evaluate_start(r.x_start,
+                           z0);  // the solver's first call at z0 is served from the cache
+    r.x_start = problem.history.front().x;
     SolverOptions so = solver;
     so.seed = r.seed;
-    so.max_evals = std::max(1, solver.max_evals - 1);  // the start point counts
     try {
-      r.solve = solve(problem, problem.z_of(r.x_start, p0), so);
+      if (solver.max_evals <= 1) {  // the start point is the whole budget
+        r.solve.z = z0;
+        r.solve.status = "MAXEVAL_REACHED";
+        r.solve.success = true;
+        r.solve.used = "(none: max_evals = 1)";
+      } else {
+        r.solve = solve(problem, z0, so);
+      }
       r.x_end = problem.x_of(r.solve.z.data());
       r.failed = !r.solve.success;
     } catch (const std::exception& e) {
@@ -118,6 +125,7 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
   });
   // Best feasible evaluation, preferring starts whose solver did not fail; ties: first found.
   for (int pass = 0; pass < 2 && !out.found; ++pass) {
+    out.best_from_failed_start = pass == 1;
     double best = std::numeric_limits<double>::infinity();
     for (const StartResult& r : out.starts) {
       if (pass == 0 && r.failed) continue;

@@ -300,16 +300,34 @@ std::vector<double> DesignProblem::z_of(const std::vector<double>& x, const Poin
   return z;
 }
 
+PointEval DesignProblem::evaluate_start(const std::vector<double>& x, std::vector<double>& z) {
+  // Normalize first and evaluate at x_of(z): the cached point is exactly the one any later call
+  // at z maps to (x and x_of(z_of(x)) may differ in the last bit).
+  std::vector<double> zd(x.size());
+  for (std::size_t j = 0; j < x.size(); ++j)
+    zd[j] = (x[j] - spec_.variables[j].lo) / (spec_.variables[j].hi - spec_.variables[j].lo);
+  const std::vector<double> xs = x_of(zd.data());
+  last_ = evaluate_point(spec_, xs, form_ == Formulation::Epigraph ? &series_ : nullptr);
+  z = z_of(xs, last_);
+  for (std::size_t j = 0; j < x.size(); ++j) z[j] = zd[j];
+  has_last_ = true;
+  history.push_back(last_);
+  if (on_eval) on_eval(last_);
+  return last_;
+}
+
 double DesignProblem::scaled_objective(const PointEval& p) const {
   return (spec_.maximize ? -p.objective : p.objective) / f_scale_;
 }
 
 bool DesignProblem::eval(const double* z, double& f, double* g) {
-  const std::size_t nz = static_cast<std::size_t>(n());
-  const bool cached = z_last_.size() == nz && std::equal(z_last_.begin(), z_last_.end(), z);
-  if (!cached) {
-    z_last_.assign(z, z + nz);
-    last_ = evaluate_point(spec_, x_of(z), form_ == Formulation::Epigraph ? &series_ : nullptr);
+  // The model depends on the design variables only (not on the epigraph t): cache on x, so
+  // that a solver moving t alone, or re-asking a point whose z differs only in rounding, costs
+  // no new evaluation.
+  const std::vector<double> x = x_of(z);
+  if (!has_last_ || x != last_.x) {
+    last_ = evaluate_point(spec_, x, form_ == Formulation::Epigraph ? &series_ : nullptr);
+    has_last_ = true;
     history.push_back(last_);
     if (on_eval) on_eval(last_);
   }

@@ -516,8 +516,16 @@ OptimizeConfig parse_optimize(Ctx& ctx, Obj& study, json& jstudy) {
     const auto name = al.choice("name", true, names);
     optim::SolverOptions& so = oc.solver;
     const bool ipopt = name && *name == "ipopt";
-    const auto max_evals = al.integer("max_evals", false, so.max_evals, 1, 100000000);
-    const auto starts = al.integer("starts", false, 1, 1, 100000);
+    if (al.has("max_evals") && al.has("maxeval"))
+      ctx.error(al.at("maxeval"), "give max_evals or its NLopt name maxeval, not both");
+    const auto max_evals = al.has("maxeval")
+                               ? al.integer("maxeval", false, so.max_evals, 1, 100000000)
+                               : al.integer("max_evals", false, so.max_evals, 1, 100000000);
+    if (!al.has("maxeval"))
+      al.get("maxeval", false);
+    else
+      al.get("max_evals", false);
+    const auto starts = al.integer("starts", false, 1, 1, 1000);
     const auto seed = al.integer("seed", false, 1, 0, std::numeric_limits<long long>::max());
     const auto ctol = al.number("constraint_tol", false, oc.constraint_tol, 0, 1, false, false, "");
     const auto maxtime = al.number("maxtime", false, 0.0, 0, kInf, false, false, "s");
@@ -542,7 +550,8 @@ OptimizeConfig parse_optimize(Ctx& ctx, Obj& study, json& jstudy) {
     const auto max_iter = al.integer("max_iter", false, so.max_iter, 0, 100000000);
     const auto hess =
         al.choice("hessian_approximation", false, {"limited-memory"}, so.hessian_approximation);
-    const auto pl = al.integer("print_level", false, so.print_level, 0, 12);
+    const auto pl = al.integer("print_level", false, so.print_level, 0,
+                               5);  // Ipopt 3.11 crashes above 5 in restoration output
     const json* extra = al.get("options", false);
     al.finish();
     json jal = json::object();
@@ -578,6 +587,10 @@ OptimizeConfig parse_optimize(Ctx& ctx, Obj& study, json& jstudy) {
                         ", got " + type_name(v) + " " + show(v));
           continue;
         }
+        if (ipopt)
+          if (const auto why =
+                  optim::check_ipopt_option(so.extra.back().first, so.extra.back().second))
+            ctx.error(al.at("options") + "/" + it.key(), *why);
         jextra[it.key()] = v;
       }
     }
@@ -677,18 +690,23 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
   // study
   Obj study(ctx, root.get("study", true), "/study");
   const auto kind = study.choice("kind", true, {"evaluate", "sweep", "optimize"});
-  const std::string stem = fs::path(config_path).stem().string();
+  std::string stem = fs::path(config_path).stem().string();
+  for (char& c : stem)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-' && c != '.') c = '_';
+  if (stem.empty() || stem.find_first_not_of('.') == std::string::npos) stem = "study";
   const auto name = study.string("name", false, stem);
-  if (name && !std::regex_match(*name, std::regex("[A-Za-z0-9_.-]{1,100}")))
-    ctx.error(study.at("name"), "\"" + *name +
-                                    "\" must be 1-100 characters of letters, digits, '_', '.', '-' "
-                                    "(it names the output folder)");
+  if (name && (!std::regex_match(*name, std::regex("[A-Za-z0-9_.-]{1,100}")) ||
+               name->find_first_not_of('.') == std::string::npos))
+    ctx.error(study.at("name"),
+              "\"" + *name +
+                  "\" must be 1-100 characters of letters, digits, '_', '.', '-', not only dots "
+                  "(it names the output folder)");
   if (name) cfg.name = *name;
   if (kind)
     cfg.kind = *kind == "sweep"      ? StudyKind::Sweep
                : *kind == "optimize" ? StudyKind::Optimize
                                      : StudyKind::Evaluate;
-  const auto threads = study.integer("threads", false, 0, 0, 4096);
+  const auto threads = study.integer("threads", false, 0, 0, 512);
   if (threads) cfg.threads = static_cast<int>(*threads);
   json jstudy = {{"kind", kind.value_or("?")}, {"name", cfg.name}, {"threads", cfg.threads}};
   if (kind && *kind == "sweep") {
@@ -743,8 +761,13 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
   json jdesign = json::object();
   if (design.ok()) parse_design(ctx, design, cfg.design, jdesign);
   if (const auto g =
-          number_array<3>(ctx, root.get("gravity_m_per_s2", false), "/gravity_m_per_s2", "m/s^2"))
+          number_array<3>(ctx, root.get("gravity_m_per_s2", false), "/gravity_m_per_s2", "m/s^2")) {
     cfg.design.gravity = Eigen::Vector3d((*g)[0], (*g)[1], (*g)[2]);
+    for (std::size_t k = 0; k < 3; ++k)
+      if (std::abs((*g)[k]) > 1e4)
+        ctx.error("/gravity_m_per_s2/" + std::to_string(k),
+                  num((*g)[k]) + " is out of range: expected |g| <= 10000 m/s^2");
+  }
   resolved["design"] = jdesign;
   resolved["gravity_m_per_s2"] = {cfg.design.gravity[0], cfg.design.gravity[1],
                                   cfg.design.gravity[2]};
@@ -798,19 +821,27 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
         r.samples = static_cast<std::size_t>(*n);
         cfg.workspace = r;
         resolved["workspace"] = {{"tilt_max_deg", *tilt},
-                                 {"torsion_deg", {r.torsion_lo / kDeg, r.torsion_hi / kDeg}},
+                                 {"torsion_deg", tor ? json{(*tor)[0], (*tor)[1]} : json{0.0, 0.0}},
                                  {"samples", *n}};
       }
     }
   }
   if (cfg.optimize) check_optimize(ctx, cfg);
   root.get("$schema", false);  // tolerated, ignored
-  root.get("comment", false);  // free text, ignored
+  if (const json* c = root.get("comment", false); c && !c->is_string())
+    ctx.error("/comment", "expected a string (free text), got " + type_name(*c));
   root.finish();
 
   // The core's own validation, as a backstop (messages mapped to config keys).
-  if (ctx.issues.empty())
-    for (const auto& e : validate(cfg.design)) ctx.error("/design", e);
+  if (ctx.issues.empty()) {
+    const auto errors = validate(cfg.design);
+    for (const auto& e : errors) ctx.error("/design", e);
+    if (errors.empty()) try {
+        const Model m(cfg.design);  // derived masses and inertias must be finite
+      } catch (const DesignError& e) {
+        for (const auto& msg : e.errors()) ctx.error("/design", msg);
+      }
+  }
   if (!ctx.issues.empty()) throw ConfigError(config_path, ctx.issues);
   cfg.resolved = resolved;
   return cfg;

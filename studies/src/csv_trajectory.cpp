@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -30,6 +31,9 @@ bool blank(const std::string& line) { return line.find_first_not_of(" \t\r") == 
 }  // namespace
 
 EulerSamples read_euler_csv(const std::string& path) {
+  std::error_code fs_ec;
+  if (std::filesystem::exists(path, fs_ec) && !std::filesystem::is_regular_file(path, fs_ec))
+    throw CsvError(path, 0, "not a regular file");
   std::ifstream in(path);
   if (!in) throw CsvError(path, 0, "cannot open the file");
   const char* names[4] = {"t_s", "psi_rad", "phi_rad", "delta_rad"};
@@ -41,6 +45,8 @@ EulerSamples read_euler_csv(const std::string& path) {
   EulerSamples out;
   while (std::getline(in, line)) {
     ++lineno;
+    if (lineno == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0)
+      line.erase(0, 3);  // UTF-8 byte-order mark
     if (blank(line) || line.front() == '#') continue;
     const auto cells = split(line);
     if (!header) {

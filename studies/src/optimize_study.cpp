@@ -218,6 +218,7 @@ void run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, std::ost
   result["best"] = r.found ? point_json(cfg, spec, r.best) : json(nullptr);
   if (r.found) {
     result["best"]["start"] = r.best_start;
+    result["best"]["from_failed_start"] = r.best_from_failed_start;
     result["best"]["evaluation"] = r.best_eval;
     if (r.reference.feasible && r.reference.objective != 0)
       result["improvement_relative"] = (oc.maximize ? r.best.objective - r.reference.objective
@@ -251,10 +252,11 @@ void run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, std::ost
     for (std::size_t j = 0; j < r.best.x.size(); ++j)
       set_design_key(best_design, spec.variables[j].key, r.best.x[j]);
   const EvaluateResult best_eval = evaluate_design(cfg, best_design, false);
-  write_file_atomic((out / "history.csv").string(), history_csv(cfg, spec, r));
-  write_file_atomic((out / "result.json").string(), result.dump(2) + "\n");
-  write_file_atomic((out / "report.html").string(),
-                    optimize_report(cfg, spec, r, ref_eval, best_eval));
+  const std::string csv = history_csv(cfg, spec, r), js = result.dump(2) + "\n",
+                    html = optimize_report(cfg, spec, r, ref_eval, best_eval);
+  write_file_atomic((out / "history.csv").string(), csv);
+  write_file_atomic((out / "result.json").string(), js);
+  write_file_atomic((out / "report.html").string(), html);
   if (!opts.quiet) {
     std::size_t failed = 0;
     for (const auto& s : r.starts) failed += s.failed ? 1 : 0;
@@ -265,6 +267,9 @@ void run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, std::ost
         << (r.reference.design_feasible ? fmtg(r.reference.objective, 8)
                                         : std::string("infeasible"))
         << (r.reference.feasible ? "" : " (violates the constraints)") << "\n";
+    if (r.found && r.best_from_failed_start)
+      log << "  WARNING: every start's solver failed; the best below is only the best point they "
+             "evaluated\n";
     if (r.found) {
       log << "  best (start " << r.best_start << "): " << oc.objective << " = "
           << fmtg(r.best.objective, 8);

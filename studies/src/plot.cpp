@@ -65,9 +65,20 @@ std::string Gnuplot::svg(const std::string& script, int width, int height, bool 
   const std::string cmd = "gnuplot " + gp_quote(base + ".gp") + " 2> " + gp_quote(base + ".err");
   const int rc = std::system(cmd.c_str());
   std::string svg = read_all(base + ".svg");
-  if (rc != 0 || svg.find("<svg") == std::string::npos)
-    throw std::runtime_error("gnuplot failed on plot " + std::to_string(n) + ": " +
-                             read_all(base + ".err"));
+  if (rc != 0 || svg.find("<svg") == std::string::npos) {
+    // A plot that cannot be drawn (typically: no finite point, e.g. the split undefined on every
+    // sample, or every design infeasible) is a note in the report, never a failed run.
+    std::string err = read_all(base + ".err");
+    const auto p = err.find_last_of('"');
+    if (p != std::string::npos && p + 1 < err.size()) err = err.substr(p + 1);
+    std::string esc;
+    for (char c : err)
+      esc += c == '<'   ? std::string("&lt;")
+             : c == '>' ? std::string("&gt;")
+             : c == '&' ? std::string("&amp;")
+                        : std::string(1, c);
+    return "<p class=\"note\">Plot omitted: nothing finite to draw (gnuplot: " + esc + ").</p>";
+  }
   svg = svg.substr(svg.find("<svg"));
   // Ids unique per plot: several SVGs share one HTML document.
   const std::string pre = "p" + std::to_string(n) + "_";

@@ -386,9 +386,11 @@ std::string sweep_csv(const StudyConfig& cfg, const SweepResult& r) {
   std::string out;
   for (const auto& ax : cfg.sweep) out += ax.key + ",";
   out +=
-      "feasible,peak_torque_Nm,peak_torque_joint1_Nm,peak_torque_joint2_Nm,peak_torque_joint3_Nm,"
+      "feasible,peak_torque_Nm,peak_torque_per_joint1_Nm,peak_torque_per_joint2_Nm,peak_torque_per_"
+      "joint3_Nm,"
       "rms_torque_Nm,"
-      "rms_torque_joint1_Nm,rms_torque_joint2_Nm,rms_torque_joint3_Nm,max_cond,min_cond,mean_"
+      "rms_torque_per_joint1_Nm,rms_torque_per_joint2_Nm,rms_torque_per_joint3_Nm,max_cond,min_"
+      "cond,mean_"
       "inverse_cond,energy_J,"
       "serial_margin,parallel_margin,moving_mass_kg,rms_tau_acc_Nm,rms_tau_vel_Nm,rms_tau_grav_Nm,"
       "gravity_rms_share";

@@ -6,6 +6,7 @@
 #include <oneapi/tbb/task_arena.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <ostream>
 
@@ -190,17 +191,29 @@ void run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log
                             {"platform", model.platform_mass},
                             {"moving_total", model.moving_mass}};
     const PaperFindings f = paper_findings(r);
-    summary["paper_findings"] = {{"rates_smooth_and_singularity_free", f.smooth_and_regular},
-                                 {"gravity_term_small", f.gravity_small},
-                                 {"gravity_over_acceleration_rms", f.grav_over_acc},
-                                 {"gravity_over_velocity_rms", f.grav_over_vel},
-                                 {"speedup_for_acceleration_to_exceed_gravity", f.speedup_acc},
-                                 {"speedup_for_velocity_to_exceed_gravity", f.speedup_vel}};
+    const bool split = r.ev.metrics.split_samples > 0;
+    auto opt = [&](double v, bool defined) {
+      return defined && std::isfinite(v) ? json(v) : json(nullptr);
+    };
+    summary["paper_findings"] = {
+        {"rates_smooth_and_singularity_free", f.smooth_and_regular},
+        {"gravity_term_small", split ? json(f.gravity_small) : json(nullptr)},
+        {"gravity_over_acceleration_rms",
+         opt(f.grav_over_acc, split && r.ev.metrics.rms_tau_acc_Nm > 0)},
+        {"gravity_over_velocity_rms",
+         opt(f.grav_over_vel, split && r.ev.metrics.rms_tau_vel_Nm > 0)},
+        {"speedup_for_acceleration_to_exceed_gravity",
+         opt(f.speedup_acc, split && r.ev.metrics.rms_tau_acc_Nm > 0)},
+        {"speedup_for_velocity_to_exceed_gravity",
+         opt(f.speedup_vel, split && r.ev.metrics.rms_tau_vel_Nm > 0)}};
     summary["wall_time_s"] = r.wall_s;
     summary["config"] = cfg.resolved;
-    write_file_atomic((out / "timeseries.csv").string(), timeseries_csv(r.series));
-    write_file_atomic((out / "summary.json").string(), summary.dump(2) + "\n");
-    write_file_atomic((out / "report.html").string(), evaluate_report(cfg, model, samples, r));
+    // Every file's content first, then the writes: a failure leaves the folder as it was.
+    const std::string csv = timeseries_csv(r.series), js = summary.dump(2) + "\n",
+                      html = evaluate_report(cfg, model, samples, r);
+    write_file_atomic((out / "timeseries.csv").string(), csv);
+    write_file_atomic((out / "summary.json").string(), js);
+    write_file_atomic((out / "report.html").string(), html);
     if (!opts.quiet) {
       log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (evaluate, " << r.series.t.size()
           << " of " << samples.size() << " samples, " << fmtg(r.wall_s * 1e3, 3) << " ms)\n";
@@ -208,7 +221,13 @@ void run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log
         log << "  feasible over the whole trajectory\n";
       else
         log << "  INFEASIBLE: " << r.ev.infeasibility.message() << "\n";
-      print_metrics_table(log, r.ev.metrics, r.workspace);
+      if (r.ev.metrics.samples == 0)
+        log << "  no sample could be evaluated: no metrics\n";
+      else {
+        if (!r.ev.feasible)
+          log << "  metrics over the " << r.ev.metrics.samples << " samples before it:\n";
+        print_metrics_table(log, r.ev.metrics, r.workspace);
+      }
     }
   } else {
     const int threads = opts.threads >= 0 ? opts.threads : cfg.threads;
@@ -245,9 +264,11 @@ void run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log
           "gci", [](const SweepPoint& p) { return p.workspace->gci; }, true);
     summary["best"] = best;
     summary["config"] = cfg.resolved;
-    write_file_atomic((out / "sweep.csv").string(), sweep_csv(cfg, r));
-    write_file_atomic((out / "summary.json").string(), summary.dump(2) + "\n");
-    write_file_atomic((out / "report.html").string(), sweep_report(cfg, r));
+    const std::string csv = sweep_csv(cfg, r), js = summary.dump(2) + "\n",
+                      html = sweep_report(cfg, r);
+    write_file_atomic((out / "sweep.csv").string(), csv);
+    write_file_atomic((out / "summary.json").string(), js);
+    write_file_atomic((out / "report.html").string(), html);
     if (!opts.quiet) {
       log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (sweep, " << r.points.size()
           << " points, " << feasible << " feasible, " << r.threads << " threads, "

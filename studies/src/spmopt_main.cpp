@@ -37,7 +37,7 @@ int main(int argc, char** argv) {
   run->add_option("--out", out, "output folder (default: out/<study name>/)");
   run->add_option("--threads", threads,
                   "worker threads (0: all cores; default: the config's study.threads)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0, 512));
   run->add_flag("--quiet", quiet, "no terminal summary");
   CLI::App* validate = app.add_subcommand("validate", "check a config and exit without running");
   validate->add_option("config", config, "study config (JSON)")->required();

@@ -436,6 +436,72 @@ TEST(Spmopt, OptimizeIsReproducibleAcrossThreadCounts) {
   fs::remove_all(d);
 }
 
+TEST(Spmopt, StudiesWithNothingToPlotStillSucceed) {
+  const fs::path d = temp_dir();
+  // The split is undefined on every sample (phi = 0): its figures become notes, the run succeeds.
+  json cfg = json::parse(slurp(kConfigs + "/paper_baseline.json"));
+  cfg["trajectory"]["phi"] = {{"fn", "sin"}, {"amplitude_rad", 0.0}, {"omega_rad_per_s", 1.0}};
+  std::ofstream(d / "nosplit.json") << cfg.dump(1);
+  Result r =
+      spmopt("run " + (d / "nosplit.json").string() + " --quiet --out " + (d / "a").string());
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(slurp(d / "a" / "report.html").find("Plot omitted"), std::string::npos);
+  const json sum = json::parse(slurp(d / "a" / "summary.json"));
+  EXPECT_TRUE(sum["paper_findings"]["gravity_term_small"].is_null());
+  EXPECT_TRUE(sum["metrics"]["gravity_rms_share"].is_null());
+  // Every design of a sweep infeasible.
+  json sw = json::parse(slurp(kConfigs + "/paper_baseline.json"));
+  sw["study"] = {{"kind", "sweep"},
+                 {"name", "allbad"},
+                 {"vary", {{"alpha1_deg", {{"from", 30}, {"to", 40}, {"steps", 3}}}}}};
+  sw["design"]["alpha2_deg"] = 40;
+  std::ofstream(d / "sweep.json") << sw.dump(1);
+  r = spmopt("run " + (d / "sweep.json").string() + " --quiet --out " + (d / "b").string());
+  ASSERT_EQ(r.rc, 0) << r.err;
+  for (const auto& row : read_csv(d / "b" / "sweep.csv", nullptr)) EXPECT_EQ(row[1], "false");
+  // An optimize study that finds no feasible design.
+  json op = json::parse(slurp(kConfigs + "/optimize_rms_torque.json"));
+  op["study"]["constraints"] = {{{"metric", "max_cond"}, {"max", 1.0}}};
+  op["study"]["algorithm"]["max_evals"] = 40;
+  op["study"]["algorithm"]["starts"] = 2;
+  std::ofstream(d / "opt.json") << op.dump(1);
+  r = spmopt("run " + (d / "opt.json").string() + " --out " + (d / "c").string());
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("no feasible design found"), std::string::npos);
+  EXPECT_TRUE(json::parse(slurp(d / "c" / "result.json"))["best"].is_null());
+  EXPECT_TRUE(fs::exists(d / "c" / "report.html"));
+  fs::remove_all(d);
+}
+
+TEST(Spmopt, EvaluationBudgetIsExactAndCsvWithByteOrderMarkIsRead) {
+  const fs::path d = temp_dir();
+  json op = json::parse(slurp(kConfigs + "/optimize_rms_torque.json"));
+  for (int budget : {1, 5}) {
+    op["study"]["algorithm"]["max_evals"] = budget;
+    op["study"]["algorithm"]["starts"] = 3;
+    std::ofstream(d / "opt.json") << op.dump(1);
+    const fs::path out = d / ("o" + std::to_string(budget));
+    ASSERT_EQ(spmopt("run " + (d / "opt.json").string() + " --quiet --out " + out.string()).rc, 0);
+    const json r = json::parse(slurp(out / "result.json"));
+    for (const auto& st : r["starts"]) EXPECT_LE(st["evaluations"].get<int>(), budget) << st.dump();
+    EXPECT_EQ(r["starts"][0]["evaluations"].get<int>(), budget);
+    // The start point is evaluated once, not once more by the solver.
+    const auto rows = read_csv(out / "history.csv", nullptr);
+    if (budget > 1) {
+      EXPECT_NE(std::vector<std::string>(rows[0].begin() + 2, rows[0].end()),
+                std::vector<std::string>(rows[1].begin() + 2, rows[1].end()));
+    }
+  }
+  std::ofstream(d / "bom.csv") << "\xEF\xBB\xBF"
+                               << slurp(SPM_TEST_DATA_DIR "/paper_trajectory_coarse.csv");
+  json cfg = json::parse(slurp(kConfigs + "/paper_baseline.json"));
+  cfg["trajectory"] = {{"kind", "csv"}, {"file", "bom.csv"}, {"dt_s", 0.05}};
+  std::ofstream(d / "bom.json") << cfg.dump(1);
+  const Result v = spmopt("validate " + (d / "bom.json").string());
+  EXPECT_EQ(v.rc, 0) << v.err;
+  fs::remove_all(d);
+}
+
 TEST(Spmopt, CommandLine) {
   Result r = spmopt("--version");
   EXPECT_EQ(r.rc, 0);
@@ -447,6 +513,7 @@ TEST(Spmopt, CommandLine) {
   EXPECT_EQ(spmopt("run").rc, 2);                // no config
   EXPECT_EQ(spmopt("frobnicate x.json").rc, 2);  // unknown subcommand
   EXPECT_EQ(spmopt("run " + kConfigs + "/paper_baseline.json --threads -3").rc, 2);
+  EXPECT_EQ(spmopt("run " + kConfigs + "/paper_baseline.json --threads 100000").rc, 2);
   EXPECT_EQ(spmopt("run /nonexistent.json").rc, 2);
   EXPECT_EQ(spmopt("validate " + kConfigs + "/atlas_alpha1_alpha2.json").rc, 0);
 }

@@ -40,6 +40,8 @@ struct OptimizeResult {
   int best_start = -1;
   std::size_t best_eval = 0;  ///< index in that start's history
   PointEval best;
+  /// Every start's solver failed: `best` is only the best point they evaluated.
+  bool best_from_failed_start = false;
   int threads = 1;
   double seconds = 0;
   std::size_t evaluations = 0, gradient_evaluations = 0;

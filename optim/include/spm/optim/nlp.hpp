@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <string>
 #include <utility>
 #include <variant>
@@ -70,6 +71,9 @@ struct SolveResult {
   int evals = 0, gradient_evals = 0;
   double seconds = 0;
 };
+
+/// Whether Ipopt takes option `name` with value `v` (checked on a fresh, silent application).
+std::optional<std::string> check_ipopt_option(const std::string& name, const OptionValue& v);
 
 /// Solves `p` from z0 with `opts.algorithm`. Throws std::invalid_argument for an unknown
 /// algorithm or option; rethrows whatever an evaluation threw.

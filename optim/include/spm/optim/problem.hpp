@@ -102,6 +102,9 @@ class DesignProblem : public NlpProblem {
   /// z of x; the epigraph t (if any) from `at_x`, the evaluation at x.
   std::vector<double> z_of(const std::vector<double>& x, const PointEval& at_x) const;
   std::vector<double> x_of(const double* z) const;
+  /// Evaluates x (recorded in history) and primes the cache, so that the solver's first call at
+  /// z_of(x) costs no second evaluation. Returns the evaluation; `z` receives z_of(x).
+  PointEval evaluate_start(const std::vector<double>& x, std::vector<double>& z);
   /// The objective as the solver sees it (minimized, scaled) for a point.
   double scaled_objective(const PointEval& p) const;
 
@@ -126,7 +129,7 @@ class DesignProblem : public NlpProblem {
   double f_scale_ = 1;
   std::vector<Row> rows_;
   // Cache of the last evaluation.
-  std::vector<double> z_last_;
+  bool has_last_ = false;
   PointEval last_;
   TimeSeries series_;
 };

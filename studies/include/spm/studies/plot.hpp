@@ -19,7 +19,7 @@ class Gnuplot {
   /// Runs `script` (after a "set terminal svg" line) and returns the <svg> element with its
   /// ids made unique to this plot. `enhanced`: gnuplot's enhanced text (x_i as a subscript);
   /// off by default so that names such as tau_acc1 print as written.
-  /// Throws std::runtime_error with gnuplot's messages on failure.
+  /// A plot gnuplot cannot draw (no finite point) comes back as an HTML note instead.
   std::string svg(const std::string& script, int width = 760, int height = 380,
                   bool enhanced = false);
 
