@@ -1,7 +1,9 @@
 #include "spm/workspace.hpp"
 
 #include <cmath>
+
 #include <numbers>
+#include "spm/halton.hpp"
 
 namespace spm {
 
@@ -17,15 +19,6 @@ std::vector<std::string> WorkspaceRegion::validate() const {
 }
 
 namespace {
-double halton(std::size_t index, unsigned base) {
-  double f = 1, r = 0;
-  while (index > 0) {
-    f /= base;
-    r += f * static_cast<double>(index % base);
-    index /= base;
-  }
-  return r;
-}
 Eigen::Matrix3d rz(double a) {
   Eigen::Matrix3d R;
   R << std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1;

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "spm/halton.hpp"
+
 namespace spm::optim {
 
 namespace {
@@ -16,15 +18,6 @@ std::uint64_t splitmix64(std::uint64_t x) {
   x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
   x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
   return x ^ (x >> 31);
-}
-double halton(std::size_t index, unsigned base) {
-  double f = 1, r = 0;
-  while (index > 0) {
-    f /= base;
-    r += f * static_cast<double>(index % base);
-    index /= base;
-  }
-  return r;
 }
 const unsigned kPrimes[8] = {2, 3, 5, 7, 11, 13, 17, 19};
 

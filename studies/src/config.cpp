@@ -407,6 +407,18 @@ void parse_trajectory(Ctx& ctx, Obj& tr, const std::string& base_dir, Trajectory
   resolved["dt_s"] = out.grid.dt;
 }
 
+/// The numeric design key `key`, or an error at `path` (with a "did you mean" hint).
+const DesignKey* design_key_or_error(Ctx& ctx, const std::string& key, const std::string& path) {
+  const DesignKey* dk = find_design_key(key);
+  if (dk) return dk;
+  std::string msg = "\"" + key + "\" is not a numeric design key";
+  const std::string hint = did_you_mean(key, numeric_design_keys());
+  msg += hint.empty() ? "; one of " + join(numeric_design_keys())
+                      : " (did you mean \"" + hint + "\"?)";
+  ctx.error(path, msg);
+  return nullptr;
+}
+
 std::vector<std::string> metric_names() {
   std::vector<std::string> n;
   for (const auto& m : optim::optimizable_metrics()) n.push_back(m.name);
@@ -438,15 +450,8 @@ OptimizeConfig parse_optimize(Ctx& ctx, Obj& study, json& jstudy) {
   } else if (vars) {
     for (auto it = vars->begin(); it != vars->end(); ++it) {
       const std::string kpath = vpath + "/" + it.key();
-      const optim::DesignKey* dk = find_design_key(it.key());
-      if (!dk) {
-        std::string msg = "\"" + it.key() + "\" is not a numeric design key";
-        const std::string hint = did_you_mean(it.key(), numeric_design_keys());
-        msg += hint.empty() ? "; one of " + join(numeric_design_keys())
-                            : " (did you mean \"" + hint + "\"?)";
-        ctx.error(kpath, msg);
-        continue;
-      }
+      const optim::DesignKey* dk = design_key_or_error(ctx, it.key(), kpath);
+      if (!dk) continue;
       const auto b = number_array<2>(ctx, &it.value(), kpath, dk->unit);
       if (!b) continue;
       const double lo = (*b)[0], hi = (*b)[1];
@@ -722,15 +727,8 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
       json jvary = json::object();
       for (auto it = vary->begin(); it != vary->end(); ++it) {
         const std::string kpath = vpath + "/" + it.key();
-        const DesignKey* dk = find_design_key(it.key());
-        if (!dk) {
-          std::string msg = "\"" + it.key() + "\" is not a numeric design key";
-          const std::string hint = did_you_mean(it.key(), numeric_design_keys());
-          msg += hint.empty() ? "; one of " + join(numeric_design_keys())
-                              : " (did you mean \"" + hint + "\"?)";
-          ctx.error(kpath, msg);
-          continue;
-        }
+        const DesignKey* dk = design_key_or_error(ctx, it.key(), kpath);
+        if (!dk) continue;
         Obj ax(ctx, &it.value(), kpath);
         if (!ax.ok()) continue;
         const auto from =
