@@ -849,8 +849,51 @@ StudyConfig load_config(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw ConfigError(path, {{"", "cannot open the config file"}});
   json doc;
+  // Duplicate keys (which JSON parsers silently resolve, last one wins) are errors here.
+  struct Frame {
+    bool array;
+    std::size_t index = 0;
+    std::string key;
+    std::set<std::string> keys;
+  };
+  std::vector<Frame> frames;
+  std::vector<ConfigIssue> duplicates;
+  auto child_done = [&] {
+    if (!frames.empty() && frames.back().array) ++frames.back().index;
+  };
+  const json::parser_callback_t cb = [&](int, json::parse_event_t ev, json& parsed) {
+    switch (ev) {
+      case json::parse_event_t::object_start:
+        frames.push_back(Frame{false, 0, {}, {}});
+        break;
+      case json::parse_event_t::array_start:
+        frames.push_back(Frame{true, 0, {}, {}});
+        break;
+      case json::parse_event_t::object_end:
+      case json::parse_event_t::array_end:
+        if (!frames.empty()) frames.pop_back();
+        child_done();
+        break;
+      case json::parse_event_t::value:
+        child_done();
+        break;
+      case json::parse_event_t::key: {
+        Frame& f = frames.back();
+        f.key = parsed.get<std::string>();
+        if (!f.keys.insert(f.key).second) {
+          std::string at;
+          for (std::size_t i = 0; i + 1 < frames.size(); ++i)
+            at += "/" + (frames[i].array ? std::to_string(frames[i].index) : frames[i].key);
+          duplicates.push_back({at + "/" + f.key, "the key appears twice in this object"});
+        }
+        break;
+      }
+    }
+    return true;
+  };
   try {
-    doc = json::parse(in);
+    doc = json::parse(in, cb);
+    if (!duplicates.empty()) throw ConfigError(path, duplicates);
   } catch (const json::parse_error& e) {
     std::string what = e.what();
     const auto p = what.find("parse error");
