@@ -32,24 +32,30 @@ std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t index) {
   return splitmix64(seed ^ splitmix64(index + 0x632BE59BD9B4E019ull));
 }
 
+namespace {
+/// Point `k` of the seed-rotated Halton sequence inside the bounds.
+std::vector<double> halton_point(const ProblemSpec& spec, std::size_t k, std::uint64_t seed) {
+  const std::size_t nv = spec.variables.size();
+  std::vector<double> x(nv);
+  for (std::size_t j = 0; j < nv; ++j) {
+    const double shift =
+        static_cast<double>(splitmix64(seed * 0x2545F4914F6CDD1Dull + j) >> 11) * 0x1.0p-53;
+    double u = halton(k, kPrimes[j]) + shift;
+    u -= std::floor(u);
+    const Variable& v = spec.variables[j];
+    x[j] = v.lo + u * (v.hi - v.lo);
+  }
+  return x;
+}
+constexpr int kRedraws = 20;  // gradient solvers: tries for a start point that follows the path
+}  // namespace
+
 std::vector<std::vector<double>> start_points(const ProblemSpec& spec, int starts,
                                               std::uint64_t seed) {
   std::vector<std::vector<double>> pts;
   pts.push_back(spec.start());
-  const std::size_t nv = spec.variables.size();
-  std::vector<double> shift(nv);
-  for (std::size_t j = 0; j < nv; ++j)
-    shift[j] = static_cast<double>(splitmix64(seed * 0x2545F4914F6CDD1Dull + j) >> 11) * 0x1.0p-53;
-  for (int k = 1; k < starts; ++k) {
-    std::vector<double> x(nv);
-    for (std::size_t j = 0; j < nv; ++j) {
-      double u = halton(static_cast<std::size_t>(k), kPrimes[j]) + shift[j];
-      u -= std::floor(u);
-      const Variable& v = spec.variables[j];
-      x[j] = v.lo + u * (v.hi - v.lo);
-    }
-    pts.push_back(x);
-  }
+  for (int k = 1; k < starts; ++k)
+    pts.push_back(halton_point(spec, static_cast<std::size_t>(k), seed));
   return pts;
 }
 
@@ -78,14 +84,26 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
       ++ms.progress->evaluations;
       if (p.feasible) update_best(ms.progress->best_scaled, problem.scaled_objective(p));
     };
+    // The solver's first call at z0 is served from the cache. A gradient-based solver cannot
+    // start where the model cannot be evaluated: its quasi-random starts are redrawn (further
+    // along the same sequence, so deterministically) until one follows the trajectory; the
+    // tries are evaluations and count against the budget.
     std::vector<double> z0;
-    problem.evaluate_start(r.x_start,
-                           z0);  // the solver's first call at z0 is served from the cache
-    r.x_start = problem.history.front().x;
+    int redraws = 0;
+    PointEval p0 = problem.evaluate_start(r.x_start, z0);
+    while (algo->gradient && s > 0 && !p0.design_feasible && redraws < kRedraws &&
+           redraws + 1 < solver.max_evals) {
+      ++redraws;
+      const std::size_t k =
+          pts.size() + s * static_cast<std::size_t>(kRedraws) + static_cast<std::size_t>(redraws);
+      p0 = problem.evaluate_start(halton_point(spec, k, ms.seed), z0);
+    }
+    r.x_start = problem.history.back().x;
     SolverOptions so = solver;
     so.seed = r.seed;
+    so.max_evals = solver.max_evals - redraws;
     try {
-      if (solver.max_evals <= 1) {  // the start point is the whole budget
+      if (so.max_evals <= 1) {  // the start point is the whole budget
         r.solve.z = z0;
         r.solve.status = "MAXEVAL_REACHED";
         r.solve.success = true;
