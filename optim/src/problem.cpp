@@ -166,6 +166,16 @@ PointEval evaluate_point(const ProblemSpec& spec, const std::vector<double>& x,
   }
   p.objective = metric_value(spec.objective, p.metrics, p.workspace);
   double viol = 0;
+  if (!spec.lin_metrics.empty()) {
+    for (const auto& m : spec.lin_metrics)
+      p.lin_values.push_back(metric_value(m, p.metrics, p.workspace));
+    if (spec.lin_objective) p.objective = (*spec.lin_objective)(p.lin_values);
+    for (const auto& form : spec.lin_constraints) {
+      const double v = form(p.lin_values);
+      p.linear.push_back(v);
+      viol = std::max(viol, std::isfinite(v) ? v : kInf);
+    }
+  }
   for (std::size_t c = 0; c < spec.constraints.size(); ++c) {
     const Bound& b = spec.constraints[c];
     const double v = metric_value(b.metric, p.metrics, p.workspace);
@@ -191,7 +201,24 @@ std::optional<std::string> choose_formulation(const ProblemSpec& spec, const Alg
     return std::nullopt;
   }
   out = Formulation::Epigraph;
-  const MetricInfo* obj = find_metric(spec.objective);
+  for (std::size_t k = 0; k < spec.lin_metrics.size(); ++k) {
+    const MetricInfo* mi = find_metric(spec.lin_metrics[k]);
+    if (!mi || mi->kind == MetricKind::Smooth) continue;
+    // An epigraph variable stands for a maximum only where more is worse (coefficients >= 0),
+    // for a minimum only where more is better (<= 0).
+    auto ok = [&](const LinearForm& f) {
+      return mi->kind == MetricKind::Max ? f.coef[k] >= 0 : f.coef[k] <= 0;
+    };
+    bool fine = !spec.lin_objective || ok(*spec.lin_objective);
+    for (const auto& f : spec.lin_constraints) fine = fine && ok(f);
+    if (!fine)
+      return "the scalarization weighs " + spec.lin_metrics[k] + " (a " +
+             (mi->kind == MetricKind::Max ? "maximum" : "minimum") +
+             " over the samples) with the sign that has no epigraph form: not smooth, so the "
+             "gradient-based " +
+             a.name + " cannot take it";
+  }
+  const MetricInfo* obj = spec.lin_objective ? nullptr : find_metric(spec.objective);
   if (obj && ((obj->kind == MetricKind::Max && spec.maximize) ||
               (obj->kind == MetricKind::Min && !spec.maximize)))
     return "objective " + spec.objective + " is a " +
@@ -214,22 +241,28 @@ std::optional<std::string> choose_formulation(const ProblemSpec& spec, const Alg
   return std::nullopt;
 }
 
-DesignProblem::DesignProblem(const ProblemSpec& spec, Formulation form, double f_scale)
+DesignProblem::DesignProblem(const ProblemSpec& spec, Formulation form, double f_scale,
+                             const std::vector<double>& lin_scales)
     : spec_(spec), form_(form), obj_(find_metric(spec.objective)) {
-  epigraph_t_ = form_ == Formulation::Epigraph && obj_->kind != MetricKind::Smooth;
-  f_scale_ = std::isfinite(f_scale) && f_scale > 0 ? f_scale : 1.0;
+  lin_ = spec.lin_objective.has_value();
+  epigraph_t_ = !lin_ && form_ == Formulation::Epigraph && obj_->kind != MetricKind::Smooth;
+  f_scale_ = !lin_ && std::isfinite(f_scale) && f_scale > 0 ? f_scale : 1.0;
+  n_ = static_cast<int>(spec.variables.size()) + (epigraph_t_ ? 1 : 0);
+  for (std::size_t k = 0; k < spec.lin_metrics.size(); ++k) {
+    const MetricInfo* mi = find_metric(spec.lin_metrics[k]);
+    const bool t = form_ == Formulation::Epigraph && mi && mi->kind != MetricKind::Smooth;
+    lin_tvar_.push_back(t ? n_++ : -1);
+    const double sc = k < lin_scales.size() ? std::abs(lin_scales[k]) : 1.0;
+    lin_scale_.push_back(std::isfinite(sc) && sc > 0 ? sc : 1.0);
+  }
   build_rows();
-}
-
-int DesignProblem::n() const {
-  return static_cast<int>(spec_.variables.size()) + (epigraph_t_ ? 1 : 0);
 }
 
 void DesignProblem::build_rows() {
   const std::size_t ns = spec_.samples->size();
-  auto per_sample = [&](Row::Kind kind, int legs, int side, double scale, bool objective) {
+  auto per_sample = [&](Row::Kind kind, int legs, int side, double scale, int tvar) {
     for (std::size_t k = 0; k < ns; ++k)
-      for (int i = 0; i < legs; ++i) rows_.push_back(Row{kind, -1, side, k, i, scale, objective});
+      for (int i = 0; i < legs; ++i) rows_.push_back(Row{kind, -1, side, k, i, scale, tvar});
   };
   auto kind_of = [](const std::string& m) {
     if (m == "peak_torque_Nm") return Row::TorqueSq;
@@ -246,16 +279,25 @@ void DesignProblem::build_rows() {
       if (!B) continue;
       if (samplewise) {
         const Row::Kind k = kind_of(b.metric);
-        per_sample(k, k == Row::TorqueSq || k == Row::Serial ? 3 : 1, side, *B, false);
+        per_sample(k, k == Row::TorqueSq || k == Row::Serial ? 3 : 1, side, *B, -1);
       } else {
-        rows_.push_back(Row{Row::Metric, static_cast<int>(c), side, 0, 0, bound_scale(*B), false});
+        rows_.push_back(Row{Row::Metric, static_cast<int>(c), side, 0, 0, bound_scale(*B), -1});
       }
     }
   }
   if (epigraph_t_) {
     const Row::Kind k = kind_of(spec_.objective);
     per_sample(k, k == Row::TorqueSq || k == Row::Serial ? 3 : 1, spec_.maximize ? -1 : +1,
-               f_scale_, true);
+               f_scale_, static_cast<int>(spec_.variables.size()));
+  }
+  for (std::size_t c = 0; c < spec_.lin_constraints.size(); ++c)
+    rows_.push_back(Row{Row::Linear, static_cast<int>(c), +1, 0, 0, 1.0, -1});
+  for (std::size_t m = 0; m < lin_tvar_.size(); ++m) {
+    if (lin_tvar_[m] < 0) continue;
+    const Row::Kind k = kind_of(spec_.lin_metrics[m]);
+    const bool is_max = find_metric(spec_.lin_metrics[m])->kind == MetricKind::Max;
+    per_sample(k, k == Row::TorqueSq || k == Row::Serial ? 3 : 1, is_max ? +1 : -1, lin_scale_[m],
+               lin_tvar_[m]);
   }
 }
 
@@ -265,9 +307,9 @@ void DesignProblem::bounds(double* lo, double* hi) const {
     lo[j] = 0;
     hi[j] = 1;
   }
-  if (epigraph_t_) {
-    lo[nv] = 0;
-    hi[nv] = kTMax;
+  for (std::size_t j = nv; j < static_cast<std::size_t>(n_); ++j) {  // epigraph variables
+    lo[j] = 0;
+    hi[j] = kTMax;
   }
 }
 
@@ -296,6 +338,14 @@ std::vector<double> DesignProblem::z_of(const std::vector<double>& x, const Poin
   if (epigraph_t_) {
     const double t = p.design_feasible && std::isfinite(p.objective) ? p.objective / f_scale_ : 1.0;
     z[x.size()] = std::min(kTMax, std::max(0.0, spec_.maximize ? t * (1 - 1e-3) : t * (1 + 1e-3)));
+  }
+  for (std::size_t m = 0; m < lin_tvar_.size(); ++m) {
+    if (lin_tvar_[m] < 0) continue;
+    const bool is_max = find_metric(spec_.lin_metrics[m])->kind == MetricKind::Max;
+    const double v = p.design_feasible && m < p.lin_values.size() ? p.lin_values[m] : kNaN;
+    const double t = std::isfinite(v) ? v / lin_scale_[m] : 1.0;
+    z[static_cast<std::size_t>(lin_tvar_[m])] =
+        std::min(kTMax, std::max(0.0, is_max ? t * (1 + 1e-3) : t * (1 - 1e-3)));
   }
   return z;
 }
@@ -333,37 +383,53 @@ bool DesignProblem::eval(const double* z, double& f, double* g) {
   }
   const PointEval& p = last_;
   if (!p.design_feasible || !std::isfinite(p.objective)) return false;
-  const double t = epigraph_t_ ? z[spec_.variables.size()] : 0.0;
-  f = epigraph_t_ ? (spec_.maximize ? -t : t) : scaled_objective(p);
+  // Scalarization values: an epigraph variable stands in for its metric.
+  std::vector<double> lv(lin_tvar_.size());
+  for (std::size_t m = 0; m < lv.size(); ++m)
+    lv[m] = lin_tvar_[m] >= 0 ? lin_scale_[m] * z[lin_tvar_[m]] : p.lin_values[m];
+  if (lin_) {
+    f = (*spec_.lin_objective)(lv);
+  } else if (epigraph_t_) {
+    const double t = z[spec_.variables.size()];
+    f = spec_.maximize ? -t : t;
+  } else {
+    f = scaled_objective(p);
+  }
+  if (!std::isfinite(f)) return false;
   for (std::size_t r = 0; r < rows_.size(); ++r) {
     const Row& w = rows_[r];
+    const bool epi = w.tvar >= 0;
+    const double t = epi ? z[w.tvar] : 0.0;
     double v = 0;
     switch (w.kind) {
       case Row::Metric: {
         const double m = p.constraints[static_cast<std::size_t>(w.bound)];
         const Bound& b = spec_.constraints[static_cast<std::size_t>(w.bound)];
         v = w.side < 0 ? (*b.min - m) / w.scale : (m - *b.max) / w.scale;
-        if (!std::isfinite(v)) return false;
         break;
       }
+      case Row::Linear:
+        v = spec_.lin_constraints[static_cast<std::size_t>(w.bound)](lv);
+        break;
       case Row::TorqueSq: {
         const double q = series_.tau[w.sample][w.leg] / w.scale;
-        v = w.objective ? q * q - t * t : q * q - 1;
+        v = epi ? q * q - t * t : q * q - 1;
         break;
       }
       case Row::Cond: {
         const double q = series_.cond[w.sample] / w.scale;
-        v = w.objective ? (w.side > 0 ? q - t : t - q) : (w.side > 0 ? q - 1 : 1 - q);
+        v = epi ? (w.side > 0 ? q - t : t - q) : (w.side > 0 ? q - 1 : 1 - q);
         break;
       }
       case Row::Serial:
       case Row::Parallel: {
-        const double s =
+        const double sm =
             w.kind == Row::Serial ? series_.serial[w.sample][w.leg] : series_.parallel[w.sample];
-        v = w.objective ? t - s / w.scale : (w.scale > 0 ? 1 - s / w.scale : w.scale - s);
+        v = epi ? t - sm / w.scale : (w.scale > 0 ? 1 - sm / w.scale : w.scale - sm);
         break;
       }
     }
+    if (!std::isfinite(v)) return false;
     g[r] = v;
   }
   return true;
@@ -422,17 +488,34 @@ bool DesignProblem::gradient(const double* z, double* grad_f, double* jac) {
     throw std::logic_error("no gradient for metric " + name);
   };
   for (std::size_t j = 0; j < nz; ++j) grad_f[j] = 0;
-  if (epigraph_t_) {
+  // d(scalarization values)/dz: AD for smooth metrics, the scale for an epigraph variable.
+  std::vector<std::vector<double>> dlv(lin_tvar_.size(), std::vector<double>(nz, 0.0));
+  for (std::size_t m = 0; m < lin_tvar_.size(); ++m) {
+    if (lin_tvar_[m] >= 0) {
+      dlv[m][static_cast<std::size_t>(lin_tvar_[m])] = lin_scale_[m];
+    } else {
+      const DesignDual d = metric_dual(spec_.lin_metrics[m]);
+      for (std::size_t j = 0; j < nv; ++j) dlv[m][j] = d.d[j];
+    }
+  }
+  auto linear_grad = [&](const LinearForm& form, double* out) {
+    for (std::size_t m = 0; m < dlv.size(); ++m)
+      for (std::size_t j = 0; j < nz; ++j) out[j] += form.coef[m] * dlv[m][j];
+  };
+  if (lin_) {
+    linear_grad(*spec_.lin_objective, grad_f);
+  } else if (epigraph_t_) {
     grad_f[nv] = spec_.maximize ? -1 : 1;
   } else {
     const DesignDual o = metric_dual(spec_.objective);
     for (std::size_t j = 0; j < nv; ++j) grad_f[j] = (spec_.maximize ? -o.d[j] : o.d[j]) / f_scale_;
   }
-  const double t = epigraph_t_ ? z[nv] : 0.0;
   for (std::size_t r = 0; r < rows_.size(); ++r) {
     const Row& w = rows_[r];
     double* row = jac + r * nz;
     for (std::size_t j = 0; j < nz; ++j) row[j] = 0;
+    const std::size_t tv = w.tvar >= 0 ? static_cast<std::size_t>(w.tvar) : 0;
+    const double t = w.tvar >= 0 ? z[tv] : 0.0;
     switch (w.kind) {
       case Row::Metric: {
         const DesignDual m =
@@ -440,26 +523,29 @@ bool DesignProblem::gradient(const double* z, double* grad_f, double* jac) {
         for (std::size_t j = 0; j < nv; ++j) row[j] = (w.side < 0 ? -m.d[j] : m.d[j]) / w.scale;
         break;
       }
+      case Row::Linear:
+        linear_grad(spec_.lin_constraints[static_cast<std::size_t>(w.bound)], row);
+        break;
       case Row::TorqueSq: {
         const DesignDual& tau = tg.tau[w.sample][w.leg];
         for (std::size_t j = 0; j < nv; ++j) row[j] = 2 * tau.v * tau.d[j] / (w.scale * w.scale);
-        if (w.objective) row[nv] = -2 * t;
+        if (w.tvar >= 0) row[tv] = -2 * t;
         break;
       }
       case Row::Cond: {
         const DesignDual& c = tg.cond[w.sample];
         const double sgn = w.side > 0 ? 1 : -1;
         for (std::size_t j = 0; j < nv; ++j) row[j] = sgn * c.d[j] / w.scale;
-        if (w.objective) row[nv] = -sgn;
+        if (w.tvar >= 0) row[tv] = -sgn;
         break;
       }
       case Row::Serial:
       case Row::Parallel: {
         const DesignDual& s =
             w.kind == Row::Serial ? tg.serial[w.sample][w.leg] : tg.parallel[w.sample];
-        const double div = w.objective || w.scale > 0 ? w.scale : 1.0;
+        const double div = w.tvar >= 0 || w.scale > 0 ? w.scale : 1.0;
         for (std::size_t j = 0; j < nv; ++j) row[j] = -s.d[j] / div;
-        if (w.objective) row[nv] = 1;
+        if (w.tvar >= 0) row[tv] = 1;
         break;
       }
     }

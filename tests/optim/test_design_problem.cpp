@@ -110,6 +110,44 @@ TEST(DesignProblem, ExactGradientsMatchCentralDifferences) {
   }
 }
 
+TEST(DesignProblem, ScalarizedSubproblemGradientsMatchCentralDifferences) {
+  // An NNC-like subproblem: minimize normalized (1 - mean_inverse_cond) subject to a line in the
+  // normalized (peak torque, 1 - mean 1/kappa) plane, the peak torque in epigraph form; plus a
+  // margin entering with the sign of a maximum-of-minimum (its own epigraph variable).
+  ProblemSpec s = paper_spec();
+  s.lin_metrics = {"peak_torque_Nm", "mean_inverse_cond", "serial_margin"};
+  s.lin_objective = LinearForm{{0.0, -2.0, -0.1}, 1.5};
+  s.lin_constraints = {LinearForm{{1.0 / 0.5, 2.0, 0.0}, -2.0}};
+  Formulation form;
+  ASSERT_FALSE(choose_formulation(s, *find_algorithm("ipopt"), form));
+  const PointEval p0 = evaluate_point(s, s.start());
+  ASSERT_TRUE(p0.design_feasible);
+  EXPECT_NEAR(p0.objective,
+              1.5 - 2.0 * p0.metrics.mean_inverse_cond - 0.1 * p0.metrics.serial_margin, 1e-15);
+  ASSERT_EQ(p0.linear.size(), 1u);
+  DesignProblem p(s, form, 1.0, {p0.metrics.peak_torque_Nm, 1.0, p0.metrics.serial_margin});
+  EXPECT_EQ(p.n(), 5 + 2);  // two epigraph variables: peak torque and serial margin
+  std::vector<double> x = s.start();
+  x[0] += 2.0;
+  x[2] -= 3.0;
+  const PointEval px = evaluate_point(s, x);
+  ASSERT_TRUE(px.design_feasible);
+  const std::vector<double> z = p.z_of(x, px);
+  std::vector<double> gf(p.n()), J(static_cast<std::size_t>(p.m()) * p.n()), fgf, fJ;
+  ASSERT_TRUE(p.gradient(z.data(), gf.data(), J.data()));
+  fd_gradient(p, z, fgf, fJ);
+  for (int j = 0; j < p.n(); ++j)
+    EXPECT_NEAR(gf[j], fgf[j], 1e-6 * std::max(1.0, std::abs(fgf[j]))) << j;
+  double worst = 0;
+  for (std::size_t k = 0; k < J.size(); ++k)
+    worst = std::max(worst, std::abs(J[k] - fJ[k]) / std::max(1.0, std::abs(fJ[k])));
+  EXPECT_LT(worst, 1e-6);
+  // A maximum weighed with the wrong sign has no epigraph form.
+  s.lin_objective = LinearForm{{-1.0, 0.0, 0.0}, 0.0};
+  EXPECT_TRUE(choose_formulation(s, *find_algorithm("ipopt"), form).has_value());
+  EXPECT_FALSE(choose_formulation(s, *find_algorithm("nlopt:LN_COBYLA"), form).has_value());
+}
+
 TEST(DesignProblem, GradientAlgorithmsRefuseNonSmoothForms) {
   ProblemSpec s = paper_spec();
   Formulation f;

@@ -46,6 +46,17 @@ struct Bound {
   std::optional<double> min, max;
 };
 
+/// sum_k coef[k] * metric(lin_metrics[k]) + constant (for multi-objective scalarizations).
+struct LinearForm {
+  std::vector<double> coef;
+  double constant = 0;
+  double operator()(const std::vector<double>& values) const {
+    double v = constant;
+    for (std::size_t k = 0; k < coef.size(); ++k) v += coef[k] * values[k];
+    return v;
+  }
+};
+
 struct ProblemSpec {
   DesignParams base;  ///< fixed values, and the start point of the free variables
   std::vector<Variable> variables;
@@ -56,6 +67,12 @@ struct ProblemSpec {
   std::shared_ptr<const std::vector<PoseSample>> samples;
   std::shared_ptr<const std::vector<Eigen::Matrix3d>> orientations;  ///< null: no workspace
   double constraint_tol = 1e-6;  ///< relative violation still counted as satisfied
+  /// Scalarized multi-objective subproblems: the metrics the linear forms refer to; when
+  /// `lin_objective` is set it is minimized instead of `objective`, and every `lin_constraints`
+  /// form must be <= 0 (to constraint_tol, absolute: the forms are normalized).
+  std::vector<std::string> lin_metrics;
+  std::optional<LinearForm> lin_objective;
+  std::vector<LinearForm> lin_constraints;
   /// Every problem: unknown keys or metrics, empty or inverted bounds, a start outside its bounds.
   std::vector<std::string> validate() const;
   std::vector<double> start() const;  ///< the base design's values of the free variables
@@ -70,6 +87,8 @@ struct PointEval {
   std::optional<WorkspaceResult> workspace;
   double objective = 0;             ///< the metric's value (NaN when not design_feasible)
   std::vector<double> constraints;  ///< each bound's metric value
+  std::vector<double> lin_values;   ///< each lin_metrics metric's value
+  std::vector<double> linear;       ///< each lin_constraints form's value
   double violation = 0;             ///< largest relative violation of a bound (0: all met)
   bool feasible = false;            ///< design_feasible and violation <= constraint_tol
 };
@@ -90,9 +109,11 @@ std::optional<std::string> choose_formulation(const ProblemSpec& spec,
 /// evaluation in `history`. One instance per solve (not thread-safe).
 class DesignProblem : public NlpProblem {
  public:
-  /// `f_scale`: the objective's magnitude at a reference point (the same for every start).
-  DesignProblem(const ProblemSpec& spec, Formulation form, double f_scale);
-  int n() const override;
+  /// `f_scale`: the objective's magnitude at a reference point (the same for every start);
+  /// `lin_scales`: each lin metric's magnitude there (epigraph variables of scalarizations).
+  DesignProblem(const ProblemSpec& spec, Formulation form, double f_scale,
+                const std::vector<double>& lin_scales = {});
+  int n() const override { return n_; }
   int m() const override { return static_cast<int>(rows_.size()); }
   void bounds(double* z_lo, double* z_hi) const override;
   void constraint_bounds(double* g_lo, double* g_hi) const override;
@@ -113,13 +134,13 @@ class DesignProblem : public NlpProblem {
 
  private:
   struct Row {
-    enum Kind { Metric, TorqueSq, Cond, Serial, Parallel } kind;
+    enum Kind { Metric, Linear, TorqueSq, Cond, Serial, Parallel } kind;
     int bound = -1;  ///< Metric rows: which bound; min (-1) or max (+1) side in `side`
     int side = 0;
     std::size_t sample = 0;
     int leg = 0;
-    double scale = 1;        ///< bound value B (or s for objective rows)
-    bool objective = false;  ///< an epigraph row of the objective (uses t)
+    double scale = 1;  ///< bound value B (or s for epigraph rows)
+    int tvar = -1;     ///< an epigraph row: the index in z of its variable t
   };
   void build_rows();
   const ProblemSpec& spec_;
@@ -127,6 +148,10 @@ class DesignProblem : public NlpProblem {
   const MetricInfo* obj_;
   bool epigraph_t_ = false;
   double f_scale_ = 1;
+  bool lin_ = false;               ///< lin_objective mode
+  std::vector<int> lin_tvar_;      ///< per lin metric: its epigraph variable in z, or -1
+  std::vector<double> lin_scale_;  ///< per lin metric: t's scale (metric = scale * t)
+  int n_ = 0;
   std::vector<Row> rows_;
   // Cache of the last evaluation.
   bool has_last_ = false;
