@@ -28,5 +28,6 @@ spm_test(test_optim
   optim/test_solvers.cpp
   optim/test_design_problem.cpp
   optim/test_optimize.cpp
-  optim/test_pareto.cpp)
+  optim/test_pareto.cpp
+  optim/test_pareto_methods.cpp)
 target_link_libraries(test_optim PRIVATE spm::optim)

@@ -1,0 +1,294 @@
+#include "spm/optim/pareto_methods.hpp"
+
+#include <oneapi/tbb/info.h>
+#include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/task_arena.h>
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <pagmo/algorithms/nsga2.hpp>
+#include <pagmo/population.hpp>
+#include <pagmo/problem.hpp>
+#include <stdexcept>
+
+#include "spm/optim/multistart.hpp"
+
+namespace spm::optim {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+/// pagmo's view of a MultiObjectiveProblem. Constraints (NSGA-II takes box bounds only) by a
+/// death penalty: a point that is infeasible gets every objective 1e10 (1 + index of its
+/// evaluation order is irrelevant), so any feasible point dominates it.
+struct PagmoAdapter {
+  MultiObjectiveProblem* p = nullptr;
+  std::shared_ptr<std::vector<Candidate>> log;
+  std::shared_ptr<std::mutex> mutex;
+  pagmo::vector_double fitness(const pagmo::vector_double& x) const {
+    Candidate c = p->evaluate(x);
+    pagmo::vector_double f = c.f;
+    bool finite = true;
+    for (double v : f) finite = finite && std::isfinite(v);
+    if (!c.feasible || !finite) f.assign(static_cast<std::size_t>(p->objectives()), 1e10);
+    {
+      std::lock_guard<std::mutex> l(*mutex);
+      log->push_back(std::move(c));
+    }
+    return f;
+  }
+  std::pair<pagmo::vector_double, pagmo::vector_double> get_bounds() const {
+    return {p->lower(), p->upper()};
+  }
+  pagmo::vector_double::size_type get_nobj() const {
+    return static_cast<pagmo::vector_double::size_type>(p->objectives());
+  }
+  std::string get_name() const { return "spmopt design problem"; }
+};
+
+ObjectiveVector unit(int m, int i) {
+  ObjectiveVector e(static_cast<std::size_t>(m), 0.0);
+  e[static_cast<std::size_t>(i)] = 1.0;
+  return e;
+}
+
+}  // namespace
+
+std::vector<ObjectiveVector> simplex_lattice(int m, int points) {
+  std::vector<ObjectiveVector> out;
+  if (m == 2) {
+    for (int k = 0; k < points; ++k) {
+      const double a = points == 1 ? 0.5 : static_cast<double>(k) / (points - 1);
+      out.push_back({a, 1 - a});
+    }
+    return out;
+  }
+  if (m != 3) throw std::invalid_argument("two or three objectives");
+  int q = 1;
+  while ((q + 1) * (q + 2) / 2 < points) ++q;
+  for (int i = 0; i <= q; ++i)
+    for (int j = 0; i + j <= q; ++j)
+      out.push_back({double(i) / q, double(j) / q, double(q - i - j) / q});
+  return out;
+}
+
+ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const int m = p.objectives();
+  if (m < 2 || m > 3) throw std::invalid_argument("a Pareto study has two or three objectives");
+  ParetoRun run;
+  run.method = opts.method;
+  const int threads = opts.threads <= 0 ? tbb::info::default_concurrency() : opts.threads;
+  tbb::task_arena arena(threads);
+  if (opts.method == "nsga2") {
+    PagmoAdapter a{&p, std::make_shared<std::vector<Candidate>>(), std::make_shared<std::mutex>()};
+    const pagmo::problem prob{a};
+    // NSGA-II needs a population that is a multiple of 4, at least 8.
+    const int pop = std::max(8, (opts.points + 3) / 4 * 4);
+    arena.execute([&] {
+      pagmo::population popu{prob, static_cast<pagmo::population::size_type>(pop),
+                             static_cast<unsigned>(opts.seed)};
+      const pagmo::algorithm algo{pagmo::nsga2(static_cast<unsigned>(opts.generations), 0.95, 10.,
+                                               0.01, 50., static_cast<unsigned>(opts.seed))};
+      popu = algo.evolve(popu);
+    });
+    // The adapter was copied into pagmo's problem: read the log through the shared pointer.
+    run.candidates = *a.log;
+    run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return run;
+  }
+  if (opts.method != "nnc" && opts.method != "epsilon_constraint" && opts.method != "weighted_sum")
+    throw std::invalid_argument("unknown Pareto method " + opts.method);
+  // 1. Anchors, lexicographic: each objective minimized alone (raw objectives), then the sum of
+  // the others with it held at its minimum -- a plain minimum can be weakly dominated (ZDT's f1 = 0
+  // holds for any g), which would misplace the utopia point and the NNC hyperplane.
+  auto best_in = [&](const std::vector<Candidate>& cs, const Scalarization& s) -> const Candidate* {
+    const Candidate* best = nullptr;
+    double bv = kInf;
+    for (const auto& c : cs) {
+      if (!c.feasible) continue;
+      bool rows_ok = true;
+      for (const auto& [a, b] : s.rows) {
+        double v = 0;
+        for (int i = 0; i < m; ++i)
+          v += a[static_cast<std::size_t>(i)] * c.f[static_cast<std::size_t>(i)];
+        rows_ok = rows_ok && v <= b;
+      }
+      double v = 0;
+      for (int i = 0; i < m; ++i)
+        v += s.weights[static_cast<std::size_t>(i)] * c.f[static_cast<std::size_t>(i)];
+      if (rows_ok && v < bv) {
+        bv = v;
+        best = &c;
+      }
+    }
+    return best;
+  };
+  const ObjectiveVector zeros(static_cast<std::size_t>(m), 0.0),
+      ones(static_cast<std::size_t>(m), 1.0);
+  std::vector<std::vector<Candidate>> anchor_runs(static_cast<std::size_t>(m));
+  std::vector<ObjectiveVector> anchor_f(static_cast<std::size_t>(m));
+  std::vector<std::vector<double>> anchor_x(static_cast<std::size_t>(m));
+  std::vector<std::string> anchor_error(static_cast<std::size_t>(m));
+  auto solve_anchor = [&](std::size_t i) {
+    const Scalarization first{unit(m, static_cast<int>(i)), {}, zeros, ones};
+    std::vector<Candidate> cs =
+        p.solve(first, p.start(), opts.starts_per_point - 1 + 3, derive_seed(opts.seed, 1000 + i));
+    const Candidate* b1 = best_in(cs, first);
+    if (!b1) {
+      anchor_error[i] = "no feasible design found for the anchor of objective " + std::to_string(i);
+      anchor_runs[i] = std::move(cs);
+      return;
+    }
+    const double fi = b1->f[i];
+    Scalarization second{ObjectiveVector(static_cast<std::size_t>(m), 1.0),
+                         {{unit(m, static_cast<int>(i)), fi + 1e-9 * std::max(1.0, std::abs(fi))}},
+                         zeros,
+                         ones};
+    second.weights[i] = 0;
+    const std::vector<double> x1 = b1->x;
+    std::vector<Candidate> cs2 = p.solve(second, x1, 0, derive_seed(opts.seed, 2000 + i));
+    cs.insert(cs.end(), cs2.begin(), cs2.end());
+    const Candidate* b2 = best_in(cs, second);
+    anchor_f[i] = b2 ? b2->f : cs.front().f;
+    anchor_x[i] = b2 ? b2->x : x1;
+    anchor_runs[i] = std::move(cs);
+  };
+  arena.execute([&] {
+    if (p.concurrent())
+      tbb::parallel_for(std::size_t{0}, static_cast<std::size_t>(m), solve_anchor);
+    else
+      for (std::size_t i = 0; i < static_cast<std::size_t>(m); ++i) solve_anchor(i);
+  });
+  for (std::size_t i = 0; i < static_cast<std::size_t>(m); ++i) {
+    if (!anchor_error[i].empty()) throw std::runtime_error(anchor_error[i]);
+    run.anchors.push_back(anchor_x[i]);
+    run.candidates.insert(run.candidates.end(), anchor_runs[i].begin(), anchor_runs[i].end());
+  }
+  run.utopia.assign(static_cast<std::size_t>(m), kInf);
+  run.nadir.assign(static_cast<std::size_t>(m), -kInf);
+  for (const auto& f : anchor_f)
+    for (int i = 0; i < m; ++i) {
+      run.utopia[static_cast<std::size_t>(i)] =
+          std::min(run.utopia[static_cast<std::size_t>(i)], f[static_cast<std::size_t>(i)]);
+      run.nadir[static_cast<std::size_t>(i)] =
+          std::max(run.nadir[static_cast<std::size_t>(i)], f[static_cast<std::size_t>(i)]);
+    }
+  ObjectiveVector scale(static_cast<std::size_t>(m));
+  for (int i = 0; i < m; ++i) {
+    const double r =
+        run.nadir[static_cast<std::size_t>(i)] - run.utopia[static_cast<std::size_t>(i)];
+    scale[static_cast<std::size_t>(i)] = r > 0 ? r : 1.0;
+  }
+  std::vector<ObjectiveVector> mu(static_cast<std::size_t>(m));  // normalized anchors
+  for (int i = 0; i < m; ++i)
+    for (int k = 0; k < m; ++k)
+      mu[static_cast<std::size_t>(i)].push_back(
+          (anchor_f[static_cast<std::size_t>(i)][static_cast<std::size_t>(k)] -
+           run.utopia[static_cast<std::size_t>(k)]) /
+          scale[static_cast<std::size_t>(k)]);
+  // 2. The subproblems.
+  const std::vector<ObjectiveVector> lattice = simplex_lattice(m, opts.points);
+  std::vector<Scalarization> subs;
+  std::vector<std::vector<double>> warm;
+  for (const ObjectiveVector& a : lattice) {
+    Scalarization s;
+    s.shift = run.utopia;
+    s.scale = scale;
+    if (opts.method == "weighted_sum") {
+      s.weights = a;
+    } else if (opts.method == "epsilon_constraint") {
+      // minimize the first objective; the others below a grid level between their extremes.
+      s.weights = unit(m, 0);
+      for (int k = 1; k < m; ++k) s.rows.push_back({unit(m, k), a[static_cast<std::size_t>(k)]});
+    } else {  // nnc: minimize the last normalized objective on the normal through X = sum a_i mu_i
+      s.weights = unit(m, m - 1);
+      ObjectiveVector X(static_cast<std::size_t>(m), 0.0);
+      for (int i = 0; i < m; ++i)
+        for (int k = 0; k < m; ++k)
+          X[static_cast<std::size_t>(k)] +=
+              a[static_cast<std::size_t>(i)] *
+              mu[static_cast<std::size_t>(i)][static_cast<std::size_t>(k)];
+      for (int k = 0; k < m - 1; ++k) {
+        ObjectiveVector N(static_cast<std::size_t>(m));
+        double b = 0;
+        for (int j = 0; j < m; ++j) {
+          N[static_cast<std::size_t>(j)] =
+              mu[static_cast<std::size_t>(m - 1)][static_cast<std::size_t>(j)] -
+              mu[static_cast<std::size_t>(k)][static_cast<std::size_t>(j)];
+          b += N[static_cast<std::size_t>(j)] * X[static_cast<std::size_t>(j)];
+        }
+        s.rows.push_back({N, b});
+      }
+    }
+    subs.push_back(s);
+    // Warm start: the combination of the anchors' designs nearest this subproblem's part of the
+    // front: the lattice weights for NNC and the weighted sum; for the epsilon-constraint the
+    // level of f_k near 0 means near anchor k.
+    ObjectiveVector wa = a;
+    if (opts.method == "epsilon_constraint") {
+      double sum = 0;
+      for (int k = 1; k < m; ++k)
+        sum += (wa[static_cast<std::size_t>(k)] = 1 - a[static_cast<std::size_t>(k)]);
+      wa[0] = std::max(0.0, 1 - sum);
+      sum = 0;
+      for (double w : wa) sum += w;
+      for (double& w : wa) w /= sum;
+    }
+    std::vector<double> x(run.anchors[0].size(), 0.0);
+    for (int i = 0; i < m; ++i)
+      for (std::size_t j = 0; j < x.size(); ++j)
+        x[j] += wa[static_cast<std::size_t>(i)] * run.anchors[static_cast<std::size_t>(i)][j];
+    warm.push_back(x);
+  }
+  std::vector<std::vector<Candidate>> results(subs.size());
+  auto solve_sub = [&](std::size_t k) {
+    results[k] = p.solve(subs[k], warm[k], opts.starts_per_point - 1, derive_seed(opts.seed, k));
+    for (auto& c : results[k]) c.subproblem = static_cast<int>(k);
+  };
+  arena.execute([&] {
+    if (p.concurrent())
+      tbb::parallel_for(std::size_t{0}, subs.size(), solve_sub);
+    else
+      for (std::size_t k = 0; k < subs.size(); ++k) solve_sub(k);
+  });
+  for (std::size_t k = 0; k < results.size(); ++k) {
+    const Scalarization& s = subs[k];
+    long best = -1;
+    double best_v = kInf;
+    for (const auto& c : results[k]) {
+      if (!c.feasible) continue;
+      ObjectiveVector fn(static_cast<std::size_t>(m));
+      for (int i = 0; i < m; ++i)
+        fn[static_cast<std::size_t>(i)] =
+            (c.f[static_cast<std::size_t>(i)] - s.shift[static_cast<std::size_t>(i)]) /
+            s.scale[static_cast<std::size_t>(i)];
+      bool rows_ok = true;
+      for (const auto& [a, b] : s.rows) {
+        double v = 0;
+        for (int i = 0; i < m; ++i)
+          v += a[static_cast<std::size_t>(i)] * fn[static_cast<std::size_t>(i)];
+        rows_ok = rows_ok && v <= b + 1e-6;
+      }
+      double obj = 0;
+      for (int i = 0; i < m; ++i)
+        obj += s.weights[static_cast<std::size_t>(i)] * fn[static_cast<std::size_t>(i)];
+      if (rows_ok && obj < best_v) {
+        best_v = obj;
+        best = static_cast<long>(run.candidates.size() +
+                                 static_cast<std::size_t>(&c - results[k].data()));
+      }
+    }
+    run.solutions.push_back(best);
+    run.candidates.insert(run.candidates.end(), results[k].begin(), results[k].end());
+  }
+  run.subproblems = static_cast<int>(subs.size());
+  run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return run;
+}
+
+}  // namespace spm::optim
