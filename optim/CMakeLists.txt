@@ -12,7 +12,8 @@ add_library(spm_optim STATIC
   src/problem.cpp
   src/multistart.cpp
   src/pareto.cpp
-  src/pareto_methods.cpp)
+  src/pareto_methods.cpp
+  src/design_pareto.cpp)
 add_library(spm::optim ALIAS spm_optim)
 target_include_directories(spm_optim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(spm_optim PUBLIC spm::core TBB::tbb PRIVATE NLopt::nlopt PkgConfig::IPOPT Pagmo::pagmo)

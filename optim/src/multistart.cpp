@@ -78,7 +78,10 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
     r.index = static_cast<int>(s);
     r.seed = derive_seed(ms.seed, s);
     r.x_start = pts[s];
-    DesignProblem problem(spec, out.formulation, out.f_scale);
+    std::vector<double> lin_scales;
+    for (double v : out.reference.lin_values)
+      lin_scales.push_back(std::isfinite(v) ? std::abs(v) : 1.0);
+    DesignProblem problem(spec, out.formulation, out.f_scale, lin_scales);
     problem.on_eval = [&](const PointEval& p) {
       if (!ms.progress) return;
       ++ms.progress->evaluations;

@@ -4,6 +4,7 @@
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/task_arena.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -246,9 +247,12 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
     warm.push_back(x);
   }
   std::vector<std::vector<Candidate>> results(subs.size());
+  std::atomic<int> done{0};
   auto solve_sub = [&](std::size_t k) {
     results[k] = p.solve(subs[k], warm[k], opts.starts_per_point - 1, derive_seed(opts.seed, k));
     for (auto& c : results[k]) c.subproblem = static_cast<int>(k);
+    const int d = ++done;
+    if (opts.progress) opts.progress(d, static_cast<int>(subs.size()));
   };
   arena.execute([&] {
     if (p.concurrent())

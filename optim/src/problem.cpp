@@ -189,6 +189,18 @@ PointEval evaluate_point(const ProblemSpec& spec, const std::vector<double>& x,
   }
   p.violation = std::max(0.0, viol);
   p.feasible = std::isfinite(p.objective) && p.violation <= spec.constraint_tol;
+  double bviol = 0;
+  for (std::size_t c = 0; c < spec.constraints.size(); ++c) {
+    const Bound& b = spec.constraints[c];
+    const double v = p.constraints[c];
+    if (!std::isfinite(v)) {
+      bviol = kInf;
+      continue;
+    }
+    if (b.min) bviol = std::max(bviol, (*b.min - v) / bound_scale(*b.min));
+    if (b.max) bviol = std::max(bviol, (v - *b.max) / bound_scale(*b.max));
+  }
+  p.bound_violation = std::max(0.0, bviol);
   return p;
 }
 

@@ -439,82 +439,10 @@ std::optional<std::string> metric_choice(Ctx& ctx, Obj& o) {
   return m;
 }
 
-OptimizeConfig parse_optimize(Ctx& ctx, Obj& study, json& jstudy) {
-  OptimizeConfig oc;
-  // variables: {"key": [lo, hi], ...}
-  const json* vars = study.get("variables", true);
-  const std::string vpath = study.at("variables");
-  json jvars = json::object();
-  if (vars && (!vars->is_object() || vars->empty())) {
-    ctx.error(vpath, "expected an object of design keys, each [lo, hi], got " + show(*vars));
-  } else if (vars) {
-    for (auto it = vars->begin(); it != vars->end(); ++it) {
-      const std::string kpath = vpath + "/" + it.key();
-      const optim::DesignKey* dk = design_key_or_error(ctx, it.key(), kpath);
-      if (!dk) continue;
-      const auto b = number_array<2>(ctx, &it.value(), kpath, dk->unit);
-      if (!b) continue;
-      const double lo = (*b)[0], hi = (*b)[1];
-      if (!(hi > lo)) {
-        ctx.error(kpath, "[" + num(lo) + ", " + num(hi) + "] is " +
-                             (hi == lo ? "empty" : "inverted") +
-                             ": expected [lo, hi] with lo < hi");
-        continue;
-      }
-      if (!(lo > dk->lo) || (dk->open_hi ? !(hi < dk->hi) : !(hi <= dk->hi))) {
-        ctx.error(kpath, "[" + num(lo) + ", " + num(hi) + "] leaves the key's range (" +
-                             num(dk->lo) + ", " + num(dk->hi) + (dk->open_hi ? ")" : "]") + " " +
-                             dk->unit);
-        continue;
-      }
-      oc.variables.push_back({it.key(), lo, hi});
-      jvars[it.key()] = {lo, hi};
-    }
-  }
-  jstudy["variables"] = jvars;
-  // objective
-  Obj obj(ctx, study.get("objective", true), study.at("objective"));
-  if (obj.ok()) {
-    const auto m = metric_choice(ctx, obj);
-    const auto sense = obj.choice("sense", false, {"min", "max"}, "min");
-    obj.finish();
-    if (m) oc.objective = *m;
-    if (sense) oc.maximize = *sense == "max";
-    jstudy["objective"] = {{"metric", oc.objective}, {"sense", oc.maximize ? "max" : "min"}};
-  }
-  // constraints
-  const json* cons = study.get("constraints", false);
-  json jcons = json::array();
-  if (cons && !cons->is_array()) {
-    ctx.error(study.at("constraints"),
-              "expected an array of {\"metric\", \"min\" and/or \"max\"}, got " + show(*cons));
-  } else if (cons) {
-    for (std::size_t c = 0; c < cons->size(); ++c) {
-      Obj co(ctx, &(*cons)[c], study.at("constraints") + "/" + std::to_string(c));
-      if (!co.ok()) continue;
-      const auto m = metric_choice(ctx, co);
-      const auto mn = co.finite("min", false, std::nullopt, "");
-      const auto mx = co.finite("max", false, std::nullopt, "");
-      co.finish();
-      if (!co.has("min") && !co.has("max")) {
-        ctx.error(co.path(), "needs \"min\", \"max\" or both");
-        continue;
-      }
-      if (mn && mx && !(*mx >= *mn)) {
-        ctx.error(co.path(), "min " + num(*mn) + " is above max " + num(*mx));
-        continue;
-      }
-      if (!m) continue;
-      oc.constraints.push_back({*m, mn, mx});
-      json jc = {{"metric", *m}};
-      if (mn) jc["min"] = *mn;
-      if (mx) jc["max"] = *mx;
-      jcons.push_back(jc);
-    }
-  }
-  jstudy["constraints"] = jcons;
-  // algorithm
-  Obj al(ctx, study.get("algorithm", true), study.at("algorithm"));
+/// An "algorithm" block (optimize studies, and each Pareto method's subproblems).
+json parse_algorithm(Ctx& ctx, const json* block, const std::string& path, OptimizeConfig& oc) {
+  Obj al(ctx, block, path);
+  json jal = json::object();
   if (al.ok()) {
     std::vector<std::string> names;
     for (const auto& a : optim::algorithms()) names.push_back(a.name);
@@ -559,7 +487,6 @@ OptimizeConfig parse_optimize(Ctx& ctx, Obj& study, json& jstudy) {
                                5);  // Ipopt 3.11 crashes above 5 in restoration output
     const json* extra = al.get("options", false);
     al.finish();
-    json jal = json::object();
     if (name) so.algorithm = *name;
     if (max_evals) so.max_evals = static_cast<int>(*max_evals);
     if (starts) oc.starts = static_cast<int>(*starts);
@@ -612,8 +539,97 @@ OptimizeConfig parse_optimize(Ctx& ctx, Obj& study, json& jstudy) {
       jal["ftol_rel"] = so.ftol_rel;
       jal["population"] = so.population;
     }
-    jstudy["algorithm"] = jal;
   }
+  return jal;
+}
+
+/// study.variables (optimize and Pareto studies).
+void parse_variables(Ctx& ctx, Obj& study, json& jstudy, std::vector<optim::Variable>& variables) {
+  // variables: {"key": [lo, hi], ...}
+  const json* vars = study.get("variables", true);
+  const std::string vpath = study.at("variables");
+  json jvars = json::object();
+  if (vars && (!vars->is_object() || vars->empty())) {
+    ctx.error(vpath, "expected an object of design keys, each [lo, hi], got " + show(*vars));
+  } else if (vars) {
+    for (auto it = vars->begin(); it != vars->end(); ++it) {
+      const std::string kpath = vpath + "/" + it.key();
+      const optim::DesignKey* dk = design_key_or_error(ctx, it.key(), kpath);
+      if (!dk) continue;
+      const auto b = number_array<2>(ctx, &it.value(), kpath, dk->unit);
+      if (!b) continue;
+      const double lo = (*b)[0], hi = (*b)[1];
+      if (!(hi > lo)) {
+        ctx.error(kpath, "[" + num(lo) + ", " + num(hi) + "] is " +
+                             (hi == lo ? "empty" : "inverted") +
+                             ": expected [lo, hi] with lo < hi");
+        continue;
+      }
+      if (!(lo > dk->lo) || (dk->open_hi ? !(hi < dk->hi) : !(hi <= dk->hi))) {
+        ctx.error(kpath, "[" + num(lo) + ", " + num(hi) + "] leaves the key's range (" +
+                             num(dk->lo) + ", " + num(dk->hi) + (dk->open_hi ? ")" : "]") + " " +
+                             dk->unit);
+        continue;
+      }
+      variables.push_back({it.key(), lo, hi});
+      jvars[it.key()] = {lo, hi};
+    }
+  }
+  jstudy["variables"] = jvars;
+}
+
+/// study.constraints (optimize and Pareto studies).
+void parse_constraints(Ctx& ctx, Obj& study, json& jstudy, std::vector<optim::Bound>& constraints) {
+  // constraints
+  const json* cons = study.get("constraints", false);
+  json jcons = json::array();
+  if (cons && !cons->is_array()) {
+    ctx.error(study.at("constraints"),
+              "expected an array of {\"metric\", \"min\" and/or \"max\"}, got " + show(*cons));
+  } else if (cons) {
+    for (std::size_t c = 0; c < cons->size(); ++c) {
+      Obj co(ctx, &(*cons)[c], study.at("constraints") + "/" + std::to_string(c));
+      if (!co.ok()) continue;
+      const auto m = metric_choice(ctx, co);
+      const auto mn = co.finite("min", false, std::nullopt, "");
+      const auto mx = co.finite("max", false, std::nullopt, "");
+      co.finish();
+      if (!co.has("min") && !co.has("max")) {
+        ctx.error(co.path(), "needs \"min\", \"max\" or both");
+        continue;
+      }
+      if (mn && mx && !(*mx >= *mn)) {
+        ctx.error(co.path(), "min " + num(*mn) + " is above max " + num(*mx));
+        continue;
+      }
+      if (!m) continue;
+      constraints.push_back({*m, mn, mx});
+      json jc = {{"metric", *m}};
+      if (mn) jc["min"] = *mn;
+      if (mx) jc["max"] = *mx;
+      jcons.push_back(jc);
+    }
+  }
+  jstudy["constraints"] = jcons;
+}
+
+OptimizeConfig parse_optimize(Ctx& ctx, Obj& study, json& jstudy) {
+  OptimizeConfig oc;
+  parse_variables(ctx, study, jstudy, oc.variables);
+  // objective
+  Obj obj(ctx, study.get("objective", true), study.at("objective"));
+  if (obj.ok()) {
+    const auto m = metric_choice(ctx, obj);
+    const auto sense = obj.choice("sense", false, {"min", "max"}, "min");
+    obj.finish();
+    if (m) oc.objective = *m;
+    if (sense) oc.maximize = *sense == "max";
+    jstudy["objective"] = {{"metric", oc.objective}, {"sense", oc.maximize ? "max" : "min"}};
+  }
+  parse_constraints(ctx, study, jstudy, oc.constraints);
+  // algorithm
+  jstudy["algorithm"] =
+      parse_algorithm(ctx, study.get("algorithm", true), study.at("algorithm"), oc);
   return oc;
 }
 
@@ -646,6 +662,165 @@ void check_optimize(Ctx& ctx, const StudyConfig& cfg) {
     optim::Formulation f;
     if (const auto why = optim::choose_formulation(spec, *a, f))
       ctx.error("/study/algorithm/name", *why);
+  }
+}
+
+ParetoMethodConfig parse_method(Ctx& ctx, const json* block, const std::string& path) {
+  ParetoMethodConfig mc;
+  Obj mo(ctx, block, path);
+  if (!mo.ok()) return mc;
+  const auto name = mo.choice("name", true, {"nnc", "epsilon_constraint", "weighted_sum", "nsga2"});
+  if (name) mc.name = *name;
+  const bool nsga = name && *name == "nsga2";
+  const auto points =
+      mo.integer(nsga ? "population" : "points", false, nsga ? 40 : 21, nsga ? 8 : 2, 10000);
+  mo.get(nsga ? "points" : "population", false);
+  if (mo.has(nsga ? "points" : "population"))
+    ctx.error(mo.at(nsga ? "points" : "population"),
+              nsga ? "nsga2 takes \"population\", not \"points\""
+                   : "\"population\" is for nsga2; this method takes \"points\"");
+  const auto spp = mo.integer("starts_per_point", false, 1, 1, 100);
+  const auto seed = mo.integer("seed", false, 1, 0, std::numeric_limits<long long>::max());
+  const auto gens = mo.integer("generations", false, 50, 1, 100000);
+  if (!nsga && mo.has("generations"))
+    ctx.error(mo.at("generations"), "\"generations\" is for nsga2 only");
+  json jal;
+  if (!nsga) {
+    jal = parse_algorithm(ctx, mo.get("algorithm", true), mo.at("algorithm"), mc.algorithm);
+  } else if (mo.has("algorithm")) {
+    mo.get("algorithm", false);
+    ctx.error(mo.at("algorithm"),
+              "nsga2 is its own algorithm (pagmo's NSGA-II): no \"algorithm\" block");
+  }
+  mo.finish();
+  if (points) mc.points = static_cast<int>(*points);
+  if (spp) mc.starts_per_point = static_cast<int>(*spp);
+  if (seed) mc.seed = static_cast<std::uint64_t>(*seed);
+  if (gens) mc.generations = static_cast<int>(*gens);
+  mc.resolved = {{"name", mc.name}, {"seed", mc.seed}};
+  if (nsga) {
+    mc.resolved["population"] = mc.points;
+    mc.resolved["generations"] = mc.generations;
+  } else {
+    mc.resolved["points"] = mc.points;
+    mc.resolved["starts_per_point"] = mc.starts_per_point;
+    mc.resolved["algorithm"] = jal;
+  }
+  return mc;
+}
+
+ParetoConfig parse_pareto(Ctx& ctx, Obj& study, json& jstudy) {
+  ParetoConfig pc;
+  parse_variables(ctx, study, jstudy, pc.variables);
+  const json* objs = study.get("objectives", true);
+  json jobjs = json::array();
+  if (objs && (!objs->is_array() || objs->size() < 2 || objs->size() > 3)) {
+    ctx.error(study.at("objectives"),
+              "expected an array of two or three {\"metric\", \"sense\"}, got " + show(*objs));
+  } else if (objs) {
+    for (std::size_t i = 0; i < objs->size(); ++i) {
+      Obj o(ctx, &(*objs)[i], study.at("objectives") + "/" + std::to_string(i));
+      if (!o.ok()) continue;
+      const auto m = metric_choice(ctx, o);
+      const auto sense = o.choice("sense", false, {"min", "max"}, "min");
+      o.finish();
+      if (!m || !sense) continue;
+      for (const auto& prev : pc.objectives)
+        if (prev.metric == *m) ctx.error(o.at("metric"), "\"" + *m + "\" is already an objective");
+      pc.objectives.push_back({*m, *sense == "max"});
+      jobjs.push_back({{"metric", *m}, {"sense", *sense}});
+    }
+  }
+  jstudy["objectives"] = jobjs;
+  parse_constraints(ctx, study, jstudy, pc.constraints);
+  const bool one = study.has("method"), many = study.has("methods");
+  if (one == many)
+    ctx.error(study.at("method"),
+              "give \"method\" (one) or \"methods\" (a list), exactly one of them");
+  json jm = json::array();
+  if (one) {
+    pc.methods.push_back(parse_method(ctx, study.get("method", false), study.at("method")));
+    jm.push_back(pc.methods.back().resolved);
+  } else {
+    study.get("method", false);
+  }
+  if (many) {
+    const json* ms = study.get("methods", false);
+    if (!ms->is_array() || ms->empty()) {
+      ctx.error(study.at("methods"), "expected a non-empty array of methods, got " + show(*ms));
+    } else {
+      for (std::size_t k = 0; k < ms->size(); ++k) {
+        pc.methods.push_back(
+            parse_method(ctx, &(*ms)[k], study.at("methods") + "/" + std::to_string(k)));
+        jm.push_back(pc.methods.back().resolved);
+      }
+    }
+  } else {
+    study.get("methods", false);
+  }
+  jstudy["methods"] = jm;
+  if (study.has("reference_point")) {
+    const json* r = study.get("reference_point", false);
+    if (!r->is_array() || (objs && objs->is_array() && r->size() != objs->size())) {
+      ctx.error(study.at("reference_point"), "expected one number per objective, got " + show(*r));
+    } else {
+      std::vector<double> ref;
+      for (std::size_t i = 0; i < r->size(); ++i) {
+        if (!(*r)[i].is_number() || !std::isfinite((*r)[i].get<double>())) {
+          ctx.error(study.at("reference_point") + "/" + std::to_string(i),
+                    "expected a finite number, got " + show((*r)[i]));
+          continue;
+        }
+        ref.push_back((*r)[i].get<double>());
+      }
+      if (ref.size() == r->size()) {
+        pc.reference_point = ref;
+        jstudy["reference_point"] = ref;
+      }
+    }
+  } else {
+    study.get("reference_point", false);
+  }
+  return pc;
+}
+
+void check_pareto(Ctx& ctx, const StudyConfig& cfg) {
+  const ParetoConfig& pc = *cfg.pareto;
+  for (const auto& v : pc.variables) {
+    const double x0 = get_design_key(cfg.design, v.key);
+    if (!(x0 >= v.lo && x0 <= v.hi))
+      ctx.error("/study/variables/" + v.key, "the start " + num(x0) + " (/design/" + v.key +
+                                                 ") is outside [" + num(v.lo) + ", " + num(v.hi) +
+                                                 "]");
+  }
+  for (std::size_t i = 0; i < pc.objectives.size(); ++i) {
+    const optim::MetricInfo* mi = optim::find_metric(pc.objectives[i].metric);
+    if (mi && mi->workspace && !cfg.workspace)
+      ctx.error("/study/objectives/" + std::to_string(i) + "/metric",
+                "gci needs a \"workspace\" block");
+  }
+  optim::ProblemSpec base;
+  base.constraints = pc.constraints;
+  for (std::size_t k = 0; k < pc.methods.size(); ++k) {
+    const ParetoMethodConfig& mc = pc.methods[k];
+    if (mc.name == "nsga2" || pc.objectives.size() < 2) continue;
+    const optim::AlgorithmInfo* a = optim::find_algorithm(mc.algorithm.solver.algorithm);
+    if (!a) continue;
+    const std::string at = "/study/method" + std::string(cfg.resolved.is_null() ? "" : "") +
+                           (pc.methods.size() > 1 ? "s/" + std::to_string(k) : "") +
+                           "/algorithm/name";
+    if (const auto why = optim::check_pareto_algorithm(base, pc.objectives, *a))
+      ctx.error(at, *why);
+    // NNC minimizes the last objective and bounds it from below on its normal: a gradient-based
+    // solver needs that one smooth.
+    const optim::MetricInfo* last = optim::find_metric(pc.objectives.back().metric);
+    if (a->gradient && mc.name == "nnc" && last && last->kind != optim::MetricKind::Smooth)
+      ctx.error(at,
+                "nnc minimizes the last objective and its normal constraints weigh it negatively: "
+                "with the "
+                "gradient-based " +
+                    a->name + " the last objective must be smooth (list " +
+                    pc.objectives.back().metric + " earlier)");
   }
 }
 
@@ -694,7 +869,7 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
 
   // study
   Obj study(ctx, root.get("study", true), "/study");
-  const auto kind = study.choice("kind", true, {"evaluate", "sweep", "optimize"});
+  const auto kind = study.choice("kind", true, {"evaluate", "sweep", "optimize", "pareto"});
   std::string stem = fs::path(config_path).stem().string();
   for (char& c : stem)
     if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-' && c != '.') c = '_';
@@ -710,6 +885,7 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
   if (kind)
     cfg.kind = *kind == "sweep"      ? StudyKind::Sweep
                : *kind == "optimize" ? StudyKind::Optimize
+               : *kind == "pareto"   ? StudyKind::Pareto
                                      : StudyKind::Evaluate;
   const auto threads = study.integer("threads", false, 0, 0, 512);
   if (threads) cfg.threads = static_cast<int>(*threads);
@@ -751,6 +927,7 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
     }
   }
   if (kind && *kind == "optimize") cfg.optimize = parse_optimize(ctx, study, jstudy);
+  if (kind && *kind == "pareto") cfg.pareto = parse_pareto(ctx, study, jstudy);
   study.finish();
   resolved["study"] = jstudy;
 
@@ -825,6 +1002,7 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
     }
   }
   if (cfg.optimize) check_optimize(ctx, cfg);
+  if (cfg.pareto) check_pareto(ctx, cfg);
   root.get("$schema", false);  // tolerated, ignored
   if (const json* c = root.get("comment", false); c && !c->is_string())
     ctx.error("/comment", "expected a string (free text), got " + type_name(*c));

@@ -12,6 +12,7 @@
 
 #include "spm/studies/optimize_study.hpp"
 #include "spm/studies/output.hpp"
+#include "spm/studies/pareto_study.hpp"
 #include "spm/studies/report.hpp"
 
 namespace spm::studies {
@@ -172,6 +173,10 @@ void run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log
                   {"config_file", fs::absolute(cfg.config_path).lexically_normal().string()}};
   if (cfg.kind == StudyKind::Optimize) {
     run_optimize_study(cfg, opts, log);
+    return;
+  }
+  if (cfg.kind == StudyKind::Pareto) {
+    run_pareto_study(cfg, opts, log);
     return;
   }
   if (cfg.kind == StudyKind::Evaluate) {

@@ -502,6 +502,81 @@ TEST(Spmopt, EvaluationBudgetIsExactAndCsvWithByteOrderMarkIsRead) {
   fs::remove_all(d);
 }
 
+json small_pareto() {
+  json cfg = json::parse(slurp(kConfigs + "/paper_pareto.json"));
+  cfg["trajectory"]["dt_s"] = 0.05;
+  cfg["study"]["methods"] =
+      json::array({{{"name", "nnc"},
+                    {"points", 7},
+                    {"algorithm", {{"name", "nlopt:LD_SLSQP"}, {"max_evals", 30}}}},
+                   {{"name", "epsilon_constraint"},
+                    {"points", 5},
+                    {"algorithm", {{"name", "nlopt:LN_COBYLA"}, {"max_evals", 40}}}},
+                   {{"name", "nsga2"}, {"population", 16}, {"generations", 10}, {"seed", 3}}});
+  return cfg;
+}
+
+TEST(Spmopt, ParetoFrontIsFeasibleNonDominatedAndReproducible) {
+  const fs::path d = temp_dir();
+  std::ofstream(d / "p.json") << small_pareto().dump(1);
+  const Result r =
+      spmopt("run " + (d / "p.json").string() + " --threads 2 --out " + (d / "a").string());
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("merged front"), std::string::npos);
+  const json f = json::parse(slurp(d / "a" / "front.json"));
+  const auto& front = f["front"];
+  ASSERT_GE(front.size(), 5u);
+  std::string header;
+  const auto rows = read_csv(d / "a" / "front.csv", &header);
+  EXPECT_EQ(rows.size(), front.size());
+  EXPECT_EQ(header.rfind("alpha1_deg,alpha2_deg,beta_deg,distal_density_kg_per_m,gamma_deg,", 0),
+            0u)
+      << header;
+  EXPECT_NE(header.find(",peak_torque_Nm,"), std::string::npos);
+  EXPECT_NE(header.find(",method,subproblem"), std::string::npos);
+  // Feasible, and no front point dominates another (minimize peak torque, maximize 1/kappa).
+  for (const auto& p : front)
+    EXPECT_GE(p["metrics"]["serial_margin"].get<double>(), 0.1 * (1 - 1e-6));
+  for (const auto& a : front)
+    for (const auto& b : front) {
+      const double ta = a["objectives"][0].get<double>(), tb = b["objectives"][0].get<double>();
+      const double ka = a["objectives"][1].get<double>(), kb = b["objectives"][1].get<double>();
+      EXPECT_FALSE(ta <= tb && ka >= kb && (ta < tb || ka > kb))
+          << a.dump() << " dominates " << b.dump();
+    }
+  EXPECT_GT(f["hypervolume_merged"].get<double>(), 0);
+  EXPECT_EQ(f["methods"].size(), 3u);
+  // Any front design through an evaluate config reproduces its objectives exactly.
+  for (std::size_t k : {std::size_t{0}, front.size() / 2, front.size() - 1}) {
+    json e = small_pareto();
+    e["study"] = {{"kind", "evaluate"}, {"name", "front_point"}};
+    e["design"] = front[k]["design"];
+    std::ofstream(d / "e.json") << e.dump(1);
+    ASSERT_EQ(spmopt("run " + (d / "e.json").string() + " --quiet --out " + (d / "e").string()).rc,
+              0);
+    const json sum = json::parse(slurp(d / "e" / "summary.json"));
+    EXPECT_EQ(sum["metrics"]["peak_torque_Nm"].get<double>(),
+              front[k]["objectives"][0].get<double>());
+    EXPECT_EQ(sum["metrics"]["mean_inverse_cond"].get<double>(),
+              front[k]["objectives"][1].get<double>());
+  }
+  const std::string html = slurp(d / "a" / "report.html");
+  EXPECT_NE(html.find("knee"), std::string::npos);
+  EXPECT_NE(html.find("design block (paper)"), std::string::npos);
+  std::size_t svgs = 0;
+  for (std::size_t q = html.find("<svg"); q != std::string::npos; q = html.find("<svg", q + 1))
+    ++svgs;
+  EXPECT_EQ(svgs, 5u);  // the front; torques of the design block, the knee and the two extremes
+  // The same seed on one thread: the same files.
+  ASSERT_EQ(
+      spmopt("run " + (d / "p.json").string() + " --quiet --threads 1 --out " + (d / "b").string())
+          .rc,
+      0);
+  EXPECT_EQ(slurp(d / "a" / "front.csv"), slurp(d / "b" / "front.csv"));
+  EXPECT_EQ(slurp(d / "a" / "all_evaluations.csv"), slurp(d / "b" / "all_evaluations.csv"));
+  fs::remove_all(d);
+}
+
 TEST(Spmopt, CommandLine) {
   Result r = spmopt("--version");
   EXPECT_EQ(r.rc, 0);

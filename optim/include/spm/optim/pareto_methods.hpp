@@ -54,6 +54,8 @@ struct ParetoOptions {
   std::uint64_t seed = 1;
   int threads = 0;
   int generations = 100;  ///< NSGA-II
+  /// Called after each subproblem (done, total); from worker threads, possibly concurrently.
+  std::function<void(int, int)> progress;
 };
 
 struct ParetoRun {

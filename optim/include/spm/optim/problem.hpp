@@ -89,7 +89,8 @@ struct PointEval {
   std::vector<double> constraints;  ///< each bound's metric value
   std::vector<double> lin_values;   ///< each lin_metrics metric's value
   std::vector<double> linear;       ///< each lin_constraints form's value
-  double violation = 0;             ///< largest relative violation of a bound (0: all met)
+  double violation = 0;             ///< largest violation of a bound or linear form (0: all met)
+  double bound_violation = 0;       ///< of the bounds alone (relative)
   bool feasible = false;            ///< design_feasible and violation <= constraint_tol
 };
 

@@ -13,6 +13,7 @@
 
 #include "spm/evaluate.hpp"
 #include "spm/model.hpp"
+#include "spm/optim/design_pareto.hpp"
 #include "spm/optim/design_space.hpp"
 #include "spm/optim/nlp.hpp"
 #include "spm/optim/problem.hpp"
@@ -42,7 +43,7 @@ class ConfigError : public std::runtime_error {
   std::vector<ConfigIssue> issues_;
 };
 
-enum class StudyKind { Evaluate, Sweep, Optimize };
+enum class StudyKind { Evaluate, Sweep, Optimize, Pareto };
 
 /// study.kind == "optimize": the problem and the solver (docs/CONFIG.md).
 struct OptimizeConfig {
@@ -53,6 +54,27 @@ struct OptimizeConfig {
   optim::SolverOptions solver;
   int starts = 1;
   std::uint64_t seed = 1;
+  double constraint_tol = 1e-6;
+};
+
+/// One method of a Pareto study.
+struct ParetoMethodConfig {
+  std::string name;  ///< nnc, epsilon_constraint, weighted_sum, nsga2
+  int points = 21;   ///< subproblems (NSGA-II: the population)
+  int starts_per_point = 1;
+  std::uint64_t seed = 1;
+  int generations = 50;      ///< NSGA-II
+  OptimizeConfig algorithm;  ///< the subproblems' solver (not for NSGA-II)
+  nlohmann::json resolved;
+};
+
+/// study.kind == "pareto".
+struct ParetoConfig {
+  std::vector<optim::Variable> variables;
+  std::vector<optim::ObjectiveSpec> objectives;
+  std::vector<optim::Bound> constraints;
+  std::vector<ParetoMethodConfig> methods;
+  std::optional<std::vector<double>> reference_point;  ///< natural units, one per objective
   double constraint_tol = 1e-6;
 };
 
@@ -84,6 +106,7 @@ struct StudyConfig {
   std::optional<WorkspaceRegion> workspace;
   std::vector<SweepAxis> sweep;
   std::optional<OptimizeConfig> optimize;
+  std::optional<ParetoConfig> pareto;
   int threads = 0;          ///< 0: all cores
   nlohmann::json resolved;  ///< the config with every default filled in, paths resolved
 };

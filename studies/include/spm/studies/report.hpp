@@ -1,6 +1,7 @@
 // The files of a study's output folder: CSV tables and the self-contained HTML report.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,28 @@ std::string sweep_report(const StudyConfig& cfg, const SweepResult& r);
 std::string optimize_report(const StudyConfig& cfg, const optim::ProblemSpec& spec,
                             const optim::OptimizeResult& r, const EvaluateResult& reference,
                             const EvaluateResult& best);
+
+/// What the Pareto report shows of one method (objectives in natural units).
+struct ParetoMethodView {
+  std::string name, error;
+  std::size_t evaluations = 0;
+  double hypervolume = 0, ratio = 0, spacing = 0, seconds = 0;
+  std::vector<std::vector<double>> front;
+};
+/// The merged front (natural units), sorted; the design block's point, the designs that
+/// dominate it, the knee (index or -1), the reference point.
+struct ParetoFrontView {
+  std::vector<std::vector<double>> points, x;
+  std::vector<std::string> method;
+  std::vector<double> baseline, reference;
+  std::vector<std::size_t> dominating;
+  long knee = -1;
+  double hv_merged = 0;
+};
+std::string pareto_report(const StudyConfig& cfg, const optim::ProblemSpec& spec,
+                          std::size_t methods,
+                          const std::function<ParetoMethodView(std::size_t)>& method,
+                          const ParetoFrontView& front);
 
 /// The "paper findings" verdicts, shared by the report and the terminal.
 struct PaperFindings {

@@ -1,0 +1,52 @@
+// The mechanism as a MultiObjectiveProblem: objectives are metrics (each minimized or
+// maximized), subproblems are optimize() runs of the scalarized ProblemSpec.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "spm/optim/multistart.hpp"
+#include "spm/optim/pareto_methods.hpp"
+#include "spm/optim/problem.hpp"
+
+namespace spm::optim {
+
+struct ObjectiveSpec {
+  std::string metric;
+  bool maximize = false;
+};
+
+class DesignMultiObjective : public MultiObjectiveProblem {
+ public:
+  /// `base`: variables, bounds, constraints, trajectory; its objective fields are ignored.
+  DesignMultiObjective(ProblemSpec base, std::vector<ObjectiveSpec> objectives,
+                       SolverOptions solver, int threads);
+  int objectives() const override { return static_cast<int>(objectives_.size()); }
+  std::vector<double> lower() const override;
+  std::vector<double> upper() const override;
+  std::vector<double> start() const override { return base_.start(); }
+  bool concurrent() const override { return solver_.algorithm != "ipopt"; }
+  std::vector<Candidate> solve(const Scalarization& s, const std::vector<double>& start,
+                               int extra_starts, std::uint64_t seed) override;
+  Candidate evaluate(const std::vector<double>& x) override;
+
+  /// Minimized objective vector of an evaluation (NaN entries when it cannot follow the path).
+  ObjectiveVector objective_vector(const PointEval& p) const;
+  const ProblemSpec& base() const { return base_; }
+  /// Every subproblem's solver status, in order of the calls (for the report).
+  std::vector<std::string> statuses() const;
+
+ private:
+  Candidate candidate(const PointEval& p) const;
+  ProblemSpec base_;
+  std::vector<ObjectiveSpec> objectives_;
+  SolverOptions solver_;
+  int threads_;
+};
+
+/// Error message if a gradient-based algorithm cannot take this multi-objective problem.
+std::optional<std::string> check_pareto_algorithm(const ProblemSpec& base,
+                                                  const std::vector<ObjectiveSpec>& objectives,
+                                                  const AlgorithmInfo& a);
+
+}  // namespace spm::optim

@@ -1,0 +1,110 @@
+#include "spm/optim/design_pareto.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "spm/optim/design_space.hpp"
+
+namespace spm::optim {
+
+DesignMultiObjective::DesignMultiObjective(ProblemSpec base, std::vector<ObjectiveSpec> objectives,
+                                           SolverOptions solver, int threads)
+    : base_(std::move(base)),
+      objectives_(std::move(objectives)),
+      solver_(std::move(solver)),
+      threads_(threads) {
+  base_.lin_metrics.clear();
+  for (const auto& o : objectives_) base_.lin_metrics.push_back(o.metric);
+  base_.lin_objective.reset();
+  base_.lin_constraints.clear();
+}
+
+std::vector<double> DesignMultiObjective::lower() const {
+  std::vector<double> v;
+  for (const auto& var : base_.variables) v.push_back(var.lo);
+  return v;
+}
+std::vector<double> DesignMultiObjective::upper() const {
+  std::vector<double> v;
+  for (const auto& var : base_.variables) v.push_back(var.hi);
+  return v;
+}
+
+ObjectiveVector DesignMultiObjective::objective_vector(const PointEval& p) const {
+  ObjectiveVector f(objectives_.size(), std::numeric_limits<double>::quiet_NaN());
+  if (!p.design_feasible) return f;
+  for (std::size_t i = 0; i < objectives_.size(); ++i) {
+    const double v = i < p.lin_values.size()
+                         ? p.lin_values[i]
+                         : metric_value(objectives_[i].metric, p.metrics, p.workspace);
+    f[i] = objectives_[i].maximize ? -v : v;
+  }
+  return f;
+}
+
+Candidate DesignMultiObjective::candidate(const PointEval& p) const {
+  Candidate c;
+  c.x = p.x;
+  c.f = objective_vector(p);
+  bool finite = true;
+  for (double v : c.f) finite = finite && std::isfinite(v);
+  c.feasible = p.design_feasible && finite && p.bound_violation <= base_.constraint_tol;
+  return c;
+}
+
+std::vector<Candidate> DesignMultiObjective::solve(const Scalarization& s,
+                                                   const std::vector<double>& start,
+                                                   int extra_starts, std::uint64_t seed) {
+  ProblemSpec sp = base_;
+  const std::size_t m = objectives_.size();
+  auto form = [&](const ObjectiveVector& a, double b) {
+    LinearForm f;
+    f.coef.resize(m);
+    f.constant = -b;
+    for (std::size_t i = 0; i < m; ++i) {
+      const double sign = objectives_[i].maximize ? -1.0 : 1.0;
+      f.coef[i] = a[i] * sign / s.scale[i];
+      f.constant -= a[i] * s.shift[i] / s.scale[i];
+    }
+    return f;
+  };
+  sp.lin_objective = form(s.weights, 0.0);
+  for (const auto& [a, b] : s.rows) sp.lin_constraints.push_back(form(a, b));
+  for (std::size_t j = 0; j < sp.variables.size(); ++j) {
+    const Variable& v = sp.variables[j];
+    set_design_key(sp.base, v.key, std::min(v.hi, std::max(v.lo, start[j])));
+  }
+  MultiStartOptions ms;
+  ms.starts = 1 + extra_starts;
+  ms.seed = seed;
+  ms.threads = concurrent() ? 1 : threads_;  // concurrent subproblems: one thread each
+  const OptimizeResult r = optimize(sp, solver_, ms);
+  std::vector<Candidate> out;
+  for (const auto& st : r.starts)
+    for (const auto& p : st.history) out.push_back(candidate(p));
+  return out;
+}
+
+Candidate DesignMultiObjective::evaluate(const std::vector<double>& x) {
+  return candidate(evaluate_point(base_, x));
+}
+
+std::optional<std::string> check_pareto_algorithm(const ProblemSpec& base,
+                                                  const std::vector<ObjectiveSpec>& objectives,
+                                                  const AlgorithmInfo& a) {
+  // The scalarizations weigh each (minimized) objective with a non-negative coefficient in the
+  // objective and in NNC's and the epsilon-constraint's rows; a maximum can be maximized, or a
+  // minimum minimized, by no gradient-based formulation.
+  ProblemSpec sp = base;
+  sp.lin_metrics.clear();
+  LinearForm f;
+  for (const auto& o : objectives) {
+    sp.lin_metrics.push_back(o.metric);
+    f.coef.push_back(o.maximize ? -1.0 : 1.0);
+  }
+  sp.lin_objective = f;
+  Formulation form;
+  return choose_formulation(sp, a, form);
+}
+
+}  // namespace spm::optim

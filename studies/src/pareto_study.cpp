@@ -1,0 +1,291 @@
+#include "spm/studies/pareto_study.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <ostream>
+
+#include "spm/optim/design_pareto.hpp"
+#include "spm/optim/pareto.hpp"
+#include "spm/optim/pareto_methods.hpp"
+#include "spm/studies/optimize_study.hpp"
+#include "spm/studies/output.hpp"
+#include "spm/studies/plot.hpp"
+#include "spm/studies/report.hpp"
+
+namespace spm::studies {
+
+using json = nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct MethodOutcome {
+  std::string name;
+  optim::ParetoRun run;
+  std::string error;
+  std::vector<std::size_t> front;  ///< indices into run.candidates (feasible, non-dominated)
+  double hypervolume = 0, spacing = 0;
+};
+
+struct FrontPoint {
+  std::size_t method;  ///< index into the outcomes
+  std::size_t cand;    ///< index into that method's candidates
+  optim::PointEval eval;
+};
+
+std::string join_modes(const json& a) {
+  std::string s;
+  for (std::size_t i = 0; i < a.size(); ++i) s += (i ? " " : "") + a[i].dump();
+  return s;
+}
+
+}  // namespace
+
+void run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const ParetoConfig& pc = *cfg.pareto;
+  optim::ProblemSpec spec;
+  spec.base = cfg.design;
+  spec.variables = pc.variables;
+  spec.constraints = pc.constraints;
+  spec.eval = cfg.eval;
+  spec.constraint_tol = pc.constraint_tol;
+  spec.samples = std::make_shared<const std::vector<PoseSample>>(
+      sample(*make_trajectory(cfg.trajectory), cfg.trajectory.grid));
+  if (cfg.workspace)
+    spec.orientations = std::make_shared<const std::vector<Eigen::Matrix3d>>(
+        workspace_orientations(*cfg.workspace));
+  spec.objective = pc.objectives.front().metric;
+  const int threads = opts.threads >= 0 ? opts.threads : cfg.threads;
+  const std::size_t m = pc.objectives.size();
+  auto natural = [&](const optim::ObjectiveVector& f) {
+    optim::ObjectiveVector v = f;
+    for (std::size_t i = 0; i < m; ++i) v[i] = pc.objectives[i].maximize ? -f[i] : f[i];
+    return v;
+  };
+  if (!opts.quiet)
+    log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (pareto, " << pc.methods.size()
+        << " method(s))\n";
+  std::vector<MethodOutcome> outs;
+  for (const ParetoMethodConfig& mc : pc.methods) {
+    MethodOutcome o;
+    o.name = mc.name;
+    const auto tm = std::chrono::steady_clock::now();
+    try {
+      optim::DesignMultiObjective problem(spec, pc.objectives, mc.algorithm.solver, threads);
+      optim::ParetoOptions po;
+      po.method = mc.name;
+      po.points = mc.points;
+      po.starts_per_point = mc.starts_per_point;
+      po.seed = mc.seed;
+      po.threads = threads;
+      po.generations = mc.generations;
+      const bool tty = ::isatty(STDOUT_FILENO) != 0;
+      std::mutex print;
+      if (!opts.quiet)
+        po.progress = [&](int d, int total) {
+          std::lock_guard<std::mutex> l(print);
+          if (tty)
+            log << "\r  " << mc.name << ": subproblems " << d << "/" << total << std::flush;
+          else if (d == total || d % 10 == 0)
+            log << "  " << mc.name << ": subproblems " << d << "/" << total << "\n" << std::flush;
+        };
+      o.run = optim::run_pareto(problem, po);
+      if (!opts.quiet && tty) log << "\r";
+    } catch (const std::exception& e) {
+      o.error = e.what();
+    }
+    if (o.run.seconds == 0)
+      o.run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - tm).count();
+    std::vector<optim::ObjectiveVector> f;
+    for (const auto& c : o.run.candidates)
+      f.push_back(c.feasible ? c.f
+                             : optim::ObjectiveVector(m, std::numeric_limits<double>::quiet_NaN()));
+    o.front = optim::non_dominated(f);
+    outs.push_back(std::move(o));
+    if (!opts.quiet) {
+      const auto& r = outs.back();
+      log << "  " << r.name << ": " << r.run.candidates.size() << " evaluations, " << r.front.size()
+          << " points on its front, " << fmtg(r.run.seconds, 4) << " s"
+          << (r.error.empty() ? "" : " (" + r.error + ")") << "\n";
+    }
+  }
+  // The merged front: every feasible evaluation of every method, non-dominated, duplicates once.
+  std::vector<optim::ObjectiveVector> all;
+  std::vector<std::pair<std::size_t, std::size_t>> where;
+  for (std::size_t k = 0; k < outs.size(); ++k)
+    for (std::size_t i : outs[k].front) {
+      all.push_back(outs[k].run.candidates[i].f);
+      where.push_back({k, i});
+    }
+  const std::vector<std::size_t> merged = optim::non_dominated(all);
+  std::vector<optim::ObjectiveVector> merged_f;
+  for (std::size_t i : merged) merged_f.push_back(all[i]);
+  // Reference point (minimized coordinates): the config's, or the merged front's nadir + 10%.
+  optim::ObjectiveVector ref;
+  if (pc.reference_point) {
+    ref = *pc.reference_point;
+    for (std::size_t i = 0; i < m; ++i)
+      if (pc.objectives[i].maximize) ref[i] = -ref[i];
+  } else if (!merged_f.empty()) {
+    ref = optim::padded_nadir(merged_f, 0.1);
+  }
+  double hv_merged = 0;
+  if (!ref.empty()) {
+    hv_merged = optim::hypervolume(merged_f, ref);
+    for (auto& o : outs) {
+      std::vector<optim::ObjectiveVector> fr;
+      for (std::size_t i : o.front) fr.push_back(o.run.candidates[i].f);
+      o.hypervolume = optim::hypervolume(fr, ref);
+      o.spacing = optim::spacing(fr);
+    }
+  }
+  // Front designs, re-evaluated for every metric; the baseline (the design block) and the knee.
+  std::vector<FrontPoint> front;
+  for (std::size_t i : merged) {
+    const auto [k, c] = where[i];
+    front.push_back({k, c, optim::evaluate_point(spec, outs[k].run.candidates[c].x)});
+  }
+  std::sort(front.begin(), front.end(), [&](const FrontPoint& a, const FrontPoint& b) {
+    return outs[a.method].run.candidates[a.cand].f < outs[b.method].run.candidates[b.cand].f;
+  });
+  const optim::PointEval base = optim::evaluate_point(spec, spec.start());
+  optim::DesignMultiObjective view(spec, pc.objectives, optim::SolverOptions{}, 1);
+  const optim::ObjectiveVector base_f = view.objective_vector(base);
+  std::vector<std::size_t> dominating;
+  std::vector<optim::ObjectiveVector> sorted_f;
+  for (std::size_t k = 0; k < front.size(); ++k) {
+    sorted_f.push_back(outs[front[k].method].run.candidates[front[k].cand].f);
+    if (base.design_feasible && optim::dominates(sorted_f.back(), base_f)) dominating.push_back(k);
+  }
+  const long knee =
+      sorted_f.size() >= 2 ? static_cast<long>(optim::knee(sorted_f)) : (sorted_f.empty() ? -1 : 0);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  // ---- files
+  const auto& block = cfg.resolved["design"];
+  std::string fcsv;
+  for (auto it = block.begin(); it != block.end(); ++it) fcsv += it.key() + ",";
+  for (const auto& mi : optim::optimizable_metrics())
+    if (!mi.workspace || spec.orientations) fcsv += std::string(mi.name) + ",";
+  fcsv += "method,subproblem\n";
+  json jfront = json::array();
+  for (std::size_t k = 0; k < front.size(); ++k) {
+    const FrontPoint& p = front[k];
+    json d = block;  // fixed keys from the design block, the free ones from x
+    for (std::size_t j = 0; j < spec.variables.size(); ++j) d[spec.variables[j].key] = p.eval.x[j];
+    std::string row;
+    for (auto it = d.begin(); it != d.end(); ++it)
+      row +=
+          (it.value().is_array() ? join_modes(it.value()) : fmt17(it.value().get<double>())) + ",";
+    for (const auto& mi : optim::optimizable_metrics())
+      if (!mi.workspace || spec.orientations)
+        row += fmt17(optim::metric_value(mi.name, p.eval.metrics, p.eval.workspace)) + ",";
+    const auto& cand = outs[p.method].run.candidates[p.cand];
+    row += outs[p.method].name + "," +
+           (cand.subproblem >= 0 ? std::to_string(cand.subproblem) : std::string()) + "\n";
+    fcsv += row;
+    jfront.push_back({{"design", d},
+                      {"objectives", natural(cand.f)},
+                      {"metrics", metrics_json(p.eval.metrics, p.eval.workspace)},
+                      {"method", outs[p.method].name},
+                      {"subproblem", cand.subproblem >= 0 ? json(cand.subproblem) : json(nullptr)},
+                      {"dominates_baseline",
+                       std::find(dominating.begin(), dominating.end(), k) != dominating.end()},
+                      {"knee", static_cast<long>(k) == knee}});
+  }
+  std::string acsv = "method,subproblem";
+  for (const auto& v : spec.variables) acsv += "," + v.key;
+  for (const auto& o : pc.objectives) acsv += "," + o.metric;
+  acsv += ",feasible\n";
+  for (const auto& o : outs)
+    for (const auto& c : o.run.candidates) {
+      std::string row =
+          o.name + "," + (c.subproblem >= 0 ? std::to_string(c.subproblem) : std::string());
+      for (double v : c.x) row += "," + fmt17(v);
+      const auto nat = natural(c.f);
+      for (double v : nat) row += "," + fmt17(v);
+      acsv += row + "," + (c.feasible ? "true" : "false") + "\n";
+    }
+  json jmethods = json::array();
+  for (const auto& o : outs)
+    jmethods.push_back(
+        {{"method", o.name},
+         {"evaluations", o.run.candidates.size()},
+         {"subproblems", o.run.subproblems},
+         {"front_points", o.front.size()},
+         {"hypervolume", o.hypervolume},
+         {"hypervolume_ratio_to_merged", hv_merged > 0 ? o.hypervolume / hv_merged : 0.0},
+         {"spacing", o.spacing},
+         {"seconds", o.run.seconds},
+         {"error", o.error.empty() ? json(nullptr) : json(o.error)}});
+  json jf = {{"tool", {{"name", "spmopt"}, {"version", SPM_VERSION}}},
+             {"objectives", cfg.resolved["study"]["objectives"]},
+             {"reference_point", ref.empty() ? json(nullptr) : json(natural(ref))},
+             {"reference_point_source",
+              pc.reference_point ? "config" : "nadir of the merged front padded by 10%"},
+             {"hypervolume_merged", hv_merged},
+             {"methods", jmethods},
+             {"front", jfront},
+             {"baseline",
+              {{"design", cfg.resolved["design"]},
+               {"objectives", base.design_feasible ? json(natural(base_f)) : json(nullptr)},
+               {"dominated_by", dominating}}},
+             {"knee", knee},
+             {"wall_time_s", seconds},
+             {"config", cfg.resolved}};
+  // ---- report
+  std::string html = pareto_report(
+      cfg, spec, outs.size(),
+      [&](std::size_t k) {
+        ParetoMethodView v;
+        v.name = outs[k].name;
+        v.error = outs[k].error;
+        v.evaluations = outs[k].run.candidates.size();
+        v.hypervolume = outs[k].hypervolume;
+        v.ratio = hv_merged > 0 ? outs[k].hypervolume / hv_merged : 0.0;
+        v.spacing = outs[k].spacing;
+        v.seconds = outs[k].run.seconds;
+        for (std::size_t i : outs[k].front) v.front.push_back(natural(outs[k].run.candidates[i].f));
+        return v;
+      },
+      [&] {
+        ParetoFrontView fv;
+        for (std::size_t k = 0; k < front.size(); ++k) {
+          const auto& cand = outs[front[k].method].run.candidates[front[k].cand];
+          fv.points.push_back(natural(cand.f));
+          fv.x.push_back(front[k].eval.x);
+          fv.method.push_back(outs[front[k].method].name);
+        }
+        fv.baseline = base.design_feasible ? natural(base_f) : optim::ObjectiveVector{};
+        fv.dominating = dominating;
+        fv.knee = knee;
+        fv.reference = ref.empty() ? optim::ObjectiveVector{} : natural(ref);
+        fv.hv_merged = hv_merged;
+        return fv;
+      }());
+  const fs::path out(opts.out_dir);
+  const std::string js = jf.dump(2) + "\n";
+  write_file_atomic((out / "front.csv").string(), fcsv);
+  write_file_atomic((out / "all_evaluations.csv").string(), acsv);
+  write_file_atomic((out / "front.json").string(), js);
+  write_file_atomic((out / "report.html").string(), html);
+  if (!opts.quiet) {
+    log << "  merged front: " << front.size() << " designs, hypervolume " << fmtg(hv_merged, 8)
+        << " (reference " << (pc.reference_point ? "from the config" : "nadir + 10%") << "), "
+        << dominating.size() << " dominate the design block; " << fmtg(seconds, 4) << " s\n";
+    for (const auto& o : outs)
+      log << "    " << o.name << ": hypervolume " << fmtg(o.hypervolume, 8) << " = "
+          << fmtg(hv_merged > 0 ? 100 * o.hypervolume / hv_merged : 0, 5)
+          << "% of the merged front's, " << o.run.candidates.size() << " evaluations\n";
+    log << "  report: " << (out / "report.html").string() << "\n";
+  }
+}
+
+}  // namespace spm::studies
