@@ -74,7 +74,7 @@ void run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, std::ostre
   std::vector<MethodOutcome> outs;
   for (const ParetoMethodConfig& mc : pc.methods) {
     MethodOutcome o;
-    o.name = mc.name;
+    o.name = mc.name == "nsga2" ? mc.name : mc.name + " (" + mc.algorithm.solver.algorithm + ")";
     const auto tm = std::chrono::steady_clock::now();
     try {
       optim::DesignMultiObjective problem(spec, pc.objectives, mc.algorithm.solver, threads);
