@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "spm/evaluate.hpp"
+#include "spm/optim/problem.hpp"
 #include "spm/studies/config.hpp"
 #include "spm/studies/report.hpp"
 
@@ -574,6 +575,72 @@ TEST(Spmopt, ParetoFrontIsFeasibleNonDominatedAndReproducible) {
       0);
   EXPECT_EQ(slurp(d / "a" / "front.csv"), slurp(d / "b" / "front.csv"));
   EXPECT_EQ(slurp(d / "a" / "all_evaluations.csv"), slurp(d / "b" / "all_evaluations.csv"));
+  fs::remove_all(d);
+}
+
+TEST(Spmopt, DefaultParetoStudyFrontIsFeasibleNonDominatedAndReproducesExactly) {
+  // The default job itself (configs/paper_pareto.json, about 45 s here).
+  const fs::path d = temp_dir();
+  const auto t0 = std::chrono::steady_clock::now();
+  const Result r = spmopt("run " + kConfigs + "/paper_pareto.json --out " + (d / "a").string());
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_LT(seconds, 180.0);
+  const json f = json::parse(slurp(d / "a" / "front.json"));
+  const StudyConfig cfg = load_config(kConfigs + "/paper_pareto.json");
+  optim::ProblemSpec spec;
+  spec.base = cfg.design;
+  spec.variables = cfg.pareto->variables;
+  spec.constraints = cfg.pareto->constraints;
+  spec.eval = cfg.eval;
+  spec.samples = std::make_shared<const std::vector<PoseSample>>(
+      sample(*make_trajectory(cfg.trajectory), cfg.trajectory.grid));
+  ASSERT_GE(f["front"].size(), 50u);
+  for (const auto& p : f["front"]) {
+    std::vector<double> x;
+    for (const auto& v : spec.variables) x.push_back(p["design"][v.key].get<double>());
+    const optim::PointEval e = optim::evaluate_point(spec, x);
+    ASSERT_TRUE(e.design_feasible);
+    EXPECT_LE(e.bound_violation, 1e-6);
+    EXPECT_EQ(e.metrics.peak_torque_Nm, p["objectives"][0].get<double>());
+    EXPECT_EQ(e.metrics.mean_inverse_cond, p["objectives"][1].get<double>());
+  }
+  for (std::size_t a = 0; a < f["front"].size(); ++a)
+    for (std::size_t b = 0; b < f["front"].size(); ++b) {
+      const auto& pa = f["front"][a]["objectives"];
+      const auto& pb = f["front"][b]["objectives"];
+      const double ta = pa[0].get<double>(), tb = pb[0].get<double>(), ka = pa[1].get<double>(),
+                   kb = pb[1].get<double>();
+      EXPECT_FALSE(ta <= tb && ka >= kb && (ta < tb || ka > kb)) << a << " dominates " << b;
+    }
+  // The design block (the paper's design) is dominated by some front designs, and the best
+  // method reaches nearly the merged front's hypervolume.
+  EXPECT_FALSE(f["baseline"]["dominated_by"].empty());
+  double best = 0;
+  for (const auto& m : f["methods"])
+    best = std::max(best, m["hypervolume_ratio_to_merged"].get<double>());
+  EXPECT_GT(best, 0.995);
+  fs::remove_all(d);
+}
+
+TEST(Spmopt, ThreeObjectiveParetoStudyDrawsTheThreeProjections) {
+  const fs::path d = temp_dir();
+  json cfg = small_pareto();
+  cfg["study"]["objectives"] = json::array({{{"metric", "peak_torque_Nm"}, {"sense", "min"}},
+                                            {{"metric", "moving_mass_kg"}, {"sense", "min"}},
+                                            {{"metric", "mean_inverse_cond"}, {"sense", "max"}}});
+  cfg["study"]["variables"]["radius_m"] = {0.5, 1.5};
+  std::ofstream(d / "p.json") << cfg.dump(1);
+  const Result r =
+      spmopt("run " + (d / "p.json").string() + " --quiet --out " + (d / "a").string());
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const std::string html = slurp(d / "a" / "report.html");
+  for (const char* t :
+       {"peak_torque_Nm against moving_mass_kg", "peak_torque_Nm against mean_inverse_cond",
+        "moving_mass_kg against mean_inverse_cond"})
+    EXPECT_NE(html.find(t), std::string::npos) << t;
+  EXPECT_EQ(json::parse(slurp(d / "a" / "front.json"))["front"][0]["objectives"].size(), 3u);
   fs::remove_all(d);
 }
 
