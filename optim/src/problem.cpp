@@ -176,23 +176,12 @@ PointEval evaluate_point(const ProblemSpec& spec, const std::vector<double>& x,
       viol = std::max(viol, std::isfinite(v) ? v : kInf);
     }
   }
+  // The bounds' relative violation alone, then with the scalarization's linear forms.
+  double bviol = 0;
   for (std::size_t c = 0; c < spec.constraints.size(); ++c) {
     const Bound& b = spec.constraints[c];
     const double v = metric_value(b.metric, p.metrics, p.workspace);
     p.constraints[c] = v;
-    if (!std::isfinite(v)) {
-      viol = kInf;
-      continue;
-    }
-    if (b.min) viol = std::max(viol, (*b.min - v) / bound_scale(*b.min));
-    if (b.max) viol = std::max(viol, (v - *b.max) / bound_scale(*b.max));
-  }
-  p.violation = std::max(0.0, viol);
-  p.feasible = std::isfinite(p.objective) && p.violation <= spec.constraint_tol;
-  double bviol = 0;
-  for (std::size_t c = 0; c < spec.constraints.size(); ++c) {
-    const Bound& b = spec.constraints[c];
-    const double v = p.constraints[c];
     if (!std::isfinite(v)) {
       bviol = kInf;
       continue;
@@ -200,6 +189,8 @@ PointEval evaluate_point(const ProblemSpec& spec, const std::vector<double>& x,
     if (b.min) bviol = std::max(bviol, (*b.min - v) / bound_scale(*b.min));
     if (b.max) bviol = std::max(bviol, (v - *b.max) / bound_scale(*b.max));
   }
+  p.violation = std::max({0.0, viol, bviol});
+  p.feasible = std::isfinite(p.objective) && p.violation <= spec.constraint_tol;
   p.bound_violation = std::max(0.0, bviol);
   return p;
 }

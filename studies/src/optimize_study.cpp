@@ -19,21 +19,29 @@ namespace spm::studies {
 using json = nlohmann::json;
 namespace fs = std::filesystem;
 
-optim::ProblemSpec make_problem(const StudyConfig& cfg) {
-  const OptimizeConfig& oc = *cfg.optimize;
+optim::ProblemSpec problem_base(const StudyConfig& cfg,
+                                const std::vector<optim::Variable>& variables,
+                                const std::vector<optim::Bound>& constraints,
+                                double constraint_tol) {
   optim::ProblemSpec s;
   s.base = cfg.design;
-  s.variables = oc.variables;
-  s.objective = oc.objective;
-  s.maximize = oc.maximize;
-  s.constraints = oc.constraints;
+  s.variables = variables;
+  s.constraints = constraints;
   s.eval = cfg.eval;
-  s.constraint_tol = oc.constraint_tol;
+  s.constraint_tol = constraint_tol;
   s.samples = std::make_shared<const std::vector<PoseSample>>(
       sample(*make_trajectory(cfg.trajectory), cfg.trajectory.grid));
   if (cfg.workspace)
     s.orientations = std::make_shared<const std::vector<Eigen::Matrix3d>>(
         workspace_orientations(*cfg.workspace));
+  return s;
+}
+
+optim::ProblemSpec make_problem(const StudyConfig& cfg) {
+  const OptimizeConfig& oc = *cfg.optimize;
+  optim::ProblemSpec s = problem_base(cfg, oc.variables, oc.constraints, oc.constraint_tol);
+  s.objective = oc.objective;
+  s.maximize = oc.maximize;
   return s;
 }
 

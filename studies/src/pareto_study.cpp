@@ -49,17 +49,7 @@ std::string join_modes(const json& a) {
 void run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log) {
   const auto t0 = std::chrono::steady_clock::now();
   const ParetoConfig& pc = *cfg.pareto;
-  optim::ProblemSpec spec;
-  spec.base = cfg.design;
-  spec.variables = pc.variables;
-  spec.constraints = pc.constraints;
-  spec.eval = cfg.eval;
-  spec.constraint_tol = pc.constraint_tol;
-  spec.samples = std::make_shared<const std::vector<PoseSample>>(
-      sample(*make_trajectory(cfg.trajectory), cfg.trajectory.grid));
-  if (cfg.workspace)
-    spec.orientations = std::make_shared<const std::vector<Eigen::Matrix3d>>(
-        workspace_orientations(*cfg.workspace));
+  optim::ProblemSpec spec = problem_base(cfg, pc.variables, pc.constraints, pc.constraint_tol);
   spec.objective = pc.objectives.front().metric;
   const int threads = opts.threads >= 0 ? opts.threads : cfg.threads;
   const std::size_t m = pc.objectives.size();

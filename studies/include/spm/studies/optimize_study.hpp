@@ -11,7 +11,13 @@
 
 namespace spm::studies {
 
-/// The optimization problem a config describes (trajectory sampled, workspace drawn).
+/// The problem's base a config describes: design, trajectory (sampled), workspace (drawn),
+/// evaluation options, the free variables and the bounds.
+optim::ProblemSpec problem_base(const StudyConfig& cfg,
+                                const std::vector<optim::Variable>& variables,
+                                const std::vector<optim::Bound>& constraints,
+                                double constraint_tol);
+/// The optimization problem of an optimize config.
 optim::ProblemSpec make_problem(const StudyConfig& cfg);
 
 /// The config's design block with the free keys set to x (config units): usable as is.
