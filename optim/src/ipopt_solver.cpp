@@ -10,6 +10,7 @@
 #include <optional>
 #include <stdexcept>
 
+#include "cached_nlp.hpp"
 #include "spm/optim/nlp.hpp"
 
 namespace spm::optim {
@@ -69,14 +70,7 @@ const char* status_name(Ipopt::ApplicationReturnStatus s) {
 class Adapter : public Ipopt::TNLP {
  public:
   Adapter(NlpProblem& p, const std::vector<double>& z0, int max_evals)
-      : p_(p),
-        n_(p.n()),
-        m_(p.m()),
-        z0_(z0),
-        max_evals_(max_evals),
-        g_(m_),
-        grad_(n_),
-        jac_(static_cast<std::size_t>(m_) * n_) {}
+      : c(p, max_evals, nullptr), n_(p.n()), m_(p.m()), z0_(z0) {}
 
   bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac_g,
                     Ipopt::Index& nnz_h_lag, IndexStyleEnum& index_style) override {
@@ -89,8 +83,8 @@ class Adapter : public Ipopt::TNLP {
   }
   bool get_bounds_info(Ipopt::Index n, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index m,
                        Ipopt::Number* g_l, Ipopt::Number* g_u) override {
-    p_.bounds(x_l, x_u);
-    if (m > 0) p_.constraint_bounds(g_l, g_u);
+    c.p.bounds(x_l, x_u);
+    if (m > 0) c.p.constraint_bounds(g_l, g_u);
     for (Ipopt::Index r = 0; r < m; ++r) {
       if (!std::isfinite(g_l[r])) g_l[r] = -2e19;
       if (!std::isfinite(g_u[r])) g_u[r] = 2e19;
@@ -105,19 +99,19 @@ class Adapter : public Ipopt::TNLP {
     return true;
   }
   bool eval_f(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Number& obj) override {
-    if (!values(x)) return false;
-    obj = f_;
+    if (!c.values(x)) return false;
+    obj = c.f;
     return true;
   }
   bool eval_grad_f(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number* grad) override {
-    if (!gradients(x)) return false;
-    for (Ipopt::Index j = 0; j < n; ++j) grad[j] = grad_[j];
+    if (!c.gradients(x)) return false;
+    for (Ipopt::Index j = 0; j < n; ++j) grad[j] = c.grad_f[j];
     return true;
   }
   bool eval_g(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Index m,
               Ipopt::Number* g) override {
-    if (!values(x)) return false;
-    for (Ipopt::Index r = 0; r < m; ++r) g[r] = g_[r];
+    if (!c.values(x)) return false;
+    for (Ipopt::Index r = 0; r < m; ++r) g[r] = c.g[r];
     return true;
   }
   bool eval_jac_g(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Index m, Ipopt::Index,
@@ -132,8 +126,8 @@ class Adapter : public Ipopt::TNLP {
         }
       return true;
     }
-    if (!gradients(x)) return false;
-    for (std::size_t k = 0; k < jac_.size(); ++k) values[k] = jac_[k];
+    if (!c.gradients(x)) return false;
+    for (std::size_t k = 0; k < c.jac.size(); ++k) values[k] = c.jac[k];
     return true;
   }
   void finalize_solution(Ipopt::SolverReturn, Ipopt::Index n, const Ipopt::Number* x,
@@ -147,62 +141,16 @@ class Adapter : public Ipopt::TNLP {
                              Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number,
                              Ipopt::Number, Ipopt::Number, Ipopt::Index, const Ipopt::IpoptData*,
                              Ipopt::IpoptCalculatedQuantities*) override {
-    return !stop_;
+    return !c.stopped();  // the cap or an exception ends the solve (User_Requested_Stop)
   }
 
-  std::exception_ptr error;
-  bool capped = false;
-  int evals = 0, grad_evals = 0;
+  detail::CachedNlp c;
   std::vector<double> z_final_;
   double f_final_ = 0;
 
  private:
-  bool same(const std::vector<double>& a, const double* z) const {
-    if (a.size() != static_cast<std::size_t>(n_)) return false;
-    for (int j = 0; j < n_; ++j)
-      if (a[j] != z[j]) return false;
-    return true;
-  }
-  bool values(const double* z) {
-    if (same(zv_, z)) return ok_v_;
-    if (stop_) return false;
-    if (evals >= max_evals_) {
-      capped = stop_ = true;
-      return false;
-    }
-    zv_.assign(z, z + n_);
-    ++evals;
-    try {
-      ok_v_ = p_.eval(z, f_, g_.data());
-    } catch (...) {
-      error = std::current_exception();
-      ok_v_ = false;
-      stop_ = true;
-    }
-    return ok_v_;
-  }
-  bool gradients(const double* z) {
-    if (same(zg_, z)) return ok_g_;
-    if (!values(z)) return false;
-    zg_.assign(z, z + n_);
-    ++grad_evals;
-    try {
-      ok_g_ = p_.gradient(z, grad_.data(), jac_.data());
-    } catch (...) {
-      error = std::current_exception();
-      ok_g_ = false;
-      stop_ = true;
-    }
-    return ok_g_;
-  }
-
-  NlpProblem& p_;
   int n_, m_;
   std::vector<double> z0_;
-  int max_evals_;
-  std::vector<double> zv_, zg_, g_, grad_, jac_;
-  double f_ = 0;
-  bool ok_v_ = false, ok_g_ = false, stop_ = false;
 };
 
 }  // namespace
@@ -249,14 +197,14 @@ SolveResult solve_ipopt(NlpProblem& p, const std::vector<double>& z0, const Solv
   Adapter* raw = new Adapter(p, z0, opts.max_evals);
   Ipopt::SmartPtr<Ipopt::TNLP> tnlp = raw;
   const Ipopt::ApplicationReturnStatus st = app->OptimizeTNLP(tnlp);
-  if (raw->error) std::rethrow_exception(raw->error);
+  if (raw->c.error) std::rethrow_exception(raw->c.error);
   SolveResult res;
   res.used = "ipopt";
   res.z = raw->z_final_.empty() ? z0 : raw->z_final_;
   res.f = raw->f_final_;
-  res.evals = raw->evals;
-  res.gradient_evals = raw->grad_evals;
-  if (raw->capped) {
+  res.evals = raw->c.evals;
+  res.gradient_evals = raw->c.grad_evals;
+  if (raw->c.capped) {
     res.status = "Maximum_Evaluations_Reached (User_Requested_Stop)";
     res.success = true;
   } else {

@@ -8,30 +8,26 @@
 #include <memory>
 #include <stdexcept>
 
+#include "cached_nlp.hpp"
 #include "spm/optim/nlp.hpp"
 
 namespace spm::optim {
 
 namespace {
 
-struct Ctx {
-  NlpProblem& p;
-  int n, m;
+/// The NLopt view of the problem: its rows split into inequalities and equalities, over the
+/// shared evaluation cache.
+struct Ctx : detail::CachedNlp {
   std::vector<double> g_lo, g_hi;
   // NLopt rows: (row of g, +1: g - hi <= 0, -1: lo - g <= 0); equalities g - lo = 0.
   std::vector<std::pair<int, int>> ineq;
   std::vector<int> eq;
-  int max_evals;
   nlopt_opt outer = nullptr;
-  std::exception_ptr error;
-  bool capped = false;
-  int evals = 0, grad_evals = 0;
-  // Caches: NLopt calls the objective and the constraints separately at the same point.
-  std::vector<double> z_val, z_grad, g, grad_f, jac;
-  double f = 0;
-  bool val_ok = false, grad_ok = false;
 
-  Ctx(NlpProblem& prob, int cap) : p(prob), n(prob.n()), m(prob.m()), max_evals(cap) {
+  Ctx(NlpProblem& prob, int cap)
+      : CachedNlp(prob, cap, [this] {
+          if (outer) nlopt_force_stop(outer);
+        }) {
     g_lo.resize(m);
     g_hi.resize(m);
     if (m > 0) p.constraint_bounds(g_lo.data(), g_hi.data());
@@ -43,52 +39,6 @@ struct Ctx {
       if (std::isfinite(g_hi[r])) ineq.push_back({r, +1});
       if (std::isfinite(g_lo[r])) ineq.push_back({r, -1});
     }
-    g.resize(m);
-    grad_f.resize(n);
-    jac.resize(static_cast<std::size_t>(m) * n);
-  }
-
-  bool same(const std::vector<double>& a, const double* z) const {
-    if (a.size() != static_cast<std::size_t>(n)) return false;
-    for (int j = 0; j < n; ++j)
-      if (a[j] != z[j]) return false;
-    return true;
-  }
-  void stop() {
-    if (outer) nlopt_force_stop(outer);
-  }
-  /// Values at z (cached). False if the point cannot be evaluated or must not be.
-  bool values(const double* z) {
-    if (same(z_val, z)) return val_ok;
-    if (evals >= max_evals) {
-      capped = true;
-      stop();
-      return false;
-    }
-    z_val.assign(z, z + n);
-    ++evals;
-    try {
-      val_ok = p.eval(z, f, g.data());
-    } catch (...) {
-      error = std::current_exception();
-      val_ok = false;
-      stop();
-    }
-    return val_ok;
-  }
-  bool gradients(const double* z) {
-    if (same(z_grad, z)) return grad_ok;
-    if (!values(z)) return false;
-    z_grad.assign(z, z + n);
-    ++grad_evals;
-    try {
-      grad_ok = p.gradient(z, grad_f.data(), jac.data());
-    } catch (...) {
-      error = std::current_exception();
-      grad_ok = false;
-      stop();
-    }
-    return grad_ok;
   }
 };
 
