@@ -51,6 +51,21 @@ void fd_gradient(DesignProblem& p, const std::vector<double>& z, std::vector<dou
   }
 }
 
+/// The AD gradient and Jacobian at z against Richardson central differences: truncation ~h^4,
+/// rounding ~1e-16/h = 1e-12, so 1e-6 relative (to max(1, |derivative|)) per entry.
+void expect_exact_gradients(DesignProblem& p, const std::vector<double>& z,
+                            const std::string& label) {
+  std::vector<double> gf(p.n()), J(static_cast<std::size_t>(p.m()) * p.n()), fgf, fJ;
+  ASSERT_TRUE(p.gradient(z.data(), gf.data(), J.data()));
+  fd_gradient(p, z, fgf, fJ);
+  for (int j = 0; j < p.n(); ++j)
+    EXPECT_NEAR(gf[j], fgf[j], 1e-6 * std::max(1.0, std::abs(fgf[j]))) << label << " df/dz" << j;
+  double worst = 0;
+  for (std::size_t k = 0; k < J.size(); ++k)
+    worst = std::max(worst, std::abs(J[k] - fJ[k]) / std::max(1.0, std::abs(fJ[k])));
+  EXPECT_LT(worst, 1e-6) << label << " (" << p.m() << " rows)";
+}
+
 TEST(DesignProblem, ExactGradientsMatchCentralDifferences) {
   ProblemSpec s = paper_spec();
   s.orientations = std::make_shared<const std::vector<Eigen::Matrix3d>>(
@@ -93,20 +108,7 @@ TEST(DesignProblem, ExactGradientsMatchCentralDifferences) {
     const PointEval px = evaluate_point(s, x);
     ASSERT_TRUE(px.design_feasible);
     const std::vector<double> z = p.z_of(x, px);
-    std::vector<double> gf(p.n()), J(static_cast<std::size_t>(p.m()) * p.n()), fgf, fJ;
-    ASSERT_TRUE(p.gradient(z.data(), gf.data(), J.data()));
-    fd_gradient(p, z, fgf, fJ);
-    // Richardson central differences: truncation ~h^4, rounding ~1e-16/h = 1e-12 of the scale.
-    double scale_f = 0;
-    for (double v : fgf) scale_f = std::max(scale_f, std::abs(v));
-    for (int j = 0; j < p.n(); ++j)
-      EXPECT_NEAR(gf[j], fgf[j], 1e-6 * std::max(1.0, scale_f)) << c.objective << " df/dz" << j;
-    double worst = 0;
-    for (std::size_t k = 0; k < J.size(); ++k) {
-      const double e = std::abs(J[k] - fJ[k]) / std::max(1.0, std::abs(fJ[k]));
-      worst = std::max(worst, e);
-    }
-    EXPECT_LT(worst, 1e-6) << c.objective << " (" << p.m() << " rows)";
+    expect_exact_gradients(p, z, c.objective);
   }
 }
 
@@ -133,15 +135,7 @@ TEST(DesignProblem, ScalarizedSubproblemGradientsMatchCentralDifferences) {
   const PointEval px = evaluate_point(s, x);
   ASSERT_TRUE(px.design_feasible);
   const std::vector<double> z = p.z_of(x, px);
-  std::vector<double> gf(p.n()), J(static_cast<std::size_t>(p.m()) * p.n()), fgf, fJ;
-  ASSERT_TRUE(p.gradient(z.data(), gf.data(), J.data()));
-  fd_gradient(p, z, fgf, fJ);
-  for (int j = 0; j < p.n(); ++j)
-    EXPECT_NEAR(gf[j], fgf[j], 1e-6 * std::max(1.0, std::abs(fgf[j]))) << j;
-  double worst = 0;
-  for (std::size_t k = 0; k < J.size(); ++k)
-    worst = std::max(worst, std::abs(J[k] - fJ[k]) / std::max(1.0, std::abs(fJ[k])));
-  EXPECT_LT(worst, 1e-6);
+  expect_exact_gradients(p, z, "scalarized");
   // A maximum weighed with the wrong sign has no epigraph form.
   s.lin_objective = LinearForm{{-1.0, 0.0, 0.0}, 0.0};
   EXPECT_TRUE(choose_formulation(s, *find_algorithm("ipopt"), form).has_value());
