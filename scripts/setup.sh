@@ -14,6 +14,7 @@ SPM_PACKAGES=(
   libnlopt-cxx-dev
   coinor-libipopt-dev
   libpagmo-dev
+  libsqlite3-dev
 )
 
 spm_missing_packages() {

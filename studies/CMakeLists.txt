@@ -1,6 +1,7 @@
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(TBB REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(SQLite3 REQUIRED)
 
 add_library(spm_studies STATIC
   src/csv_trajectory.cpp
@@ -11,10 +12,13 @@ add_library(spm_studies STATIC
   src/report.cpp
   src/run.cpp
   src/optimize_study.cpp
-  src/pareto_study.cpp)
+  src/pareto_study.cpp
+  src/signals.cpp
+  src/store.cpp)
 add_library(spm::studies ALIAS spm_studies)
 target_include_directories(spm_studies PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(spm_studies PUBLIC spm::optim spm::core nlohmann_json::nlohmann_json TBB::tbb)
+target_link_libraries(spm_studies PUBLIC spm::optim spm::core nlohmann_json::nlohmann_json TBB::tbb
+                                  PRIVATE SQLite::SQLite3)
 # JSON-pointer paths in nlohmann-json's own errors; PUBLIC, so every translation unit that
 # includes the JSON headers through this library defines it the same way (ODR).
 target_compile_definitions(spm_studies PUBLIC SPM_VERSION="${PROJECT_VERSION}" JSON_DIAGNOSTICS=1)

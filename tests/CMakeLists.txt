@@ -19,8 +19,11 @@ spm_test(test_core
 
 spm_test(test_studies
   studies/test_csv_trajectory.cpp
-  studies/test_spmopt.cpp)
+  studies/test_spmopt.cpp
+  studies/test_store.cpp)
 add_dependencies(test_studies spmopt)
+find_package(SQLite3 REQUIRED)
+target_link_libraries(test_studies PRIVATE SQLite::SQLite3)
 target_compile_definitions(test_studies PRIVATE SPM_SPMOPT="$<TARGET_FILE:spmopt>"
                                                 SPM_CONFIGS_DIR="${PROJECT_SOURCE_DIR}/configs")
 
@@ -29,5 +32,6 @@ spm_test(test_optim
   optim/test_design_problem.cpp
   optim/test_optimize.cpp
   optim/test_pareto.cpp
-  optim/test_pareto_methods.cpp)
+  optim/test_pareto_methods.cpp
+  optim/test_faults.cpp)
 target_link_libraries(test_optim PRIVATE spm::optim)

@@ -78,7 +78,9 @@ std::vector<Candidate> DesignMultiObjective::solve(const Scalarization& s,
   ms.starts = 1 + extra_starts;
   ms.seed = seed;
   ms.threads = concurrent() ? 1 : threads_;  // concurrent subproblems: one thread each
+  sp.task_prefix = base_.task_prefix + s.label + "/";
   const OptimizeResult r = optimize(sp, solver_, ms);
+  if (r.interrupted) throw Interrupted();
   std::vector<Candidate> out;
   for (const auto& st : r.starts)
     for (const auto& p : st.history) out.push_back(candidate(p));
@@ -86,7 +88,23 @@ std::vector<Candidate> DesignMultiObjective::solve(const Scalarization& s,
 }
 
 Candidate DesignMultiObjective::evaluate(const std::vector<double>& x) {
-  return candidate(evaluate_point(base_, x));
+  // NSGA-II asks one point after another: the sequence number is the order of its requests.
+  return candidate(
+      evaluate_recorded(base_, x, nullptr, base_.task_prefix + "nsga2", evaluations_++));
+}
+
+std::optional<std::vector<Candidate>> DesignMultiObjective::finished_evaluations() {
+  if (!base_.journal || !base_.journal->finished(base_.task_prefix + "nsga2")) return std::nullopt;
+  std::vector<Candidate> out;
+  for (PointEval& p : base_.journal->evaluations(base_.task_prefix + "nsga2")) {
+    finish_point(base_, p);
+    out.push_back(candidate(p));
+  }
+  return out;
+}
+
+void DesignMultiObjective::evaluations_finished() {
+  if (base_.journal) base_.journal->finish(base_.task_prefix + "nsga2", TaskRecord{});
 }
 
 std::optional<std::string> check_pareto_algorithm(const ProblemSpec& base,

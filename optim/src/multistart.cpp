@@ -73,57 +73,127 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
     out.f_scale = std::abs(out.reference.objective);
   const auto pts = start_points(spec, std::max(1, ms.starts), ms.seed);
   out.starts.resize(pts.size());
+  std::vector<double> lin_scales;
+  for (double v : out.reference.lin_values)
+    lin_scales.push_back(std::isfinite(v) ? std::abs(v) : 1.0);
+  Journal* journal = spec.journal.get();
+  // Every evaluation of a finished start, read back from the journal: the outputs are made of
+  // what the journal holds, whether the start ran now or in an earlier run.
+  auto history_of = [&](const std::string& task) {
+    std::vector<PointEval> h = journal->evaluations(task);
+    for (PointEval& p : h) finish_point(spec, p);
+    return h;
+  };
+  auto end_point = [&](const std::vector<double>& x) {
+    PointEval p;
+    if (journal && journal->find(x, p)) {
+      finish_point(spec, p);
+      return p;
+    }
+    return evaluate_point(spec, x);
+  };
   auto run_start = [&](std::size_t s) {
     StartResult& r = out.starts[s];
     r.index = static_cast<int>(s);
     r.seed = derive_seed(ms.seed, s);
     r.x_start = pts[s];
-    std::vector<double> lin_scales;
-    for (double v : out.reference.lin_values)
-      lin_scales.push_back(std::isfinite(v) ? std::abs(v) : 1.0);
+    r.task = spec.task_prefix + "start " + std::to_string(s);
+    if (journal) {
+      if (const auto rec = journal->finished(r.task)) {
+        r.resumed = true;
+        r.x_start = rec->x_start;
+        r.x_end = rec->x_end;
+        r.solve.z = rec->z_end;
+        r.solve.f = rec->f;
+        r.solve.status = rec->status;
+        r.solve.used = rec->used;
+        r.solve.success = rec->success;
+        r.solve.evals = rec->evals;
+        r.solve.gradient_evals = rec->gradient_evals;
+        r.solve.seconds = rec->seconds;
+        r.failed = rec->failed;
+        r.error = rec->error;
+        r.history = history_of(r.task);
+        r.end = end_point(r.x_end);
+        if (ms.progress) {
+          ms.progress->evaluations += r.history.size();
+          ++ms.progress->starts_done;
+        }
+        return;
+      }
+    }
     DesignProblem problem(spec, out.formulation, out.f_scale, lin_scales);
+    problem.task = r.task;
     problem.on_eval = [&](const PointEval& p) {
       if (!ms.progress) return;
       ++ms.progress->evaluations;
       if (p.feasible) update_best(ms.progress->best_scaled, problem.scaled_objective(p));
     };
-    // The solver's first call at z0 is served from the cache. A gradient-based solver cannot
-    // start where the model cannot be evaluated: its quasi-random starts are redrawn (further
-    // along the same sequence, so deterministically) until one follows the trajectory; the
-    // tries are evaluations and count against the budget.
-    std::vector<double> z0;
-    int redraws = 0;
-    PointEval p0 = problem.evaluate_start(r.x_start, z0);
-    while (algo->gradient && s > 0 && !p0.design_feasible && redraws < kRedraws &&
-           redraws + 1 < solver.max_evals) {
-      ++redraws;
-      const std::size_t k =
-          pts.size() + s * static_cast<std::size_t>(kRedraws) + static_cast<std::size_t>(redraws);
-      p0 = problem.evaluate_start(halton_point(spec, k, ms.seed), z0);
-    }
-    r.x_start = problem.history.back().x;
-    SolverOptions so = solver;
-    so.seed = r.seed;
-    so.max_evals = solver.max_evals - redraws;
     try {
-      if (so.max_evals <= 1) {  // the start point is the whole budget
-        r.solve.z = z0;
-        r.solve.status = "MAXEVAL_REACHED";
-        r.solve.success = true;
-        r.solve.used = "(none: max_evals = 1)";
-      } else {
-        r.solve = solve(problem, z0, so);
+      // The solver's first call at z0 is served from the cache. A gradient-based solver cannot
+      // start where the model cannot be evaluated: its quasi-random starts are redrawn (further
+      // along the same sequence, so deterministically) until one follows the trajectory; the
+      // tries are evaluations and count against the budget.
+      std::vector<double> z0;
+      int redraws = 0;
+      PointEval p0 = problem.evaluate_start(r.x_start, z0);
+      while (algo->gradient && s > 0 && !p0.design_feasible && redraws < kRedraws &&
+             redraws + 1 < solver.max_evals) {
+        ++redraws;
+        const std::size_t k =
+            pts.size() + s * static_cast<std::size_t>(kRedraws) + static_cast<std::size_t>(redraws);
+        p0 = problem.evaluate_start(halton_point(spec, k, ms.seed), z0);
       }
-      r.x_end = problem.x_of(r.solve.z.data());
-      r.failed = !r.solve.success;
-    } catch (const std::exception& e) {
-      r.failed = true;
-      r.error = e.what();
-      r.solve.status = "EXCEPTION";
-      r.x_end = r.x_start;
+      r.x_start = problem.history.back().x;
+      SolverOptions so = solver;
+      so.seed = r.seed;
+      so.max_evals = solver.max_evals - redraws;
+      try {
+        if (so.max_evals <= 1) {  // the start point is the whole budget
+          r.solve.z = z0;
+          r.solve.status = "MAXEVAL_REACHED";
+          r.solve.success = true;
+          r.solve.used = "(none: max_evals = 1)";
+        } else {
+          r.solve = solve(problem, z0, so);
+        }
+        r.x_end = problem.x_of(r.solve.z.data());
+        r.failed = !r.solve.success;
+      } catch (const Interrupted&) {
+        throw;
+      } catch (const std::exception& e) {
+        r.failed = true;
+        r.error = e.what();
+        r.solve.status = "EXCEPTION";
+        r.x_end = r.x_start;
+      }
+      if (journal && journal->stop_requested()) throw Interrupted();
+    } catch (const Interrupted&) {
+      r.interrupted = true;
+      r.history = std::move(problem.history);
+      return;
     }
-    r.end = evaluate_point(spec, r.x_end);
-    r.history = std::move(problem.history);
+    r.end = end_point(r.x_end);
+    if (journal) {
+      TaskRecord rec;
+      rec.seed = r.seed;
+      rec.x_start = r.x_start;
+      rec.x_end = r.x_end;
+      rec.z_end = r.solve.z;
+      rec.f = r.solve.f;
+      rec.status = r.solve.status;
+      rec.used = r.solve.used;
+      rec.error = r.error;
+      rec.success = r.solve.success;
+      rec.failed = r.failed;
+      rec.evals = r.solve.evals;
+      rec.gradient_evals = r.solve.gradient_evals;
+      rec.seconds = r.solve.seconds;
+      journal->finish(r.task, rec);
+      r.history = history_of(r.task);
+    } else {
+      r.history = std::move(problem.history);
+    }
     if (ms.progress) ++ms.progress->starts_done;
   };
   const int hw = tbb::info::default_concurrency();
@@ -137,25 +207,35 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
       tbb::parallel_for(std::size_t{0}, pts.size(), [&](std::size_t s) { run_start(s); });
     }
   });
-  // Best feasible evaluation, preferring starts whose solver did not fail; ties: first found.
-  for (int pass = 0; pass < 2 && !out.found; ++pass) {
-    out.best_from_failed_start = pass == 1;
+  // The best feasible evaluation of the finished starts whose solver did not fail (ties: the
+  // first found); failed starts only ever give best_of_failed.
+  for (int pass = 0; pass < 2; ++pass) {
     double best = std::numeric_limits<double>::infinity();
     for (const StartResult& r : out.starts) {
-      if (pass == 0 && r.failed) continue;
+      if (r.interrupted || (pass == 0) == r.failed) continue;
       for (std::size_t k = 0; k < r.history.size(); ++k) {
         const PointEval& p = r.history[k];
         if (!p.feasible) continue;
         const double v = (spec.maximize ? -p.objective : p.objective);
         if (v < best) {
           best = v;
-          out.found = true;
-          out.best_start = r.index;
-          out.best_eval = k;
-          out.best = p;
+          if (pass == 0) {
+            out.found = true;
+            out.best_start = r.index;
+            out.best_eval = k;
+            out.best = p;
+          } else {
+            out.best_of_failed = p;
+            out.best_of_failed_start = r.index;
+          }
         }
       }
     }
+    if (out.found) break;
+  }
+  for (const StartResult& r : out.starts) {
+    out.interrupted = out.interrupted || r.interrupted;
+    out.resumed_starts += r.resumed ? 1 : 0;
   }
   for (const StartResult& r : out.starts) {
     out.evaluations += r.history.size();

@@ -86,6 +86,11 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
   const int threads = opts.threads <= 0 ? tbb::info::default_concurrency() : opts.threads;
   tbb::task_arena arena(threads);
   if (opts.method == "nsga2") {
+    if (auto done = p.finished_evaluations()) {
+      run.candidates = std::move(*done);
+      run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      return run;
+    }
     PagmoAdapter a{&p, std::make_shared<std::vector<Candidate>>(), std::make_shared<std::mutex>()};
     const pagmo::problem prob{a};
     // NSGA-II needs a population that is a multiple of 4, at least 8.
@@ -99,6 +104,7 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
     });
     // The adapter was copied into pagmo's problem: read the log through the shared pointer.
     run.candidates = *a.log;
+    p.evaluations_finished();
     run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return run;
   }
@@ -136,7 +142,8 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
   std::vector<std::vector<double>> anchor_x(static_cast<std::size_t>(m));
   std::vector<std::string> anchor_error(static_cast<std::size_t>(m));
   auto solve_anchor = [&](std::size_t i) {
-    const Scalarization first{unit(m, static_cast<int>(i)), {}, zeros, ones};
+    const Scalarization first{
+        unit(m, static_cast<int>(i)), {}, zeros, ones, "anchor " + std::to_string(i)};
     std::vector<Candidate> cs =
         p.solve(first, p.start(), opts.starts_per_point - 1 + 3, derive_seed(opts.seed, 1000 + i));
     const Candidate* b1 = best_in(cs, first);
@@ -149,7 +156,8 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
     Scalarization second{ObjectiveVector(static_cast<std::size_t>(m), 1.0),
                          {{unit(m, static_cast<int>(i)), fi + 1e-9 * std::max(1.0, std::abs(fi))}},
                          zeros,
-                         ones};
+                         ones,
+                         "anchor " + std::to_string(i) + " lexicographic"};
     second.weights[i] = 0;
     const std::vector<double> x1 = b1->x;
     std::vector<Candidate> cs2 = p.solve(second, x1, 0, derive_seed(opts.seed, 2000 + i));
@@ -198,6 +206,7 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
   std::vector<std::vector<double>> warm;
   for (const ObjectiveVector& a : lattice) {
     Scalarization s;
+    s.label = "subproblem " + std::to_string(subs.size());
     s.shift = run.utopia;
     s.scale = scale;
     if (opts.method == "weighted_sum") {

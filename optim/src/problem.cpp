@@ -3,6 +3,7 @@
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/task_arena.h>
 
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -140,15 +141,14 @@ std::vector<double> ProblemSpec::start() const {
   return x;
 }
 
-PointEval evaluate_point(const ProblemSpec& spec, const std::vector<double>& x,
-                         TimeSeries* series) {
+PointEval model_point(const ProblemSpec& spec, const std::vector<double>& x, TimeSeries* series) {
+  const auto t0 = std::chrono::steady_clock::now();
   PointEval p;
   p.x = x;
-  p.objective = kNaN;
-  p.constraints.assign(spec.constraints.size(), kNaN);
   DesignParams d = spec.base;
   for (std::size_t j = 0; j < x.size(); ++j) set_design_key(d, spec.variables[j].key, x[j]);
   try {
+    if (spec.fault_injection) spec.fault_injection(x);
     const Model model(d);
     Data data(model);
     const Evaluation ev = evaluate_trajectory(model, data, *spec.samples, spec.eval, series);
@@ -158,17 +158,39 @@ PointEval evaluate_point(const ProblemSpec& spec, const std::vector<double>& x,
     if (spec.orientations) p.workspace = workspace_gci(model, data, *spec.orientations, spec.eval);
   } catch (const DesignError&) {
     p.infeasibility = {Reason::NonFiniteInput, 0.0, -1};
-    return p;
+  } catch (const Interrupted&) {
+    throw;
+  } catch (const std::exception& e) {
+    p = PointEval{};
+    p.x = x;
+    p.fault = std::string("exception: ") + e.what();
   }
+  p.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return p;
+}
+
+void finish_point(const ProblemSpec& spec, PointEval& p) {
+  p.objective = kNaN;
+  p.constraints.assign(spec.constraints.size(), kNaN);
+  p.lin_values.clear();
+  p.linear.clear();
+  p.violation = 0;
+  p.bound_violation = 0;
+  p.feasible = false;
+  if (p.fault.rfind("non_finite_metric", 0) == 0) p.fault.clear();  // decided again below
   if (!p.design_feasible) {
     p.violation = kInf;
-    return p;
+    return;
   }
   p.objective = metric_value(spec.objective, p.metrics, p.workspace);
+  // The first metric the problem needs that is not finite, if any.
+  std::string nonfinite = spec.lin_objective || std::isfinite(p.objective) ? "" : spec.objective;
   double viol = 0;
   if (!spec.lin_metrics.empty()) {
-    for (const auto& m : spec.lin_metrics)
+    for (const auto& m : spec.lin_metrics) {
       p.lin_values.push_back(metric_value(m, p.metrics, p.workspace));
+      if (!std::isfinite(p.lin_values.back()) && nonfinite.empty()) nonfinite = m;
+    }
     if (spec.lin_objective) p.objective = (*spec.lin_objective)(p.lin_values);
     for (const auto& form : spec.lin_constraints) {
       const double v = form(p.lin_values);
@@ -184,6 +206,7 @@ PointEval evaluate_point(const ProblemSpec& spec, const std::vector<double>& x,
     p.constraints[c] = v;
     if (!std::isfinite(v)) {
       bviol = kInf;
+      if (nonfinite.empty()) nonfinite = b.metric;
       continue;
     }
     if (b.min) bviol = std::max(bviol, (*b.min - v) / bound_scale(*b.min));
@@ -192,7 +215,33 @@ PointEval evaluate_point(const ProblemSpec& spec, const std::vector<double>& x,
   p.violation = std::max({0.0, viol, bviol});
   p.feasible = std::isfinite(p.objective) && p.violation <= spec.constraint_tol;
   p.bound_violation = std::max(0.0, bviol);
+  if (!nonfinite.empty() && p.fault.empty())
+    p.fault = "non_finite_metric: " + nonfinite + " is not finite at this design";
+}
+
+PointEval evaluate_point(const ProblemSpec& spec, const std::vector<double>& x,
+                         TimeSeries* series) {
+  PointEval p = model_point(spec, x, series);
+  finish_point(spec, p);
   return p;
+}
+
+PointEval evaluate_recorded(const ProblemSpec& spec, const std::vector<double>& x,
+                            TimeSeries* series, const std::string& task, std::size_t seq) {
+  if (!spec.journal) return evaluate_point(spec, x, series);
+  if (spec.journal->stop_requested()) throw Interrupted();
+  PointEval p;
+  // A series (the epigraph form's per-sample rows) is not stored: such points are recomputed.
+  if (series || !spec.journal->find(x, p)) p = model_point(spec, x, series);
+  finish_point(spec, p);
+  spec.journal->record(task, seq, p);
+  return p;
+}
+
+std::string failure_reason(const PointEval& p) {
+  if (!p.fault.empty()) return p.fault.substr(0, p.fault.find(':'));
+  if (!p.design_feasible) return to_string(p.infeasibility.reason);
+  return "";
 }
 
 const char* to_string(Formulation f) { return f == Formulation::Direct ? "direct" : "epigraph"; }
@@ -360,7 +409,8 @@ PointEval DesignProblem::evaluate_start(const std::vector<double>& x, std::vecto
   for (std::size_t j = 0; j < x.size(); ++j)
     zd[j] = (x[j] - spec_.variables[j].lo) / (spec_.variables[j].hi - spec_.variables[j].lo);
   const std::vector<double> xs = x_of(zd.data());
-  last_ = evaluate_point(spec_, xs, form_ == Formulation::Epigraph ? &series_ : nullptr);
+  last_ = evaluate_recorded(spec_, xs, form_ == Formulation::Epigraph ? &series_ : nullptr, task,
+                            history.size());
   z = z_of(xs, last_);
   for (std::size_t j = 0; j < x.size(); ++j) z[j] = zd[j];
   has_last_ = true;
@@ -379,7 +429,8 @@ bool DesignProblem::eval(const double* z, double& f, double* g) {
   // no new evaluation.
   const std::vector<double> x = x_of(z);
   if (!has_last_ || x != last_.x) {
-    last_ = evaluate_point(spec_, x, form_ == Formulation::Epigraph ? &series_ : nullptr);
+    last_ = evaluate_recorded(spec_, x, form_ == Formulation::Epigraph ? &series_ : nullptr, task,
+                              history.size());
     has_last_ = true;
     history.push_back(last_);
     if (on_eval) on_eval(last_);
@@ -439,6 +490,7 @@ bool DesignProblem::eval(const double* z, double& f, double* g) {
 }
 
 bool DesignProblem::gradient(const double* z, double* grad_f, double* jac) {
+  if (spec_.journal && spec_.journal->stop_requested()) throw Interrupted();
   double f;
   std::vector<double> g(rows_.size());
   if (!eval(z, f, g.data())) return false;

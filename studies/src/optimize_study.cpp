@@ -13,6 +13,7 @@
 
 #include "spm/studies/output.hpp"
 #include "spm/studies/report.hpp"
+#include "spm/studies/signals.hpp"
 
 namespace spm::studies {
 
@@ -185,9 +186,11 @@ class ProgressDisplay {
 
 }  // namespace
 
-void run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log) {
+int run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore& store,
+                       std::ostream& log) {
   const OptimizeConfig& oc = *cfg.optimize;
-  const optim::ProblemSpec spec = make_problem(cfg);
+  optim::ProblemSpec spec = make_problem(cfg);
+  spec.journal = std::shared_ptr<optim::Journal>(&store, [](optim::Journal*) {});
   const int threads = opts.threads >= 0 ? opts.threads : cfg.threads;
   optim::Progress progress;
   optim::MultiStartOptions ms;
@@ -208,6 +211,15 @@ void run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, std::ost
     ProgressDisplay display(log, progress, oc.starts, oc.maximize, scale, opts.quiet);
     r = optim::optimize(spec, oc.solver, ms);
   }
+  const int sig = r.interrupted ? stop_signal() : 0;
+  std::size_t finished = 0;
+  for (const auto& s : r.starts) finished += s.interrupted ? 0 : 1;
+  const std::string partial =
+      sig ? std::string("The study was stopped by ") + signal_name(sig) + ": " +
+                std::to_string(finished) + " of " + std::to_string(r.starts.size()) +
+                " starts finished; the best design and the tables cover those only."
+          : "";
+  const StoreView sv = store_view(store, partial);
   const fs::path out(opts.out_dir);
   json result = {{"tool", {{"name", "spmopt"}, {"version", SPM_VERSION}}},
                  {"seed", oc.seed},
@@ -221,12 +233,18 @@ void run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, std::ost
                       ? "gradient-based: max-type metrics in epigraph form, one constraint per "
                         "sample and joint (or leg); smooth metrics as they are"
                       : "derivative-free: the metrics themselves"},
-                 {"algorithm", cfg.resolved["study"]["algorithm"]}};
+                 {"algorithm", cfg.resolved["study"]["algorithm"]},
+                 {"partial", !partial.empty()}};
+  if (sig) result["interrupted_by"] = signal_name(sig);
+  result.update(store_json(sv));
   result["reference"] = point_json(cfg, spec, r.reference);
   result["best"] = r.found ? point_json(cfg, spec, r.best) : json(nullptr);
+  if (r.best_of_failed) {
+    result["best_of_failed_starts"] = point_json(cfg, spec, *r.best_of_failed);
+    result["best_of_failed_starts"]["start"] = r.best_of_failed_start;
+  }
   if (r.found) {
     result["best"]["start"] = r.best_start;
-    result["best"]["from_failed_start"] = r.best_from_failed_start;
     result["best"]["evaluation"] = r.best_eval;
     if (r.reference.feasible && r.reference.objective != 0)
       result["improvement_relative"] = (oc.maximize ? r.best.objective - r.reference.objective
@@ -235,7 +253,16 @@ void run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, std::ost
   }
   json starts = json::array();
   for (const auto& s : r.starts) {
+    if (s.interrupted) {
+      starts.push_back({{"index", s.index},
+                        {"seed", s.seed},
+                        {"task", s.task},
+                        {"interrupted", true},
+                        {"evaluations", s.history.size()}});
+      continue;
+    }
     json js = {{"index", s.index},
+               {"task", s.task},
                {"seed", s.seed},
                {"start", vars_json(cfg, s.x_start)},
                {"end", vars_json(cfg, s.x_end)},
@@ -261,11 +288,16 @@ void run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, std::ost
       set_design_key(best_design, spec.variables[j].key, r.best.x[j]);
   const EvaluateResult best_eval = evaluate_design(cfg, best_design, false);
   const std::string csv = history_csv(cfg, spec, r), js = result.dump(2) + "\n",
-                    html = optimize_report(cfg, spec, r, ref_eval, best_eval);
+                    html = optimize_report(cfg, spec, r, ref_eval, best_eval, sv);
   write_file_atomic((out / "history.csv").string(), csv);
   write_file_atomic((out / "result.json").string(), js);
   write_file_atomic((out / "report.html").string(), html);
+  store.close_run(sig ? std::string("interrupted by ") + signal_name(sig) : "complete");
   if (!opts.quiet) {
+    if (store.resumed())
+      log << "  resumed: " << store.reused() << " evaluations taken from the store, "
+          << r.resumed_starts << " finished starts skipped\n";
+    if (sig) log << "  PARTIAL: " << partial << "\n";
     std::size_t failed = 0;
     for (const auto& s : r.starts) failed += s.failed ? 1 : 0;
     log << "  " << r.evaluations << " evaluations in " << fmtg(r.seconds, 4) << " s on "
@@ -275,9 +307,9 @@ void run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, std::ost
         << (r.reference.design_feasible ? fmtg(r.reference.objective, 8)
                                         : std::string("infeasible"))
         << (r.reference.feasible ? "" : " (violates the constraints)") << "\n";
-    if (r.found && r.best_from_failed_start)
-      log << "  WARNING: every start's solver failed; the best below is only the best point they "
-             "evaluated\n";
+    if (!r.found && r.best_of_failed)
+      log << "  WARNING: only starts whose solver failed found feasible designs; the best of them "
+             "is in result.json as best_of_failed_starts, not as the best\n";
     if (r.found) {
       log << "  best (start " << r.best_start << "): " << oc.objective << " = "
           << fmtg(r.best.objective, 8);
@@ -292,6 +324,7 @@ void run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, std::ost
     }
     log << "  report: " << (out / "report.html").string() << "\n";
   }
+  return sig ? 128 + sig : 0;
 }
 
 }  // namespace spm::studies

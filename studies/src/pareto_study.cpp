@@ -16,6 +16,7 @@
 #include "spm/studies/output.hpp"
 #include "spm/studies/plot.hpp"
 #include "spm/studies/report.hpp"
+#include "spm/studies/signals.hpp"
 
 namespace spm::studies {
 
@@ -46,11 +47,13 @@ std::string join_modes(const json& a) {
 
 }  // namespace
 
-void run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log) {
+int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore& store,
+                     std::ostream& log) {
   const auto t0 = std::chrono::steady_clock::now();
   const ParetoConfig& pc = *cfg.pareto;
   optim::ProblemSpec spec = problem_base(cfg, pc.variables, pc.constraints, pc.constraint_tol);
   spec.objective = pc.objectives.front().metric;
+  const std::shared_ptr<optim::Journal> journal(&store, [](optim::Journal*) {});
   const int threads = opts.threads >= 0 ? opts.threads : cfg.threads;
   const std::size_t m = pc.objectives.size();
   auto natural = [&](const optim::ObjectiveVector& f) {
@@ -62,12 +65,17 @@ void run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, std::ostre
     log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (pareto, " << pc.methods.size()
         << " method(s))\n";
   std::vector<MethodOutcome> outs;
+  int sig = 0;
+  std::size_t interrupted_method = pc.methods.size();
   for (const ParetoMethodConfig& mc : pc.methods) {
     MethodOutcome o;
     o.name = mc.name == "nsga2" ? mc.name : mc.name + " (" + mc.algorithm.solver.algorithm + ")";
     const auto tm = std::chrono::steady_clock::now();
+    optim::ProblemSpec mspec = spec;
+    mspec.journal = journal;
+    mspec.task_prefix = "method " + std::to_string(outs.size()) + " " + mc.name + "/";
     try {
-      optim::DesignMultiObjective problem(spec, pc.objectives, mc.algorithm.solver, threads);
+      optim::DesignMultiObjective problem(mspec, pc.objectives, mc.algorithm.solver, threads);
       optim::ParetoOptions po;
       po.method = mc.name;
       po.points = mc.points;
@@ -87,6 +95,11 @@ void run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, std::ostre
         };
       o.run = optim::run_pareto(problem, po);
       if (!opts.quiet && tty) log << "\r";
+    } catch (const optim::Interrupted&) {
+      sig = stop_signal();
+      interrupted_method = outs.size();
+      if (!opts.quiet) log << "\n  " << o.name << ": interrupted by " << signal_name(sig) << "\n";
+      break;
     } catch (const std::exception& e) {
       o.error = e.what();
     }
@@ -104,6 +117,13 @@ void run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, std::ostre
           << " points on its front, " << fmtg(r.run.seconds, 4) << " s"
           << (r.error.empty() ? "" : " (" + r.error + ")") << "\n";
     }
+  }
+  std::string partial;
+  if (sig) {
+    partial = std::string("The study was stopped by ") + signal_name(sig) + " during method " +
+              std::to_string(interrupted_method) + " (" + pc.methods[interrupted_method].name +
+              "): " + std::to_string(outs.size()) + " of " + std::to_string(pc.methods.size()) +
+              " methods finished; the front and the tables cover those only.";
   }
   // The merged front: every feasible evaluation of every method, non-dominated, duplicates once.
   std::vector<optim::ObjectiveVector> all;
@@ -157,6 +177,7 @@ void run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, std::ostre
       sorted_f.size() >= 2 ? static_cast<long>(optim::knee(sorted_f)) : (sorted_f.empty() ? -1 : 0);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const StoreView sv = store_view(store, partial);
 
   // ---- files
   const auto& block = cfg.resolved["design"];
@@ -229,7 +250,10 @@ void run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, std::ostre
                {"dominated_by", dominating}}},
              {"knee", knee},
              {"wall_time_s", seconds},
+             {"partial", !partial.empty()},
              {"config", cfg.resolved}};
+  if (sig) jf["interrupted_by"] = signal_name(sig);
+  jf.update(store_json(sv));
   // ---- report
   std::string html = pareto_report(
       cfg, spec, outs.size(),
@@ -259,14 +283,19 @@ void run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, std::ostre
         fv.reference = ref.empty() ? optim::ObjectiveVector{} : natural(ref);
         fv.hv_merged = hv_merged;
         return fv;
-      }());
+      }(),
+      sv);
   const fs::path out(opts.out_dir);
   const std::string js = jf.dump(2) + "\n";
   write_file_atomic((out / "front.csv").string(), fcsv);
   write_file_atomic((out / "all_evaluations.csv").string(), acsv);
   write_file_atomic((out / "front.json").string(), js);
   write_file_atomic((out / "report.html").string(), html);
+  store.close_run(sig ? std::string("interrupted by ") + signal_name(sig) : "complete");
   if (!opts.quiet) {
+    if (store.resumed())
+      log << "  resumed: " << store.reused() << " evaluations taken from the store\n";
+    if (sig) log << "  PARTIAL: " << partial << "\n";
     log << "  merged front: " << front.size() << " designs, hypervolume " << fmtg(hv_merged, 8)
         << " (reference " << (pc.reference_point ? "from the config" : "nadir + 10%") << "), "
         << dominating.size() << " dominate the design block; " << fmtg(seconds, 4) << " s\n";
@@ -276,6 +305,7 @@ void run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, std::ostre
           << "% of the merged front's, " << o.run.candidates.size() << " evaluations\n";
     log << "  report: " << (out / "report.html").string() << "\n";
   }
+  return sig ? 128 + sig : 0;
 }
 
 }  // namespace spm::studies

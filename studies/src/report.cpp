@@ -586,10 +586,10 @@ std::string v(double x) { return std::isfinite(x) ? fmtg(x, 8) : std::string("&n
 
 std::string optimize_report(const StudyConfig& cfg, const optim::ProblemSpec& spec,
                             const optim::OptimizeResult& r, const EvaluateResult& ref,
-                            const EvaluateResult& best) {
+                            const EvaluateResult& best, const StoreView& sv) {
   const OptimizeConfig& oc = *cfg.optimize;
-  std::string h = head("spmopt report: " + cfg.name);
-  h += "<h1>" + html_escape(cfg.name) + ": design optimization</h1>\n";
+  std::string h = head("spmopt report: " + cfg.name + (sv.partial.empty() ? "" : " (partial)"));
+  h += "<h1>" + html_escape(cfg.name) + ": design optimization</h1>\n" + partial_banner(sv);
   std::size_t failed = 0;
   for (const auto& s : r.starts) failed += s.failed ? 1 : 0;
   h += "<p>" + std::string(oc.maximize ? "Maximize " : "Minimize ") + "<b>" + oc.objective +
@@ -745,20 +745,21 @@ std::string optimize_report(const StudyConfig& cfg, const optim::ProblemSpec& sp
          (s.end.design_feasible ? fmtg(s.end.objective, 8) : "infeasible") + "</td><td>" +
          (s.end.feasible ? "yes" : "no") + "</td><td class=\"l\">" + pt + "</td></tr>\n";
   }
-  h += "</table>\n";
+  h += "</table>\n" + store_section(sv);
   return h + footer(cfg);
 }
 
 std::string pareto_report(const StudyConfig& cfg, const optim::ProblemSpec& spec,
                           std::size_t methods,
                           const std::function<ParetoMethodView(std::size_t)>& method,
-                          const ParetoFrontView& fv) {
+                          const ParetoFrontView& fv, const StoreView& sv) {
   const ParetoConfig& pc = *cfg.pareto;
   const std::size_t m = pc.objectives.size();
   std::vector<ParetoMethodView> views;
   for (std::size_t k = 0; k < methods; ++k) views.push_back(method(k));
-  std::string h = head("spmopt report: " + cfg.name);
-  h += "<h1>" + html_escape(cfg.name) + ": Pareto front</h1>\n<p>Objectives: ";
+  std::string h = head("spmopt report: " + cfg.name + (sv.partial.empty() ? "" : " (partial)"));
+  h += "<h1>" + html_escape(cfg.name) + ": Pareto front</h1>\n" + partial_banner(sv) +
+       "<p>Objectives: ";
   for (std::size_t i = 0; i < m; ++i)
     h += (i ? ", " : "") + std::string(pc.objectives[i].maximize ? "maximize " : "minimize ") +
          "<b>" + pc.objectives[i].metric + "</b>";
@@ -893,8 +894,87 @@ std::string pareto_report(const StudyConfig& cfg, const optim::ProblemSpec& spec
       note += std::string(note.empty() ? "" : ", ") + "dominates the design block";
     h += "<td class=\"l\">" + fv.method[k] + "</td><td class=\"l\">" + note + "</td></tr>\n";
   }
-  h += "</table>\n";
+  h += "</table>\n" + store_section(sv);
   return h + footer(cfg);
+}
+
+StoreView store_view(StudyStore& store, const std::string& partial) {
+  StoreView v;
+  v.partial = partial;
+  v.faults = store.faults();
+  v.path = store.path();
+  v.run = store.run_number();
+  v.resumed = store.resumed();
+  v.reused = store.reused();
+  v.stored_at_open = store.stored_at_open();
+  v.tasks_at_open = store.tasks_at_open();
+  return v;
+}
+
+std::string partial_banner(const StoreView& sv) {
+  if (sv.partial.empty()) return "";
+  return "<p class=\"bad\"><b>PARTIAL RESULTS.</b> " + html_escape(sv.partial) +
+         " Everything finished so far is in the study store; <code>spmopt run CONFIG "
+         "--resume</code> "
+         "continues the study without computing it again.</p>\n";
+}
+
+std::string store_section(const StoreView& sv) {
+  std::string h = "<h2>Faults and infeasible evaluations</h2>\n";
+  std::size_t n = 0;
+  for (const auto& [reason, count] : sv.faults.by_reason) n += count;
+  if (n == 0 && sv.faults.failed_tasks.empty()) {
+    h += "<p>None of the " + std::to_string(sv.faults.evaluations) +
+         " recorded evaluations failed or was infeasible, and no solver ended with an error.</p>\n";
+  } else {
+    h += "<p>Of the " + std::to_string(sv.faults.evaluations) + " recorded evaluations, " +
+         std::to_string(n) +
+         " could not be used, by reason (an exception or a non-finite metric is a fault; the "
+         "others are designs that cannot follow the trajectory). Each is in the store with its "
+         "reason; the study went on.</p>\n<table><tr><th class=\"l\">reason</th><th>"
+         "evaluations</th></tr>\n";
+    for (const auto& [reason, count] : sv.faults.by_reason)
+      h += "<tr><td class=\"l\">" + html_escape(reason) + "</td><td>" + std::to_string(count) +
+           "</td></tr>\n";
+    h += "</table>\n";
+    if (!sv.faults.failed_tasks.empty()) {
+      h += "<p>" + std::to_string(sv.faults.failed_tasks.size()) +
+           " solver run(s) ended with an error status; their starts are marked failed and never "
+           "give the best design:</p>\n<table><tr><th class=\"l\">task</th><th class=\"l\">"
+           "status</th><th class=\"l\">error</th></tr>\n";
+      for (const auto& t : sv.faults.failed_tasks)
+        h += "<tr><td class=\"l\">" + html_escape(t.task) + "</td><td class=\"l\">" +
+             html_escape(t.status) + "</td><td class=\"l\">" + html_escape(t.error) +
+             "</td></tr>\n";
+      h += "</table>\n";
+    }
+  }
+  h += "<h2>Study store</h2>\n<p>Every evaluation is recorded in <code>" + html_escape(sv.path) +
+       "</code> (SQLite; schema in docs/STORE.md). This is run " + std::to_string(sv.run) +
+       (sv.resumed ? ", a resume: it found " + std::to_string(sv.stored_at_open) +
+                         " evaluations and " + std::to_string(sv.tasks_at_open) +
+                         " finished tasks there and took " + std::to_string(sv.reused) +
+                         " evaluations from the store instead of computing them."
+                   : ".") +
+       "</p>\n";
+  return h;
+}
+
+nlohmann::json store_json(const StoreView& sv) {
+  nlohmann::json by = nlohmann::json::object();
+  for (const auto& [reason, count] : sv.faults.by_reason) by[reason] = count;
+  nlohmann::json failed = nlohmann::json::array();
+  for (const auto& t : sv.faults.failed_tasks)
+    failed.push_back({{"task", t.task}, {"status", t.status}, {"error", t.error}});
+  return {{"faults",
+           {{"evaluations_recorded", sv.faults.evaluations},
+            {"by_reason", by},
+            {"failed_tasks", failed}}},
+          {"store",
+           {{"path", sv.path},
+            {"run", sv.run},
+            {"resumed", sv.resumed},
+            {"evaluations_reused", sv.reused}}}};
 }
 
 }  // namespace spm::studies

@@ -8,12 +8,14 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <ostream>
 
 #include "spm/studies/optimize_study.hpp"
 #include "spm/studies/output.hpp"
 #include "spm/studies/pareto_study.hpp"
 #include "spm/studies/report.hpp"
+#include "spm/studies/signals.hpp"
 
 namespace spm::studies {
 
@@ -96,7 +98,7 @@ EvaluateResult evaluate_design(const StudyConfig& cfg, const DesignParams& desig
   return r;
 }
 
-SweepResult run_sweep(const StudyConfig& cfg, int threads) {
+SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore* store) {
   const auto t0 = std::chrono::steady_clock::now();
   SweepResult r;
   const auto traj = make_trajectory(cfg.trajectory);
@@ -124,15 +126,35 @@ SweepResult run_sweep(const StudyConfig& cfg, int threads) {
               pt.values[a] = ax.value(k);
               set_design_key(p, ax.key, pt.values[a]);
             }
-            const Model model(p);  // in range by construction of the axes
-            Data data(model);
-            pt.ev = evaluate_trajectory(model, data, samples, cfg.eval);
-            pt.moving_mass_kg = model.moving_mass;
-            if (cfg.workspace) pt.workspace = workspace_gci(model, data, orientations, cfg.eval);
+            optim::PointEval pe;
+            if (store && store->stop_requested()) continue;  // left undone: partial
+            if (!store || !store->find(pt.values, pe)) {
+              const auto te = std::chrono::steady_clock::now();
+              const Model model(p);  // in range by construction of the axes
+              Data data(model);
+              const Evaluation ev = evaluate_trajectory(model, data, samples, cfg.eval);
+              pe.x = pt.values;
+              pe.design_feasible = ev.feasible;
+              pe.feasible = ev.feasible;
+              pe.infeasibility = ev.infeasibility;
+              pe.metrics = ev.metrics;
+              if (cfg.workspace) pe.workspace = workspace_gci(model, data, orientations, cfg.eval);
+              pe.seconds = seconds_since(te);
+            }
+            pe.feasible = pe.design_feasible;
+            pe.objective = std::numeric_limits<double>::quiet_NaN();
+            if (store) store->record("sweep", idx, pe);
+            pt.ev.feasible = pe.design_feasible;
+            pt.ev.infeasibility = pe.infeasibility;
+            pt.ev.metrics = pe.metrics;
+            pt.workspace = pe.workspace;
+            pt.moving_mass_kg = pe.metrics.moving_mass_kg;
+            pt.done = true;
           }
         });
   });
   r.wall_s = seconds_since(t0);
+  for (const auto& pt : r.points) r.done += pt.done ? 1 : 0;
   return r;
 }
 
@@ -165,22 +187,41 @@ void print_metrics_table(std::ostream& log, const Metrics& m,
 
 }  // namespace
 
-void run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log) {
+int run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log) {
   const fs::path out(opts.out_dir);
+  std::vector<std::string> keys;
+  if (cfg.optimize)
+    for (const auto& v : cfg.optimize->variables) keys.push_back(v.key);
+  if (cfg.pareto)
+    for (const auto& v : cfg.pareto->variables) keys.push_back(v.key);
+  for (const auto& ax : cfg.sweep) keys.push_back(ax.key);
+  StudyStore store(opts.out_dir, cfg, keys, opts.mode == OutputMode::Resume);
+  if (!opts.quiet && opts.mode == OutputMode::Resume && !store.resumed())
+    log << "spmopt: nothing to resume in " << opts.out_dir << ": starting the study\n";
+  if (!opts.quiet && store.resumed())
+    log << "spmopt: resuming the study in " << opts.out_dir << " (run " << store.run_number()
+        << "): " << store.stored_at_open() << " evaluations and " << store.tasks_at_open()
+        << " finished tasks stored\n";
   json summary = {{"tool", tool_json()},
                   {"study", cfg.resolved["study"]},
                   {"seed", nullptr},
                   {"config_file", fs::absolute(cfg.config_path).lexically_normal().string()}};
-  if (cfg.kind == StudyKind::Optimize) {
-    run_optimize_study(cfg, opts, log);
-    return;
-  }
-  if (cfg.kind == StudyKind::Pareto) {
-    run_pareto_study(cfg, opts, log);
-    return;
-  }
+  if (cfg.kind == StudyKind::Optimize) return run_optimize_study(cfg, opts, store, log);
+  if (cfg.kind == StudyKind::Pareto) return run_pareto_study(cfg, opts, store, log);
+  int rc = 0;
   if (cfg.kind == StudyKind::Evaluate) {
     const EvaluateResult r = run_evaluate(cfg);
+    {
+      optim::PointEval pe;
+      pe.design_feasible = pe.feasible = r.ev.feasible;
+      pe.infeasibility = r.ev.infeasibility;
+      pe.metrics = r.ev.metrics;
+      pe.workspace = r.workspace;
+      pe.objective = std::numeric_limits<double>::quiet_NaN();
+      pe.seconds = r.wall_s;
+      store.record("evaluate", 0, pe);
+    }
+    summary.update(store_json(store_view(store, "")));
     const Model model(cfg.design);
     const auto& samples = r.samples;
     summary["feasible"] = r.ev.feasible;
@@ -219,6 +260,7 @@ void run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log
     write_file_atomic((out / "timeseries.csv").string(), csv);
     write_file_atomic((out / "summary.json").string(), js);
     write_file_atomic((out / "report.html").string(), html);
+    store.close_run("complete");
     if (!opts.quiet) {
       log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (evaluate, " << r.series.t.size()
           << " of " << samples.size() << " samples, " << fmtg(r.wall_s * 1e3, 3) << " ms)\n";
@@ -236,7 +278,34 @@ void run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log
     }
   } else {
     const int threads = opts.threads >= 0 ? opts.threads : cfg.threads;
-    const SweepResult r = run_sweep(cfg, threads);
+    const SweepResult r = run_sweep(cfg, threads, &store);
+    if (r.done < r.points.size()) {
+      const int sig = stop_signal();
+      const std::string partial = std::string("The study was stopped by ") + signal_name(sig) +
+                                  ": " + std::to_string(r.done) + " of " +
+                                  std::to_string(r.points.size()) +
+                                  " grid points were evaluated (they are in the store); the "
+                                  "sweep's table and plots need them all.";
+      const StoreView sv = store_view(store, partial);
+      summary["partial"] = true;
+      summary["interrupted_by"] = signal_name(sig);
+      summary["points"] = r.points.size();
+      summary["points_done"] = r.done;
+      summary.update(store_json(sv));
+      summary["config"] = cfg.resolved;
+      const std::string js = summary.dump(2) + "\n",
+                        html =
+                            "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+                            "<title>spmopt report: " +
+                            html_escape(cfg.name) + " (partial)</title></head><body>\n<h1>" +
+                            html_escape(cfg.name) + ": sweep</h1>\n" + partial_banner(sv) +
+                            store_section(sv) + "</body></html>\n";
+      write_file_atomic((out / "summary.json").string(), js);
+      write_file_atomic((out / "report.html").string(), html);
+      store.close_run(std::string("interrupted by ") + signal_name(sig));
+      if (!opts.quiet) log << "  PARTIAL: " << partial << "\n";
+      return 128 + sig;
+    }
     std::size_t feasible = 0;
     for (const auto& p : r.points) feasible += p.ev.feasible ? 1 : 0;
     summary["points"] = r.points.size();
@@ -268,12 +337,14 @@ void run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log
       pick(
           "gci", [](const SweepPoint& p) { return p.workspace->gci; }, true);
     summary["best"] = best;
+    summary.update(store_json(store_view(store, "")));
     summary["config"] = cfg.resolved;
     const std::string csv = sweep_csv(cfg, r), js = summary.dump(2) + "\n",
                       html = sweep_report(cfg, r);
     write_file_atomic((out / "sweep.csv").string(), csv);
     write_file_atomic((out / "summary.json").string(), js);
     write_file_atomic((out / "report.html").string(), html);
+    store.close_run("complete");
     if (!opts.quiet) {
       log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (sweep, " << r.points.size()
           << " points, " << feasible << " feasible, " << r.threads << " threads, "
@@ -290,6 +361,7 @@ void run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log
     }
   }
   if (!opts.quiet) log << "  report: " << (out / "report.html").string() << "\n";
+  return rc;
 }
 
 }  // namespace spm::studies

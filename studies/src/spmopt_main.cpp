@@ -1,8 +1,9 @@
 // The spmopt command: run or validate a study config.
-//   spmopt run CONFIG.json [--out DIR] [--threads N] [--quiet]
+//   spmopt run CONFIG.json [--out DIR] [--threads N] [--quiet] [--resume | --force]
 //   spmopt validate CONFIG.json
 // Exit codes: 0 success, 2 bad config or command line (or an output folder that cannot be
-// written), 1 internal error.
+// written or holds another study), 1 internal error, 130 / 143 stopped by SIGINT / SIGTERM (the
+// outputs are then partial and the study store can be resumed).
 #include <CLI/CLI.hpp>
 #include <exception>
 #include <filesystem>
@@ -11,6 +12,8 @@
 #include "spm/studies/config.hpp"
 #include "spm/studies/output.hpp"
 #include "spm/studies/run.hpp"
+#include "spm/studies/signals.hpp"
+#include "spm/studies/store.hpp"
 
 namespace {
 
@@ -30,7 +33,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   std::string config, out;
   int threads = -1;
-  bool quiet = false;
+  bool quiet = false, resume = false, force = false;
   CLI::App* run =
       app.add_subcommand("run", "run the study a config describes and write its outputs");
   run->add_option("config", config, "study config (JSON)")->required();
@@ -39,6 +42,13 @@ int main(int argc, char** argv) {
                   "worker threads (0: all cores; default: the config's study.threads)")
       ->check(CLI::Range(0, 512));
   run->add_flag("--quiet", quiet, "no terminal summary");
+  CLI::Option* resume_opt = run->add_flag(
+      "--resume", resume,
+      "continue the study stored in the output folder (study.sqlite): finished work is not done "
+      "again; refused if the config changed");
+  run->add_flag("--force", force,
+                "replace the study in the output folder (its store and outputs are deleted)")
+      ->excludes(resume_opt);
   CLI::App* validate = app.add_subcommand("validate", "check a config and exit without running");
   validate->add_option("config", config, "study config (JSON)")->required();
   try {
@@ -60,14 +70,21 @@ int main(int argc, char** argv) {
     opts.out_dir = out.empty() ? (std::filesystem::path("out") / cfg.name).string() : out;
     opts.threads = threads;
     opts.quiet = quiet;
+    opts.mode = resume  ? spm::studies::OutputMode::Resume
+                : force ? spm::studies::OutputMode::Force
+                        : spm::studies::OutputMode::Fresh;
     try {
+      spm::studies::check_output_folder(opts.out_dir, opts.mode);
       spm::studies::prepare_output_dir(opts.out_dir);
     } catch (const std::exception& e) {
       std::cerr << "spmopt: " << e.what() << "\n";
       return 2;
     }
-    spm::studies::run_study(cfg, opts, std::cout);
-    return 0;
+    spm::studies::install_stop_handlers();
+    return spm::studies::run_study(cfg, opts, std::cout);
+  } catch (const spm::studies::StoreRefused& e) {
+    std::cerr << "spmopt: " << e.what() << "\n";
+    return 2;
   } catch (const spm::studies::ConfigError& e) {
     return report_config_error(e);
   } catch (const std::exception& e) {

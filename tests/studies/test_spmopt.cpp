@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "cli_util.hpp"
 #include "spm/evaluate.hpp"
 #include "spm/optim/problem.hpp"
 #include "spm/studies/config.hpp"
@@ -21,33 +22,10 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
-struct Result {
-  int rc;
-  std::string out, err;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-fs::path temp_dir() {
-  std::string t = (fs::temp_directory_path() / "spmopt-test-XXXXXX").string();
-  if (!::mkdtemp(t.data())) throw std::runtime_error("mkdtemp");
-  return t;
-}
-
-Result spmopt(const std::string& args) {
-  const fs::path d = temp_dir();
-  const std::string cmd = std::string(SPM_SPMOPT) + " " + args + " > " + (d / "out").string() +
-                          " 2> " + (d / "err").string();
-  const int st = std::system(cmd.c_str());
-  Result r{WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(d / "out"), slurp(d / "err")};
-  fs::remove_all(d);
-  return r;
-}
+using test::Result;
+using test::slurp;
+using test::spmopt;
+using test::temp_dir;
 
 std::vector<std::vector<std::string>> read_csv(const fs::path& p, std::string* header) {
   std::ifstream in(p);
@@ -330,7 +308,7 @@ TEST(Spmopt, RerunReplacesFilesWholeAndLeavesNoTemporaries) {
       "run " + kConfigs + "/paper_baseline.json --quiet --out " + (d / "o").string();
   ASSERT_EQ(spmopt(args).rc, 0);
   const std::string first = slurp(d / "o" / "timeseries.csv");
-  ASSERT_EQ(spmopt(args).rc, 0);
+  ASSERT_EQ(spmopt(args + " --force").rc, 0);
   EXPECT_EQ(slurp(d / "o" / "timeseries.csv"), first);  // deterministic
   for (const auto& e : fs::directory_iterator(d / "o"))
     EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << e.path();
@@ -553,8 +531,10 @@ TEST(Spmopt, ParetoFrontIsFeasibleNonDominatedAndReproducible) {
     e["study"] = {{"kind", "evaluate"}, {"name", "front_point"}};
     e["design"] = front[k]["design"];
     std::ofstream(d / "e.json") << e.dump(1);
-    ASSERT_EQ(spmopt("run " + (d / "e.json").string() + " --quiet --out " + (d / "e").string()).rc,
-              0);
+    ASSERT_EQ(
+        spmopt("run " + (d / "e.json").string() + " --quiet --force --out " + (d / "e").string())
+            .rc,
+        0);
     const json sum = json::parse(slurp(d / "e" / "summary.json"));
     EXPECT_EQ(sum["metrics"]["peak_torque_Nm"].get<double>(),
               front[k]["objectives"][0].get<double>());

@@ -2,6 +2,7 @@
 // maximized), subproblems are optimize() runs of the scalarized ProblemSpec.
 #pragma once
 
+#include <atomic>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,8 @@ class DesignMultiObjective : public MultiObjectiveProblem {
   std::vector<Candidate> solve(const Scalarization& s, const std::vector<double>& start,
                                int extra_starts, std::uint64_t seed) override;
   Candidate evaluate(const std::vector<double>& x) override;
+  std::optional<std::vector<Candidate>> finished_evaluations() override;
+  void evaluations_finished() override;
 
   /// Minimized objective vector of an evaluation (NaN entries when it cannot follow the path).
   ObjectiveVector objective_vector(const PointEval& p) const;
@@ -42,6 +45,7 @@ class DesignMultiObjective : public MultiObjectiveProblem {
   std::vector<ObjectiveSpec> objectives_;
   SolverOptions solver_;
   int threads_;
+  std::atomic<std::size_t> evaluations_{0};  ///< evaluate()'s sequence number (NSGA-II)
 };
 
 /// Error message if a gradient-based algorithm cannot take this multi-objective problem.

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,9 @@ struct StartResult {
   std::vector<PointEval> history;  ///< every evaluation of this start, in order (the start first)
   bool failed = false;             ///< the solver threw or ended with an error status
   std::string error;
+  std::string task;          ///< its name in the journal
+  bool resumed = false;      ///< taken from the journal (finished in an earlier run)
+  bool interrupted = false;  ///< stopped by a stop request: unfinished, not in the result
 };
 
 struct OptimizeResult {
@@ -39,9 +43,15 @@ struct OptimizeResult {
   bool found = false;  ///< some evaluation is feasible
   int best_start = -1;
   std::size_t best_eval = 0;  ///< index in that start's history
-  PointEval best;
-  /// Every start's solver failed: `best` is only the best point they evaluated.
-  bool best_from_failed_start = false;
+  PointEval best;             ///< the best feasible evaluation of a start that did not fail
+  /// The best feasible evaluation of the failed starts, when no other start found one: shown
+  /// apart, never as the best.
+  std::optional<PointEval> best_of_failed;
+  int best_of_failed_start = -1;
+  /// A stop was requested: the starts marked interrupted did not finish (found/best cover the
+  /// finished ones only).
+  bool interrupted = false;
+  std::size_t resumed_starts = 0;  ///< starts taken from the journal
   int threads = 1;
   double seconds = 0;
   std::size_t evaluations = 0, gradient_evaluations = 0;

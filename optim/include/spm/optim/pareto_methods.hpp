@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,7 @@ struct Scalarization {
   ObjectiveVector weights;
   std::vector<std::pair<ObjectiveVector, double>> rows;
   ObjectiveVector shift, scale;
+  std::string label;  ///< a name unique within the run ("anchor 0", "subproblem 7")
 };
 
 class MultiObjectiveProblem {
@@ -45,6 +47,10 @@ class MultiObjectiveProblem {
                                        int extra_starts, std::uint64_t seed) = 0;
   /// Evaluates one point (NSGA-II). Thread-safe.
   virtual Candidate evaluate(const std::vector<double>& x) = 0;
+  /// NSGA-II's evaluations, in order, when an earlier run of it finished (resume); else none.
+  virtual std::optional<std::vector<Candidate>> finished_evaluations() { return std::nullopt; }
+  /// Called when NSGA-II's run has finished (to mark it so durably).
+  virtual void evaluations_finished() {}
 };
 
 struct ParetoOptions {

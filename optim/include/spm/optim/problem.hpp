@@ -17,6 +17,7 @@
 
 #include "spm/evaluate.hpp"
 #include "spm/model.hpp"
+#include "spm/optim/journal.hpp"
 #include "spm/optim/nlp.hpp"
 #include "spm/trajectory.hpp"
 #include "spm/workspace.hpp"
@@ -73,6 +74,13 @@ struct ProblemSpec {
   std::vector<std::string> lin_metrics;
   std::optional<LinearForm> lin_objective;
   std::vector<LinearForm> lin_constraints;
+  /// Where evaluations are recorded and finished tasks found (null: nowhere). Tasks are named
+  /// task_prefix + "start <s>".
+  std::shared_ptr<Journal> journal;
+  std::string task_prefix;
+  /// Tests only: called before each model evaluation; what it throws becomes that
+  /// evaluation's fault.
+  std::function<void(const std::vector<double>&)> fault_injection;
   /// Every problem: unknown keys or metrics, empty or inverted bounds, a start outside its bounds.
   std::vector<std::string> validate() const;
   std::vector<double> start() const;  ///< the base design's values of the free variables
@@ -92,11 +100,32 @@ struct PointEval {
   double violation = 0;             ///< largest violation of a bound or linear form (0: all met)
   double bound_violation = 0;       ///< of the bounds alone (relative)
   bool feasible = false;            ///< design_feasible and violation <= constraint_tol
+  /// Why the evaluation failed rather than was infeasible: "exception: ..." (the model threw),
+  /// "non_finite_metric: ..." (a metric the problem needs is NaN or infinite); empty otherwise.
+  std::string fault;
+  double seconds = 0;  ///< wall time of the model evaluation
 };
 
-/// Evaluates the model at x. `series` receives the per-sample values when given.
+/// The reason an evaluation counts under in a report: its fault's kind ("exception",
+/// "non_finite_metric"), its infeasibility reason ("no_ik_root", ...), or "" (a design
+/// that follows the trajectory, whether or not it meets the bounds).
+std::string failure_reason(const PointEval& p);
+
+/// Evaluates the model at x. `series` receives the per-sample values when given. Never throws
+/// for a design: a model that throws becomes a fault.
 PointEval evaluate_point(const ProblemSpec& spec, const std::vector<double>& x,
                          TimeSeries* series = nullptr);
+/// The model's part of evaluate_point (x, design_feasible, infeasibility, metrics, workspace,
+/// fault, seconds).
+PointEval model_point(const ProblemSpec& spec, const std::vector<double>& x,
+                      TimeSeries* series = nullptr);
+/// The problem's part: objective, constraints, scalarization values, violation, feasible.
+void finish_point(const ProblemSpec& spec, PointEval& p);
+/// evaluate_point through the journal: throws Interrupted once a stop is requested; takes a
+/// stored evaluation of x when there is one and no series is asked; records the result as
+/// evaluation `seq` of `task`.
+PointEval evaluate_recorded(const ProblemSpec& spec, const std::vector<double>& x,
+                            TimeSeries* series, const std::string& task, std::size_t seq);
 
 enum class Formulation { Direct, Epigraph };
 const char* to_string(Formulation f);
@@ -132,6 +161,7 @@ class DesignProblem : public NlpProblem {
 
   std::vector<PointEval> history;
   std::function<void(const PointEval&)> on_eval;  ///< called after each model evaluation
+  std::string task;  ///< the journal's name for this solve's evaluations
 
  private:
   struct Row {

@@ -8,6 +8,7 @@
 #include "spm/optim/problem.hpp"
 #include "spm/studies/config.hpp"
 #include "spm/studies/run.hpp"
+#include "spm/studies/store.hpp"
 
 namespace spm::studies {
 
@@ -23,6 +24,9 @@ optim::ProblemSpec make_problem(const StudyConfig& cfg);
 /// The config's design block with the free keys set to x (config units): usable as is.
 nlohmann::json design_block(const StudyConfig& cfg, const std::vector<double>& x);
 
-void run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log);
+/// Runs the study, recording into `store`; returns 0, or 128 + the signal that stopped it (the
+/// outputs are then partial).
+int run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore& store,
+                       std::ostream& log);
 
 }  // namespace spm::studies

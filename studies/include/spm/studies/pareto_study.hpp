@@ -6,9 +6,12 @@
 
 #include "spm/studies/config.hpp"
 #include "spm/studies/run.hpp"
+#include "spm/studies/store.hpp"
 
 namespace spm::studies {
 
-void run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log);
+/// Runs the study, recording into `store`; returns 0, or 128 + the signal that stopped it.
+int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore& store,
+                     std::ostream& log);
 
 }  // namespace spm::studies

@@ -8,6 +8,7 @@
 #include "spm/optim/multistart.hpp"
 #include "spm/studies/config.hpp"
 #include "spm/studies/run.hpp"
+#include "spm/studies/store.hpp"
 
 namespace spm::studies {
 
@@ -23,11 +24,29 @@ std::string evaluate_report(const StudyConfig& cfg, const Model& model,
 /// report.html of a sweep study.
 std::string sweep_report(const StudyConfig& cfg, const SweepResult& r);
 
+/// What a report says of the study store: whether the outputs are partial (and why), the faults
+/// and infeasible evaluations by reason, and the run (a resume, what it reused).
+struct StoreView {
+  std::string partial;  ///< non-empty: the study was stopped; the outputs cover what finished
+  FaultSummary faults;
+  std::string path;
+  int run = 1;
+  bool resumed = false;
+  std::size_t reused = 0, stored_at_open = 0, tasks_at_open = 0;
+};
+StoreView store_view(StudyStore& store, const std::string& partial);
+/// The partial-outputs banner (empty when complete).
+std::string partial_banner(const StoreView& sv);
+/// The "Faults and infeasible evaluations" and "Study store" sections.
+std::string store_section(const StoreView& sv);
+/// The same as JSON (for result.json, front.json, summary.json).
+nlohmann::json store_json(const StoreView& sv);
+
 /// report.html of an optimize study: convergence of every start, the best design beside the
 /// design block's (parameters, metrics, torques), the constraints and which are active.
 std::string optimize_report(const StudyConfig& cfg, const optim::ProblemSpec& spec,
                             const optim::OptimizeResult& r, const EvaluateResult& reference,
-                            const EvaluateResult& best);
+                            const EvaluateResult& best, const StoreView& sv);
 
 /// What the Pareto report shows of one method (objectives in natural units).
 struct ParetoMethodView {
@@ -49,7 +68,7 @@ struct ParetoFrontView {
 std::string pareto_report(const StudyConfig& cfg, const optim::ProblemSpec& spec,
                           std::size_t methods,
                           const std::function<ParetoMethodView(std::size_t)>& method,
-                          const ParetoFrontView& front);
+                          const ParetoFrontView& front, const StoreView& sv);
 
 /// The "paper findings" verdicts, shared by the report and the terminal.
 struct PaperFindings {

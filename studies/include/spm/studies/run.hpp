@@ -8,6 +8,7 @@
 
 #include "spm/evaluate.hpp"
 #include "spm/studies/config.hpp"
+#include "spm/studies/store.hpp"
 #include "spm/workspace.hpp"
 
 namespace spm::studies {
@@ -16,6 +17,7 @@ struct RunOptions {
   std::string out_dir;  ///< created if missing
   int threads = -1;     ///< -1: the config's study.threads; 0: all cores
   bool quiet = false;   ///< no terminal summary
+  OutputMode mode = OutputMode::Fresh;
 };
 
 /// An evaluate study's results.
@@ -39,12 +41,14 @@ struct SweepPoint {
   Evaluation ev;
   std::optional<WorkspaceResult> workspace;
   double moving_mass_kg = 0;
+  bool done = false;  ///< evaluated (false: the study was stopped first)
 };
 
 struct SweepResult {
   std::vector<SweepPoint> points;  ///< row-major: the last axis varies fastest
   int threads = 0;
   double wall_s = 0;
+  std::size_t done = 0;  ///< points evaluated
 };
 
 /// The metrics of SPEC.md section 7 as JSON (null where undefined).
@@ -54,10 +58,14 @@ EvaluateResult run_evaluate(const StudyConfig& cfg);
 /// An evaluate study of `design` on the config's trajectory (and workspace).
 EvaluateResult evaluate_design(const StudyConfig& cfg, const DesignParams& design,
                                bool radius_scan);
-SweepResult run_sweep(const StudyConfig& cfg, int threads);
+/// Every grid point, in parallel; with a store, each is recorded (task "sweep", its index), taken
+/// from the store when there, and left undone once a stop is requested.
+SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore* store = nullptr);
 
-/// Runs the study and writes its outputs into opts.out_dir; the terminal summary goes to `log`.
-/// Throws std::runtime_error on an output problem.
-void run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log);
+/// Runs the study and writes its outputs into opts.out_dir, recording it in the study store
+/// there; the terminal summary goes to `log`. Returns 0, or 128 + the signal that stopped it
+/// (the outputs then say they are partial). Throws StoreRefused when the store cannot be used as
+/// opts.mode asks, std::runtime_error on an output problem.
+int run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log);
 
 }  // namespace spm::studies

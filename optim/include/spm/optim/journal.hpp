@@ -1,0 +1,54 @@
+// A study's record of its work, for durability and resume (docs/STORE.md): every model
+// evaluation (by task and sequence number) and every finished task (an optimize start, an
+// NSGA-II run). The optimizers write to it and, on resume, take from it what was already done.
+// The study store (studies/store.hpp) implements it over SQLite. Implementations are thread-safe.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace spm::optim {
+
+struct PointEval;
+
+/// Thrown inside a task when the study was asked to stop (SIGINT, SIGTERM): the task is left
+/// unfinished, to be run again by a resume. Never reported as a fault.
+class Interrupted : public std::runtime_error {
+ public:
+  Interrupted() : std::runtime_error("the study was interrupted") {}
+};
+
+/// What a finished optimize start leaves (its evaluations are in the journal under its name).
+struct TaskRecord {
+  std::uint64_t seed = 0;
+  std::vector<double> x_start, x_end, z_end;
+  double f = 0;
+  std::string status, used, error;
+  bool success = false, failed = false;
+  int evals = 0, gradient_evals = 0;
+  double seconds = 0;
+};
+
+class Journal {
+ public:
+  virtual ~Journal() = default;
+  /// The stored model evaluation of exactly `x` (bitwise), if any: fills the model's part of
+  /// `out` (x, design_feasible, infeasibility, fault, metrics, workspace, seconds); the
+  /// problem-dependent fields are left for finish_point().
+  virtual bool find(const std::vector<double>& x, PointEval& out) = 0;
+  /// Records evaluation number `seq` of task `task` (replacing an earlier run's record of it).
+  virtual void record(const std::string& task, std::size_t seq, const PointEval& p) = 0;
+  /// The record of a finished task, or nothing.
+  virtual std::optional<TaskRecord> finished(const std::string& task) = 0;
+  /// A task's evaluations in order (model part, as find() fills them).
+  virtual std::vector<PointEval> evaluations(const std::string& task) = 0;
+  /// Marks `task` finished (durably, with every evaluation recorded before).
+  virtual void finish(const std::string& task, const TaskRecord& r) = 0;
+  /// True once the study must stop.
+  virtual bool stop_requested() const = 0;
+};
+
+}  // namespace spm::optim

@@ -1,0 +1,123 @@
+// The study store: study.sqlite in the output folder, the durable record of a study (schema in
+// docs/STORE.md). Every evaluation (design vector, metrics, feasibility and reason, fault, task
+// and sequence number, time) and every finished task go into it in transactions as the study
+// runs (SQLite WAL: a process killed at any instant leaves a consistent database); a resume
+// takes finished tasks and stored evaluations from it instead of computing them again.
+#pragma once
+
+#include <chrono>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include "spm/optim/journal.hpp"
+#include "spm/optim/problem.hpp"
+#include "spm/studies/config.hpp"
+
+struct sqlite3;
+struct sqlite3_stmt;
+
+namespace spm::studies {
+
+/// A store that cannot be used as asked: a changed config on resume, a folder that holds another
+/// study, an unreadable database. The message says what and how to go on (exit code 2).
+class StoreRefused : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// How a run treats an output folder that already holds a study.
+enum class OutputMode {
+  Fresh,   ///< refuse a folder that holds a study's files
+  Resume,  ///< continue the study stored there (or start one if there is none)
+  Force    ///< delete the earlier study's files first
+};
+
+/// The file name of the store inside the output folder.
+inline constexpr const char* kStoreFile = "study.sqlite";
+
+/// Checks the output folder against `mode` before anything runs, and (Force) removes the files
+/// an earlier study wrote there. Throws StoreRefused.
+void check_output_folder(const std::string& dir, OutputMode mode);
+
+/// The config's identity for the store: FNV-1a 64 of the resolved config (without study.threads,
+/// which changes no result) and of the trajectory file's bytes, as 16 hex digits.
+std::string config_hash(const StudyConfig& cfg);
+
+/// Counts of failed or infeasible evaluations by reason, and the tasks whose solver failed.
+struct FaultSummary {
+  std::vector<std::pair<std::string, std::size_t>> by_reason;  ///< reason, count (sorted)
+  struct FailedTask {
+    std::string task, status, error;
+  };
+  std::vector<FailedTask> failed_tasks;
+  std::size_t evaluations = 0;
+};
+
+class StudyStore : public optim::Journal {
+ public:
+  /// Opens `dir`/study.sqlite for `cfg`: creates it, or (resume) opens the one there, refusing
+  /// one made for another config with a message listing the differences. `keys`: the design keys
+  /// that vary (one column each).
+  StudyStore(const std::string& dir, const StudyConfig& cfg, std::vector<std::string> keys,
+             bool resume);
+  ~StudyStore() override;
+  StudyStore(const StudyStore&) = delete;
+  StudyStore& operator=(const StudyStore&) = delete;
+
+  bool find(const std::vector<double>& x, optim::PointEval& out) override;
+  void record(const std::string& task, std::size_t seq, const optim::PointEval& p) override;
+  std::optional<optim::TaskRecord> finished(const std::string& task) override;
+  std::vector<optim::PointEval> evaluations(const std::string& task) override;
+  void finish(const std::string& task, const optim::TaskRecord& r) override;
+  bool stop_requested() const override;
+
+  /// Writes what is pending (one transaction).
+  void flush();
+  /// Ends this run: flushes, records the outcome ("complete", "interrupted by SIGINT", ...) in
+  /// the runs table and the study's status in meta.
+  void close_run(const std::string& outcome);
+  FaultSummary faults();
+
+  bool resumed() const { return resumed_; }  ///< an earlier run's store was opened
+  std::size_t stored_at_open() const { return stored_at_open_; }
+  std::size_t tasks_at_open() const { return tasks_at_open_; }
+  std::size_t reused() const;  ///< evaluations this run took from the store
+  const std::string& hash() const { return hash_; }
+  const std::string& path() const { return path_; }
+  int run_number() const { return run_; }
+
+ private:
+  struct Pending {
+    std::string task;
+    std::size_t seq;
+    optim::PointEval p;
+  };
+  void exec(const char* sql);
+  void flush_locked();
+  void create_schema(const StudyConfig& cfg);
+  void check_config(const StudyConfig& cfg);
+  void load();
+  std::string path_, hash_;
+  std::vector<std::string> keys_;
+  sqlite3* db_ = nullptr;
+  sqlite3_stmt* insert_ = nullptr;
+  mutable std::mutex m_;
+  struct Known {
+    optim::PointEval p;
+    bool earlier;  ///< recorded by an earlier run
+  };
+  std::unordered_map<std::string, Known> by_x_;  ///< key: x's bytes
+  std::vector<Pending> pending_;
+  std::chrono::steady_clock::time_point last_flush_;
+  bool resumed_ = false;
+  std::size_t stored_at_open_ = 0, tasks_at_open_ = 0, reused_ = 0;
+  int run_ = 0;
+};
+
+}  // namespace spm::studies

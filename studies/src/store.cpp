@@ -1,0 +1,680 @@
+#include "spm/studies/store.hpp"
+
+#include <sqlite3.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstring>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <sstream>
+
+#include "spm/studies/signals.hpp"
+
+namespace spm::studies {
+
+using json = nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr int kSchemaVersion = 1;
+constexpr std::size_t kFlushRows = 256;
+constexpr auto kFlushEvery = std::chrono::milliseconds(250);
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+/// Files a study writes into its folder (besides the store): --force removes them, a fresh run
+/// refuses a folder holding any of them.
+const char* const kOutputs[] = {"report.html", "summary.json", "timeseries.csv",
+                                "sweep.csv",   "result.json",  "history.csv",
+                                "front.csv",   "front.json",   "all_evaluations.csv"};
+
+std::string now_utc() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+std::uint64_t fnv1a(const std::string& s, std::uint64_t h = 0xcbf29ce484222325ull) {
+  for (unsigned char c : s) {
+    h ^= c;
+    h *= 0x100000001b3ull;
+  }
+  return h;
+}
+
+std::string bytes_of(const std::vector<double>& v) {
+  return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double));
+}
+std::vector<double> doubles_of(const void* p, int n) {
+  std::vector<double> v(static_cast<std::size_t>(n) / sizeof(double));
+  if (!v.empty()) std::memcpy(v.data(), p, v.size() * sizeof(double));
+  return v;
+}
+
+/// The model's part of an evaluation, exactly (NaN and infinities included).
+std::vector<double> model_blob(const optim::PointEval& p) {
+  const Metrics& m = p.metrics;
+  std::vector<double> b = {p.design_feasible ? 1.0 : 0.0,
+                           static_cast<double>(static_cast<int>(p.infeasibility.reason)),
+                           p.infeasibility.t,
+                           static_cast<double>(p.infeasibility.leg),
+                           p.workspace ? 1.0 : 0.0,
+                           p.workspace ? p.workspace->gci : 0.0,
+                           p.workspace ? p.workspace->reachable_share : 0.0,
+                           p.workspace ? static_cast<double>(p.workspace->samples) : 0.0,
+                           static_cast<double>(m.samples),
+                           static_cast<double>(m.split_samples),
+                           m.peak_torque_Nm,
+                           m.peak_torque_per_joint_Nm[0],
+                           m.peak_torque_per_joint_Nm[1],
+                           m.peak_torque_per_joint_Nm[2],
+                           m.rms_torque_Nm,
+                           m.rms_torque_per_joint_Nm[0],
+                           m.rms_torque_per_joint_Nm[1],
+                           m.rms_torque_per_joint_Nm[2],
+                           m.max_cond,
+                           m.min_cond,
+                           m.mean_inverse_cond,
+                           m.energy_J,
+                           m.serial_margin,
+                           m.parallel_margin,
+                           m.moving_mass_kg,
+                           m.rms_tau_acc_Nm,
+                           m.rms_tau_vel_Nm,
+                           m.rms_tau_grav_Nm,
+                           m.rms_tau_split_Nm,
+                           m.gravity_rms_share,
+                           m.peak_thetadot_rad_per_s};
+  return b;
+}
+constexpr std::size_t kModelBlobSize = 31;
+
+bool model_from_blob(const std::vector<double>& b, optim::PointEval& p) {
+  if (b.size() != kModelBlobSize) return false;
+  std::size_t k = 0;
+  auto next = [&] { return b[k++]; };
+  p.design_feasible = next() != 0;
+  p.infeasibility.reason = static_cast<Reason>(static_cast<int>(next()));
+  p.infeasibility.t = next();
+  p.infeasibility.leg = static_cast<int>(next());
+  const bool ws = next() != 0;
+  WorkspaceResult w;
+  w.gci = next();
+  w.reachable_share = next();
+  w.samples = static_cast<std::size_t>(next());
+  if (ws) p.workspace = w;
+  Metrics& m = p.metrics;
+  m.samples = static_cast<std::size_t>(next());
+  m.split_samples = static_cast<std::size_t>(next());
+  m.peak_torque_Nm = next();
+  for (int i = 0; i < 3; ++i) m.peak_torque_per_joint_Nm[i] = next();
+  m.rms_torque_Nm = next();
+  for (int i = 0; i < 3; ++i) m.rms_torque_per_joint_Nm[i] = next();
+  m.max_cond = next();
+  m.min_cond = next();
+  m.mean_inverse_cond = next();
+  m.energy_J = next();
+  m.serial_margin = next();
+  m.parallel_margin = next();
+  m.moving_mass_kg = next();
+  m.rms_tau_acc_Nm = next();
+  m.rms_tau_vel_Nm = next();
+  m.rms_tau_grav_Nm = next();
+  m.rms_tau_split_Nm = next();
+  m.gravity_rms_share = next();
+  m.peak_thetadot_rad_per_s = next();
+  return true;
+}
+
+json num_json(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+double json_num(const json& j) { return j.is_number() ? j.get<double>() : kNaN; }
+json vec_json(const std::vector<double>& v) {
+  json a = json::array();
+  for (double x : v) a.push_back(num_json(x));
+  return a;
+}
+std::vector<double> json_vec(const json& a) {
+  std::vector<double> v;
+  for (const auto& x : a) v.push_back(json_num(x));
+  return v;
+}
+
+std::string quoted(const std::string& id) { return "\"" + id + "\""; }
+
+/// The resolved config as the store compares it: without what changes no result.
+json comparable(const json& resolved) {
+  json j = resolved;
+  if (j.contains("study") && j["study"].is_object()) j["study"].erase("threads");
+  return j;
+}
+
+std::string file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream os;
+  os << in.rdbuf();
+  return os.str();
+}
+
+/// "value" of a JSON pointer in `doc` for a message, shortened.
+std::string shown(const json& doc, const std::string& ptr) {
+  try {
+    std::string s = doc.at(json::json_pointer(ptr)).dump();
+    return s.size() > 60 ? s.substr(0, 57) + "..." : s;
+  } catch (const std::exception&) {
+    return "(absent)";
+  }
+}
+
+}  // namespace
+
+std::string config_hash(const StudyConfig& cfg) {
+  std::uint64_t h = fnv1a(comparable(cfg.resolved).dump());
+  if (cfg.trajectory.kind == TrajectoryConfig::Kind::Csv)
+    h = fnv1a(file_bytes(cfg.trajectory.csv_file), h);
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+void check_output_folder(const std::string& dir, OutputMode mode) {
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) return;
+  const fs::path d(dir);
+  const bool store = fs::exists(d / kStoreFile, ec);
+  std::vector<std::string> present;
+  for (const char* f : kOutputs)
+    if (fs::exists(d / f, ec)) present.push_back(f);
+  if (mode == OutputMode::Force) {
+    for (const char* f :
+         {kStoreFile, "study.sqlite-wal", "study.sqlite-shm", "study.sqlite-journal"})
+      fs::remove(d / f, ec);
+    for (const auto& f : present) fs::remove(d / f, ec);
+    return;
+  }
+  if (mode == OutputMode::Resume) {
+    if (!store && !present.empty())
+      throw StoreRefused("output folder " + dir + " holds a study's files (" + present.front() +
+                         ", ...) but no " + kStoreFile +
+                         " to resume from; use --force to replace them, or another --out");
+    return;
+  }
+  if (store || !present.empty())
+    throw StoreRefused("output folder " + dir + " already holds a study (" +
+                       (store ? std::string(kStoreFile) : present.front()) +
+                       "); use --resume to continue it, --force to replace it, or another --out");
+}
+
+StudyStore::StudyStore(const std::string& dir, const StudyConfig& cfg,
+                       std::vector<std::string> keys, bool resume)
+    : path_((fs::path(dir) / kStoreFile).string()),
+      hash_(config_hash(cfg)),
+      keys_(std::move(keys)) {
+  std::error_code ec;
+  const bool exists = fs::exists(path_, ec);
+  if (exists && !resume)
+    throw StoreRefused(path_ + " exists; use --resume to continue that study or --force");
+  if (sqlite3_open_v2(path_.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) !=
+      SQLITE_OK) {
+    const std::string msg = db_ ? sqlite3_errmsg(db_) : "out of memory";
+    sqlite3_close(db_);
+    db_ = nullptr;
+    throw StoreRefused("cannot open " + path_ + ": " + msg);
+  }
+  sqlite3_busy_timeout(db_, 5000);
+  try {
+    // WAL: a commit is durable against a crash of the process at any instant; NORMAL
+    // synchronization suffices for that (only a power loss can lose the last commits).
+    exec("PRAGMA journal_mode=WAL");
+    exec("PRAGMA synchronous=NORMAL");
+    // A store killed while it was being created holds no schema yet: it is created again.
+    bool has_schema = false;
+    {
+      sqlite3_stmt* st = nullptr;
+      sqlite3_prepare_v2(db_, "SELECT COUNT(*) FROM sqlite_master WHERE name = 'meta'", -1, &st,
+                         nullptr);
+      has_schema = sqlite3_step(st) == SQLITE_ROW && sqlite3_column_int(st, 0) > 0;
+      sqlite3_finalize(st);
+    }
+    if (exists && has_schema) {
+      check_config(cfg);
+      load();
+      resumed_ = true;
+    } else {
+      create_schema(cfg);
+    }
+    std::string cols = "config_hash, task, seq, x";
+    std::string qs = "?,?,?,?";
+    for (const auto& k : keys_) {
+      cols += ", " + quoted(k);
+      qs += ",?";
+    }
+    cols +=
+        ", follows_trajectory, feasible, failure, infeasible_reason, infeasible_t_s, "
+        "infeasible_leg, fault, objective";
+    qs += ",?,?,?,?,?,?,?,?";
+    for (const auto& mi : optim::optimizable_metrics()) {
+      cols += ", " + quoted(mi.name);
+      qs += ",?";
+    }
+    cols += ", samples, split_samples, model, seconds, recorded_at";
+    qs += ",?,?,?,?,?";
+    const std::string sql = "INSERT OR REPLACE INTO evaluations(" + cols + ") VALUES(" + qs + ")";
+    if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &insert_, nullptr) != SQLITE_OK)
+      throw StoreRefused(path_ + ": " + sqlite3_errmsg(db_));
+    exec("BEGIN IMMEDIATE");
+    {
+      sqlite3_stmt* st = nullptr;
+      sqlite3_prepare_v2(db_,
+                         "INSERT INTO runs(started_at, tool_version, resumed, outcome) "
+                         "VALUES(?, ?, ?, 'running')",
+                         -1, &st, nullptr);
+      const std::string t = now_utc();
+      sqlite3_bind_text(st, 1, t.c_str(), -1, SQLITE_TRANSIENT);
+      sqlite3_bind_text(st, 2, SPM_VERSION, -1, SQLITE_STATIC);
+      sqlite3_bind_int(st, 3, resumed_ ? 1 : 0);
+      sqlite3_step(st);
+      sqlite3_finalize(st);
+      run_ = static_cast<int>(sqlite3_last_insert_rowid(db_));
+    }
+    exec("UPDATE meta SET value = 'running' WHERE key = 'status'");
+    exec("COMMIT");
+  } catch (...) {
+    if (insert_) sqlite3_finalize(insert_);
+    sqlite3_close(db_);
+    db_ = nullptr;
+    throw;
+  }
+  last_flush_ = std::chrono::steady_clock::now();
+}
+
+StudyStore::~StudyStore() {
+  try {
+    std::lock_guard<std::mutex> l(m_);
+    flush_locked();
+  } catch (...) {
+  }
+  if (insert_) sqlite3_finalize(insert_);
+  if (db_) sqlite3_close(db_);
+}
+
+void StudyStore::exec(const char* sql) {
+  char* err = nullptr;
+  if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
+    const std::string msg = err ? err : "unknown error";
+    sqlite3_free(err);
+    throw StoreRefused(path_ + ": " + msg + " (in: " + std::string(sql).substr(0, 60) + ")");
+  }
+}
+
+void StudyStore::create_schema(const StudyConfig& cfg) {
+  std::string ev =
+      "CREATE TABLE evaluations(\n"
+      "  id INTEGER PRIMARY KEY,\n"
+      "  config_hash TEXT NOT NULL,\n"
+      "  task TEXT NOT NULL,\n"
+      "  seq INTEGER NOT NULL,\n"
+      "  x BLOB NOT NULL,\n";
+  for (const auto& k : keys_) ev += "  " + quoted(k) + " REAL,\n";
+  ev +=
+      "  follows_trajectory INTEGER NOT NULL,\n"
+      "  feasible INTEGER NOT NULL,\n"
+      "  failure TEXT NOT NULL,\n"
+      "  infeasible_reason TEXT,\n"
+      "  infeasible_t_s REAL,\n"
+      "  infeasible_leg INTEGER,\n"
+      "  fault TEXT,\n"
+      "  objective REAL,\n";
+  for (const auto& mi : optim::optimizable_metrics()) ev += "  " + quoted(mi.name) + " REAL,\n";
+  ev +=
+      "  samples INTEGER,\n"
+      "  split_samples INTEGER,\n"
+      "  model BLOB NOT NULL,\n"
+      "  seconds REAL,\n"
+      "  recorded_at TEXT,\n"
+      "  UNIQUE(task, seq))";
+  exec("BEGIN IMMEDIATE");
+  exec("CREATE TABLE meta(key TEXT PRIMARY KEY, value TEXT NOT NULL)");
+  exec(ev.c_str());
+  exec("CREATE INDEX evaluations_by_x ON evaluations(config_hash, x)");
+  exec(
+      "CREATE TABLE tasks(name TEXT PRIMARY KEY, failed INTEGER NOT NULL, success INTEGER NOT "
+      "NULL, solver_status TEXT, solver TEXT, error TEXT, seed TEXT, evaluations INTEGER, "
+      "gradient_evaluations INTEGER, seconds REAL, record TEXT NOT NULL, finished_at TEXT, run "
+      "INTEGER)");
+  exec(
+      "CREATE TABLE runs(run INTEGER PRIMARY KEY, started_at TEXT, ended_at TEXT, outcome TEXT, "
+      "tool_version TEXT, resumed INTEGER, reused_evaluations INTEGER)");
+  sqlite3_stmt* st = nullptr;
+  sqlite3_prepare_v2(db_, "INSERT INTO meta(key, value) VALUES(?, ?)", -1, &st, nullptr);
+  auto put = [&](const std::string& k, const std::string& v) {
+    sqlite3_bind_text(st, 1, k.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_text(st, 2, v.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_step(st);
+    sqlite3_reset(st);
+  };
+  std::string keys;
+  for (const auto& k : keys_) keys += (keys.empty() ? "" : ",") + k;
+  put("schema_version", std::to_string(kSchemaVersion));
+  put("tool", std::string("spmopt ") + SPM_VERSION);
+  put("config_hash", hash_);
+  put("config", comparable(cfg.resolved).dump());
+  put("config_file", fs::absolute(cfg.config_path).lexically_normal().string());
+  put("study_name", cfg.name);
+  put("variables", keys);
+  put("created_at", now_utc());
+  put("status", "running");
+  sqlite3_finalize(st);
+  exec("COMMIT");
+}
+
+void StudyStore::check_config(const StudyConfig& cfg) {
+  std::map<std::string, std::string> meta;
+  sqlite3_stmt* st = nullptr;
+  if (sqlite3_prepare_v2(db_, "SELECT key, value FROM meta", -1, &st, nullptr) != SQLITE_OK)
+    throw StoreRefused(path_ + " is not a study store of spmopt (" + sqlite3_errmsg(db_) +
+                       "); use --force to replace it");
+  while (sqlite3_step(st) == SQLITE_ROW)
+    meta[reinterpret_cast<const char*>(sqlite3_column_text(st, 0))] =
+        reinterpret_cast<const char*>(sqlite3_column_text(st, 1));
+  sqlite3_finalize(st);
+  if (meta["schema_version"] != std::to_string(kSchemaVersion))
+    throw StoreRefused(path_ + " has store schema version " + meta["schema_version"] +
+                       ", this spmopt writes version " + std::to_string(kSchemaVersion) +
+                       "; use --force to start the study again");
+  if (meta["config_hash"] == hash_) return;
+  json old;
+  try {
+    old = json::parse(meta["config"]);
+  } catch (const std::exception&) {
+    throw StoreRefused(path_ + ": its stored config cannot be read; use --force");
+  }
+  const json now = comparable(cfg.resolved);
+  std::string what;
+  int n = 0;
+  for (const auto& op : json::diff(old, now)) {
+    const std::string ptr = op["path"].get<std::string>();
+    if (++n > 8) {
+      what += "\n  ...";
+      break;
+    }
+    what += "\n  " + ptr + ": " + shown(old, ptr) + " -> " + shown(now, ptr);
+  }
+  if (what.empty()) what = "\n  the trajectory file " + cfg.trajectory.csv_file + " changed";
+  throw StoreRefused("cannot resume: the config differs from the one the study in " + path_ +
+                     " was started with (store " + meta["config_hash"] + ", now " + hash_ +
+                     "):" + what + "\nrun with the original config, or use --force to start again");
+}
+
+void StudyStore::load() {
+  sqlite3_stmt* st = nullptr;
+  if (sqlite3_prepare_v2(db_,
+                         "SELECT x, fault, model, seconds FROM evaluations WHERE config_hash = ?",
+                         -1, &st, nullptr) != SQLITE_OK)
+    throw StoreRefused(path_ + ": " + sqlite3_errmsg(db_));
+  sqlite3_bind_text(st, 1, hash_.c_str(), -1, SQLITE_TRANSIENT);
+  while (sqlite3_step(st) == SQLITE_ROW) {
+    optim::PointEval p;
+    p.x = doubles_of(sqlite3_column_blob(st, 0), sqlite3_column_bytes(st, 0));
+    if (const unsigned char* f = sqlite3_column_text(st, 1))
+      p.fault = reinterpret_cast<const char*>(f);
+    if (!model_from_blob(doubles_of(sqlite3_column_blob(st, 2), sqlite3_column_bytes(st, 2)), p))
+      continue;
+    p.seconds = sqlite3_column_double(st, 3);
+    ++stored_at_open_;
+    std::string key = bytes_of(p.x);  // before p is moved from
+    by_x_.emplace(std::move(key), Known{std::move(p), true});
+  }
+  sqlite3_finalize(st);
+  sqlite3_prepare_v2(db_, "SELECT COUNT(*) FROM tasks", -1, &st, nullptr);
+  if (sqlite3_step(st) == SQLITE_ROW)
+    tasks_at_open_ = static_cast<std::size_t>(sqlite3_column_int64(st, 0));
+  sqlite3_finalize(st);
+}
+
+bool StudyStore::find(const std::vector<double>& x, optim::PointEval& out) {
+  std::lock_guard<std::mutex> l(m_);
+  const auto it = by_x_.find(bytes_of(x));
+  if (it == by_x_.end()) return false;
+  out = it->second.p;
+  reused_ += it->second.earlier ? 1 : 0;
+  return true;
+}
+
+void StudyStore::record(const std::string& task, std::size_t seq, const optim::PointEval& p) {
+  std::lock_guard<std::mutex> l(m_);
+  pending_.push_back({task, seq, p});
+  by_x_.try_emplace(bytes_of(p.x), Known{p, false});
+  if (pending_.size() >= kFlushRows || std::chrono::steady_clock::now() - last_flush_ > kFlushEvery)
+    flush_locked();
+}
+
+void StudyStore::flush() {
+  std::lock_guard<std::mutex> l(m_);
+  flush_locked();
+}
+
+void StudyStore::flush_locked() {
+  last_flush_ = std::chrono::steady_clock::now();
+  if (pending_.empty() || !db_) return;
+  exec("BEGIN IMMEDIATE");
+  const std::string t = now_utc();
+  for (const Pending& e : pending_) {
+    const optim::PointEval& p = e.p;
+    sqlite3_stmt* s = insert_;
+    int c = 1;
+    auto real = [&](double v) {
+      if (std::isfinite(v))
+        sqlite3_bind_double(s, c++, v);
+      else
+        sqlite3_bind_null(s, c++);
+    };
+    auto text = [&](const std::string& v) {
+      sqlite3_bind_text(s, c++, v.c_str(), -1, SQLITE_TRANSIENT);
+    };
+    text(hash_);
+    text(e.task);
+    sqlite3_bind_int64(s, c++, static_cast<sqlite3_int64>(e.seq));
+    const std::string xb = bytes_of(p.x);
+    sqlite3_bind_blob(s, c++, xb.data(), static_cast<int>(xb.size()), SQLITE_TRANSIENT);
+    for (std::size_t j = 0; j < keys_.size(); ++j) real(j < p.x.size() ? p.x[j] : kNaN);
+    sqlite3_bind_int(s, c++, p.design_feasible ? 1 : 0);
+    sqlite3_bind_int(s, c++, p.feasible ? 1 : 0);
+    text(optim::failure_reason(p));
+    if (p.design_feasible || !p.fault.empty()) {
+      sqlite3_bind_null(s, c++);
+      sqlite3_bind_null(s, c++);
+      sqlite3_bind_null(s, c++);
+    } else {
+      text(to_string(p.infeasibility.reason));
+      real(p.infeasibility.t);
+      if (p.infeasibility.leg >= 0)
+        sqlite3_bind_int(s, c++, p.infeasibility.leg + 1);
+      else
+        sqlite3_bind_null(s, c++);
+    }
+    if (p.fault.empty())
+      sqlite3_bind_null(s, c++);
+    else
+      text(p.fault);
+    real(p.design_feasible ? p.objective : kNaN);
+    for (const auto& mi : optim::optimizable_metrics())
+      real(p.design_feasible ? optim::metric_value(mi.name, p.metrics, p.workspace) : kNaN);
+    sqlite3_bind_int64(s, c++, static_cast<sqlite3_int64>(p.metrics.samples));
+    sqlite3_bind_int64(s, c++, static_cast<sqlite3_int64>(p.metrics.split_samples));
+    const std::string mb = bytes_of(model_blob(p));
+    sqlite3_bind_blob(s, c++, mb.data(), static_cast<int>(mb.size()), SQLITE_TRANSIENT);
+    real(p.seconds);
+    text(t);
+    const int rc = sqlite3_step(s);
+    sqlite3_reset(s);
+    sqlite3_clear_bindings(s);
+    if (rc != SQLITE_DONE) {
+      const std::string msg = sqlite3_errmsg(db_);
+      exec("ROLLBACK");
+      throw std::runtime_error(path_ + ": cannot record an evaluation: " + msg);
+    }
+  }
+  exec("COMMIT");
+  pending_.clear();
+}
+
+std::optional<optim::TaskRecord> StudyStore::finished(const std::string& task) {
+  std::lock_guard<std::mutex> l(m_);
+  sqlite3_stmt* st = nullptr;
+  sqlite3_prepare_v2(db_, "SELECT record FROM tasks WHERE name = ?", -1, &st, nullptr);
+  sqlite3_bind_text(st, 1, task.c_str(), -1, SQLITE_TRANSIENT);
+  std::optional<optim::TaskRecord> out;
+  if (sqlite3_step(st) == SQLITE_ROW) {
+    const json j = json::parse(reinterpret_cast<const char*>(sqlite3_column_text(st, 0)));
+    optim::TaskRecord r;
+    r.seed = j.at("seed").get<std::uint64_t>();
+    r.x_start = json_vec(j.at("x_start"));
+    r.x_end = json_vec(j.at("x_end"));
+    r.z_end = json_vec(j.at("z_end"));
+    r.f = json_num(j.at("f"));
+    r.status = j.at("status").get<std::string>();
+    r.used = j.at("used").get<std::string>();
+    r.error = j.at("error").get<std::string>();
+    r.success = j.at("success").get<bool>();
+    r.failed = j.at("failed").get<bool>();
+    r.evals = j.at("evals").get<int>();
+    r.gradient_evals = j.at("gradient_evals").get<int>();
+    r.seconds = json_num(j.at("seconds"));
+    out = r;
+  }
+  sqlite3_finalize(st);
+  return out;
+}
+
+std::vector<optim::PointEval> StudyStore::evaluations(const std::string& task) {
+  std::lock_guard<std::mutex> l(m_);
+  flush_locked();
+  sqlite3_stmt* st = nullptr;
+  sqlite3_prepare_v2(db_,
+                     "SELECT x, fault, model, seconds FROM evaluations WHERE task = ? ORDER BY seq",
+                     -1, &st, nullptr);
+  sqlite3_bind_text(st, 1, task.c_str(), -1, SQLITE_TRANSIENT);
+  std::vector<optim::PointEval> out;
+  while (sqlite3_step(st) == SQLITE_ROW) {
+    optim::PointEval p;
+    p.x = doubles_of(sqlite3_column_blob(st, 0), sqlite3_column_bytes(st, 0));
+    if (const unsigned char* f = sqlite3_column_text(st, 1))
+      p.fault = reinterpret_cast<const char*>(f);
+    model_from_blob(doubles_of(sqlite3_column_blob(st, 2), sqlite3_column_bytes(st, 2)), p);
+    p.seconds = sqlite3_column_double(st, 3);
+    out.push_back(std::move(p));
+  }
+  sqlite3_finalize(st);
+  return out;
+}
+
+void StudyStore::finish(const std::string& task, const optim::TaskRecord& r) {
+  const json j = {{"seed", r.seed},
+                  {"x_start", vec_json(r.x_start)},
+                  {"x_end", vec_json(r.x_end)},
+                  {"z_end", vec_json(r.z_end)},
+                  {"f", num_json(r.f)},
+                  {"status", r.status},
+                  {"used", r.used},
+                  {"error", r.error},
+                  {"success", r.success},
+                  {"failed", r.failed},
+                  {"evals", r.evals},
+                  {"gradient_evals", r.gradient_evals},
+                  {"seconds", num_json(r.seconds)}};
+  std::lock_guard<std::mutex> l(m_);
+  flush_locked();  // the task's evaluations are durable before it is marked finished
+  sqlite3_stmt* st = nullptr;
+  sqlite3_prepare_v2(db_,
+                     "INSERT OR REPLACE INTO tasks(name, failed, success, solver_status, solver, "
+                     "error, seed, evaluations, gradient_evaluations, seconds, record, "
+                     "finished_at, run) VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?)",
+                     -1, &st, nullptr);
+  const std::string seed = std::to_string(r.seed), rec = j.dump(), t = now_utc();
+  sqlite3_bind_text(st, 1, task.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_int(st, 2, r.failed ? 1 : 0);
+  sqlite3_bind_int(st, 3, r.success ? 1 : 0);
+  sqlite3_bind_text(st, 4, r.status.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(st, 5, r.used.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(st, 6, r.error.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(st, 7, seed.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_int(st, 8, r.evals);
+  sqlite3_bind_int(st, 9, r.gradient_evals);
+  sqlite3_bind_double(st, 10, std::isfinite(r.seconds) ? r.seconds : 0.0);
+  sqlite3_bind_text(st, 11, rec.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(st, 12, t.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_int(st, 13, run_);
+  const int rc = sqlite3_step(st);
+  sqlite3_finalize(st);
+  if (rc != SQLITE_DONE)
+    throw std::runtime_error(path_ + ": cannot record task " + task + ": " + sqlite3_errmsg(db_));
+}
+
+bool StudyStore::stop_requested() const { return stop_signal() != 0; }
+
+std::size_t StudyStore::reused() const {
+  std::lock_guard<std::mutex> l(m_);
+  return reused_;
+}
+
+void StudyStore::close_run(const std::string& outcome) {
+  std::lock_guard<std::mutex> l(m_);
+  flush_locked();
+  exec("BEGIN IMMEDIATE");
+  sqlite3_stmt* st = nullptr;
+  sqlite3_prepare_v2(
+      db_, "UPDATE runs SET ended_at = ?, outcome = ?, reused_evaluations = ? WHERE run = ?", -1,
+      &st, nullptr);
+  const std::string t = now_utc();
+  sqlite3_bind_text(st, 1, t.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(st, 2, outcome.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_int64(st, 3, static_cast<sqlite3_int64>(reused_));
+  sqlite3_bind_int(st, 4, run_);
+  sqlite3_step(st);
+  sqlite3_finalize(st);
+  sqlite3_prepare_v2(db_, "UPDATE meta SET value = ? WHERE key = 'status'", -1, &st, nullptr);
+  sqlite3_bind_text(st, 1, outcome.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_step(st);
+  sqlite3_finalize(st);
+  exec("COMMIT");
+}
+
+FaultSummary StudyStore::faults() {
+  std::lock_guard<std::mutex> l(m_);
+  flush_locked();
+  FaultSummary f;
+  sqlite3_stmt* st = nullptr;
+  sqlite3_prepare_v2(db_,
+                     "SELECT failure, COUNT(*) FROM evaluations WHERE failure != '' GROUP BY "
+                     "failure ORDER BY failure",
+                     -1, &st, nullptr);
+  while (sqlite3_step(st) == SQLITE_ROW)
+    f.by_reason.push_back({reinterpret_cast<const char*>(sqlite3_column_text(st, 0)),
+                           static_cast<std::size_t>(sqlite3_column_int64(st, 1))});
+  sqlite3_finalize(st);
+  sqlite3_prepare_v2(db_,
+                     "SELECT name, solver_status, error FROM tasks WHERE failed = 1 ORDER BY name",
+                     -1, &st, nullptr);
+  while (sqlite3_step(st) == SQLITE_ROW) {
+    auto col = [&](int i) {
+      const unsigned char* t = sqlite3_column_text(st, i);
+      return t ? std::string(reinterpret_cast<const char*>(t)) : std::string();
+    };
+    f.failed_tasks.push_back({col(0), col(1), col(2)});
+  }
+  sqlite3_finalize(st);
+  sqlite3_prepare_v2(db_, "SELECT COUNT(*) FROM evaluations", -1, &st, nullptr);
+  if (sqlite3_step(st) == SQLITE_ROW)
+    f.evaluations = static_cast<std::size_t>(sqlite3_column_int64(st, 0));
+  sqlite3_finalize(st);
+  return f;
+}
+
+}  // namespace spm::studies
