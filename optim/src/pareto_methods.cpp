@@ -105,6 +105,8 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
     // The adapter was copied into pagmo's problem: read the log through the shared pointer.
     run.candidates = *a.log;
     p.evaluations_finished();
+    // With a journal, the candidates are read back from it, as a resume reads them.
+    if (auto stored = p.finished_evaluations()) run.candidates = std::move(*stored);
     run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return run;
   }

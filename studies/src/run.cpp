@@ -155,6 +155,19 @@ SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore* store) {
   });
   r.wall_s = seconds_since(t0);
   for (const auto& pt : r.points) r.done += pt.done ? 1 : 0;
+  if (store && r.done == n) {
+    // The outputs are made of what the store holds (a resume reads the same rows).
+    const std::vector<optim::PointEval> rows = store->evaluations("sweep");
+    if (rows.size() != n) throw std::logic_error("the store lost sweep points");
+    for (std::size_t idx = 0; idx < n; ++idx) {
+      SweepPoint& pt = r.points[idx];
+      pt.ev.feasible = rows[idx].design_feasible;
+      pt.ev.infeasibility = rows[idx].infeasibility;
+      pt.ev.metrics = rows[idx].metrics;
+      pt.workspace = rows[idx].workspace;
+      pt.moving_mass_kg = rows[idx].metrics.moving_mass_kg;
+    }
+  }
   return r;
 }
 

@@ -8,6 +8,7 @@
 #include <exception>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 
 #include "spm/studies/config.hpp"
 #include "spm/studies/output.hpp"
@@ -61,9 +62,8 @@ int main(int argc, char** argv) {
     const spm::studies::StudyConfig cfg = spm::studies::load_config(config);
     if (validate->parsed()) {
       std::cout << "spmopt: " << config << " is valid ("
-                << (cfg.kind == spm::studies::StudyKind::Sweep ? "sweep" : "evaluate")
-                << " study \"" << cfg.name << "\", " << cfg.trajectory.grid.size()
-                << " samples per trajectory)\n";
+                << cfg.resolved["study"]["kind"].get<std::string>() << " study \"" << cfg.name
+                << "\", " << cfg.trajectory.grid.size() << " samples per trajectory)\n";
       return 0;
     }
     spm::studies::RunOptions opts;
@@ -73,9 +73,11 @@ int main(int argc, char** argv) {
     opts.mode = resume  ? spm::studies::OutputMode::Resume
                 : force ? spm::studies::OutputMode::Force
                         : spm::studies::OutputMode::Fresh;
+    std::unique_ptr<spm::studies::FolderLock> lock;
     try {
-      spm::studies::check_output_folder(opts.out_dir, opts.mode);
       spm::studies::prepare_output_dir(opts.out_dir);
+      lock = std::make_unique<spm::studies::FolderLock>(opts.out_dir);
+      spm::studies::check_output_folder(opts.out_dir, opts.mode);
     } catch (const std::exception& e) {
       std::cerr << "spmopt: " << e.what() << "\n";
       return 2;

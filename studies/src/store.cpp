@@ -1,7 +1,11 @@
 #include "spm/studies/store.hpp"
 
+#include <fcntl.h>
 #include <sqlite3.h>
+#include <sys/file.h>
 #include <unistd.h>
+
+#include <cerrno>
 
 #include <cmath>
 #include <cstring>
@@ -181,6 +185,22 @@ std::string config_hash(const StudyConfig& cfg) {
   char buf[17];
   std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
   return buf;
+}
+
+FolderLock::FolderLock(const std::string& dir) {
+  const std::string path = (fs::path(dir) / ".spmopt.lock").string();
+  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw StoreRefused("cannot create " + path + ": " + std::strerror(errno));
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    ::close(fd_);
+    fd_ = -1;
+    throw StoreRefused("another spmopt is running a study in " + dir +
+                       "; wait for it to end (or stop it), or use another --out");
+  }
+}
+
+FolderLock::~FolderLock() {
+  if (fd_ >= 0) ::close(fd_);
 }
 
 void check_output_folder(const std::string& dir, OutputMode mode) {

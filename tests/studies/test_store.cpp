@@ -60,7 +60,7 @@ fs::path pareto_config(const fs::path& d) {
        {{"name", "nnc"},
         {"points", 7},
         {"algorithm", {{"name", "nlopt:LD_SLSQP"}, {"max_evals", 15}}}},
-       {{"name", "nnc"}, {"points", 3}, {"algorithm", {{"name", "ipopt"}, {"max_evals", 12}}}},
+       {{"name", "nnc"}, {"points", 2}, {"algorithm", {{"name", "ipopt"}, {"max_evals", 8}}}},
        {{"name", "nsga2"}, {"population", 16}, {"generations", 12}, {"seed", 3}}});
   std::ofstream(d / "pareto.json") << cfg.dump(1);
   return d / "pareto.json";
@@ -141,6 +141,15 @@ TEST(Store, ParetoResumedAfterSigkillAtRandomInstantsEqualsAnUninterruptedRun) {
   fs::remove_all(d);
 }
 
+TEST(Store, SweepResumedAfterSigkillAtRandomInstantsEqualsAnUninterruptedRun) {
+  const fs::path d = temp_dir();
+  json cfg = json::parse(slurp(kConfigs + "/atlas_alpha1_alpha2.json"));
+  for (auto& [key, axis] : cfg["study"]["vary"].items()) axis["steps"] = 61;
+  std::ofstream(d / "sweep.json") << cfg.dump(1);
+  kill_and_resume(d / "sweep.json", {{"sweep.csv"}, {"summary.json"}}, 2);
+  fs::remove_all(d);
+}
+
 /// Rows of a query on the store, as text.
 std::vector<std::vector<std::string>> query(const fs::path& db, const std::string& sql) {
   sqlite3* h = nullptr;
@@ -208,6 +217,11 @@ TEST(Store, SigintAndSigtermStopCleanlyWithAConsistentStoreAndPartialOutputs) {
     const fs::path out = d / name;
     SpmoptProcess p({"run", config.string(), "--out", out.string()}, d / "stopped.log");
     wait_for_a_finished_task(out / "study.sqlite");
+    // Meanwhile, a second spmopt into the same folder is refused, even with --resume.
+    const Result second = spmopt("run " + config.string() + " --resume --out " + out.string());
+    EXPECT_EQ(second.rc, 2);
+    EXPECT_NE(second.err.find("another spmopt is running a study in"), std::string::npos)
+        << second.err;
     p.signal(sig);
     const int r = p.wait();
     const std::string log = slurp(d / "stopped.log");

@@ -41,6 +41,20 @@ enum class OutputMode {
 /// The file name of the store inside the output folder.
 inline constexpr const char* kStoreFile = "study.sqlite";
 
+/// An exclusive lock on an output folder (flock on DIR/.spmopt.lock) for the life of the
+/// object: a second spmopt running into the same folder is refused (StoreRefused) instead of
+/// mixing its results in. The kernel releases it when the process ends, however it ends.
+class FolderLock {
+ public:
+  explicit FolderLock(const std::string& dir);
+  ~FolderLock();
+  FolderLock(const FolderLock&) = delete;
+  FolderLock& operator=(const FolderLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
 /// Checks the output folder against `mode` before anything runs, and (Force) removes the files
 /// an earlier study wrote there. Throws StoreRefused.
 void check_output_folder(const std::string& dir, OutputMode mode);
