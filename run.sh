@@ -7,5 +7,6 @@ cd "$(dirname "$0")"
 source scripts/setup.sh
 spm_install_packages
 spm_build build
-if [ $# -eq 0 ]; then set -- configs/paper_pareto.json; fi
+# The default job replaces its own earlier run (out/torque_vs_dexterity/) each time.
+if [ $# -eq 0 ]; then set -- configs/paper_pareto.json --force; fi
 exec ./build/spmopt run "$@"

@@ -227,12 +227,17 @@ PointEval evaluate_point(const ProblemSpec& spec, const std::vector<double>& x,
 }
 
 PointEval evaluate_recorded(const ProblemSpec& spec, const std::vector<double>& x,
-                            TimeSeries* series, const std::string& task, std::size_t seq) {
+                            TimeSeries* series, const std::string& task, std::size_t seq,
+                            bool* series_filled) {
+  if (series_filled) *series_filled = series != nullptr;
   if (!spec.journal) return evaluate_point(spec, x, series);
   if (spec.journal->stop_requested()) throw Interrupted();
   PointEval p;
-  // A series (the epigraph form's per-sample rows) is not stored: such points are recomputed.
-  if (series || !spec.journal->find(x, p)) p = model_point(spec, x, series);
+  if (spec.journal->find(x, p)) {
+    if (series_filled) *series_filled = false;
+  } else {
+    p = model_point(spec, x, series);
+  }
   finish_point(spec, p);
   spec.journal->record(task, seq, p);
   return p;
@@ -410,7 +415,7 @@ PointEval DesignProblem::evaluate_start(const std::vector<double>& x, std::vecto
     zd[j] = (x[j] - spec_.variables[j].lo) / (spec_.variables[j].hi - spec_.variables[j].lo);
   const std::vector<double> xs = x_of(zd.data());
   last_ = evaluate_recorded(spec_, xs, form_ == Formulation::Epigraph ? &series_ : nullptr, task,
-                            history.size());
+                            history.size(), &series_fresh_);
   z = z_of(xs, last_);
   for (std::size_t j = 0; j < x.size(); ++j) z[j] = zd[j];
   has_last_ = true;
@@ -428,13 +433,42 @@ bool DesignProblem::eval(const double* z, double& f, double* g) {
   // that a solver moving t alone, or re-asking a point whose z differs only in rounding, costs
   // no new evaluation.
   const std::vector<double> x = x_of(z);
+  const bool epigraph = form_ == Formulation::Epigraph;
+  Journal* journal = spec_.journal.get();
+  // A resumed gradient-based task: what this point gave the solver before, if kept.
+  std::vector<double> kept;
+  const bool replayed = epigraph && journal && journal->replay(task, "values", z, n_, kept) &&
+                        kept.size() == 2 + rows_.size();
   if (!has_last_ || x != last_.x) {
-    last_ = evaluate_recorded(spec_, x, form_ == Formulation::Epigraph ? &series_ : nullptr, task,
-                              history.size());
+    last_ = evaluate_recorded(spec_, x, epigraph && !replayed ? &series_ : nullptr, task,
+                              history.size(), &series_fresh_);
     has_last_ = true;
     history.push_back(last_);
     if (on_eval) on_eval(last_);
   }
+  if (replayed) {
+    f = kept[1];
+    for (std::size_t r = 0; r < rows_.size(); ++r) g[r] = kept[2 + r];
+    return kept[0] != 0;
+  }
+  if (epigraph && last_.design_feasible && !series_fresh_) {
+    model_point(spec_, x, &series_);  // a stored evaluation: the rows need its samples
+    series_fresh_ = true;
+  }
+  const bool ok = rows(z, f, g);
+  if (epigraph && journal) {
+    kept.assign(2 + rows_.size(), 0.0);
+    kept[0] = ok ? 1 : 0;
+    if (ok) {
+      kept[1] = f;
+      for (std::size_t r = 0; r < rows_.size(); ++r) kept[2 + r] = g[r];
+    }
+    journal->keep(task, "values", z, n_, kept);
+  }
+  return ok;
+}
+
+bool DesignProblem::rows(const double* z, double& f, double* g) {
   const PointEval& p = last_;
   if (!p.design_feasible || !std::isfinite(p.objective)) return false;
   // Scalarization values: an epigraph variable stands in for its metric.
@@ -490,7 +524,29 @@ bool DesignProblem::eval(const double* z, double& f, double* g) {
 }
 
 bool DesignProblem::gradient(const double* z, double* grad_f, double* jac) {
-  if (spec_.journal && spec_.journal->stop_requested()) throw Interrupted();
+  Journal* journal = spec_.journal.get();
+  if (journal && journal->stop_requested()) throw Interrupted();
+  const std::size_t nz = static_cast<std::size_t>(n()), m = rows_.size();
+  std::vector<double> kept;
+  if (journal && journal->replay(task, "gradient", z, n_, kept) && kept.size() == 1 + nz + m * nz) {
+    for (std::size_t j = 0; j < nz; ++j) grad_f[j] = kept[1 + j];
+    for (std::size_t k = 0; k < m * nz; ++k) jac[k] = kept[1 + nz + k];
+    return kept[0] != 0;
+  }
+  const bool ok = derivatives(z, grad_f, jac);
+  if (journal) {
+    kept.assign(1 + nz + m * nz, 0.0);
+    kept[0] = ok ? 1 : 0;
+    if (ok) {
+      for (std::size_t j = 0; j < nz; ++j) kept[1 + j] = grad_f[j];
+      for (std::size_t k = 0; k < m * nz; ++k) kept[1 + nz + k] = jac[k];
+    }
+    journal->keep(task, "gradient", z, n_, kept);
+  }
+  return ok;
+}
+
+bool DesignProblem::derivatives(const double* z, double* grad_f, double* jac) {
   double f;
   std::vector<double> g(rows_.size());
   if (!eval(z, f, g.data())) return false;

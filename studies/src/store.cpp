@@ -286,7 +286,10 @@ StudyStore::StudyStore(const std::string& dir, const StudyConfig& cfg,
     cols += ", samples, split_samples, model, seconds, recorded_at";
     qs += ",?,?,?,?,?";
     const std::string sql = "INSERT OR REPLACE INTO evaluations(" + cols + ") VALUES(" + qs + ")";
-    if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &insert_, nullptr) != SQLITE_OK)
+    if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &insert_, nullptr) != SQLITE_OK ||
+        sqlite3_prepare_v2(db_,
+                           "INSERT OR REPLACE INTO replay(task, what, z, data) VALUES(?,?,?,?)", -1,
+                           &keep_, nullptr) != SQLITE_OK)
       throw StoreRefused(path_ + ": " + sqlite3_errmsg(db_));
     exec("BEGIN IMMEDIATE");
     {
@@ -307,6 +310,7 @@ StudyStore::StudyStore(const std::string& dir, const StudyConfig& cfg,
     exec("COMMIT");
   } catch (...) {
     if (insert_) sqlite3_finalize(insert_);
+    if (keep_) sqlite3_finalize(keep_);
     sqlite3_close(db_);
     db_ = nullptr;
     throw;
@@ -321,6 +325,7 @@ StudyStore::~StudyStore() {
   } catch (...) {
   }
   if (insert_) sqlite3_finalize(insert_);
+  if (keep_) sqlite3_finalize(keep_);
   if (db_) sqlite3_close(db_);
 }
 
@@ -368,6 +373,9 @@ void StudyStore::create_schema(const StudyConfig& cfg) {
       "NULL, solver_status TEXT, solver TEXT, error TEXT, seed TEXT, evaluations INTEGER, "
       "gradient_evaluations INTEGER, seconds REAL, record TEXT NOT NULL, finished_at TEXT, run "
       "INTEGER)");
+  exec(
+      "CREATE TABLE replay(task TEXT NOT NULL, what TEXT NOT NULL, z BLOB NOT NULL, data BLOB NOT "
+      "NULL, PRIMARY KEY(task, what, z))");
   exec(
       "CREATE TABLE runs(run INTEGER PRIMARY KEY, started_at TEXT, ended_at TEXT, outcome TEXT, "
       "tool_version TEXT, resumed INTEGER, reused_evaluations INTEGER)");
@@ -452,6 +460,18 @@ void StudyStore::load() {
     by_x_.emplace(std::move(key), Known{std::move(p), true});
   }
   sqlite3_finalize(st);
+  sqlite3_prepare_v2(db_, "SELECT task, what, z, data FROM replay", -1, &st, nullptr);
+  while (sqlite3_step(st) == SQLITE_ROW) {
+    std::string key = reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
+    key += '\n';
+    key += reinterpret_cast<const char*>(sqlite3_column_text(st, 1));
+    key += '\n';
+    key.append(static_cast<const char*>(sqlite3_column_blob(st, 2)),
+               static_cast<std::size_t>(sqlite3_column_bytes(st, 2)));
+    kept_.emplace(std::move(key),
+                  doubles_of(sqlite3_column_blob(st, 3), sqlite3_column_bytes(st, 3)));
+  }
+  sqlite3_finalize(st);
   sqlite3_prepare_v2(db_, "SELECT COUNT(*) FROM tasks", -1, &st, nullptr);
   if (sqlite3_step(st) == SQLITE_ROW)
     tasks_at_open_ = static_cast<std::size_t>(sqlite3_column_int64(st, 0));
@@ -471,7 +491,32 @@ void StudyStore::record(const std::string& task, std::size_t seq, const optim::P
   std::lock_guard<std::mutex> l(m_);
   pending_.push_back({task, seq, p});
   by_x_.try_emplace(bytes_of(p.x), Known{p, false});
-  if (pending_.size() >= kFlushRows || std::chrono::steady_clock::now() - last_flush_ > kFlushEvery)
+  if (pending_.size() + pending_kept_.size() >= kFlushRows ||
+      std::chrono::steady_clock::now() - last_flush_ > kFlushEvery)
+    flush_locked();
+}
+
+bool StudyStore::replay(const std::string& task, const char* what, const double* z, int n,
+                        std::vector<double>& out) {
+  std::lock_guard<std::mutex> l(m_);
+  if (kept_.empty()) return false;
+  std::string key = task + '\n' + what + '\n';
+  key.append(reinterpret_cast<const char*>(z), static_cast<std::size_t>(n) * sizeof(double));
+  const auto it = kept_.find(key);
+  if (it == kept_.end()) return false;
+  out = it->second;
+  return true;
+}
+
+void StudyStore::keep(const std::string& task, const char* what, const double* z, int n,
+                      const std::vector<double>& values) {
+  std::lock_guard<std::mutex> l(m_);
+  pending_kept_.push_back(
+      {task, what,
+       std::string(reinterpret_cast<const char*>(z), static_cast<std::size_t>(n) * sizeof(double)),
+       values});
+  if (pending_.size() + pending_kept_.size() >= kFlushRows ||
+      std::chrono::steady_clock::now() - last_flush_ > kFlushEvery)
     flush_locked();
 }
 
@@ -482,8 +527,24 @@ void StudyStore::flush() {
 
 void StudyStore::flush_locked() {
   last_flush_ = std::chrono::steady_clock::now();
-  if (pending_.empty() || !db_) return;
+  if ((pending_.empty() && pending_kept_.empty()) || !db_) return;
   exec("BEGIN IMMEDIATE");
+  for (const Kept& k : pending_kept_) {
+    sqlite3_bind_text(keep_, 1, k.task.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_text(keep_, 2, k.what.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_blob(keep_, 3, k.z.data(), static_cast<int>(k.z.size()), SQLITE_TRANSIENT);
+    const std::string data = bytes_of(k.values);
+    sqlite3_bind_blob(keep_, 4, data.data(), static_cast<int>(data.size()), SQLITE_TRANSIENT);
+    const int rc = sqlite3_step(keep_);
+    sqlite3_reset(keep_);
+    sqlite3_clear_bindings(keep_);
+    if (rc != SQLITE_DONE) {
+      const std::string msg = sqlite3_errmsg(db_);
+      exec("ROLLBACK");
+      throw std::runtime_error(path_ + ": cannot record a solver's step: " + msg);
+    }
+  }
+  pending_kept_.clear();
   const std::string t = now_utc();
   for (const Pending& e : pending_) {
     const optim::PointEval& p = e.p;
@@ -611,6 +672,15 @@ void StudyStore::finish(const std::string& task, const optim::TaskRecord& r) {
                   {"seconds", num_json(r.seconds)}};
   std::lock_guard<std::mutex> l(m_);
   flush_locked();  // the task's evaluations are durable before it is marked finished
+  exec("BEGIN IMMEDIATE");
+  {
+    // Its solver's replay rows are needed no more.
+    sqlite3_stmt* del = nullptr;
+    sqlite3_prepare_v2(db_, "DELETE FROM replay WHERE task = ?", -1, &del, nullptr);
+    sqlite3_bind_text(del, 1, task.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_step(del);
+    sqlite3_finalize(del);
+  }
   sqlite3_stmt* st = nullptr;
   sqlite3_prepare_v2(db_,
                      "INSERT OR REPLACE INTO tasks(name, failed, success, solver_status, solver, "
@@ -633,8 +703,17 @@ void StudyStore::finish(const std::string& task, const optim::TaskRecord& r) {
   sqlite3_bind_int(st, 13, run_);
   const int rc = sqlite3_step(st);
   sqlite3_finalize(st);
-  if (rc != SQLITE_DONE)
-    throw std::runtime_error(path_ + ": cannot record task " + task + ": " + sqlite3_errmsg(db_));
+  if (rc != SQLITE_DONE) {
+    const std::string msg = sqlite3_errmsg(db_);
+    exec("ROLLBACK");
+    throw std::runtime_error(path_ + ": cannot record task " + task + ": " + msg);
+  }
+  exec("COMMIT");
+  if (!kept_.empty()) {
+    const std::string prefix = task + '\n';
+    for (auto it = kept_.begin(); it != kept_.end();)
+      it = it->first.compare(0, prefix.size(), prefix) == 0 ? kept_.erase(it) : std::next(it);
+  }
 }
 
 bool StudyStore::stop_requested() const { return stop_signal() != 0; }

@@ -8,6 +8,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <iostream>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <set>
@@ -38,6 +39,14 @@ json strip_run_facts(const json& j) {
     return a;
   }
   return j;
+}
+
+/// Removes a test's folder, or keeps it (and says where) when the test failed.
+void keep_on_failure(const fs::path& d) {
+  if (::testing::Test::HasFailure())
+    std::cerr << "kept for inspection: " << d << "\n";
+  else
+    fs::remove_all(d);
 }
 
 /// A small optimize study (about a second): COBYLA from 10 starts.
@@ -104,20 +113,30 @@ void kill_and_resume(const fs::path& config, const Outputs& outputs, int kills) 
   std::uniform_real_distribution<double> when(0.05, 0.9);
   std::string trace = "random seed " + std::to_string(seed) + ", full run " +
                       std::to_string(t_full) + " s; kills after";
+  // Each kill lands within the part of the study that is left, so later ones still interrupt;
+  // a first run that ends before its kill (the machine got faster) is started again, sooner.
   int killed = 0;
-  for (int k = 0; k < kills; ++k) {
-    std::vector<std::string> args = {"run", config.string(), "--quiet", "--out",
-                                     (d / "killed").string()};
-    if (k > 0) args.push_back("--resume");
+  double shrink = 1;
+  for (int attempt = 0; killed < kills && attempt < 12; ++attempt) {
+    std::vector<std::string> args = {
+        "run",   config.string(),         "--quiet",
+        "--out", (d / "killed").string(), killed == 0 ? "--force" : "--resume"};
     SpmoptProcess p(args, d / "killed.log");
-    // Each kill lands within the part of the study that is left, so later ones still interrupt.
-    const double at = when(rng) * t_full / (k + 1);
+    const double at = shrink * when(rng) * t_full / (killed + 1);
     trace += " " + std::to_string(at) + " s";
     std::this_thread::sleep_for(std::chrono::duration<double>(at));
     p.signal(SIGKILL);
     const int r = p.wait();
-    killed += r == -SIGKILL ? 1 : 0;
     ASSERT_TRUE(r == -SIGKILL || r == 0) << r << ": " << slurp(d / "killed.log");
+    if (r == -SIGKILL) {
+      ++killed;
+      trace += " (killed)";
+    } else if (killed == 0) {
+      shrink *= 0.5;
+      trace += " (finished first)";
+    } else {
+      break;  // the study finished: nothing left to interrupt
+    }
   }
   SCOPED_TRACE(trace);
   EXPECT_GE(killed, 1) << "no kill landed while the study ran";
@@ -132,13 +151,13 @@ void kill_and_resume(const fs::path& config, const Outputs& outputs, int kills) 
 TEST(Store, OptimizeResumedAfterSigkillAtRandomInstantsEqualsAnUninterruptedRun) {
   const fs::path d = temp_dir();
   kill_and_resume(optimize_config(d), {{"history.csv"}, {"result.json"}}, 3);
-  fs::remove_all(d);
+  keep_on_failure(d);
 }
 
 TEST(Store, ParetoResumedAfterSigkillAtRandomInstantsEqualsAnUninterruptedRun) {
   const fs::path d = temp_dir();
   kill_and_resume(pareto_config(d), {{"front.csv", "all_evaluations.csv"}, {"front.json"}}, 3);
-  fs::remove_all(d);
+  keep_on_failure(d);
 }
 
 TEST(Store, SweepResumedAfterSigkillAtRandomInstantsEqualsAnUninterruptedRun) {
@@ -147,7 +166,7 @@ TEST(Store, SweepResumedAfterSigkillAtRandomInstantsEqualsAnUninterruptedRun) {
   for (auto& [key, axis] : cfg["study"]["vary"].items()) axis["steps"] = 61;
   std::ofstream(d / "sweep.json") << cfg.dump(1);
   kill_and_resume(d / "sweep.json", {{"sweep.csv"}, {"summary.json"}}, 2);
-  fs::remove_all(d);
+  keep_on_failure(d);
 }
 
 /// Rows of a query on the store, as text.

@@ -49,6 +49,18 @@ class Journal {
   virtual void finish(const std::string& task, const TaskRecord& r) = 0;
   /// True once the study must stop.
   virtual bool stop_requested() const = 0;
+  /// A gradient-based solver's view of an unfinished task, so that its resume asks the model
+  /// nothing it asked before: `what` ("values": the NLP's f and g; "gradient": grad f and the
+  /// Jacobian) at the exact point z, as kept by an earlier run. Kept until the task finishes.
+  virtual bool replay(const std::string& task, const char* what, const double* z, int n,
+                      std::vector<double>& out) {
+    (void)task, (void)what, (void)z, (void)n, (void)out;
+    return false;
+  }
+  virtual void keep(const std::string& task, const char* what, const double* z, int n,
+                    const std::vector<double>& values) {
+    (void)task, (void)what, (void)z, (void)n, (void)values;
+  }
 };
 
 }  // namespace spm::optim

@@ -122,10 +122,11 @@ PointEval model_point(const ProblemSpec& spec, const std::vector<double>& x,
 /// The problem's part: objective, constraints, scalarization values, violation, feasible.
 void finish_point(const ProblemSpec& spec, PointEval& p);
 /// evaluate_point through the journal: throws Interrupted once a stop is requested; takes a
-/// stored evaluation of x when there is one and no series is asked; records the result as
-/// evaluation `seq` of `task`.
+/// stored evaluation of x when there is one (then `series`, not stored, is left as it was and
+/// *series_filled is false); records the result as evaluation `seq` of `task`.
 PointEval evaluate_recorded(const ProblemSpec& spec, const std::vector<double>& x,
-                            TimeSeries* series, const std::string& task, std::size_t seq);
+                            TimeSeries* series, const std::string& task, std::size_t seq,
+                            bool* series_filled = nullptr);
 
 enum class Formulation { Direct, Epigraph };
 const char* to_string(Formulation f);
@@ -188,6 +189,9 @@ class DesignProblem : public NlpProblem {
   bool has_last_ = false;
   PointEval last_;
   TimeSeries series_;
+  bool series_fresh_ = false;  ///< series_ is last_'s (not a stored evaluation's stale one)
+  bool rows(const double* z, double& f, double* g);
+  bool derivatives(const double* z, double* grad_f, double* jac);
 };
 
 }  // namespace spm::optim

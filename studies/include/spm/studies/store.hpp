@@ -90,6 +90,10 @@ class StudyStore : public optim::Journal {
   std::vector<optim::PointEval> evaluations(const std::string& task) override;
   void finish(const std::string& task, const optim::TaskRecord& r) override;
   bool stop_requested() const override;
+  bool replay(const std::string& task, const char* what, const double* z, int n,
+              std::vector<double>& out) override;
+  void keep(const std::string& task, const char* what, const double* z, int n,
+            const std::vector<double>& values) override;
 
   /// Writes what is pending (one transaction).
   void flush();
@@ -128,6 +132,13 @@ class StudyStore : public optim::Journal {
   };
   std::unordered_map<std::string, Known> by_x_;  ///< key: x's bytes
   std::vector<Pending> pending_;
+  struct Kept {
+    std::string task, what, z;
+    std::vector<double> values;
+  };
+  std::vector<Kept> pending_kept_;
+  std::unordered_map<std::string, std::vector<double>> kept_;  ///< an earlier run's replay rows
+  sqlite3_stmt* keep_ = nullptr;
   std::chrono::steady_clock::time_point last_flush_;
   bool resumed_ = false;
   std::size_t stored_at_open_ = 0, tasks_at_open_ = 0, reused_ = 0;

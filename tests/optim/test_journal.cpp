@@ -1,0 +1,139 @@
+// The optimizers' use of a journal: a stopped multi-start resumed from it computes nothing it
+// computed before, not even a gradient-based solver's steps, and ends exactly where an
+// uninterrupted run ends.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <mutex>
+
+#include "spm/optim/multistart.hpp"
+#include "spm/studies/baseline.hpp"
+
+namespace spm::optim {
+namespace {
+
+/// A journal in memory, with the lookups a resume needs.
+class ResumableJournal : public Journal {
+ public:
+  static std::string key(const double* z, std::size_t n) {
+    return std::string(reinterpret_cast<const char*>(z), n * sizeof(double));
+  }
+  bool find(const std::vector<double>& x, PointEval& out) override {
+    std::lock_guard<std::mutex> l(m);
+    const auto it = by_x.find(key(x.data(), x.size()));
+    if (it == by_x.end()) return false;
+    out = it->second;
+    return true;
+  }
+  void record(const std::string& task, std::size_t seq, const PointEval& p) override {
+    std::lock_guard<std::mutex> l(m);
+    rows[task][seq] = p;
+    by_x.emplace(key(p.x.data(), p.x.size()), p);
+  }
+  std::optional<TaskRecord> finished(const std::string& task) override {
+    std::lock_guard<std::mutex> l(m);
+    const auto it = done.find(task);
+    return it == done.end() ? std::nullopt : std::optional<TaskRecord>(it->second);
+  }
+  std::vector<PointEval> evaluations(const std::string& task) override {
+    std::lock_guard<std::mutex> l(m);
+    std::vector<PointEval> out;
+    for (const auto& [seq, p] : rows[task]) out.push_back(p);
+    return out;
+  }
+  void finish(const std::string& task, const TaskRecord& r) override {
+    std::lock_guard<std::mutex> l(m);
+    done[task] = r;
+  }
+  bool stop_requested() const override { return stop; }
+  bool replay(const std::string& task, const char* what, const double* z, int n,
+              std::vector<double>& out) override {
+    std::lock_guard<std::mutex> l(m);
+    const auto it = kept.find(task + what + key(z, static_cast<std::size_t>(n)));
+    if (it == kept.end()) return false;
+    out = it->second;
+    ++replayed[what];
+    return true;
+  }
+  void keep(const std::string& task, const char* what, const double* z, int n,
+            const std::vector<double>& values) override {
+    std::lock_guard<std::mutex> l(m);
+    kept[task + what + key(z, static_cast<std::size_t>(n))] = values;
+    ++kept_count[what];
+  }
+  std::mutex m;
+  std::map<std::string, PointEval> by_x;
+  std::map<std::string, std::map<std::size_t, PointEval>> rows;
+  std::map<std::string, TaskRecord> done;
+  std::map<std::string, std::vector<double>> kept;
+  std::map<std::string, int> replayed, kept_count;
+  bool stop = false;
+};
+
+TEST(Journal, AStoppedMultiStartResumesWithoutComputingAnythingAgain) {
+  ProblemSpec s;
+  s.base = studies::paper_baseline_design();
+  s.samples = std::make_shared<const std::vector<PoseSample>>(
+      sample(HarmonicTrajectory::paper(), TimeGrid{0, 6.5, 0.05}));
+  s.variables = {{"alpha1_deg", 45, 120}, {"alpha2_deg", 45, 120}, {"beta_deg", 15, 80}};
+  s.objective = "peak_torque_Nm";  // epigraph form: per-sample rows and their derivatives
+  s.constraints = {{"serial_margin", 0.1, std::nullopt}};
+  for (const char* algo : {"nlopt:LD_SLSQP", "ipopt", "nlopt:LN_COBYLA"}) {
+    SCOPED_TRACE(algo);
+    SolverOptions o;
+    o.algorithm = algo;
+    o.max_evals = 60;
+    MultiStartOptions ms;
+    ms.starts = 3;
+    ms.threads = 1;
+    ms.seed = 5;
+    int computed = 0;
+    s.fault_injection = [&](const std::vector<double>&) { ++computed; };
+    // Uninterrupted.
+    s.journal = std::make_shared<ResumableJournal>();
+    const OptimizeResult full = optimize(s, o, ms);
+    const int c_full = computed;
+    // Stopped after 50 model computations (the reference point's first), then resumed.
+    auto journal = std::make_shared<ResumableJournal>();
+    s.journal = journal;
+    computed = 0;
+    s.fault_injection = [&](const std::vector<double>&) {
+      if (++computed == 50) journal->stop = true;
+    };
+    const OptimizeResult stopped = optimize(s, o, ms);
+    ASSERT_TRUE(stopped.interrupted);
+    const int c_stopped = computed;
+    journal->stop = false;
+    computed = 0;
+    s.fault_injection = [&](const std::vector<double>&) { ++computed; };
+    const OptimizeResult resumed = optimize(s, o, ms);
+    EXPECT_FALSE(resumed.interrupted);
+    // Every point computed before (all but the reference, evaluated outside the journal each
+    // time) is taken from the journal.
+    EXPECT_EQ(computed, c_full - (c_stopped - 1));
+    if (std::strcmp(algo, "nlopt:LN_COBYLA") != 0) {
+      EXPECT_GT(journal->replayed["values"], 0);
+      EXPECT_GT(journal->replayed["gradient"], 0);
+    }
+    // And the outcome is the uninterrupted one, bit for bit.
+    ASSERT_EQ(resumed.starts.size(), full.starts.size());
+    for (std::size_t k = 0; k < full.starts.size(); ++k) {
+      const StartResult &a = full.starts[k], &b = resumed.starts[k];
+      EXPECT_EQ(a.solve.status, b.solve.status);
+      EXPECT_EQ(a.x_end, b.x_end);
+      ASSERT_EQ(a.history.size(), b.history.size()) << "start " << k;
+      for (std::size_t i = 0; i < a.history.size(); ++i) {
+        EXPECT_EQ(a.history[i].x, b.history[i].x);
+        const double fa = a.history[i].objective, fb = b.history[i].objective;
+        EXPECT_TRUE(fa == fb || (std::isnan(fa) && std::isnan(fb))) << fa << " vs " << fb;
+      }
+    }
+    EXPECT_EQ(full.best.x, resumed.best.x);
+    EXPECT_EQ(full.best.objective, resumed.best.objective);
+  }
+}
+
+}  // namespace
+}  // namespace spm::optim
