@@ -83,7 +83,10 @@ std::vector<Candidate> DesignMultiObjective::solve(const Scalarization& s,
   if (r.interrupted) throw Interrupted();
   std::vector<Candidate> out;
   for (const auto& st : r.starts)
-    for (const auto& p : st.history) out.push_back(candidate(p));
+    for (const auto& p : st.history) {
+      out.push_back(candidate(p));
+      out.back().from_failed = st.failed;
+    }
   return out;
 }
 

@@ -119,7 +119,7 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
     const Candidate* best = nullptr;
     double bv = kInf;
     for (const auto& c : cs) {
-      if (!c.feasible) continue;
+      if (!c.feasible || c.from_failed) continue;
       bool rows_ok = true;
       for (const auto& [a, b] : s.rows) {
         double v = 0;
@@ -276,7 +276,7 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
     long best = -1;
     double best_v = kInf;
     for (const auto& c : results[k]) {
-      if (!c.feasible) continue;
+      if (!c.feasible || c.from_failed) continue;
       ObjectiveVector fn(static_cast<std::size_t>(m));
       for (int i = 0; i < m; ++i)
         fn[static_cast<std::size_t>(i)] =

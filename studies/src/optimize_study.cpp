@@ -295,8 +295,9 @@ int run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, StudyStor
   store.close_run(sig ? std::string("interrupted by ") + signal_name(sig) : "complete");
   if (!opts.quiet) {
     if (store.resumed())
-      log << "  resumed: " << store.reused() << " evaluations taken from the store, "
-          << r.resumed_starts << " finished starts skipped\n";
+      log << "  resumed: " << store.reused() << " evaluations and " << store.replayed()
+          << " solver steps taken from the store, " << r.resumed_starts
+          << " finished starts skipped\n";
     if (sig) log << "  PARTIAL: " << partial << "\n";
     std::size_t failed = 0;
     for (const auto& s : r.starts) failed += s.failed ? 1 : 0;

@@ -294,7 +294,8 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
   store.close_run(sig ? std::string("interrupted by ") + signal_name(sig) : "complete");
   if (!opts.quiet) {
     if (store.resumed())
-      log << "  resumed: " << store.reused() << " evaluations taken from the store\n";
+      log << "  resumed: " << store.reused() << " evaluations and " << store.replayed()
+          << " solver steps taken from the store\n";
     if (sig) log << "  PARTIAL: " << partial << "\n";
     log << "  merged front: " << front.size() << " designs, hypervolume " << fmtg(hv_merged, 8)
         << " (reference " << (pc.reference_point ? "from the config" : "nadir + 10%") << "), "

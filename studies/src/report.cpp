@@ -906,6 +906,7 @@ StoreView store_view(StudyStore& store, const std::string& partial) {
   v.run = store.run_number();
   v.resumed = store.resumed();
   v.reused = store.reused();
+  v.replayed = store.replayed();
   v.stored_at_open = store.stored_at_open();
   v.tasks_at_open = store.tasks_at_open();
   return v;
@@ -951,11 +952,12 @@ std::string store_section(const StoreView& sv) {
   }
   h += "<h2>Study store</h2>\n<p>Every evaluation is recorded in <code>" + html_escape(sv.path) +
        "</code> (SQLite; schema in docs/STORE.md). This is run " + std::to_string(sv.run) +
-       (sv.resumed ? ", a resume: it found " + std::to_string(sv.stored_at_open) +
-                         " evaluations and " + std::to_string(sv.tasks_at_open) +
-                         " finished tasks there and took " + std::to_string(sv.reused) +
-                         " evaluations from the store instead of computing them."
-                   : ".") +
+       (sv.resumed
+            ? ", a resume: it found " + std::to_string(sv.stored_at_open) + " evaluations and " +
+                  std::to_string(sv.tasks_at_open) + " finished tasks there and took " +
+                  std::to_string(sv.reused) + " evaluations and " + std::to_string(sv.replayed) +
+                  " solver steps from the store instead of computing them."
+            : ".") +
        "</p>\n";
   return h;
 }
@@ -974,7 +976,8 @@ nlohmann::json store_json(const StoreView& sv) {
            {{"path", sv.path},
             {"run", sv.run},
             {"resumed", sv.resumed},
-            {"evaluations_reused", sv.reused}}}};
+            {"evaluations_reused", sv.reused},
+            {"solver_steps_replayed", sv.replayed}}}};
 }
 
 }  // namespace spm::studies

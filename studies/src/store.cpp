@@ -28,6 +28,7 @@ namespace {
 constexpr int kSchemaVersion = 1;
 constexpr std::size_t kFlushRows = 256;
 constexpr auto kFlushEvery = std::chrono::milliseconds(250);
+constexpr auto kReplayAfter = std::chrono::seconds(1);
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 /// Files a study writes into its folder (besides the store): --force removes them, a fresh run
@@ -321,6 +322,7 @@ StudyStore::StudyStore(const std::string& dir, const StudyConfig& cfg,
 StudyStore::~StudyStore() {
   try {
     std::lock_guard<std::mutex> l(m_);
+    write_buffers_locked();
     flush_locked();
   } catch (...) {
   }
@@ -378,7 +380,7 @@ void StudyStore::create_schema(const StudyConfig& cfg) {
       "NULL, PRIMARY KEY(task, what, z))");
   exec(
       "CREATE TABLE runs(run INTEGER PRIMARY KEY, started_at TEXT, ended_at TEXT, outcome TEXT, "
-      "tool_version TEXT, resumed INTEGER, reused_evaluations INTEGER)");
+      "tool_version TEXT, resumed INTEGER, reused_evaluations INTEGER, replayed_steps INTEGER)");
   sqlite3_stmt* st = nullptr;
   sqlite3_prepare_v2(db_, "INSERT INTO meta(key, value) VALUES(?, ?)", -1, &st, nullptr);
   auto put = [&](const std::string& k, const std::string& v) {
@@ -505,16 +507,31 @@ bool StudyStore::replay(const std::string& task, const char* what, const double*
   const auto it = kept_.find(key);
   if (it == kept_.end()) return false;
   out = it->second;
+  ++replayed_;
   return true;
 }
 
 void StudyStore::keep(const std::string& task, const char* what, const double* z, int n,
                       const std::vector<double>& values) {
   std::lock_guard<std::mutex> l(m_);
-  pending_kept_.push_back(
-      {task, what,
-       std::string(reinterpret_cast<const char*>(z), static_cast<std::size_t>(n) * sizeof(double)),
-       values});
+  Kept k{
+      task, what,
+      std::string(reinterpret_cast<const char*>(z), static_cast<std::size_t>(n) * sizeof(double)),
+      values};
+  const auto now = std::chrono::steady_clock::now();
+  auto [it, fresh] = buffered_.try_emplace(task);
+  Buffered& b = it->second;
+  if (fresh) b.first = now;
+  if (!b.written && now - b.first < kReplayAfter) {
+    b.rows.push_back(std::move(k));
+    return;
+  }
+  if (!b.written) {
+    b.written = true;
+    for (auto& r : b.rows) pending_kept_.push_back(std::move(r));
+    b.rows.clear();
+  }
+  pending_kept_.push_back(std::move(k));
   if (pending_.size() + pending_kept_.size() >= kFlushRows ||
       std::chrono::steady_clock::now() - last_flush_ > kFlushEvery)
     flush_locked();
@@ -671,7 +688,8 @@ void StudyStore::finish(const std::string& task, const optim::TaskRecord& r) {
                   {"gradient_evals", r.gradient_evals},
                   {"seconds", num_json(r.seconds)}};
   std::lock_guard<std::mutex> l(m_);
-  flush_locked();  // the task's evaluations are durable before it is marked finished
+  buffered_.erase(task);  // its replay rows are needed no more
+  flush_locked();         // the task's evaluations are durable before it is marked finished
   exec("BEGIN IMMEDIATE");
   {
     // Its solver's replay rows are needed no more.
@@ -723,19 +741,36 @@ std::size_t StudyStore::reused() const {
   return reused_;
 }
 
+std::size_t StudyStore::replayed() const {
+  std::lock_guard<std::mutex> l(m_);
+  return replayed_;
+}
+
+void StudyStore::write_buffers_locked() {
+  for (auto& [task, b] : buffered_) {
+    for (auto& r : b.rows) pending_kept_.push_back(std::move(r));
+    b.rows.clear();
+    b.written = true;
+  }
+}
+
 void StudyStore::close_run(const std::string& outcome) {
   std::lock_guard<std::mutex> l(m_);
+  write_buffers_locked();  // a stopped study keeps its unfinished tasks' every step
   flush_locked();
   exec("BEGIN IMMEDIATE");
   sqlite3_stmt* st = nullptr;
   sqlite3_prepare_v2(
-      db_, "UPDATE runs SET ended_at = ?, outcome = ?, reused_evaluations = ? WHERE run = ?", -1,
-      &st, nullptr);
+      db_,
+      "UPDATE runs SET ended_at = ?, outcome = ?, reused_evaluations = ?, replayed_steps = ? "
+      "WHERE run = ?",
+      -1, &st, nullptr);
   const std::string t = now_utc();
   sqlite3_bind_text(st, 1, t.c_str(), -1, SQLITE_TRANSIENT);
   sqlite3_bind_text(st, 2, outcome.c_str(), -1, SQLITE_TRANSIENT);
   sqlite3_bind_int64(st, 3, static_cast<sqlite3_int64>(reused_));
-  sqlite3_bind_int(st, 4, run_);
+  sqlite3_bind_int64(st, 4, static_cast<sqlite3_int64>(replayed_));
+  sqlite3_bind_int(st, 5, run_);
   sqlite3_step(st);
   sqlite3_finalize(st);
   sqlite3_prepare_v2(db_, "UPDATE meta SET value = ? WHERE key = 'status'", -1, &st, nullptr);

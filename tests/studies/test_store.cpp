@@ -284,6 +284,38 @@ TEST(Store, SigintAndSigtermStopCleanlyWithAConsistentStoreAndPartialOutputs) {
   fs::remove_all(d);
 }
 
+TEST(Store, AStoppedGradientSolverResumesFromItsKeptStepsWithTheSameOutcome) {
+  // Ipopt starts one after another, each a few seconds: a SIGINT lands inside one; its steps
+  // (values and derivatives) are kept, and the resume replays them instead of computing them.
+  const fs::path d = temp_dir();
+  json cfg = json::parse(slurp(kConfigs + "/optimize_ipopt.json"));
+  cfg["study"]["algorithm"]["starts"] = 3;
+  std::ofstream(d / "ipopt.json") << cfg.dump(1);
+  const fs::path config = d / "ipopt.json";
+  int rc = 0;
+  const double t_full = run_seconds(
+      {"run", config.string(), "--quiet", "--out", (d / "full").string()}, d / "full.log", &rc);
+  ASSERT_EQ(rc, 0) << slurp(d / "full.log");
+  const fs::path out = d / "stopped";
+  SpmoptProcess p({"run", config.string(), "--quiet", "--out", out.string()}, d / "stopped.log");
+  wait_for_a_finished_task(out / "study.sqlite");
+  std::this_thread::sleep_for(std::chrono::duration<double>(0.25 * t_full / 3));
+  p.signal(SIGINT);
+  const int r = p.wait();
+  if (r == 0) GTEST_SKIP() << "the study finished before the signal";
+  ASSERT_EQ(r, 130) << slurp(d / "stopped.log");
+  const fs::path db = out / "study.sqlite";
+  const std::size_t kept = std::stoul(query(db, "SELECT COUNT(*) FROM replay")[0][0]);
+  EXPECT_GT(kept, 0u) << "the interrupted start's steps are kept";
+  const Result again = spmopt("run " + config.string() + " --resume --out " + out.string());
+  ASSERT_EQ(again.rc, 0) << again.err;
+  const json res = json::parse(slurp(out / "result.json"));
+  EXPECT_GT(res["store"]["solver_steps_replayed"].get<std::size_t>(), 0u) << again.out;
+  EXPECT_EQ(query(db, "SELECT COUNT(*) FROM replay")[0][0], "0");  // gone once finished
+  expect_same_outputs(d / "full", out, {{"history.csv"}, {"result.json"}});
+  keep_on_failure(d);
+}
+
 TEST(Store, AFolderHoldingAStudyIsRefusedWithoutResumeOrForce) {
   const fs::path d = temp_dir();
   const std::string cfg = kConfigs + "/paper_baseline.json";

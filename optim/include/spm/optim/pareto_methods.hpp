@@ -20,6 +20,7 @@ struct Candidate {
   ObjectiveVector f;      ///< minimized objectives
   bool feasible = false;  ///< the problem's own constraints hold (not a scalarization's)
   int subproblem = -1;    ///< -1: an anchor solve or NSGA-II
+  bool from_failed = false;  ///< evaluated by a solver run that ended with an error status
   std::size_t eval = 0;   ///< the problem's index of this evaluation (for its caller's records)
 };
 
@@ -71,7 +72,7 @@ struct ParetoRun {
   std::vector<std::vector<double>> anchors;  ///< x of each objective's minimum
   int subproblems = 0;
   /// Per subproblem: the index in `candidates` of its solution (feasible, its rows met to 1e-6,
-  /// the least scalarized objective), or -1.
+  /// the least scalarized objective, not from a failed solver run), or -1.
   std::vector<long> solutions;
   double seconds = 0;
 };

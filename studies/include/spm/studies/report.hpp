@@ -32,7 +32,7 @@ struct StoreView {
   std::string path;
   int run = 1;
   bool resumed = false;
-  std::size_t reused = 0, stored_at_open = 0, tasks_at_open = 0;
+  std::size_t reused = 0, replayed = 0, stored_at_open = 0, tasks_at_open = 0;
 };
 StoreView store_view(StudyStore& store, const std::string& partial);
 /// The partial-outputs banner (empty when complete).

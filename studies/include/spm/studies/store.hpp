@@ -105,7 +105,8 @@ class StudyStore : public optim::Journal {
   bool resumed() const { return resumed_; }  ///< an earlier run's store was opened
   std::size_t stored_at_open() const { return stored_at_open_; }
   std::size_t tasks_at_open() const { return tasks_at_open_; }
-  std::size_t reused() const;  ///< evaluations this run took from the store
+  std::size_t reused() const;    ///< evaluations this run took from the store
+  std::size_t replayed() const;  ///< solver steps (values, gradients) this run took from it
   const std::string& hash() const { return hash_; }
   const std::string& path() const { return path_; }
   int run_number() const { return run_; }
@@ -137,11 +138,20 @@ class StudyStore : public optim::Journal {
     std::vector<double> values;
   };
   std::vector<Kept> pending_kept_;
+  /// A task's replay rows stay in memory for its first second: most tasks finish sooner and
+  /// never need them written (a resume reruns such a task in less time than writing cost).
+  struct Buffered {
+    std::chrono::steady_clock::time_point first;
+    std::vector<Kept> rows;
+    bool written = false;  ///< older than that: its rows go to the store as they come
+  };
+  std::unordered_map<std::string, Buffered> buffered_;
+  void write_buffers_locked();  ///< every buffered row to pending (a clean stop keeps all)
   std::unordered_map<std::string, std::vector<double>> kept_;  ///< an earlier run's replay rows
   sqlite3_stmt* keep_ = nullptr;
   std::chrono::steady_clock::time_point last_flush_;
   bool resumed_ = false;
-  std::size_t stored_at_open_ = 0, tasks_at_open_ = 0, reused_ = 0;
+  std::size_t stored_at_open_ = 0, tasks_at_open_ = 0, reused_ = 0, replayed_ = 0;
   int run_ = 0;
 };
 
