@@ -107,7 +107,10 @@ std::optional<std::vector<Candidate>> DesignMultiObjective::finished_evaluations
 }
 
 void DesignMultiObjective::evaluations_finished() {
-  if (base_.journal) base_.journal->finish(base_.task_prefix + "nsga2", TaskRecord{});
+  if (!base_.journal) return;
+  TaskRecord r;
+  r.evaluations = evaluations_.load();
+  base_.journal->finish(base_.task_prefix + "nsga2", r);
 }
 
 std::optional<std::string> check_pareto_algorithm(const ProblemSpec& base,

@@ -161,6 +161,8 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
         r.failed = !r.solve.success;
       } catch (const Interrupted&) {
         throw;
+      } catch (const JournalError&) {
+        throw;  // the record failed, not the solver: fatal
       } catch (const std::exception& e) {
         r.failed = true;
         r.error = e.what();
@@ -189,6 +191,7 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
       rec.evals = r.solve.evals;
       rec.gradient_evals = r.solve.gradient_evals;
       rec.seconds = r.solve.seconds;
+      rec.evaluations = problem.history.size();
       journal->finish(r.task, rec);
       r.history = history_of(r.task);
     } else {

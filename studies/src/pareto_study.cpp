@@ -100,6 +100,8 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
       interrupted_method = outs.size();
       if (!opts.quiet) log << "\n  " << o.name << ": interrupted by " << signal_name(sig) << "\n";
       break;
+    } catch (const optim::JournalError&) {
+      throw;  // the store failed: fatal, not a method's error
     } catch (const std::exception& e) {
       o.error = e.what();
     }

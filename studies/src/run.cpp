@@ -130,15 +130,22 @@ SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore* store) {
             if (store && store->stop_requested()) continue;  // left undone: partial
             if (!store || !store->find(pt.values, pe)) {
               const auto te = std::chrono::steady_clock::now();
-              const Model model(p);  // in range by construction of the axes
-              Data data(model);
-              const Evaluation ev = evaluate_trajectory(model, data, samples, cfg.eval);
               pe.x = pt.values;
-              pe.design_feasible = ev.feasible;
-              pe.feasible = ev.feasible;
-              pe.infeasibility = ev.infeasibility;
-              pe.metrics = ev.metrics;
-              if (cfg.workspace) pe.workspace = workspace_gci(model, data, orientations, cfg.eval);
+              try {
+                const Model model(p);  // in range by construction of the axes
+                Data data(model);
+                const Evaluation ev = evaluate_trajectory(model, data, samples, cfg.eval);
+                pe.design_feasible = ev.feasible;
+                pe.infeasibility = ev.infeasibility;
+                pe.metrics = ev.metrics;
+                if (cfg.workspace)
+                  pe.workspace = workspace_gci(model, data, orientations, cfg.eval);
+              } catch (const std::exception& e) {  // a fault of this point, not of the sweep
+                pe = optim::PointEval{};
+                pe.x = pt.values;
+                pe.fault = std::string("exception: ") + e.what();
+                pe.infeasibility.reason = Reason::NonFiniteInput;
+              }
               pe.seconds = seconds_since(te);
             }
             pe.feasible = pe.design_feasible;

@@ -84,6 +84,10 @@ int main(int argc, char** argv) {
     }
     spm::studies::install_stop_handlers();
     return spm::studies::run_study(cfg, opts, std::cout);
+  } catch (const spm::optim::JournalError& e) {
+    std::cerr << "spmopt: the study store failed, the study stopped: " << e.what()
+              << "\n(what was committed before is intact: fix the cause, then --resume)\n";
+    return 1;
   } catch (const spm::studies::StoreRefused& e) {
     std::cerr << "spmopt: " << e.what() << "\n";
     return 2;

@@ -37,6 +37,44 @@ const char* const kOutputs[] = {"report.html", "summary.json", "timeseries.csv",
                                 "sweep.csv",   "result.json",  "history.csv",
                                 "front.csv",   "front.json",   "all_evaluations.csv"};
 
+/// A prepared statement, finalized on every path.
+class Stmt {
+ public:
+  Stmt(sqlite3* db, const char* sql, const std::string& path) : db_(db), path_(path) {
+    if (sqlite3_prepare_v2(db, sql, -1, &s_, nullptr) != SQLITE_OK)
+      throw optim::JournalError(path + ": " + sqlite3_errmsg(db) +
+                                " (in: " + std::string(sql).substr(0, 60) + ")");
+  }
+  ~Stmt() { sqlite3_finalize(s_); }
+  Stmt(const Stmt&) = delete;
+  Stmt& operator=(const Stmt&) = delete;
+  operator sqlite3_stmt*() const { return s_; }
+  void text(int i, const std::string& v) {
+    sqlite3_bind_text(s_, i, v.c_str(), -1, SQLITE_TRANSIENT);
+  }
+  /// Steps a statement that returns no rows; throws naming `what` unless it is done.
+  void done(const char* what) {
+    if (sqlite3_step(s_) != SQLITE_DONE)
+      throw optim::JournalError(path_ + ": cannot " + what + ": " + sqlite3_errmsg(db_));
+  }
+  /// Steps a query: true for a row, false at its end; throws on an error.
+  bool row() {
+    const int rc = sqlite3_step(s_);
+    if (rc == SQLITE_ROW) return true;
+    if (rc == SQLITE_DONE) return false;
+    throw optim::JournalError(path_ + ": cannot read: " + sqlite3_errmsg(db_));
+  }
+  std::string column_text(int i) const {
+    const unsigned char* t = sqlite3_column_text(s_, i);
+    return t ? reinterpret_cast<const char*>(t) : "";
+  }
+
+ private:
+  sqlite3* db_;
+  const std::string& path_;
+  sqlite3_stmt* s_ = nullptr;
+};
+
 std::string now_utc() {
   const std::time_t t = std::time(nullptr);
   std::tm tm{};
@@ -257,11 +295,8 @@ StudyStore::StudyStore(const std::string& dir, const StudyConfig& cfg,
     // A store killed while it was being created holds no schema yet: it is created again.
     bool has_schema = false;
     {
-      sqlite3_stmt* st = nullptr;
-      sqlite3_prepare_v2(db_, "SELECT COUNT(*) FROM sqlite_master WHERE name = 'meta'", -1, &st,
-                         nullptr);
-      has_schema = sqlite3_step(st) == SQLITE_ROW && sqlite3_column_int(st, 0) > 0;
-      sqlite3_finalize(st);
+      Stmt st(db_, "SELECT COUNT(*) FROM sqlite_master WHERE name = 'meta'", path_);
+      has_schema = st.row() && sqlite3_column_int(st, 0) > 0;
     }
     if (exists && has_schema) {
       check_config(cfg);
@@ -294,21 +329,25 @@ StudyStore::StudyStore(const std::string& dir, const StudyConfig& cfg,
       throw StoreRefused(path_ + ": " + sqlite3_errmsg(db_));
     exec("BEGIN IMMEDIATE");
     {
-      sqlite3_stmt* st = nullptr;
-      sqlite3_prepare_v2(db_,
-                         "INSERT INTO runs(started_at, tool_version, resumed, outcome) "
-                         "VALUES(?, ?, ?, 'running')",
-                         -1, &st, nullptr);
-      const std::string t = now_utc();
-      sqlite3_bind_text(st, 1, t.c_str(), -1, SQLITE_TRANSIENT);
-      sqlite3_bind_text(st, 2, SPM_VERSION, -1, SQLITE_STATIC);
+      Stmt st(db_,
+              "INSERT INTO runs(started_at, tool_version, resumed, outcome) "
+              "VALUES(?, ?, ?, 'running')",
+              path_);
+      st.text(1, now_utc());
+      st.text(2, SPM_VERSION);
       sqlite3_bind_int(st, 3, resumed_ ? 1 : 0);
-      sqlite3_step(st);
-      sqlite3_finalize(st);
+      st.done("record this run");
       run_ = static_cast<int>(sqlite3_last_insert_rowid(db_));
     }
     exec("UPDATE meta SET value = 'running' WHERE key = 'status'");
     exec("COMMIT");
+  } catch (const optim::JournalError& e) {
+    rollback_quietly();
+    if (insert_) sqlite3_finalize(insert_);
+    if (keep_) sqlite3_finalize(keep_);
+    sqlite3_close(db_);
+    db_ = nullptr;
+    throw StoreRefused(e.what());
   } catch (...) {
     if (insert_) sqlite3_finalize(insert_);
     if (keep_) sqlite3_finalize(keep_);
@@ -336,8 +375,12 @@ void StudyStore::exec(const char* sql) {
   if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
     const std::string msg = err ? err : "unknown error";
     sqlite3_free(err);
-    throw StoreRefused(path_ + ": " + msg + " (in: " + std::string(sql).substr(0, 60) + ")");
+    throw optim::JournalError(path_ + ": " + msg + " (in: " + std::string(sql).substr(0, 60) + ")");
   }
+}
+
+void StudyStore::rollback_quietly() {
+  if (db_ && !sqlite3_get_autocommit(db_)) sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
 }
 
 void StudyStore::create_schema(const StudyConfig& cfg) {
@@ -381,12 +424,11 @@ void StudyStore::create_schema(const StudyConfig& cfg) {
   exec(
       "CREATE TABLE runs(run INTEGER PRIMARY KEY, started_at TEXT, ended_at TEXT, outcome TEXT, "
       "tool_version TEXT, resumed INTEGER, reused_evaluations INTEGER, replayed_steps INTEGER)");
-  sqlite3_stmt* st = nullptr;
-  sqlite3_prepare_v2(db_, "INSERT INTO meta(key, value) VALUES(?, ?)", -1, &st, nullptr);
+  Stmt st(db_, "INSERT INTO meta(key, value) VALUES(?, ?)", path_);
   auto put = [&](const std::string& k, const std::string& v) {
-    sqlite3_bind_text(st, 1, k.c_str(), -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(st, 2, v.c_str(), -1, SQLITE_TRANSIENT);
-    sqlite3_step(st);
+    st.text(1, k);
+    st.text(2, v);
+    st.done("write the store's meta data");
     sqlite3_reset(st);
   };
   std::string keys;
@@ -400,7 +442,6 @@ void StudyStore::create_schema(const StudyConfig& cfg) {
   put("variables", keys);
   put("created_at", now_utc());
   put("status", "running");
-  sqlite3_finalize(st);
   exec("COMMIT");
 }
 
@@ -545,25 +586,34 @@ void StudyStore::flush() {
 void StudyStore::flush_locked() {
   last_flush_ = std::chrono::steady_clock::now();
   if ((pending_.empty() && pending_kept_.empty()) || !db_) return;
-  exec("BEGIN IMMEDIATE");
-  for (const Kept& k : pending_kept_) {
-    sqlite3_bind_text(keep_, 1, k.task.c_str(), -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(keep_, 2, k.what.c_str(), -1, SQLITE_TRANSIENT);
-    sqlite3_bind_blob(keep_, 3, k.z.data(), static_cast<int>(k.z.size()), SQLITE_TRANSIENT);
-    const std::string data = bytes_of(k.values);
-    sqlite3_bind_blob(keep_, 4, data.data(), static_cast<int>(data.size()), SQLITE_TRANSIENT);
-    const int rc = sqlite3_step(keep_);
-    sqlite3_reset(keep_);
-    sqlite3_clear_bindings(keep_);
-    if (rc != SQLITE_DONE) {
-      const std::string msg = sqlite3_errmsg(db_);
-      exec("ROLLBACK");
-      throw std::runtime_error(path_ + ": cannot record a solver's step: " + msg);
+  try {
+    exec("BEGIN IMMEDIATE");
+    for (const Kept& k : pending_kept_) {
+      sqlite3_bind_text(keep_, 1, k.task.c_str(), -1, SQLITE_TRANSIENT);
+      sqlite3_bind_text(keep_, 2, k.what.c_str(), -1, SQLITE_TRANSIENT);
+      sqlite3_bind_blob(keep_, 3, k.z.data(), static_cast<int>(k.z.size()), SQLITE_TRANSIENT);
+      const std::string data = bytes_of(k.values);
+      sqlite3_bind_blob(keep_, 4, data.data(), static_cast<int>(data.size()), SQLITE_TRANSIENT);
+      const int rc = sqlite3_step(keep_);
+      sqlite3_reset(keep_);
+      sqlite3_clear_bindings(keep_);
+      if (rc != SQLITE_DONE)
+        throw optim::JournalError(path_ +
+                                  ": cannot record a solver's step: " + sqlite3_errmsg(db_));
     }
+    const std::string t = now_utc();
+    for (const Pending& e : pending_) bind_and_insert(e, t);
+    exec("COMMIT");
+  } catch (...) {
+    rollback_quietly();  // nothing half-written; the pending rows stay pending
+    throw;
   }
   pending_kept_.clear();
-  const std::string t = now_utc();
-  for (const Pending& e : pending_) {
+  pending_.clear();
+}
+
+void StudyStore::bind_and_insert(const Pending& e, const std::string& t) {
+  {
     const optim::PointEval& p = e.p;
     sqlite3_stmt* s = insert_;
     int c = 1;
@@ -613,24 +663,18 @@ void StudyStore::flush_locked() {
     const int rc = sqlite3_step(s);
     sqlite3_reset(s);
     sqlite3_clear_bindings(s);
-    if (rc != SQLITE_DONE) {
-      const std::string msg = sqlite3_errmsg(db_);
-      exec("ROLLBACK");
-      throw std::runtime_error(path_ + ": cannot record an evaluation: " + msg);
-    }
+    if (rc != SQLITE_DONE)
+      throw optim::JournalError(path_ + ": cannot record an evaluation: " + sqlite3_errmsg(db_));
   }
-  exec("COMMIT");
-  pending_.clear();
 }
 
 std::optional<optim::TaskRecord> StudyStore::finished(const std::string& task) {
   std::lock_guard<std::mutex> l(m_);
-  sqlite3_stmt* st = nullptr;
-  sqlite3_prepare_v2(db_, "SELECT record FROM tasks WHERE name = ?", -1, &st, nullptr);
-  sqlite3_bind_text(st, 1, task.c_str(), -1, SQLITE_TRANSIENT);
-  std::optional<optim::TaskRecord> out;
-  if (sqlite3_step(st) == SQLITE_ROW) {
-    const json j = json::parse(reinterpret_cast<const char*>(sqlite3_column_text(st, 0)));
+  Stmt st(db_, "SELECT record FROM tasks WHERE name = ?", path_);
+  st.text(1, task);
+  if (!st.row()) return std::nullopt;
+  try {
+    const json j = json::parse(st.column_text(0));
     optim::TaskRecord r;
     r.seed = j.at("seed").get<std::uint64_t>();
     r.x_start = json_vec(j.at("x_start"));
@@ -645,31 +689,32 @@ std::optional<optim::TaskRecord> StudyStore::finished(const std::string& task) {
     r.evals = j.at("evals").get<int>();
     r.gradient_evals = j.at("gradient_evals").get<int>();
     r.seconds = json_num(j.at("seconds"));
-    out = r;
+    r.evaluations = j.at("evaluations").get<std::size_t>();
+    return r;
+  } catch (const json::exception& e) {
+    throw optim::JournalError(path_ + ": the record of task " + task + " cannot be read (" +
+                              e.what() + ")");
   }
-  sqlite3_finalize(st);
-  return out;
 }
 
 std::vector<optim::PointEval> StudyStore::evaluations(const std::string& task) {
   std::lock_guard<std::mutex> l(m_);
   flush_locked();
-  sqlite3_stmt* st = nullptr;
-  sqlite3_prepare_v2(db_,
-                     "SELECT x, fault, model, seconds FROM evaluations WHERE task = ? ORDER BY seq",
-                     -1, &st, nullptr);
-  sqlite3_bind_text(st, 1, task.c_str(), -1, SQLITE_TRANSIENT);
+  Stmt st(db_, "SELECT x, fault, model, seconds, seq FROM evaluations WHERE task = ? ORDER BY seq",
+          path_);
+  st.text(1, task);
   std::vector<optim::PointEval> out;
-  while (sqlite3_step(st) == SQLITE_ROW) {
+  while (st.row()) {
     optim::PointEval p;
     p.x = doubles_of(sqlite3_column_blob(st, 0), sqlite3_column_bytes(st, 0));
-    if (const unsigned char* f = sqlite3_column_text(st, 1))
-      p.fault = reinterpret_cast<const char*>(f);
-    model_from_blob(doubles_of(sqlite3_column_blob(st, 2), sqlite3_column_bytes(st, 2)), p);
+    p.fault = st.column_text(1);
+    if (!model_from_blob(doubles_of(sqlite3_column_blob(st, 2), sqlite3_column_bytes(st, 2)), p) ||
+        sqlite3_column_int64(st, 4) != static_cast<sqlite3_int64>(out.size()))
+      throw optim::JournalError(path_ + ": evaluation " + std::to_string(out.size()) + " of task " +
+                                task + " is missing or damaged");
     p.seconds = sqlite3_column_double(st, 3);
     out.push_back(std::move(p));
   }
-  sqlite3_finalize(st);
   return out;
 }
 
@@ -686,47 +731,49 @@ void StudyStore::finish(const std::string& task, const optim::TaskRecord& r) {
                   {"failed", r.failed},
                   {"evals", r.evals},
                   {"gradient_evals", r.gradient_evals},
-                  {"seconds", num_json(r.seconds)}};
+                  {"seconds", num_json(r.seconds)},
+                  {"evaluations", r.evaluations}};
   std::lock_guard<std::mutex> l(m_);
   buffered_.erase(task);  // its replay rows are needed no more
   flush_locked();         // the task's evaluations are durable before it is marked finished
-  exec("BEGIN IMMEDIATE");
-  {
-    // Its solver's replay rows are needed no more.
-    sqlite3_stmt* del = nullptr;
-    sqlite3_prepare_v2(db_, "DELETE FROM replay WHERE task = ?", -1, &del, nullptr);
-    sqlite3_bind_text(del, 1, task.c_str(), -1, SQLITE_TRANSIENT);
-    sqlite3_step(del);
-    sqlite3_finalize(del);
+  try {
+    exec("BEGIN IMMEDIATE");
+    {
+      Stmt del(db_, "DELETE FROM replay WHERE task = ?", path_);
+      del.text(1, task);
+      del.done("delete a finished task's replay rows");
+    }
+    {
+      // Rows an earlier, interrupted run of the task recorded beyond this run's last.
+      Stmt del(db_, "DELETE FROM evaluations WHERE task = ? AND seq >= ?", path_);
+      del.text(1, task);
+      sqlite3_bind_int64(del, 2, static_cast<sqlite3_int64>(r.evaluations));
+      del.done("delete an earlier run's surplus rows");
+    }
+    Stmt st(db_,
+            "INSERT OR REPLACE INTO tasks(name, failed, success, solver_status, solver, "
+            "error, seed, evaluations, gradient_evaluations, seconds, record, "
+            "finished_at, run) VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?)",
+            path_);
+    st.text(1, task);
+    sqlite3_bind_int(st, 2, r.failed ? 1 : 0);
+    sqlite3_bind_int(st, 3, r.success ? 1 : 0);
+    st.text(4, r.status);
+    st.text(5, r.used);
+    st.text(6, r.error);
+    st.text(7, std::to_string(r.seed));
+    sqlite3_bind_int64(st, 8, static_cast<sqlite3_int64>(r.evaluations));
+    sqlite3_bind_int(st, 9, r.gradient_evals);
+    sqlite3_bind_double(st, 10, std::isfinite(r.seconds) ? r.seconds : 0.0);
+    st.text(11, j.dump());
+    st.text(12, now_utc());
+    sqlite3_bind_int(st, 13, run_);
+    st.done(("record task " + task).c_str());
+    exec("COMMIT");
+  } catch (...) {
+    rollback_quietly();
+    throw;
   }
-  sqlite3_stmt* st = nullptr;
-  sqlite3_prepare_v2(db_,
-                     "INSERT OR REPLACE INTO tasks(name, failed, success, solver_status, solver, "
-                     "error, seed, evaluations, gradient_evaluations, seconds, record, "
-                     "finished_at, run) VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?)",
-                     -1, &st, nullptr);
-  const std::string seed = std::to_string(r.seed), rec = j.dump(), t = now_utc();
-  sqlite3_bind_text(st, 1, task.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_int(st, 2, r.failed ? 1 : 0);
-  sqlite3_bind_int(st, 3, r.success ? 1 : 0);
-  sqlite3_bind_text(st, 4, r.status.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_text(st, 5, r.used.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_text(st, 6, r.error.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_text(st, 7, seed.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_int(st, 8, r.evals);
-  sqlite3_bind_int(st, 9, r.gradient_evals);
-  sqlite3_bind_double(st, 10, std::isfinite(r.seconds) ? r.seconds : 0.0);
-  sqlite3_bind_text(st, 11, rec.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_text(st, 12, t.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_int(st, 13, run_);
-  const int rc = sqlite3_step(st);
-  sqlite3_finalize(st);
-  if (rc != SQLITE_DONE) {
-    const std::string msg = sqlite3_errmsg(db_);
-    exec("ROLLBACK");
-    throw std::runtime_error(path_ + ": cannot record task " + task + ": " + msg);
-  }
-  exec("COMMIT");
   if (!kept_.empty()) {
     const std::string prefix = task + '\n';
     for (auto it = kept_.begin(); it != kept_.end();)
@@ -758,26 +805,28 @@ void StudyStore::close_run(const std::string& outcome) {
   std::lock_guard<std::mutex> l(m_);
   write_buffers_locked();  // a stopped study keeps its unfinished tasks' every step
   flush_locked();
-  exec("BEGIN IMMEDIATE");
-  sqlite3_stmt* st = nullptr;
-  sqlite3_prepare_v2(
-      db_,
-      "UPDATE runs SET ended_at = ?, outcome = ?, reused_evaluations = ?, replayed_steps = ? "
-      "WHERE run = ?",
-      -1, &st, nullptr);
-  const std::string t = now_utc();
-  sqlite3_bind_text(st, 1, t.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_text(st, 2, outcome.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_int64(st, 3, static_cast<sqlite3_int64>(reused_));
-  sqlite3_bind_int64(st, 4, static_cast<sqlite3_int64>(replayed_));
-  sqlite3_bind_int(st, 5, run_);
-  sqlite3_step(st);
-  sqlite3_finalize(st);
-  sqlite3_prepare_v2(db_, "UPDATE meta SET value = ? WHERE key = 'status'", -1, &st, nullptr);
-  sqlite3_bind_text(st, 1, outcome.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_step(st);
-  sqlite3_finalize(st);
-  exec("COMMIT");
+  try {
+    exec("BEGIN IMMEDIATE");
+    {
+      Stmt st(db_,
+              "UPDATE runs SET ended_at = ?, outcome = ?, reused_evaluations = ?, "
+              "replayed_steps = ? WHERE run = ?",
+              path_);
+      st.text(1, now_utc());
+      st.text(2, outcome);
+      sqlite3_bind_int64(st, 3, static_cast<sqlite3_int64>(reused_));
+      sqlite3_bind_int64(st, 4, static_cast<sqlite3_int64>(replayed_));
+      sqlite3_bind_int(st, 5, run_);
+      st.done("record how this run ended");
+    }
+    Stmt st(db_, "UPDATE meta SET value = ? WHERE key = 'status'", path_);
+    st.text(1, outcome);
+    st.done("record the study's status");
+    exec("COMMIT");
+  } catch (...) {
+    rollback_quietly();
+    throw;
+  }
 }
 
 FaultSummary StudyStore::faults() {

@@ -15,6 +15,8 @@
 #include <thread>
 
 #include "cli_util.hpp"
+#include "spm/studies/config.hpp"
+#include "spm/studies/store.hpp"
 
 namespace spm::test {
 namespace {
@@ -417,6 +419,58 @@ TEST(Store, SchemaHoldsEveryEvaluationAsDocumented) {
                   "SELECT COUNT(*) FROM evaluations WHERE follows_trajectory = 0 AND "
                   "infeasible_reason IS NULL")[0][0],
             "0");
+  fs::remove_all(d);
+}
+
+TEST(Store, AFinishedTaskKeepsExactlyItsOwnEvaluationsAndReopensAsRecorded) {
+  const fs::path d = temp_dir();
+  const studies::StudyConfig cfg = studies::load_config(optimize_config(d).string());
+  const std::vector<std::string> keys = {"alpha1_deg", "alpha2_deg", "beta_deg", "gamma_deg",
+                                         "proximal_density_kg_per_m"};
+  auto point = [](std::size_t k) {
+    optim::PointEval p;
+    p.x = {90.0 + static_cast<double>(k), 80, 40, 30, 1};
+    p.design_feasible = k % 3 != 0;
+    p.feasible = p.design_feasible;
+    p.metrics.rms_torque_Nm = k % 2 ? std::nan("") : 0.1 * static_cast<double>(k);
+    p.infeasibility = {Reason::NoIkRoot, 0.25 * static_cast<double>(k), 1};
+    return p;
+  };
+  {
+    studies::StudyStore store(d.string(), cfg, keys, false);
+    // An earlier, interrupted run recorded 10 evaluations; the rerun that finishes asks 6.
+    for (std::size_t k = 0; k < 10; ++k) store.record("start 0", k, point(k));
+    optim::TaskRecord r;
+    r.evaluations = 6;
+    r.status = "XTOL_REACHED";
+    r.success = true;
+    r.f = std::nan("");
+    store.finish("start 0", r);
+    EXPECT_EQ(store.evaluations("start 0").size(), 6u);
+    store.close_run("complete");
+  }
+  studies::StudyStore again(d.string(), cfg, keys, true);
+  EXPECT_TRUE(again.resumed());
+  EXPECT_EQ(again.stored_at_open(), 6u);
+  const auto rec = again.finished("start 0");
+  ASSERT_TRUE(rec.has_value());
+  EXPECT_EQ(rec->evaluations, 6u);
+  EXPECT_EQ(rec->status, "XTOL_REACHED");
+  EXPECT_TRUE(std::isnan(rec->f));
+  const auto rows = again.evaluations("start 0");
+  ASSERT_EQ(rows.size(), 6u);
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    const optim::PointEval want = point(k);
+    EXPECT_EQ(rows[k].x, want.x);
+    EXPECT_EQ(rows[k].design_feasible, want.design_feasible);
+    const double a = rows[k].metrics.rms_torque_Nm, b = want.metrics.rms_torque_Nm;
+    EXPECT_TRUE(a == b || (std::isnan(a) && std::isnan(b)));  // NaN kept exactly
+    EXPECT_EQ(rows[k].infeasibility.t, want.infeasibility.t);
+  }
+  optim::PointEval found;
+  EXPECT_TRUE(again.find(point(5).x, found));
+  EXPECT_FALSE(again.find(point(7).x, found));  // the surplus rows are gone
+  EXPECT_FALSE(again.finished("start 1").has_value());
   fs::remove_all(d);
 }
 

@@ -21,6 +21,13 @@ class Interrupted : public std::runtime_error {
   Interrupted() : std::runtime_error("the study was interrupted") {}
 };
 
+/// The journal itself failed (a disk full, an I/O error): fatal for the study, never a solver's
+/// or an evaluation's failure, so that nothing is recorded as done that was not.
+class JournalError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 /// What a finished optimize start leaves (its evaluations are in the journal under its name).
 struct TaskRecord {
   std::uint64_t seed = 0;
@@ -30,6 +37,9 @@ struct TaskRecord {
   bool success = false, failed = false;
   int evals = 0, gradient_evals = 0;
   double seconds = 0;
+  /// How many evaluations the task recorded (0..n-1): rows an earlier, interrupted run left
+  /// beyond them are removed when it is marked finished.
+  std::size_t evaluations = 0;
 };
 
 class Journal {

@@ -17,11 +17,11 @@ namespace spm::optim {
 /// One evaluated point.
 struct Candidate {
   std::vector<double> x;
-  ObjectiveVector f;      ///< minimized objectives
-  bool feasible = false;  ///< the problem's own constraints hold (not a scalarization's)
-  int subproblem = -1;    ///< -1: an anchor solve or NSGA-II
+  ObjectiveVector f;         ///< minimized objectives
+  bool feasible = false;     ///< the problem's own constraints hold (not a scalarization's)
+  int subproblem = -1;       ///< -1: an anchor solve or NSGA-II
   bool from_failed = false;  ///< evaluated by a solver run that ended with an error status
-  std::size_t eval = 0;   ///< the problem's index of this evaluation (for its caller's records)
+  std::size_t eval = 0;      ///< the problem's index of this evaluation (for its caller's records)
 };
 
 /// minimize sum_i weights_i fn_i  subject to  a . fn <= b for each row, where

@@ -117,8 +117,10 @@ class StudyStore : public optim::Journal {
     std::size_t seq;
     optim::PointEval p;
   };
-  void exec(const char* sql);
+  void exec(const char* sql);  ///< throws optim::JournalError
+  void rollback_quietly();     ///< ends an open transaction, if any, without throwing
   void flush_locked();
+  void bind_and_insert(const Pending& e, const std::string& recorded_at);
   void create_schema(const StudyConfig& cfg);
   void check_config(const StudyConfig& cfg);
   void load();
