@@ -1023,9 +1023,9 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
   return cfg;
 }
 
-StudyConfig load_config(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw ConfigError(path, {{"", "cannot open the config file"}});
+StudyConfig parse_config_text(const std::string& text, const std::string& config_path,
+                              const std::string& base_dir) {
+  const std::string& path = config_path;
   json doc;
   // Duplicate keys (which JSON parsers silently resolve, last one wins) are errors here.
   struct Frame {
@@ -1070,7 +1070,7 @@ StudyConfig load_config(const std::string& path) {
     return true;
   };
   try {
-    doc = json::parse(in, cb);
+    doc = json::parse(text, cb);
     if (!duplicates.empty()) throw ConfigError(path, duplicates);
   } catch (const json::parse_error& e) {
     std::string what = e.what();
@@ -1080,8 +1080,17 @@ StudyConfig load_config(const std::string& path) {
   } catch (const json::exception& e) {
     throw ConfigError(path, {{"", std::string("invalid JSON: ") + e.what()}});
   }
+  return parse_config(doc, path, base_dir);
+}
+
+StudyConfig load_config(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError(path, {{"", "cannot open the config file"}});
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw ConfigError(path, {{"", "cannot read the config file"}});
   const fs::path base = fs::absolute(fs::path(path)).parent_path();
-  return parse_config(doc, path, base.string());
+  return parse_config_text(text.str(), path, base.string());
 }
 
 std::unique_ptr<Trajectory> make_trajectory(const TrajectoryConfig& t) {

@@ -36,6 +36,10 @@ EulerSamples read_euler_csv(const std::string& path) {
     throw CsvError(path, 0, "not a regular file");
   std::ifstream in(path);
   if (!in) throw CsvError(path, 0, "cannot open the file");
+  return read_euler_csv(in, path);
+}
+
+EulerSamples read_euler_csv(std::istream& in, const std::string& path) {
   const char* names[4] = {"t_s", "psi_rad", "phi_rad", "delta_rad"};
   int col[4] = {-1, -1, -1, -1};
   std::size_t ncols = 0;

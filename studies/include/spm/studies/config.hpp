@@ -114,6 +114,11 @@ struct StudyConfig {
 /// Reads and validates `path`. Throws ConfigError listing every problem found.
 StudyConfig load_config(const std::string& path);
 
+/// Parses `text` as JSON (duplicate keys are errors) and validates it as parse_config does;
+/// load_config is this over the file's bytes. Throws ConfigError for any bad input.
+StudyConfig parse_config_text(const std::string& text, const std::string& config_path,
+                              const std::string& base_dir);
+
 /// Validates an already-parsed document; relative files resolve against `base_dir`.
 StudyConfig parse_config(const nlohmann::json& doc, const std::string& config_path,
                          const std::string& base_dir);

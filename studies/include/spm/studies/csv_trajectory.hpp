@@ -2,6 +2,7 @@
 #pragma once
 
 #include <array>
+#include <istream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -29,5 +30,7 @@ class CsvError : public std::runtime_error {
 /// Header row required, in any column order, extra columns ignored; '#' lines and blank lines
 /// skipped. Every value finite, t strictly increasing, at least 2 rows.
 EulerSamples read_euler_csv(const std::string& path);
+/// The same over a stream; `path` names it in the errors.
+EulerSamples read_euler_csv(std::istream& in, const std::string& path);
 
 }  // namespace spm::studies
