@@ -10,6 +10,27 @@ endif()
 
 option(SPM_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SPM_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+# Sanitizers on the project's own targets (compile and link), e.g. "address;undefined" or
+# "thread". System libraries stay uninstrumented. ./test.sh --sanitize builds build-asan and
+# build-tsan with it.
+set(SPM_SANITIZE "" CACHE STRING "Sanitizers for the project's targets: address;undefined, thread")
+# GCC's ASan use-after-scope poisoning and UBSan's alignment check cost 8x and 3x on the
+# Eigen fixed-size code (measured, GCC 12, -O2): without them the ASan+UBSan suite fits CI's
+# time. ON keeps both (much slower).
+option(SPM_SANITIZE_FULL "Keep ASan use-after-scope and UBSan alignment checks" OFF)
+# libFuzzer targets (clang only, tests/fuzz): the libraries get fuzzer-no-link plus ASan and
+# UBSan, the fuzz programs -fsanitize=fuzzer; tests, benchmarks and spmopt are not built.
+option(SPM_FUZZ "Build only the libFuzzer targets (needs clang)" OFF)
+if(SPM_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "SPM_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++)")
+  endif()
+  set(SPM_BUILD_TESTS OFF)
+  set(SPM_BUILD_BENCHMARKS OFF)
+  if(NOT SPM_SANITIZE)
+    set(SPM_SANITIZE "address;undefined")
+  endif()
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
@@ -23,6 +44,38 @@ function(spm_warnings target)
      AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
     target_compile_options(${target} PRIVATE -Wno-restrict -Wno-array-bounds)
   endif()
+  spm_sanitize(${target})
+endfunction()
+
+# SPM_SANITIZE and SPM_FUZZ instrumentation, per target (called by spm_warnings, so on every
+# project target). Any report aborts the program (-fno-sanitize-recover=all).
+function(spm_sanitize target)
+  set(flags)
+  if(SPM_SANITIZE)
+    list(JOIN SPM_SANITIZE "," list)
+    list(APPEND flags -fsanitize=${list} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+    # GCC's manual: "sanitizers tend to increase the rate of false positive warnings, most
+    # notably those around -Wmaybe-uninitialized" (here inside libstdc++'s <regex>). The normal
+    # build keeps the warning; only instrumented GCC builds drop it.
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+      target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized)
+    endif()
+    if(NOT SPM_SANITIZE_FULL AND NOT SPM_FUZZ)
+      if("address" IN_LIST SPM_SANITIZE)
+        list(APPEND flags -fno-sanitize-address-use-after-scope)
+      endif()
+      if("undefined" IN_LIST SPM_SANITIZE)
+        list(APPEND flags -fno-sanitize=alignment)
+      endif()
+    endif()
+  endif()
+  if(SPM_FUZZ)
+    list(APPEND flags -fsanitize=fuzzer-no-link)
+  endif()
+  if(flags)
+    target_compile_options(${target} PRIVATE ${flags})
+    target_link_options(${target} PRIVATE ${flags})
+  endif()
 endfunction()
 
 add_subdirectory(core)
@@ -35,4 +88,7 @@ if(SPM_BUILD_TESTS)
 endif()
 if(SPM_BUILD_BENCHMARKS)
   add_subdirectory(bench)
+endif()
+if(SPM_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -402,7 +402,7 @@ TEST(Spmopt, OptimizeStudiesImproveOnThePaperDesignWithinTheirBudget) {
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     ASSERT_EQ(r.rc, 0) << r.err;
-    EXPECT_LT(seconds, 120.0) << config;
+    EXPECT_LT(seconds, 120.0 * SPM_TEST_TIME_SCALE) << config;  // scaled under sanitizers
     EXPECT_NE(r.out.find("better)"), std::string::npos) << r.out;
     check_optimize_outputs(d / config, starts);
   }
@@ -586,7 +586,7 @@ TEST(Spmopt, DefaultParetoStudyFrontIsFeasibleNonDominatedAndReproducesExactly) 
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_EQ(r.rc, 0) << r.err;
-  EXPECT_LT(seconds, 180.0);
+  EXPECT_LT(seconds, 180.0 * SPM_TEST_TIME_SCALE);  // scaled under sanitizers
   const json f = json::parse(slurp(d / "a" / "front.json"));
   const StudyConfig cfg = load_config(kConfigs + "/paper_pareto.json");
   optim::ProblemSpec spec;
