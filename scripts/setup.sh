@@ -1,5 +1,6 @@
 # Shared set-up for run.sh and test.sh: install the missing Debian packages, configure and
-# build (Release) into build/. Sourced, not executed.
+# build (Release) into build/. Sourced, not executed. (GCC's sanitizer runtimes, libasan8,
+# libubsan1 and libtsan2, come with g++; clang and its runtimes are for the fuzz run.)
 set -euo pipefail
 
 SPM_PACKAGES=(
@@ -14,6 +15,7 @@ SPM_PACKAGES=(
   libnlopt-cxx-dev
   coinor-libipopt-dev
   libpagmo-dev
+  clang libclang-rt-14-dev
 )
 
 spm_missing_packages() {
@@ -44,11 +46,23 @@ spm_install_packages() {
   $sudo apt-get install -y -qq --no-install-recommends $missing
 }
 
+# spm_build DIR [cmake configure args] [--target T...]: configures DIR once (Release unless
+# the arguments say otherwise), then builds everything or only the targets given.
 spm_build() {
   local dir=${1:-build}
   shift || true
+  local config=() targets=()
+  while [ $# -gt 0 ]; do
+    if [ "$1" = --target ]; then
+      shift
+      targets=("$@")
+      break
+    fi
+    config+=("$1")
+    shift
+  done
   if [ ! -f "$dir/CMakeCache.txt" ]; then
-    cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=Release "$@"
+    cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=Release "${config[@]}"
   fi
-  cmake --build "$dir" --parallel "$(nproc)"
+  cmake --build "$dir" --parallel "$(nproc)" ${targets[@]:+--target "${targets[@]}"}
 }
