@@ -71,11 +71,11 @@ spm_fuzz() {
       -rss_limit_mb=2048 -max_len="$max_len" -dict="tests/fuzz/$target.dict" \
       -artifact_prefix="build-fuzz/artifacts/$target-" -print_final_stats=1 \
       "build-fuzz/corpus/$target" "tests/fuzz/corpus/$target" >"$log" 2>&1 || rc=$?
-    grep -E '^#[0-9]+[[:space:]]+DONE|^stat::number_of_executed_units|^stat::peak_rss_mb' "$log" || true
+    grep -aE '^#[0-9]+[[:space:]]+DONE|^stat::number_of_executed_units|^stat::peak_rss_mb' "$log" || true
     if [ "$rc" -ne 0 ]; then
       tail -n 60 "$log"
       echo "fuzz: fuzz_$target FAILED (exit $rc); reproducer(s):" >&2
-      grep -Eo 'Test unit written to [^ ]+' "$log" | sed 's/^Test unit written to /  /' >&2 || true
+      grep -aEo 'Test unit written to [^ ]+' "$log" | sed 's/^Test unit written to /  /' >&2 || true
       echo "reproduce: build-fuzz/tests/fuzz/fuzz_$target REPRODUCER" >&2
       return 1
     fi
