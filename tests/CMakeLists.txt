@@ -75,7 +75,9 @@ file(WRITE ${_script}
      "  if(_spm_env)\n"
      "    set_tests_properties(\"\${_t}\" PROPERTIES ENVIRONMENT \"\${_spm_env}\")\n"
      "  endif()\n"
-     "  if(_t MATCHES \"^Spmopt\\\\.(DefaultParetoStudy|OptimizeStudies|BadInputCorpus)|^Optimize\\\\.ResultsDoNot\")\n"
+     "  if(_t MATCHES \"^Spmopt\\\\.DefaultParetoStudy\")\n"
+     "    set_tests_properties(\"\${_t}\" PROPERTIES COST 2000)\n"
+     "  elseif(_t MATCHES \"^Spmopt\\\\.(OptimizeStudies|BadInputCorpus)|^Optimize\\\\.ResultsDoNot\")\n"
      "    set_tests_properties(\"\${_t}\" PROPERTIES COST 1000)\n"
      "  endif()\n"
      "endforeach()\n")
