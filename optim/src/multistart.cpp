@@ -1,14 +1,11 @@
 #include "spm/optim/multistart.hpp"
 
-#include <oneapi/tbb/info.h>
-#include <oneapi/tbb/parallel_for.h>
-#include <oneapi/tbb/task_arena.h>
-
 #include <chrono>
 #include <cmath>
 #include <stdexcept>
 
 #include "spm/halton.hpp"
+#include "spm/optim/parallel.hpp"
 
 namespace spm::optim {
 
@@ -199,15 +196,13 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
     }
     if (ms.progress) ++ms.progress->starts_done;
   };
-  const int hw = tbb::info::default_concurrency();
-  out.threads = ms.threads <= 0 ? hw : ms.threads;
-  tbb::task_arena arena(out.threads);
-  arena.execute([&] {
+  out.threads = ms.threads <= 0 ? par::default_concurrency() : ms.threads;
+  par::in_arena(out.threads, [&] {
     if (algo->name == "ipopt") {
       for (std::size_t s = 0; s < pts.size(); ++s)
         run_start(s);  // evaluations inside run in parallel
     } else {
-      tbb::parallel_for(std::size_t{0}, pts.size(), [&](std::size_t s) { run_start(s); });
+      par::for_each(pts.size(), run_start);
     }
   });
   // The best feasible evaluation of the finished starts whose solver did not fail (ties: the

@@ -1,9 +1,5 @@
 #include "spm/optim/pareto_methods.hpp"
 
-#include <oneapi/tbb/info.h>
-#include <oneapi/tbb/parallel_for.h>
-#include <oneapi/tbb/task_arena.h>
-
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -16,6 +12,7 @@
 #include <stdexcept>
 
 #include "spm/optim/multistart.hpp"
+#include "spm/optim/parallel.hpp"
 
 namespace spm::optim {
 
@@ -83,8 +80,7 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
   if (m < 2 || m > 3) throw std::invalid_argument("a Pareto study has two or three objectives");
   ParetoRun run;
   run.method = opts.method;
-  const int threads = opts.threads <= 0 ? tbb::info::default_concurrency() : opts.threads;
-  tbb::task_arena arena(threads);
+  const int threads = opts.threads <= 0 ? par::default_concurrency() : opts.threads;
   if (opts.method == "nsga2") {
     if (auto done = p.finished_evaluations()) {
       run.candidates = std::move(*done);
@@ -95,7 +91,7 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
     const pagmo::problem prob{a};
     // NSGA-II needs a population that is a multiple of 4, at least 8.
     const int pop = std::max(8, (opts.points + 3) / 4 * 4);
-    arena.execute([&] {
+    par::in_arena(threads, [&] {
       pagmo::population popu{prob, static_cast<pagmo::population::size_type>(pop),
                              static_cast<unsigned>(opts.seed)};
       const pagmo::algorithm algo{pagmo::nsga2(static_cast<unsigned>(opts.generations), 0.95, 10.,
@@ -169,9 +165,9 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
     anchor_x[i] = b2 ? b2->x : x1;
     anchor_runs[i] = std::move(cs);
   };
-  arena.execute([&] {
+  par::in_arena(threads, [&] {
     if (p.concurrent())
-      tbb::parallel_for(std::size_t{0}, static_cast<std::size_t>(m), solve_anchor);
+      par::for_each(static_cast<std::size_t>(m), solve_anchor);
     else
       for (std::size_t i = 0; i < static_cast<std::size_t>(m); ++i) solve_anchor(i);
   });
@@ -265,9 +261,9 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
     const int d = ++done;
     if (opts.progress) opts.progress(d, static_cast<int>(subs.size()));
   };
-  arena.execute([&] {
+  par::in_arena(threads, [&] {
     if (p.concurrent())
-      tbb::parallel_for(std::size_t{0}, subs.size(), solve_sub);
+      par::for_each(subs.size(), solve_sub);
     else
       for (std::size_t k = 0; k < subs.size(); ++k) solve_sub(k);
   });

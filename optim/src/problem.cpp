@@ -1,8 +1,5 @@
 #include "spm/optim/problem.hpp"
 
-#include <oneapi/tbb/parallel_for.h>
-#include <oneapi/tbb/task_arena.h>
-
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -10,6 +7,7 @@
 
 #include "spm/gradient.hpp"
 #include "spm/optim/design_space.hpp"
+#include "spm/optim/parallel.hpp"
 
 namespace spm::optim {
 
@@ -30,12 +28,7 @@ std::string num(double v) {
 struct ParallelForEach {
   template <class F>
   void operator()(std::size_t n, F&& f) const {
-    tbb::this_task_arena::isolate([&] {
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 16),
-                        [&](const tbb::blocked_range<std::size_t>& r) {
-                          for (std::size_t k = r.begin(); k != r.end(); ++k) f(k);
-                        });
-    });
+    par::for_each(n, f, 16, /*isolate=*/true);
   }
 };
 

@@ -1,16 +1,12 @@
 #include "spm/studies/run.hpp"
 
-#include <oneapi/tbb/global_control.h>
-#include <oneapi/tbb/info.h>
-#include <oneapi/tbb/parallel_for.h>
-#include <oneapi/tbb/task_arena.h>
-
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <limits>
 #include <ostream>
 
+#include "spm/optim/parallel.hpp"
 #include "spm/studies/optimize_study.hpp"
 #include "spm/studies/output.hpp"
 #include "spm/studies/pareto_study.hpp"
@@ -108,57 +104,51 @@ SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore* store) {
   std::size_t n = 1;
   for (const auto& ax : cfg.sweep) n *= static_cast<std::size_t>(ax.steps);
   r.points.resize(n);
-  const int max_threads = tbb::info::default_concurrency();
-  r.threads = threads <= 0 ? max_threads : threads;
-  tbb::task_arena arena(r.threads);
-  arena.execute([&] {
-    tbb::parallel_for(
-        tbb::blocked_range<std::size_t>(0, n), [&](const tbb::blocked_range<std::size_t>& range) {
-          for (std::size_t idx = range.begin(); idx != range.end(); ++idx) {
-            SweepPoint& pt = r.points[idx];
-            DesignParams p = cfg.design;
-            std::size_t rem = idx;
-            pt.values.assign(cfg.sweep.size(), 0.0);
-            for (std::size_t a = cfg.sweep.size(); a-- > 0;) {
-              const auto& ax = cfg.sweep[a];
-              const int k = static_cast<int>(rem % static_cast<std::size_t>(ax.steps));
-              rem /= static_cast<std::size_t>(ax.steps);
-              pt.values[a] = ax.value(k);
-              set_design_key(p, ax.key, pt.values[a]);
-            }
-            optim::PointEval pe;
-            if (store && store->stop_requested()) continue;  // left undone: partial
-            if (!store || !store->find(pt.values, pe)) {
-              const auto te = std::chrono::steady_clock::now();
-              pe.x = pt.values;
-              try {
-                const Model model(p);  // in range by construction of the axes
-                Data data(model);
-                const Evaluation ev = evaluate_trajectory(model, data, samples, cfg.eval);
-                pe.design_feasible = ev.feasible;
-                pe.infeasibility = ev.infeasibility;
-                pe.metrics = ev.metrics;
-                if (cfg.workspace)
-                  pe.workspace = workspace_gci(model, data, orientations, cfg.eval);
-              } catch (const std::exception& e) {  // a fault of this point, not of the sweep
-                pe = optim::PointEval{};
-                pe.x = pt.values;
-                pe.fault = std::string("exception: ") + e.what();
-                pe.infeasibility.reason = Reason::NonFiniteInput;
-              }
-              pe.seconds = seconds_since(te);
-            }
-            pe.feasible = pe.design_feasible;
-            pe.objective = std::numeric_limits<double>::quiet_NaN();
-            if (store) store->record("sweep", idx, pe);
-            pt.ev.feasible = pe.design_feasible;
-            pt.ev.infeasibility = pe.infeasibility;
-            pt.ev.metrics = pe.metrics;
-            pt.workspace = pe.workspace;
-            pt.moving_mass_kg = pe.metrics.moving_mass_kg;
-            pt.done = true;
-          }
-        });
+  r.threads = threads <= 0 ? par::default_concurrency() : threads;
+  par::in_arena(r.threads, [&] {
+    par::for_each(n, [&](std::size_t idx) {
+      SweepPoint& pt = r.points[idx];
+      DesignParams p = cfg.design;
+      std::size_t rem = idx;
+      pt.values.assign(cfg.sweep.size(), 0.0);
+      for (std::size_t a = cfg.sweep.size(); a-- > 0;) {
+        const auto& ax = cfg.sweep[a];
+        const int k = static_cast<int>(rem % static_cast<std::size_t>(ax.steps));
+        rem /= static_cast<std::size_t>(ax.steps);
+        pt.values[a] = ax.value(k);
+        set_design_key(p, ax.key, pt.values[a]);
+      }
+      optim::PointEval pe;
+      if (store && store->stop_requested()) return;  // left undone: partial
+      if (!store || !store->find(pt.values, pe)) {
+        const auto te = std::chrono::steady_clock::now();
+        pe.x = pt.values;
+        try {
+          const Model model(p);  // in range by construction of the axes
+          Data data(model);
+          const Evaluation ev = evaluate_trajectory(model, data, samples, cfg.eval);
+          pe.design_feasible = ev.feasible;
+          pe.infeasibility = ev.infeasibility;
+          pe.metrics = ev.metrics;
+          if (cfg.workspace) pe.workspace = workspace_gci(model, data, orientations, cfg.eval);
+        } catch (const std::exception& e) {  // a fault of this point, not of the sweep
+          pe = optim::PointEval{};
+          pe.x = pt.values;
+          pe.fault = std::string("exception: ") + e.what();
+          pe.infeasibility.reason = Reason::NonFiniteInput;
+        }
+        pe.seconds = seconds_since(te);
+      }
+      pe.feasible = pe.design_feasible;
+      pe.objective = std::numeric_limits<double>::quiet_NaN();
+      if (store) store->record("sweep", idx, pe);
+      pt.ev.feasible = pe.design_feasible;
+      pt.ev.infeasibility = pe.infeasibility;
+      pt.ev.metrics = pe.metrics;
+      pt.workspace = pe.workspace;
+      pt.moving_mass_kg = pe.metrics.moving_mass_kg;
+      pt.done = true;
+    });
   });
   r.wall_s = seconds_since(t0);
   for (const auto& pt : r.points) r.done += pt.done ? 1 : 0;
