@@ -4,8 +4,8 @@
 #   ./test.sh             Release build in build/, every test, then a short libFuzzer run over
 #                         config parsing and the trajectory CSV reader (clang, build-fuzz/):
 #                         SPM_FUZZ_SECONDS per target (default 60; 0 skips it).
-#   ./test.sh --sanitize  ASan+UBSan build in build-asan/ and every test; then (SPM_TSAN=1) a
-#                         TSan build in build-tsan/ and the tests that run parallel code.
+#   ./test.sh --sanitize  ASan+UBSan build in build-asan/ and every test; then a TSan build in
+#                         build-tsan/ and the tests that run parallel code (SPM_TSAN=0 skips).
 set -euo pipefail
 cd "$(dirname "$0")"
 source scripts/setup.sh
@@ -32,7 +32,7 @@ jobs=$(nproc)
 # Pareto configs. Serial tests (core, CSV, bad-config corpus) gain nothing from TSan. The
 # default Pareto study (40 s in Release) is left to ASan: ParetoFrontIsFeasible... runs the
 # same parallel Pareto code on a smaller front.
-SPM_TSAN_TESTS='^(Optimize|Pareto|ParetoMethods)\.|^Spmopt\.(AtlasSweep|OneParameterSweep|OptimizeStudies|OptimizeIsReproducible|StudiesWithNothingToPlot|EvaluationBudget|ParetoFront|ThreeObjectivePareto)'
+SPM_TSAN_TESTS='^(Optimize|Pareto|ParetoMethods|Faults|Journal|Store)\.|^Spmopt\.(AtlasSweep|OneParameterSweep|OptimizeStudies|OptimizeIsReproducible|StudiesWithNothingToPlot|EvaluationBudget|ParetoFront|ThreeObjectivePareto)'
 SPM_TSAN_EXCLUDE='^Spmopt\.DefaultParetoStudy'
 
 # spm_fuzz SECONDS: builds the libFuzzer targets with clang in build-fuzz/ and runs each for
@@ -89,13 +89,13 @@ if [ "$mode" = sanitize ]; then
     -DSPM_BUILD_BENCHMARKS=OFF
   ctest --test-dir build-asan --output-on-failure --parallel "$jobs"
 
-  # ThreadSanitizer over the tests that exercise parallel code (TBB multi-start, sweeps, Pareto
-  # methods, thread-count reproducibility, the spmopt runs of sweep/optimize/pareto configs).
-  # Opt-in (SPM_TSAN=1) for now: Debian's libtbb is not instrumented, so TSan does not see the
-  # synchronization of TBB's fork and join and reports every parallel_for's accesses (in the
-  # project's own code) as races; see tests/sanitizers/tsan.supp.
-  if [ "${SPM_TSAN:-0}" != 1 ]; then
-    echo "tsan: skipped (SPM_TSAN=1 runs it; uninstrumented libtbb gives false reports)"
+  # ThreadSanitizer over the tests that exercise parallel code (multi-start, sweeps, Pareto
+  # methods, thread-count reproducibility, the study store's concurrent writers, kill and
+  # resume, the spmopt runs of sweep/optimize/pareto configs). The parallel loops run on
+  # std::threads in this build (optim/parallel.hpp): uninstrumented libtbb would hide its
+  # synchronization from TSan.
+  if [ "${SPM_TSAN:-1}" = 0 ]; then
+    echo "tsan: skipped (SPM_TSAN=0)"
     exit 0
   fi
   spm_build build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPM_SANITIZE=thread \

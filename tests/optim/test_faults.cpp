@@ -4,6 +4,7 @@
 // a zero nutation angle give results or reasons, never NaN in a result or an exception.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <map>
 #include <mutex>
@@ -55,7 +56,7 @@ class MemoryJournal : public Journal {
   std::mutex m;
   std::map<std::string, std::map<std::size_t, PointEval>> rows;
   std::map<std::string, TaskRecord> done;
-  bool stop = false;
+  std::atomic<bool> stop{false};
 };
 
 OptimizeResult run(const ProblemSpec& s, const std::string& algo, int max_evals, int starts) {
@@ -173,7 +174,7 @@ TEST(Faults, AStopRequestInterruptsEveryTaskWithoutMarkingItFinishedOrFailed) {
   ProblemSpec s = spec_for();
   auto journal = std::make_shared<MemoryJournal>();
   s.journal = journal;
-  int calls = 0;
+  std::atomic<int> calls{0};
   s.fault_injection = [&](const std::vector<double>&) {
     if (++calls == 40) journal->stop = true;  // after a few evaluations
   };

@@ -3,6 +3,7 @@
 // uninterrupted run ends.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -69,7 +70,7 @@ class ResumableJournal : public Journal {
   std::map<std::string, TaskRecord> done;
   std::map<std::string, std::vector<double>> kept;
   std::map<std::string, int> replayed, kept_count;
-  bool stop = false;
+  std::atomic<bool> stop{false};
 };
 
 TEST(Journal, AStoppedMultiStartResumesWithoutComputingAnythingAgain) {
