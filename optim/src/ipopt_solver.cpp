@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <limits>
 #include <mutex>
 #include <optional>
 #include <stdexcept>
@@ -161,8 +162,14 @@ std::optional<std::string> check_ipopt_option(const std::string& name, const Opt
   auto o = app->Options();
   bool ok = false;
   if (const double* d = std::get_if<double>(&v)) ok = o->SetNumericValue(name, *d);
-  if (const long long* i = std::get_if<long long>(&v))
+  if (const long long* i = std::get_if<long long>(&v)) {
+    // Ipopt's integers are 32-bit: a larger value would be cut, not taken.
+    if (*i < std::numeric_limits<Ipopt::Index>::min() ||
+        *i > std::numeric_limits<Ipopt::Index>::max())
+      return "Ipopt option " + name + " takes a 32-bit integer; " + std::to_string(*i) +
+             " is out of range";
     ok = o->SetIntegerValue(name, static_cast<Ipopt::Index>(*i));
+  }
   if (const std::string* str = std::get_if<std::string>(&v)) ok = o->SetStringValue(name, *str);
   if (ok) return std::nullopt;
   return "Ipopt does not take option " + name +
@@ -187,8 +194,12 @@ SolveResult solve_ipopt(NlpProblem& p, const std::vector<double>& z0, const Solv
   for (const auto& [name, v] : opts.extra) {
     bool ok = false;
     if (const double* d = std::get_if<double>(&v)) ok = o->SetNumericValue(name, *d);
-    if (const long long* i = std::get_if<long long>(&v))
+    if (const long long* i = std::get_if<long long>(&v)) {
+      if (*i < std::numeric_limits<Ipopt::Index>::min() ||
+          *i > std::numeric_limits<Ipopt::Index>::max())
+        throw std::invalid_argument("Ipopt option " + name + " out of the 32-bit range");
       ok = o->SetIntegerValue(name, static_cast<Ipopt::Index>(*i));
+    }
     if (const std::string* s = std::get_if<std::string>(&v)) ok = o->SetStringValue(name, *s);
     if (!ok) throw std::invalid_argument("Ipopt rejected option " + name);
   }

@@ -740,6 +740,7 @@ ParetoConfig parse_pareto(Ctx& ctx, Obj& study, json& jstudy) {
   json jm = json::array();
   if (one) {
     pc.methods.push_back(parse_method(ctx, study.get("method", false), study.at("method")));
+    pc.methods.back().path = study.at("method");
     jm.push_back(pc.methods.back().resolved);
   } else {
     study.get("method", false);
@@ -752,6 +753,7 @@ ParetoConfig parse_pareto(Ctx& ctx, Obj& study, json& jstudy) {
       for (std::size_t k = 0; k < ms->size(); ++k) {
         pc.methods.push_back(
             parse_method(ctx, &(*ms)[k], study.at("methods") + "/" + std::to_string(k)));
+        pc.methods.back().path = study.at("methods") + "/" + std::to_string(k);
         jm.push_back(pc.methods.back().resolved);
       }
     }
@@ -806,9 +808,7 @@ void check_pareto(Ctx& ctx, const StudyConfig& cfg) {
     if (mc.name == "nsga2" || pc.objectives.size() < 2) continue;
     const optim::AlgorithmInfo* a = optim::find_algorithm(mc.algorithm.solver.algorithm);
     if (!a) continue;
-    const std::string at = "/study/method" + std::string(cfg.resolved.is_null() ? "" : "") +
-                           (pc.methods.size() > 1 ? "s/" + std::to_string(k) : "") +
-                           "/algorithm/name";
+    const std::string at = mc.path + "/algorithm/name";
     if (const auto why = optim::check_pareto_algorithm(base, pc.objectives, *a))
       ctx.error(at, *why);
     // NNC minimizes the last objective and bounds it from below on its normal: a gradient-based

@@ -66,6 +66,7 @@ struct ParetoMethodConfig {
   int generations = 50;      ///< NSGA-II
   OptimizeConfig algorithm;  ///< the subproblems' solver (not for NSGA-II)
   nlohmann::json resolved;
+  std::string path;  ///< its JSON pointer in the config ("/study/method", "/study/methods/2")
 };
 
 /// study.kind == "pareto".
