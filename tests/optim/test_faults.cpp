@@ -9,6 +9,7 @@
 #include <map>
 #include <mutex>
 
+#include "memory_journal.hpp"
 #include "spm/optim/design_pareto.hpp"
 #include "spm/optim/design_space.hpp"
 #include "spm/optim/multistart.hpp"
@@ -28,36 +29,7 @@ ProblemSpec spec_for(const Trajectory& traj = HarmonicTrajectory::paper()) {
   return s;
 }
 
-/// An in-memory journal: what the optimizers record.
-class MemoryJournal : public Journal {
- public:
-  bool find(const std::vector<double>&, PointEval&) override { return false; }
-  void record(const std::string& task, std::size_t seq, const PointEval& p) override {
-    std::lock_guard<std::mutex> l(m);
-    rows[task][seq] = p;
-  }
-  std::optional<TaskRecord> finished(const std::string& task) override {
-    std::lock_guard<std::mutex> l(m);
-    const auto it = done.find(task);
-    if (it == done.end()) return std::nullopt;
-    return it->second;
-  }
-  std::vector<PointEval> evaluations(const std::string& task) override {
-    std::lock_guard<std::mutex> l(m);
-    std::vector<PointEval> out;
-    for (const auto& [seq, p] : rows[task]) out.push_back(p);
-    return out;
-  }
-  void finish(const std::string& task, const TaskRecord& r) override {
-    std::lock_guard<std::mutex> l(m);
-    done[task] = r;
-  }
-  bool stop_requested() const override { return stop; }
-  std::mutex m;
-  std::map<std::string, std::map<std::size_t, PointEval>> rows;
-  std::map<std::string, TaskRecord> done;
-  std::atomic<bool> stop{false};
-};
+using test::MemoryJournal;
 
 OptimizeResult run(const ProblemSpec& s, const std::string& algo, int max_evals, int starts) {
   SolverOptions o;
@@ -71,15 +43,13 @@ OptimizeResult run(const ProblemSpec& s, const std::string& algo, int max_evals,
 
 TEST(Faults, AnEvaluationThatThrowsIsRecordedWithItsReasonAndTheStudyGoesOn) {
   ProblemSpec s = spec_for();
-  auto journal = std::make_shared<MemoryJournal>();
-  s.journal = journal;
   s.fault_injection = [](const std::vector<double>& x) {
     if (x[0] > 100) throw std::runtime_error("injected failure");
   };
   for (const char* algo : {"nlopt:LN_COBYLA", "ipopt", "nlopt:LD_SLSQP"}) {
     SCOPED_TRACE(algo);
-    journal->rows.clear();
-    journal->done.clear();
+    auto journal = std::make_shared<MemoryJournal>();
+    s.journal = journal;
     const OptimizeResult r = run(s, algo, 200, 4);
     std::size_t faults = 0;
     for (const auto& st : r.starts) {
