@@ -633,26 +633,34 @@ OptimizeConfig parse_optimize(Ctx& ctx, Obj& study, json& jstudy) {
   return oc;
 }
 
-/// Checks that need the design and the workspace: starts inside bounds, gci, the algorithm.
-void check_optimize(Ctx& ctx, const StudyConfig& cfg) {
-  const OptimizeConfig& oc = *cfg.optimize;
-  for (const auto& v : oc.variables) {
+/// What optimize and Pareto studies share that needs the design and the workspace: each free
+/// key's start (the design block's value) inside its bounds, and gci bounded only with a
+/// workspace.
+void check_problem(Ctx& ctx, const StudyConfig& cfg, const std::vector<optim::Variable>& variables,
+                   const std::vector<optim::Bound>& constraints) {
+  for (const auto& v : variables) {
     const double x0 = get_design_key(cfg.design, v.key);
     if (!(x0 >= v.lo && x0 <= v.hi))
       ctx.error("/study/variables/" + v.key, "the start " + num(x0) + " (/design/" + v.key +
                                                  ") is outside [" + num(v.lo) + ", " + num(v.hi) +
                                                  "]");
   }
-  if (oc.variables.size() > 8) ctx.error("/study/variables", "at most 8 design keys can be free");
-  const optim::MetricInfo* obj = optim::find_metric(oc.objective);
-  if (obj && obj->workspace && !cfg.workspace)
-    ctx.error("/study/objective/metric", "gci needs a \"workspace\" block");
-  for (std::size_t c = 0; c < oc.constraints.size(); ++c) {
-    const optim::MetricInfo* mi = optim::find_metric(oc.constraints[c].metric);
+  for (std::size_t c = 0; c < constraints.size(); ++c) {
+    const optim::MetricInfo* mi = optim::find_metric(constraints[c].metric);
     if (mi && mi->workspace && !cfg.workspace)
       ctx.error("/study/constraints/" + std::to_string(c) + "/metric",
                 "gci needs a \"workspace\" block");
   }
+}
+
+/// Checks that need the design and the workspace: starts inside bounds, gci, the algorithm.
+void check_optimize(Ctx& ctx, const StudyConfig& cfg) {
+  const OptimizeConfig& oc = *cfg.optimize;
+  check_problem(ctx, cfg, oc.variables, oc.constraints);
+  if (oc.variables.size() > 8) ctx.error("/study/variables", "at most 8 design keys can be free");
+  const optim::MetricInfo* obj = optim::find_metric(oc.objective);
+  if (obj && obj->workspace && !cfg.workspace)
+    ctx.error("/study/objective/metric", "gci needs a \"workspace\" block");
   const optim::AlgorithmInfo* a = optim::find_algorithm(oc.solver.algorithm);
   if (a && obj) {
     optim::ProblemSpec spec;
@@ -788,13 +796,7 @@ ParetoConfig parse_pareto(Ctx& ctx, Obj& study, json& jstudy) {
 
 void check_pareto(Ctx& ctx, const StudyConfig& cfg) {
   const ParetoConfig& pc = *cfg.pareto;
-  for (const auto& v : pc.variables) {
-    const double x0 = get_design_key(cfg.design, v.key);
-    if (!(x0 >= v.lo && x0 <= v.hi))
-      ctx.error("/study/variables/" + v.key, "the start " + num(x0) + " (/design/" + v.key +
-                                                 ") is outside [" + num(v.lo) + ", " + num(v.hi) +
-                                                 "]");
-  }
+  check_problem(ctx, cfg, pc.variables, pc.constraints);
   for (std::size_t i = 0; i < pc.objectives.size(); ++i) {
     const optim::MetricInfo* mi = optim::find_metric(pc.objectives[i].metric);
     if (mi && mi->workspace && !cfg.workspace)
