@@ -421,7 +421,9 @@ double DesignProblem::scaled_objective(const PointEval& p) const {
   return (spec_.maximize ? -p.objective : p.objective) / f_scale_;
 }
 
-bool DesignProblem::eval(const double* z, double& f, double* g) {
+bool DesignProblem::eval(const double* z, double& f, double* g) { return values(z, f, g, true); }
+
+bool DesignProblem::values(const double* z, double& f, double* g, bool keep) {
   // The model depends on the design variables only (not on the epigraph t): cache on x, so
   // that a solver moving t alone, or re-asking a point whose z differs only in rounding, costs
   // no new evaluation.
@@ -449,7 +451,7 @@ bool DesignProblem::eval(const double* z, double& f, double* g) {
     series_fresh_ = true;
   }
   const bool ok = rows(z, f, g);
-  if (epigraph && journal) {
+  if (keep && epigraph && journal) {
     kept.assign(2 + rows_.size(), 0.0);
     kept[0] = ok ? 1 : 0;
     if (ok) {
@@ -542,7 +544,8 @@ bool DesignProblem::gradient(const double* z, double* grad_f, double* jac) {
 bool DesignProblem::derivatives(const double* z, double* grad_f, double* jac) {
   double f;
   std::vector<double> g(rows_.size());
-  if (!eval(z, f, g.data())) return false;
+  // The point's values, not kept for a replay again: the adapters ask eval(z) first, which did.
+  if (!values(z, f, g.data(), false)) return false;
   const std::size_t nv = spec_.variables.size(), nz = static_cast<std::size_t>(n());
   // Seed the free parameters: d param / d z_j = (hi - lo) * unit scale.
   DesignParamsTpl<DesignDual> pd = spec_.base.cast<DesignDual>();

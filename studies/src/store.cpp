@@ -215,6 +215,24 @@ std::string shown(const json& doc, const std::string& ptr) {
   }
 }
 
+/// The replay table's key of a solver step: task, what, the point's bytes.
+std::string replay_key(const std::string& task, const std::string& what, const void* z,
+                       std::size_t bytes) {
+  std::string key = task + '\n' + what + '\n';
+  key.append(static_cast<const char*>(z), bytes);
+  return key;
+}
+
+/// An evaluation from a row whose first columns are x, fault, model, seconds; false when its
+/// model blob is damaged.
+bool point_of_row(sqlite3_stmt* st, optim::PointEval& p) {
+  p.x = doubles_of(sqlite3_column_blob(st, 0), sqlite3_column_bytes(st, 0));
+  const unsigned char* f = sqlite3_column_text(st, 1);
+  p.fault = f ? reinterpret_cast<const char*>(f) : "";
+  p.seconds = sqlite3_column_double(st, 3);
+  return model_from_blob(doubles_of(sqlite3_column_blob(st, 2), sqlite3_column_bytes(st, 2)), p);
+}
+
 }  // namespace
 
 std::string config_hash(const StudyConfig& cfg) {
@@ -484,41 +502,26 @@ void StudyStore::check_config(const StudyConfig& cfg) {
 }
 
 void StudyStore::load() {
-  sqlite3_stmt* st = nullptr;
-  if (sqlite3_prepare_v2(db_,
-                         "SELECT x, fault, model, seconds FROM evaluations WHERE config_hash = ?",
-                         -1, &st, nullptr) != SQLITE_OK)
-    throw StoreRefused(path_ + ": " + sqlite3_errmsg(db_));
-  sqlite3_bind_text(st, 1, hash_.c_str(), -1, SQLITE_TRANSIENT);
-  while (sqlite3_step(st) == SQLITE_ROW) {
-    optim::PointEval p;
-    p.x = doubles_of(sqlite3_column_blob(st, 0), sqlite3_column_bytes(st, 0));
-    if (const unsigned char* f = sqlite3_column_text(st, 1))
-      p.fault = reinterpret_cast<const char*>(f);
-    if (!model_from_blob(doubles_of(sqlite3_column_blob(st, 2), sqlite3_column_bytes(st, 2)), p))
-      continue;
-    p.seconds = sqlite3_column_double(st, 3);
-    ++stored_at_open_;
-    std::string key = bytes_of(p.x);  // before p is moved from
-    by_x_.emplace(std::move(key), Known{std::move(p), true});
+  {
+    Stmt st(db_, "SELECT x, fault, model, seconds FROM evaluations WHERE config_hash = ?", path_);
+    st.text(1, hash_);
+    while (st.row()) {
+      optim::PointEval p;
+      if (!point_of_row(st, p)) continue;
+      ++stored_at_open_;
+      std::string key = bytes_of(p.x);  // before p is moved from
+      by_x_.emplace(std::move(key), Known{std::move(p), true});
+    }
   }
-  sqlite3_finalize(st);
-  sqlite3_prepare_v2(db_, "SELECT task, what, z, data FROM replay", -1, &st, nullptr);
-  while (sqlite3_step(st) == SQLITE_ROW) {
-    std::string key = reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
-    key += '\n';
-    key += reinterpret_cast<const char*>(sqlite3_column_text(st, 1));
-    key += '\n';
-    key.append(static_cast<const char*>(sqlite3_column_blob(st, 2)),
-               static_cast<std::size_t>(sqlite3_column_bytes(st, 2)));
-    kept_.emplace(std::move(key),
-                  doubles_of(sqlite3_column_blob(st, 3), sqlite3_column_bytes(st, 3)));
+  {
+    Stmt st(db_, "SELECT task, what, z, data FROM replay", path_);
+    while (st.row())
+      kept_.emplace(replay_key(st.column_text(0), st.column_text(1), sqlite3_column_blob(st, 2),
+                               static_cast<std::size_t>(sqlite3_column_bytes(st, 2))),
+                    doubles_of(sqlite3_column_blob(st, 3), sqlite3_column_bytes(st, 3)));
   }
-  sqlite3_finalize(st);
-  sqlite3_prepare_v2(db_, "SELECT COUNT(*) FROM tasks", -1, &st, nullptr);
-  if (sqlite3_step(st) == SQLITE_ROW)
-    tasks_at_open_ = static_cast<std::size_t>(sqlite3_column_int64(st, 0));
-  sqlite3_finalize(st);
+  Stmt st(db_, "SELECT COUNT(*) FROM tasks", path_);
+  if (st.row()) tasks_at_open_ = static_cast<std::size_t>(sqlite3_column_int64(st, 0));
 }
 
 bool StudyStore::find(const std::vector<double>& x, optim::PointEval& out) {
@@ -543,9 +546,8 @@ bool StudyStore::replay(const std::string& task, const char* what, const double*
                         std::vector<double>& out) {
   std::lock_guard<std::mutex> l(m_);
   if (kept_.empty()) return false;
-  std::string key = task + '\n' + what + '\n';
-  key.append(reinterpret_cast<const char*>(z), static_cast<std::size_t>(n) * sizeof(double));
-  const auto it = kept_.find(key);
+  const auto it =
+      kept_.find(replay_key(task, what, z, static_cast<std::size_t>(n) * sizeof(double)));
   if (it == kept_.end()) return false;
   out = it->second;
   ++replayed_;
@@ -706,13 +708,10 @@ std::vector<optim::PointEval> StudyStore::evaluations(const std::string& task) {
   std::vector<optim::PointEval> out;
   while (st.row()) {
     optim::PointEval p;
-    p.x = doubles_of(sqlite3_column_blob(st, 0), sqlite3_column_bytes(st, 0));
-    p.fault = st.column_text(1);
-    if (!model_from_blob(doubles_of(sqlite3_column_blob(st, 2), sqlite3_column_bytes(st, 2)), p) ||
+    if (!point_of_row(st, p) ||
         sqlite3_column_int64(st, 4) != static_cast<sqlite3_int64>(out.size()))
       throw optim::JournalError(path_ + ": evaluation " + std::to_string(out.size()) + " of task " +
                                 task + " is missing or damaged");
-    p.seconds = sqlite3_column_double(st, 3);
     out.push_back(std::move(p));
   }
   return out;

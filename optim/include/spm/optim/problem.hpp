@@ -190,6 +190,8 @@ class DesignProblem : public NlpProblem {
   PointEval last_;
   TimeSeries series_;
   bool series_fresh_ = false;  ///< series_ is last_'s (not a stored evaluation's stale one)
+  /// eval; `keep`: keep the result for a resume's replay (a journal, the epigraph form).
+  bool values(const double* z, double& f, double* g, bool keep);
   bool rows(const double* z, double& f, double* g);
   bool derivatives(const double* z, double* grad_f, double* jac);
 };
