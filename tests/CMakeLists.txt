@@ -60,6 +60,7 @@ spm_test(test_optim
   optim/test_pareto.cpp
   optim/test_pareto_methods.cpp
   optim/test_faults.cpp
+  optim/test_home_pose.cpp
   optim/test_journal.cpp)
 target_link_libraries(test_optim PRIVATE spm::optim)
 

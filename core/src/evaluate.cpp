@@ -70,6 +70,12 @@ std::string Infeasibility::message() const {
   }
   if (leg >= 0) os << " on leg " << leg + 1;
   os << " at t = " << t << " s";
+  if (x.allFinite()) {
+    os.precision(6);
+    const double deg = 180.0 / std::numbers::pi;
+    os << " (psi, phi, delta = " << x[0] * deg << ", " << x[1] * deg << ", " << x[2] * deg
+       << " deg)";
+  }
   return os.str();
 }
 
@@ -134,7 +140,7 @@ SampleStatus evaluate_sample(const Model& model, Data& data, const PoseSample& s
   condition_number(model, data);
   rates(model, data, s.omega, s.omegadot);
   inverse_dynamics(model, data);
-  if (opts.compute_split && std::abs(s.sin_phi) >= opts.split_sin_phi_tol && s.sin_phi != 0) {
+  if (split_defined_at(s, opts)) {
     dynamics_split(model, data, s.accel);
     st.split_defined = true;
   }
@@ -215,7 +221,7 @@ Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const P
         st.reason = Reason::ParallelSingularity;
     }
     if (!st.ok()) {
-      ev.infeasibility = {st.reason, s.t, st.leg};
+      ev.infeasibility = {st.reason, s.t, st.leg, s.x};
       break;
     }
     ++m.samples;
@@ -284,7 +290,7 @@ Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const P
     ev.infeasibility = {Reason::EmptyTrajectory, 0.0, -1};
   } else if (ev.feasible && !all_finite(m)) {  // e.g. absurd densities overflowing a sum
     ev.feasible = false;
-    ev.infeasibility = {Reason::NonFiniteInput, prev_t, -1};
+    ev.infeasibility = {Reason::NonFiniteInput, prev_t, -1, samples[m.samples - 1].x};
   }
   return ev;
 }

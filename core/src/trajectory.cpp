@@ -1,8 +1,10 @@
 #include "spm/trajectory.hpp"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <sstream>
 #include <stdexcept>
 
@@ -12,9 +14,9 @@ namespace spm {
 namespace {
 const char* kAngleNames[3] = {"psi", "phi", "delta"};
 
-std::string num(double v) {
+std::string num(double v, int precision = 17) {
   std::ostringstream os;
-  os.precision(17);
+  os.precision(precision);
   os << v;
   return os.str();
 }
@@ -171,6 +173,178 @@ void SplineTrajectory::evaluate(double t, Eigen::Vector3d& x, Eigen::Vector3d& x
   for (int a = 0; a < 3; ++a) splines_[a].evaluate(t, x[a], xdot[a], xddot[a]);
 }
 
+Eigen::Matrix3d quaternion_rotation(const Eigen::Vector4d& q) {
+  const double w = q[0], x = q[1], y = q[2], z = q[3];
+  Eigen::Matrix3d R;
+  R << 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),  //
+      2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),   //
+      2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y);
+  return R;
+}
+
+Eigen::Vector3d zxz_angles(const Eigen::Matrix3d& R, double upright_sin_phi) {
+  const double sin_phi = std::hypot(R(0, 2), R(1, 2));
+  const double phi = std::atan2(sin_phi, R(2, 2));  // well conditioned also near 0 and pi
+  if (!(sin_phi >= upright_sin_phi)) return {std::atan2(R(1, 0), R(0, 0)), phi, 0.0};
+  return {std::atan2(R(0, 2), -R(1, 2)), phi, std::atan2(R(2, 0), R(2, 1))};
+}
+
+PoseSample pose_from_rotation(double t, const Eigen::Matrix3d& Rp, const Eigen::Vector3d& omega,
+                              const Eigen::Vector3d& omegadot) {
+  PoseSample s;
+  s.t = t;
+  s.Rp = Rp;
+  s.omega = omega;
+  s.omegadot = omegadot;
+  s.x = zxz_angles(Rp, kUprightSinPhi);
+  const double sin_phi = std::hypot(Rp(0, 2), Rp(1, 2));
+  if (!(sin_phi >= kUprightSinPhi)) {  // upright: the Euler rates are undefined
+    s.sin_phi = 0;
+    s.xdot.setZero();
+    s.xddot.setZero();
+    s.accel.setZero();
+    return s;
+  }
+  s.sin_phi = sin_phi;
+  const double c = std::cos(s.x[0]), sn = std::sin(s.x[0]), cf = std::cos(s.x[1]);
+  // G_T^-1 in closed form (det G_T = -sin(phi)):
+  //   phidot = c w1 + s w2, deltadot = (s w1 - c w2) / sin(phi), psidot = w3 - cos(phi) deltadot.
+  auto solve = [&](const Eigen::Vector3d& w) {
+    const double dd = (sn * w[0] - c * w[1]) / sin_phi;
+    return Eigen::Vector3d(w[2] - cf * dd, c * w[0] + sn * w[1], dd);
+  };
+  s.xdot = solve(omega);
+  s.accel = omegadot - G_T_dot(s.x[0], s.x[1], s.xdot[0], s.xdot[1]) * s.xdot;
+  s.xddot = solve(s.accel);
+  return s;
+}
+
+TrajectorySampleError::TrajectorySampleError(std::size_t sample, const std::string& msg)
+    : std::invalid_argument("invalid quaternion trajectory: sample " + std::to_string(sample) +
+                            ": " + msg),
+      sample_(sample),
+      msg_(msg) {}
+
+QuaternionTrajectory::QuaternionTrajectory(std::vector<double> t,
+                                           std::array<std::vector<double>, 4> q) {
+  const std::size_t n = t.size();
+  if (n < 3) throw TrajectorySampleError(n, "need at least 3 samples, got " + std::to_string(n));
+  const char* names[4] = {"qw", "qx", "qy", "qz"};
+  for (int c = 0; c < 4; ++c)
+    if (q[c].size() != n)
+      throw TrajectorySampleError(std::min(n, q[c].size()),
+                                  std::string(names[c]) + " has " + std::to_string(q[c].size()) +
+                                      " samples, t has " + std::to_string(n));
+  const double cos_half_max = std::cos(0.5 * kMaxStepRad);
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!std::isfinite(t[k])) throw TrajectorySampleError(k, "t = " + num(t[k]) + " is not finite");
+    if (k > 0 && !(t[k] > t[k - 1]))
+      throw TrajectorySampleError(
+          k, "t = " + num(t[k]) + " is not greater than the previous t = " + num(t[k - 1]));
+    Eigen::Vector4d v;
+    for (int c = 0; c < 4; ++c) {
+      v[c] = q[c][k];
+      if (!std::isfinite(v[c]))
+        throw TrajectorySampleError(k,
+                                    std::string(names[c]) + " = " + num(v[c]) + " is not finite");
+    }
+    const double norm = v.norm();
+    if (!(std::abs(norm - 1) <= kNormTol))
+      throw TrajectorySampleError(k, "|q| = " + num(norm, 9) + " differs from 1 by more than " +
+                                         num(kNormTol) + " (not a unit quaternion)");
+    v /= norm;
+    if (k > 0) {
+      Eigen::Vector4d prev;
+      for (int c = 0; c < 4; ++c) prev[c] = q[c][k - 1];
+      double dot = prev.dot(v);
+      if (dot < 0) {  // q and -q are the same rotation: take the one nearer the previous sample
+        v = -v;
+        dot = -dot;
+      }
+      if (dot < cos_half_max - 1e-12) {  // 1e-12: exactly 90 deg passes despite rounding
+        const double deg = 2 * std::acos(std::min(dot, 1.0)) * 180 / std::numbers::pi;
+        throw TrajectorySampleError(k, "the rotation from the previous sample is " + num(deg, 6) +
+                                           " deg, more than " +
+                                           num(kMaxStepRad * 180 / std::numbers::pi, 6) +
+                                           " deg (sample the motion more finely)");
+      }
+    }
+    for (int c = 0; c < 4; ++c) q[c][k] = v[c];
+  }
+  t0_ = t.front();
+  t1_ = t.back();
+  for (int c = 0; c < 4; ++c) splines_[c] = CubicSpline(t, q[c]);
+  // |p(t)| stays near 1 for samples of a smooth motion (within 0.1 for steps of 90 deg). A
+  // spline that strays far from the sphere between two samples (very uneven spacing) does not
+  // interpolate the motion, and near the origin q(t) would be meaningless.
+  constexpr int kChecks = 8;
+  constexpr double kMinNorm = 0.5, kMaxNorm = 2.0;
+  for (std::size_t k = 0; k + 1 < n; ++k)
+    for (int j = 1; j < kChecks; ++j) {
+      const double tt = t[k] + (t[k + 1] - t[k]) * j / kChecks;
+      Eigen::Vector4d p;
+      for (int c = 0; c < 4; ++c) {
+        double d, dd;
+        splines_[c].evaluate(tt, p[c], d, dd);
+      }
+      if (!(p.norm() >= kMinNorm && p.norm() <= kMaxNorm))
+        throw TrajectorySampleError(
+            k + 1, "between this sample and the previous one (t = " + num(t[k]) + " .. " +
+                       num(t[k + 1]) + " s) the spline of the quaternions strays from the unit " +
+                       "sphere (|p| = " + num(p.norm(), 3) +
+                       "): the samples are too unevenly spaced for the motion");
+    }
+}
+
+void QuaternionTrajectory::evaluate_quaternion(double t, Eigen::Vector4d& q, Eigen::Vector4d& qdot,
+                                               Eigen::Vector4d& qddot) const {
+  Eigen::Vector4d p, pd, pdd;
+  for (int c = 0; c < 4; ++c) splines_[c].evaluate(t, p[c], pd[c], pdd[c]);
+  // q = p / n, n = |p|: n ndot = p.pd, n nddot = pd.pd + p.pdd - ndot^2, and from q n = p,
+  // qdot n + q ndot = pd, qddot n + 2 qdot ndot + q nddot = pdd.
+  const double n = p.norm();
+  q = p / n;
+  const double ndot = q.dot(pd);
+  const double nddot = (pd.squaredNorm() + p.dot(pdd) - ndot * ndot) / n;
+  qdot = (pd - q * ndot) / n;
+  qddot = (pdd - 2 * ndot * qdot - nddot * q) / n;
+}
+
+PoseSample QuaternionTrajectory::pose(double t) const {
+  Eigen::Vector4d q, qd, qdd;
+  evaluate_quaternion(t, q, qd, qdd);
+  // Rp = R(q) gives qdot = omega q / 2 (omega in the base frame as a pure quaternion), so
+  // omega = 2 vec(qdot q^*) = 2 (w vdot - wdot v + v x vdot); differentiating,
+  // omegadot = 2 vec(qddot q^*) (the vector part of qdot qdot^* is 0).
+  const double w = q[0];
+  const Eigen::Vector3d v = q.tail<3>(), vd = qd.tail<3>(), vdd = qdd.tail<3>();
+  const Eigen::Vector3d omega = 2 * (w * vd - qd[0] * v + v.cross(vd));
+  const Eigen::Vector3d omegadot = 2 * (w * vdd - qdd[0] * v + v.cross(vdd));
+  return pose_from_rotation(t, quaternion_rotation(q), omega, omegadot);
+}
+
+void QuaternionTrajectory::continue_angles(const PoseSample& previous, PoseSample& s) const {
+  constexpr double kTwoPi = 2 * std::numbers::pi;
+  auto unwrap = [&](double a, double ref) { return a + kTwoPi * std::round((ref - a) / kTwoPi); };
+  if (s.sin_phi == 0) {
+    // Upright: x = (psi + delta or psi - delta, phi, 0); keep the previous psi, move delta.
+    const double sum = s.x[0];
+    s.x[0] = previous.x[0];
+    s.x[2] = unwrap(std::cos(s.x[1]) > 0 ? sum - s.x[0] : s.x[0] - sum, previous.x[2]);
+  } else {
+    s.x[0] = unwrap(s.x[0], previous.x[0]);
+    s.x[2] = unwrap(s.x[2], previous.x[2]);
+  }
+}
+
+void QuaternionTrajectory::evaluate(double t, Eigen::Vector3d& x, Eigen::Vector3d& xdot,
+                                    Eigen::Vector3d& xddot) const {
+  const PoseSample s = pose(t);
+  x = s.x;
+  xdot = s.xdot;
+  xddot = s.xddot;
+}
+
 std::vector<std::string> TimeGrid::validate() const {
   std::vector<std::string> errors;
   if (!std::isfinite(t_start)) errors.push_back("t_start = " + num(t_start) + " s must be finite");
@@ -204,6 +378,12 @@ PoseSample make_pose_sample(double t, const Eigen::Vector3d& x, const Eigen::Vec
   return s;
 }
 
+PoseSample Trajectory::pose(double t) const {
+  Eigen::Vector3d x, xd, xdd;
+  evaluate(t, x, xd, xdd);
+  return make_pose_sample(t, x, xd, xdd);
+}
+
 std::vector<PoseSample> sample(const Trajectory& traj, const TimeGrid& grid) {
   const auto errors = grid.validate();
   if (!errors.empty()) fail(errors, "invalid time grid");
@@ -216,11 +396,11 @@ std::vector<PoseSample> sample(const Trajectory& traj, const TimeGrid& grid) {
                                 num(traj.t_max()) + "] s");
   std::vector<PoseSample> out;
   out.reserve(n);
-  Eigen::Vector3d x, xd, xdd;
   for (std::size_t k = 0; k < n; ++k) {
-    const double t = std::clamp(grid.time(k), traj.t_min(), traj.t_max());
-    traj.evaluate(t, x, xd, xdd);
-    out.push_back(make_pose_sample(grid.time(k), x, xd, xdd));
+    PoseSample s = traj.pose(std::clamp(grid.time(k), traj.t_min(), traj.t_max()));
+    s.t = grid.time(k);
+    if (k > 0) traj.continue_angles(out.back(), s);
+    out.push_back(s);
   }
   return out;
 }

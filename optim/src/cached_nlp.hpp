@@ -1,9 +1,12 @@
 // Internal to the solver adapters: the evaluation cache both NLopt and Ipopt need. Solvers ask
 // for values and derivatives at the same point through several callbacks; this evaluates each
-// point once, enforces the hard evaluation cap, and keeps any exception to rethrow after the
-// solver returns (no exception crosses a callback).
+// point once, enforces the hard evaluation cap (its own count of solver calls and the problem's
+// count of model evaluations), never passes a NaN or infinite value to the solver (a
+// NonFiniteError stops it instead), and keeps any exception to rethrow after the solver
+// returns (no exception crosses a callback).
 #pragma once
 
+#include <cmath>
 #include <exception>
 #include <functional>
 #include <vector>
@@ -37,7 +40,18 @@ class CachedNlp {
     z_val_.assign(z, z + n);
     ++evals;
     try {
+      if (!all_finite(z, static_cast<std::size_t>(n)))
+        throw NonFiniteError("the solver proposed a non-finite point");
       val_ok_ = p.eval(z, f, g.data());
+      if (!val_ok_ && p.capped()) {
+        --evals;  // not evaluated: the problem's own budget was spent
+        z_val_.clear();
+        capped = true;
+        stop();
+        return false;
+      }
+      if (val_ok_ && !(std::isfinite(f) && all_finite(g.data(), g.size())))
+        throw NonFiniteError("the objective or a constraint is not finite");
     } catch (...) {
       error = std::current_exception();
       val_ok_ = false;
@@ -53,6 +67,9 @@ class CachedNlp {
     ++grad_evals;
     try {
       grad_ok_ = p.gradient(z, grad_f.data(), jac.data());
+      if (grad_ok_ &&
+          !(all_finite(grad_f.data(), grad_f.size()) && all_finite(jac.data(), jac.size())))
+        throw NonFiniteError("a derivative of the objective or of a constraint is not finite");
     } catch (...) {
       error = std::current_exception();
       grad_ok_ = false;
@@ -71,6 +88,11 @@ class CachedNlp {
   std::vector<double> g, grad_f, jac;  ///< jac row-major, m x n
 
  private:
+  static bool all_finite(const double* v, std::size_t k) {
+    for (std::size_t i = 0; i < k; ++i)
+      if (!std::isfinite(v[i])) return false;
+    return true;
+  }
   bool same(const std::vector<double>& a, const double* z) const {
     if (a.size() != static_cast<std::size_t>(n)) return false;
     for (int j = 0; j < n; ++j)

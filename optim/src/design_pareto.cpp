@@ -49,6 +49,7 @@ Candidate DesignMultiObjective::candidate(const PointEval& p) const {
   bool finite = true;
   for (double v : c.f) finite = finite && std::isfinite(v);
   c.feasible = p.design_feasible && finite && p.bound_violation <= base_.constraint_tol;
+  c.fault = !p.fault.empty();
   return c;
 }
 

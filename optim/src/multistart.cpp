@@ -121,6 +121,7 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
     }
     DesignProblem problem(spec, out.formulation, out.f_scale, lin_scales);
     problem.task = r.task;
+    problem.max_evaluations = static_cast<std::size_t>(std::max(1, solver.max_evals));
     problem.on_eval = [&](const PointEval& p) {
       if (!ms.progress) return;
       ++ms.progress->evaluations;
@@ -160,6 +161,14 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
         throw;
       } catch (const JournalError&) {
         throw;  // the record failed, not the solver: fatal
+      } catch (const NonFiniteError& e) {
+        // A NaN or infinite value or derivative: the solver was stopped before it saw it.
+        r.failed = true;
+        r.error = e.what();
+        r.solve.status = "STOPPED_NON_FINITE";
+        r.solve.used = so.algorithm;
+        r.solve.evals = static_cast<int>(problem.history.size());
+        r.x_end = r.x_start;
       } catch (const std::exception& e) {
         r.failed = true;
         r.error = e.what();
@@ -167,6 +176,15 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
         r.x_end = r.x_start;
       }
       if (journal && journal->stop_requested()) throw Interrupted();
+      // A start that never reached a feasible design has not succeeded, whatever its solver's
+      // status says (a solver can stop "converged" on infeasible or unevaluable points).
+      bool reached = false;
+      for (const PointEval& p : problem.history) reached = reached || p.feasible;
+      if (!reached && !r.failed) {
+        r.failed = true;
+        r.error = "no feasible design in its " + std::to_string(problem.history.size()) +
+                  " evaluations (the solver ended with " + r.solve.status + ")";
+      }
     } catch (const Interrupted&) {
       r.interrupted = true;
       r.history = std::move(problem.history);

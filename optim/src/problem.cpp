@@ -435,12 +435,20 @@ bool DesignProblem::values(const double* z, double& f, double* g, bool keep) {
   const bool replayed = epigraph && journal && journal->replay(task, "values", z, n_, kept) &&
                         kept.size() == 2 + rows_.size();
   if (!has_last_ || x != last_.x) {
+    if (history.size() >= max_evaluations) {  // the hard cap: no model evaluation beyond it
+      capped_ = true;
+      return false;
+    }
     last_ = evaluate_recorded(spec_, x, epigraph && !replayed ? &series_ : nullptr, task,
                               history.size(), &series_fresh_);
     has_last_ = true;
     history.push_back(last_);
     if (on_eval) on_eval(last_);
   }
+  // A metric the problem needs is NaN or infinite at a design that follows the trajectory: a
+  // fault (recorded so by finish_point), never a number or a penalty handed to the solver.
+  if (last_.design_feasible && last_.fault.rfind("non_finite_metric", 0) == 0)
+    throw NonFiniteError(last_.fault + " (evaluation " + std::to_string(history.size()) + ")");
   if (replayed) {
     f = kept[1];
     for (std::size_t r = 0; r < rows_.size(); ++r) g[r] = kept[2 + r];
@@ -451,6 +459,13 @@ bool DesignProblem::values(const double* z, double& f, double* g, bool keep) {
     series_fresh_ = true;
   }
   const bool ok = rows(z, f, g);
+  if (!ok && last_.design_feasible && std::isfinite(last_.objective)) {
+    // rows() refused a finite design: name the value that is not finite.
+    if (!std::isfinite(f)) fault_last("non_finite_objective: the scaled objective is " + num(f));
+    for (std::size_t r = 0; r < rows_.size(); ++r)
+      if (!std::isfinite(g[r]))
+        fault_last("non_finite_constraint: " + row_name(r) + " is " + num(g[r]));
+  }
   if (keep && epigraph && journal) {
     kept.assign(2 + rows_.size(), 0.0);
     kept[0] = ok ? 1 : 0;
@@ -465,6 +480,8 @@ bool DesignProblem::values(const double* z, double& f, double* g, bool keep) {
 
 bool DesignProblem::rows(const double* z, double& f, double* g) {
   const PointEval& p = last_;
+  f = 0;
+  for (std::size_t r = 0; r < rows_.size(); ++r) g[r] = 0;
   if (!p.design_feasible || !std::isfinite(p.objective)) return false;
   // Scalarization values: an epigraph variable stands in for its metric.
   std::vector<double> lv(lin_tvar_.size());
@@ -512,10 +529,46 @@ bool DesignProblem::rows(const double* z, double& f, double* g) {
         break;
       }
     }
-    if (!std::isfinite(v)) return false;
     g[r] = v;
+    if (!std::isfinite(v)) return false;
   }
   return true;
+}
+
+std::string DesignProblem::row_name(std::size_t r) const {
+  const Row& w = rows_[r];
+  auto at = [&](const char* what, bool legs) {
+    std::string s = std::string(what) + " at t = " + num((*spec_.samples)[w.sample].t) + " s";
+    if (legs)
+      s += std::string(w.kind == Row::TorqueSq ? ", joint " : ", leg ") + std::to_string(w.leg + 1);
+    return s;
+  };
+  switch (w.kind) {
+    case Row::Metric:
+      return "constraint " + std::to_string(w.bound) + " (" +
+             spec_.constraints[static_cast<std::size_t>(w.bound)].metric + ")";
+    case Row::Linear:
+      return "scalarization row " + std::to_string(w.bound);
+    case Row::TorqueSq:
+      return at("the torque row", true);
+    case Row::Cond:
+      return at("the condition-number row", false);
+    case Row::Serial:
+      return at("the serial-margin row", true);
+    case Row::Parallel:
+      return at("the parallel-margin row", false);
+  }
+  return "row " + std::to_string(r);
+}
+
+void DesignProblem::fault_last(const std::string& why) {
+  if (last_.fault.empty()) last_.fault = why;
+  // The point is the last one evaluated: history's last entry, evaluation history.size() - 1.
+  if (!history.empty() && history.back().x == last_.x) {
+    history.back().fault = last_.fault;
+    if (spec_.journal) spec_.journal->record(task, history.size() - 1, history.back());
+  }
+  throw NonFiniteError(why + " (evaluation " + std::to_string(history.size()) + ")");
 }
 
 bool DesignProblem::gradient(const double* z, double* grad_f, double* jac) {
@@ -617,6 +670,12 @@ bool DesignProblem::derivatives(const double* z, double* grad_f, double* jac) {
     const DesignDual o = metric_dual(spec_.objective);
     for (std::size_t j = 0; j < nv; ++j) grad_f[j] = (spec_.maximize ? -o.d[j] : o.d[j]) / f_scale_;
   }
+  auto var_name = [&](std::size_t j) {
+    return j < nv ? spec_.variables[j].key : std::string("an epigraph variable");
+  };
+  for (std::size_t j = 0; j < nz; ++j)
+    if (!std::isfinite(grad_f[j]))
+      fault_last("non_finite_gradient: d(objective)/d(" + var_name(j) + ") is " + num(grad_f[j]));
   for (std::size_t r = 0; r < rows_.size(); ++r) {
     const Row& w = rows_[r];
     double* row = jac + r * nz;
@@ -656,6 +715,10 @@ bool DesignProblem::derivatives(const double* z, double* grad_f, double* jac) {
         break;
       }
     }
+    for (std::size_t j = 0; j < nz; ++j)
+      if (!std::isfinite(row[j]))
+        fault_last("non_finite_gradient: d(" + row_name(r) + ")/d(" + var_name(j) + ") is " +
+                   num(row[j]));
   }
   return true;
 }

@@ -71,7 +71,9 @@ std::size_t edit_distance(const std::string& a, const std::string& b) {
 /// Error collector.
 struct Ctx {
   std::vector<ConfigIssue> issues;
+  std::vector<ConfigIssue> warnings;  ///< plausibility: almost always a unit mistake, not refused
   void error(const std::string& path, const std::string& msg) { issues.push_back({path, msg}); }
+  void warn(const std::string& path, const std::string& msg) { warnings.push_back({path, msg}); }
 };
 
 /// Reads one JSON object, remembering which keys were read, to report the others as unknown.
@@ -349,7 +351,7 @@ void check_grid(Ctx& ctx, const std::string& path, const TimeGrid& g) {
 
 void parse_trajectory(Ctx& ctx, Obj& tr, const std::string& base_dir, TrajectoryConfig& out,
                       json& resolved) {
-  const auto kind = tr.choice("kind", true, {"harmonic_zxz", "csv"});
+  const auto kind = tr.choice("kind", true, {"harmonic_zxz", "csv", "csv_quaternion"});
   const auto t0 = tr.finite("t_start_s", kind && *kind == "harmonic_zxz", std::nullopt, "s");
   const auto t1 = tr.finite("t_end_s", kind && *kind == "harmonic_zxz", std::nullopt, "s");
   const auto dt = tr.number("dt_s", true, std::nullopt, 0, kInf, true, false, "s");
@@ -376,7 +378,8 @@ void parse_trajectory(Ctx& ctx, Obj& tr, const std::string& base_dir, Trajectory
       check_grid(ctx, tr.path(), out.grid);
     }
   } else {
-    out.kind = TrajectoryConfig::Kind::Csv;
+    const bool quaternion = *kind == "csv_quaternion";
+    out.kind = quaternion ? TrajectoryConfig::Kind::CsvQuaternion : TrajectoryConfig::Kind::Csv;
     const auto file = tr.string("file", true);
     tr.finish();
     if (!file) return;
@@ -385,21 +388,23 @@ void parse_trajectory(Ctx& ctx, Obj& tr, const std::string& base_dir, Trajectory
     out.csv_file = p.lexically_normal().string();
     resolved["file"] = out.csv_file;
     try {
-      const EulerSamples s = read_euler_csv(out.csv_file);
-      const double a = t0.value_or(s.t.front()), b = t1.value_or(s.t.back());
-      if (t0 && *t0 < s.t.front())
+      const std::vector<double> t =
+          quaternion ? read_quaternion_csv(out.csv_file).t : read_euler_csv(out.csv_file).t;
+      const std::string ms = milliseconds_warning(t);
+      if (!ms.empty()) ctx.warn(tr.at("file"), out.csv_file + ": " + ms);
+      const double a = t0.value_or(t.front()), b = t1.value_or(t.back());
+      if (t0 && *t0 < t.front())
         ctx.error(tr.at("t_start_s"),
-                  num(*t0) + " s is before the file's first time " + num(s.t.front()) + " s");
-      if (t1 && *t1 > s.t.back())
+                  num(*t0) + " s is before the file's first time " + num(t.front()) + " s");
+      if (t1 && *t1 > t.back())
         ctx.error(tr.at("t_end_s"),
-                  num(*t1) + " s is after the file's last time " + num(s.t.back()) + " s");
+                  num(*t1) + " s is after the file's last time " + num(t.back()) + " s");
       if (dt) {
         out.grid = TimeGrid{a, b, *dt};
         check_grid(ctx, tr.path(), out.grid);
       }
     } catch (const CsvError& e) {
-      ctx.error(e.file() + ":" + std::to_string(e.line()),
-                e.message() + " (trajectory file of " + tr.at("file") + ")");
+      ctx.error(e.where(), e.message() + " (trajectory file of " + tr.at("file") + ")");
     }
   }
   resolved["t_start_s"] = out.grid.t_start;
@@ -1022,6 +1027,7 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
   }
   if (!ctx.issues.empty()) throw ConfigError(config_path, ctx.issues);
   cfg.resolved = resolved;
+  cfg.warnings = std::move(ctx.warnings);
   return cfg;
 }
 
@@ -1098,6 +1104,10 @@ StudyConfig load_config(const std::string& path) {
 std::unique_ptr<Trajectory> make_trajectory(const TrajectoryConfig& t) {
   if (t.kind == TrajectoryConfig::Kind::Harmonic)
     return std::make_unique<HarmonicTrajectory>(t.harmonic);
+  if (t.kind == TrajectoryConfig::Kind::CsvQuaternion) {
+    QuaternionSamples s = read_quaternion_csv(t.csv_file);
+    return std::make_unique<QuaternionTrajectory>(std::move(s.t), std::move(s.q));
+  }
   EulerSamples s = read_euler_csv(t.csv_file);
   return std::make_unique<SplineTrajectory>(std::move(s.t), std::move(s.x));
 }

@@ -1,18 +1,26 @@
 #include "spm/studies/csv_trajectory.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
+#include "spm/studies/config.hpp"
+#include "spm/trajectory.hpp"
+
 namespace spm::studies {
 
+namespace fs = std::filesystem;
+
 CsvError::CsvError(const std::string& file, std::size_t line, const std::string& msg)
-    : std::runtime_error(file + ":" + std::to_string(line) + ": " + msg),
+    : std::runtime_error((line ? file + ":" + std::to_string(line) : file) + ": " + msg),
       file_(file),
       msg_(msg),
       line_(line) {}
+
+std::string CsvError::where() const { return line_ ? file_ + ":" + std::to_string(line_) : file_; }
 
 namespace {
 std::vector<std::string> split(const std::string& line) {
@@ -28,25 +36,64 @@ std::vector<std::string> split(const std::string& line) {
   return out;
 }
 bool blank(const std::string& line) { return line.find_first_not_of(" \t\r") == std::string::npos; }
-}  // namespace
 
-EulerSamples read_euler_csv(const std::string& path) {
-  std::error_code fs_ec;
-  if (std::filesystem::exists(path, fs_ec) && !std::filesystem::is_regular_file(path, fs_ec))
-    throw CsvError(path, 0, "not a regular file");
-  std::ifstream in(path);
-  if (!in) throw CsvError(path, 0, "cannot open the file");
-  return read_euler_csv(in, path);
+std::string num(double v, int precision = 17) {
+  std::ostringstream os;
+  os.precision(precision);
+  os << v;
+  return os.str();
 }
 
-EulerSamples read_euler_csv(std::istream& in, const std::string& path) {
-  const char* names[4] = {"t_s", "psi_rad", "phi_rad", "delta_rad"};
-  int col[4] = {-1, -1, -1, -1};
+/// "the file does not exist", with the most similar regular file's name in the same folder.
+std::string missing_file_message(const fs::path& p) {
+  fs::path dir = p.parent_path();
+  if (dir.empty()) dir = ".";
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    return "the file does not exist (nor does its folder " + dir.string() + ")";
+  constexpr std::size_t kMaxNames = 10000;  // enough for any trajectory folder, bounded time
+  std::vector<std::string> names;
+  for (auto it = fs::directory_iterator(dir, fs::directory_options::skip_permission_denied, ec);
+       !ec && it != fs::directory_iterator() && names.size() < kMaxNames; it.increment(ec)) {
+    std::error_code ec2;
+    if (it->is_regular_file(ec2)) names.push_back(it->path().filename().string());
+  }
+  std::sort(names.begin(), names.end());  // the same hint whatever the directory order
+  const std::string hint = did_you_mean(p.filename().string(), names);
+  return "the file does not exist" +
+         (hint.empty() ? std::string() : "; did you mean " + hint + "?");
+}
+
+/// Throws CsvError (line 0) unless `path` is a regular file that opens.
+std::ifstream open_csv(const std::string& path) {
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (st.type() == fs::file_type::not_found) throw CsvError(path, 0, missing_file_message(path));
+  if (fs::exists(st) && !fs::is_regular_file(st)) throw CsvError(path, 0, "not a regular file");
+  std::ifstream in(path);
+  if (!in) throw CsvError(path, 0, "cannot open the file");
+  return in;
+}
+
+/// The named columns of a CSV file, names[0] being the time (strictly increasing).
+struct Table {
+  std::vector<std::vector<double>> cols;  // one per name
+  std::vector<std::size_t> lines;         // each row's line number
+};
+
+Table read_table(std::istream& in, const std::string& path, const std::vector<std::string>& names,
+                 std::size_t min_rows) {
+  const std::size_t nn = names.size();
+  std::string expected;
+  for (std::size_t k = 0; k < nn; ++k) expected += (k ? "," : "") + names[k];
+  std::vector<int> col(nn, -1);
   std::size_t ncols = 0;
   std::string line;
   std::size_t lineno = 0;
   bool header = false;
-  EulerSamples out;
+  Table out;
+  out.cols.resize(nn);
+  std::vector<double> v(nn);
   while (std::getline(in, line)) {
     ++lineno;
     if (lineno == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0)
@@ -56,19 +103,18 @@ EulerSamples read_euler_csv(std::istream& in, const std::string& path) {
     if (!header) {
       ncols = cells.size();
       for (std::size_t c = 0; c < cells.size(); ++c)
-        for (int k = 0; k < 4; ++k)
+        for (std::size_t k = 0; k < nn; ++k)
           if (cells[c] == names[k]) {
             if (col[k] >= 0)
               throw CsvError(path, lineno, "column '" + cells[c] + "' appears twice");
             col[k] = static_cast<int>(c);
           }
       std::string missing;
-      for (int k = 0; k < 4; ++k)
+      for (std::size_t k = 0; k < nn; ++k)
         if (col[k] < 0) missing += std::string(missing.empty() ? "" : ", ") + names[k];
       if (!missing.empty())
         throw CsvError(path, lineno,
-                       "missing column(s) " + missing +
-                           "; the header must name t_s,psi_rad,phi_rad,delta_rad");
+                       "missing column(s) " + missing + "; the header must name " + expected);
       header = true;
       continue;
     }
@@ -76,32 +122,82 @@ EulerSamples read_euler_csv(std::istream& in, const std::string& path) {
       throw CsvError(
           path, lineno,
           "expected " + std::to_string(ncols) + " fields, got " + std::to_string(cells.size()));
-    double v[4];
-    for (int k = 0; k < 4; ++k) {
+    for (std::size_t k = 0; k < nn; ++k) {
       const std::string& s = cells[static_cast<std::size_t>(col[k])];
       const char* b = s.data();
       const char* e = s.data() + s.size();
       auto [p, ec] = std::from_chars(b, e, v[k]);
       if (ec != std::errc() || p != e || s.empty())
-        throw CsvError(path, lineno, std::string(names[k]) + " = '" + s + "' is not a number");
+        throw CsvError(path, lineno, names[k] + " = '" + s + "' is not a number");
       if (!std::isfinite(v[k]))
-        throw CsvError(path, lineno, std::string(names[k]) + " = " + s + " is not finite");
+        throw CsvError(path, lineno, names[k] + " = " + s + " is not finite");
     }
-    if (!out.t.empty() && !(v[0] > out.t.back())) {
-      std::ostringstream os;
-      os.precision(17);
-      os << "t_s = " << v[0] << " is not greater than the previous t_s = " << out.t.back()
-         << " (time must increase strictly)";
-      throw CsvError(path, lineno, os.str());
-    }
-    out.t.push_back(v[0]);
-    for (int k = 0; k < 3; ++k) out.x[k].push_back(v[k + 1]);
+    if (!out.cols[0].empty() && !(v[0] > out.cols[0].back()))
+      throw CsvError(path, lineno,
+                     names[0] + " = " + num(v[0]) + " is not greater than the previous " +
+                         names[0] + " = " + num(out.cols[0].back()) +
+                         " (time must increase strictly)");
+    for (std::size_t k = 0; k < nn; ++k) out.cols[k].push_back(v[k]);
+    out.lines.push_back(lineno);
   }
-  if (!header)
-    throw CsvError(path, lineno, "no header row (expected t_s,psi_rad,phi_rad,delta_rad)");
-  if (out.t.size() < 2)
-    throw CsvError(path, lineno, "need at least 2 data rows, got " + std::to_string(out.t.size()));
+  if (!header) throw CsvError(path, lineno, "no header row (expected " + expected + ")");
+  if (out.lines.size() < min_rows)
+    throw CsvError(path, lineno,
+                   "need at least " + std::to_string(min_rows) + " data rows, got " +
+                       std::to_string(out.lines.size()));
   return out;
+}
+}  // namespace
+
+EulerSamples read_euler_csv(const std::string& path) {
+  std::ifstream in = open_csv(path);
+  return read_euler_csv(in, path);
+}
+
+EulerSamples read_euler_csv(std::istream& in, const std::string& path) {
+  Table tab = read_table(in, path, {"t_s", "psi_rad", "phi_rad", "delta_rad"}, 2);
+  EulerSamples out;
+  out.t = std::move(tab.cols[0]);
+  for (std::size_t k = 0; k < 3; ++k) out.x[k] = std::move(tab.cols[k + 1]);
+  return out;
+}
+
+QuaternionSamples read_quaternion_csv(const std::string& path) {
+  std::ifstream in = open_csv(path);
+  return read_quaternion_csv(in, path);
+}
+
+QuaternionSamples read_quaternion_csv(std::istream& in, const std::string& path) {
+  Table tab = read_table(in, path, {"t_s", "qw", "qx", "qy", "qz"}, 3);
+  QuaternionSamples out;
+  out.t = std::move(tab.cols[0]);
+  for (std::size_t k = 0; k < 4; ++k) out.q[k] = std::move(tab.cols[k + 1]);
+  // The trajectory's own checks (unit norm, steps of at most 90 deg, the spline's spacing),
+  // reported at the line of the sample they name.
+  try {
+    const QuaternionTrajectory check(out.t, out.q);
+  } catch (const TrajectorySampleError& e) {
+    const std::size_t k = std::min(e.sample(), tab.lines.size() - 1);
+    throw CsvError(path, tab.lines[k], e.message());
+  }
+  return out;
+}
+
+std::string milliseconds_warning(const std::vector<double>& t) {
+  if (t.size() < 2) return "";
+  std::vector<double> steps(t.size() - 1);
+  bool integers = std::floor(t[0]) == t[0];
+  for (std::size_t k = 0; k + 1 < t.size(); ++k) {
+    steps[k] = t[k + 1] - t[k];
+    integers = integers && std::floor(t[k + 1]) == t[k + 1];
+  }
+  std::sort(steps.begin(), steps.end());
+  const std::size_t m = steps.size() / 2;
+  const double median = steps.size() % 2 ? steps[m] : 0.5 * (steps[m - 1] + steps[m]);
+  const double span = t.back() - t.front();
+  if (!((median >= 1 && span > 100) || (integers && steps.front() >= 1 && span > 60))) return "";
+  return "the times look like milliseconds (median step " + num(median, 6) + ", span " +
+         num(span, 6) + (integers ? ", every time an integer" : "") + "): t_s must be in seconds";
 }
 
 }  // namespace spm::studies

@@ -134,13 +134,18 @@ std::vector<double> model_blob(const optim::PointEval& p) {
                            m.rms_tau_grav_Nm,
                            m.rms_tau_split_Nm,
                            m.gravity_rms_share,
-                           m.peak_thetadot_rad_per_s};
+                           m.peak_thetadot_rad_per_s,
+                           p.infeasibility.x[0],
+                           p.infeasibility.x[1],
+                           p.infeasibility.x[2]};
   return b;
 }
-constexpr std::size_t kModelBlobSize = 31;
+/// 34 values; stores written before the infeasible pose was kept have 31 (read with the pose
+/// unknown, NaN).
+constexpr std::size_t kModelBlobSize = 34, kModelBlobSizeWithoutPose = 31;
 
 bool model_from_blob(const std::vector<double>& b, optim::PointEval& p) {
-  if (b.size() != kModelBlobSize) return false;
+  if (b.size() != kModelBlobSize && b.size() != kModelBlobSizeWithoutPose) return false;
   std::size_t k = 0;
   auto next = [&] { return b[k++]; };
   p.design_feasible = next() != 0;
@@ -173,6 +178,8 @@ bool model_from_blob(const std::vector<double>& b, optim::PointEval& p) {
   m.rms_tau_split_Nm = next();
   m.gravity_rms_share = next();
   m.peak_thetadot_rad_per_s = next();
+  if (b.size() == kModelBlobSize)
+    for (int i = 0; i < 3; ++i) p.infeasibility.x[i] = next();
   return true;
 }
 
@@ -237,7 +244,7 @@ bool point_of_row(sqlite3_stmt* st, optim::PointEval& p) {
 
 std::string config_hash(const StudyConfig& cfg) {
   std::uint64_t h = fnv1a(comparable(cfg.resolved).dump());
-  if (cfg.trajectory.kind == TrajectoryConfig::Kind::Csv)
+  if (cfg.trajectory.kind != TrajectoryConfig::Kind::Harmonic)  // a CSV file's contents
     h = fnv1a(file_bytes(cfg.trajectory.csv_file), h);
   char buf[17];
   std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));

@@ -54,7 +54,14 @@ TEST(Faults, AnEvaluationThatThrowsIsRecordedWithItsReasonAndTheStudyGoesOn) {
     std::size_t faults = 0;
     for (const auto& st : r.starts) {
       EXPECT_FALSE(st.interrupted);
-      EXPECT_TRUE(st.error.empty()) << st.error;  // nothing escaped into the solver
+      // Nothing escaped into the solver: a start fails only by never reaching a feasible
+      // design (the injected region can trap COBYLA), never by the injected exception.
+      if (st.failed) {
+        EXPECT_EQ(st.error.find("no feasible design in its"), 0u) << st.error;
+        for (const auto& p : st.history) EXPECT_FALSE(p.feasible);
+      } else {
+        EXPECT_TRUE(st.error.empty()) << st.error;
+      }
       for (const auto& p : st.history) {
         if (p.x[0] > 100) {
           ++faults;

@@ -79,7 +79,12 @@ class Zdt : public MultiObjectiveProblem {
  private:
   static void solve_one(NlpProblem& nlp, std::vector<double> x0, const SolverOptions& o) {
     for (double& v : x0) v = std::min(1.0, std::max(0.0, v));
-    ::spm::optim::solve(nlp, x0, o);
+    try {
+      ::spm::optim::solve(nlp, x0, o);
+    } catch (const NonFiniteError&) {
+      // COBYLA can break down on these linear subproblems and propose a NaN point; it is
+      // stopped before that point is evaluated, and what it evaluated is in the log.
+    }
   }
   bool convex_;
 };

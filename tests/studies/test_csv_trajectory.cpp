@@ -81,8 +81,10 @@ TEST(CsvTrajectory, BadFilesNameTheLineAndTheProblem) {
     read_euler_csv("/nonexistent/file.csv");
     FAIL();
   } catch (const CsvError& e) {
-    EXPECT_NE(std::string(e.what()).find("/nonexistent/file.csv:0: cannot open"),
-              std::string::npos);
+    // A missing file has no line to name.
+    EXPECT_EQ(std::string(e.what()).find("/nonexistent/file.csv: the file does not exist"), 0u)
+        << e.what();
+    EXPECT_EQ(std::string(e.what()).find(":0"), std::string::npos) << e.what();
   }
 }
 

@@ -3,7 +3,9 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <cstddef>
+#include <limits>
 #include <span>
 #include <string>
 #include <vector>
@@ -53,6 +55,11 @@ struct Infeasibility {
   Reason reason = Reason::None;
   double t = 0;  ///< s
   int leg = -1;  ///< 0-based; -1 when it concerns the whole mechanism
+  /// The pose there: ZXZ Euler angles (psi, phi, delta), rad; NaN when not known (a design
+  /// error, an empty trajectory, a record written before the pose was kept).
+  Eigen::Vector3d x = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  /// "no real inverse-kinematics root on leg 2 at t = 1.25 s (psi, phi, delta = 10, -20.5, 3
+  /// deg)"
   std::string message() const;
 };
 
@@ -62,6 +69,13 @@ struct SampleStatus {
   bool split_defined = false;
   bool ok() const { return reason == Reason::None; }
 };
+
+/// Whether the paper's split is computed at this sample: asked for, and |sin(phi)| at least
+/// split_sin_phi_tol and not 0 (SPEC.md section 5: undefined at sin(phi) = 0). The value path
+/// and the gradient path both ask this, so they leave out the same samples.
+inline bool split_defined_at(const PoseSample& s, const EvalOptions& opts) {
+  return opts.compute_split && std::abs(s.sin_phi) >= opts.split_sin_phi_tol && s.sin_phi != 0;
+}
 
 /// One sample: inverse_kinematics, jacobian, condition_number, rates, inverse_dynamics and,
 /// when asked and defined, dynamics_split. Fills every field of `data`; allocation-free.

@@ -64,7 +64,7 @@ void trajectory_gradient(const DesignParamsTpl<DesignDual>& params,
     S p(0);
     for (int i = 0; i < 3; ++i) p += abs(d.tau[i] * d.thetadot[i]);
     power[k] = p;
-    if (opts.compute_split && std::abs(s.sin_phi) >= opts.split_sin_phi_tol && s.sin_phi != 0) {
+    if (split_defined_at(s, opts)) {
       dynamics_split(model, d, s.accel.template cast<S>());
       acc[k] = d.tau_acc;
       vel[k] = d.tau_vel;
@@ -86,17 +86,22 @@ void trajectory_gradient(const DesignParamsTpl<DesignDual>& params,
       st += out.tau[k].squaredNorm();
     }
   }
+  // sqrt with the norm's subgradient 0 at 0 (a term that vanishes on every sample, e.g. the
+  // velocity term of a trajectory at rest): sqrt's derivative 1/(2 sqrt) would give 0 * inf.
+  auto root = [](const S& a) { return a.v > 0 ? sqrt(a) : S(0); };
   const double N = static_cast<double>(n);
-  out.rms_torque = sqrt(sum_sq / S(3.0 * N));
+  out.rms_torque = root(sum_sq / S(3.0 * N));
   out.mean_inverse_cond = inv / S(N);
   out.energy = energy;
   out.moving_mass = model.moving_mass;
   if (ns > 0) {
     const double n3 = 3.0 * static_cast<double>(ns);
-    out.rms_tau_acc = sqrt(sa / S(n3));
-    out.rms_tau_vel = sqrt(sv / S(n3));
-    out.rms_tau_grav = sqrt(sg / S(n3));
-    out.gravity_rms_share = out.rms_tau_grav / sqrt(st / S(n3));
+    out.rms_tau_acc = root(sa / S(n3));
+    out.rms_tau_vel = root(sv / S(n3));
+    out.rms_tau_grav = root(sg / S(n3));
+    const S rms_split = root(st / S(n3));
+    // As evaluate_trajectory: 0 where the total vanishes on every split sample.
+    out.gravity_rms_share = rms_split.v > 0 ? out.rms_tau_grav / rms_split : S(0);
   }
 }
 

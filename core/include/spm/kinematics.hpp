@@ -3,10 +3,13 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <type_traits>
 
+#include "spm/ad.hpp"
 #include "spm/model.hpp"
 
 namespace spm {
@@ -51,7 +54,11 @@ struct DataTpl {
   Vec3 tau_acc, tau_vel, tau_grav;  ///< the paper's split (eq. 15)
 };
 
-/// Closed-form largest eigenvalue of a symmetric 3x3 matrix.
+/// Closed-form largest eigenvalue of a symmetric 3x3 matrix. The trigonometric form loses half
+/// the digits where the largest eigenvalue is (nearly) double (r -> -1: acos has an infinite
+/// slope there, so an O(eps) error in r becomes O(sqrt(eps)) in lambda); a symmetric mechanism's
+/// J J^T has such a pair at the home pose. There the double version takes the backward-stable
+/// eigensolver instead (error O(eps ||M||) whatever the multiplicity).
 template <class S>
 S largest_eigenvalue_sym3(const Eigen::Matrix<S, 3, 3>& M) {
   using std::acos;
@@ -68,7 +75,47 @@ S largest_eigenvalue_sym3(const Eigen::Matrix<S, 3, 3>& M) {
   S r = Bm.determinant() / (S(2) * p * p * p);
   if (r > S(1)) r = S(1);
   if (r < S(-1)) r = S(-1);
+  if constexpr (std::is_same_v<S, double>) {
+    // closed-form error ~ p eps / sqrt(1 + r): below 1e-13 p outside this band
+    constexpr double kNearDouble = 1e-6;
+    if (r < -1.0 + kNearDouble)
+      return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(M, Eigen::EigenvaluesOnly)
+          .eigenvalues()[2];
+  }
   return q + S(2) * p * cos(acos(r) / S(3));
+}
+
+/// The same eigenvalue of a matrix of design duals: the value from the closed form above (so it
+/// equals the double path's to the bit), the derivatives from first-order perturbation theory,
+/// d lambda = v^T dM v. The closed form's derivative, through acos at r = +-1, is infinite or
+/// cut to 0 wherever two eigenvalues coincide, which a symmetric mechanism's Jacobian does at
+/// the home pose (phi = 0: one axial and a double transverse eigenvalue). Where the largest
+/// eigenvalue is repeated (to a relative 1e-9), the derivative is the mean of v^T dM v over
+/// its eigenspace: exact for perturbations that keep the multiplicity, as design changes do at
+/// the home pose (three identical legs: dM is a multiple of the identity on the eigenspace).
+template <int N>
+ad::Dual<double, N> largest_eigenvalue_sym3(const Eigen::Matrix<ad::Dual<double, N>, 3, 3>& M) {
+  Eigen::Matrix3d V;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) V(i, j) = M(i, j).v;
+  ad::Dual<double, N> r(largest_eigenvalue_sym3<double>(V));
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(V);  // eigenvalues ascending
+  const Eigen::Vector3d& lam = es.eigenvalues();
+  constexpr double kRepeatedRel = 1e-9;  // eigenvector accuracy ~ eps / gap stays <= 1e-7
+  const double tol = kRepeatedRel * std::max(std::abs(lam[0]), std::abs(lam[2]));
+  int first = 2;
+  while (first > 0 && lam[2] - lam[first - 1] <= tol) --first;
+  const double share = 1.0 / static_cast<double>(3 - first);
+  for (int k = 0; k < N; ++k) {
+    Eigen::Matrix3d dM;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) dM(i, j) = M(i, j).d[static_cast<std::size_t>(k)];
+    double d = 0;
+    for (int c = first; c < 3; ++c)
+      d += es.eigenvectors().col(c).dot(dM * es.eigenvectors().col(c));
+    r.d[static_cast<std::size_t>(k)] = share * d;
+  }
+  return r;
 }
 
 /// Platform axes only: fills data.Rp and data.v.

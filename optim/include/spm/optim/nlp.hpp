@@ -7,12 +7,21 @@
 #include <cstdint>
 #include <limits>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <variant>
 #include <vector>
 
 namespace spm::optim {
+
+/// A value or derivative that is NaN or infinite where the problem said the point could be
+/// evaluated: never handed to a solver. The adapters stop the solver and rethrow it after; the
+/// caller (multistart) ends that solve as failed with this message.
+class NonFiniteError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 class NlpProblem {
  public:
@@ -31,6 +40,9 @@ class NlpProblem {
   /// constraints are then reported violated by `violation()`).
   virtual double penalty() const { return 1e4; }
   virtual double violation() const { return 1.0; }
+  /// True once the problem's own evaluation budget is spent (eval then returns false without
+  /// evaluating): the adapters stop the solver as at their own cap (MAXEVAL_REACHED).
+  virtual bool capped() const { return false; }
 };
 
 using OptionValue = std::variant<double, long long, std::string>;

@@ -21,6 +21,7 @@ struct Candidate {
   bool feasible = false;     ///< the problem's own constraints hold (not a scalarization's)
   int subproblem = -1;       ///< -1: an anchor solve or NSGA-II
   bool from_failed = false;  ///< evaluated by a solver run that ended with an error status
+  bool fault = false;        ///< the evaluation failed (an exception, a NaN or infinite value)
   std::size_t eval = 0;      ///< the problem's index of this evaluation (for its caller's records)
 };
 

@@ -160,9 +160,14 @@ class DesignProblem : public NlpProblem {
   /// The objective as the solver sees it (minimized, scaled) for a point.
   double scaled_objective(const PointEval& p) const;
 
+  bool capped() const override { return capped_; }
+
   std::vector<PointEval> history;
   std::function<void(const PointEval&)> on_eval;  ///< called after each model evaluation
   std::string task;  ///< the journal's name for this solve's evaluations
+  /// Hard cap on the model evaluations in `history` (the start point and any redrawn starts
+  /// included): once reached, eval() at a new design returns false and capped() is true.
+  std::size_t max_evaluations = static_cast<std::size_t>(-1);
 
  private:
   struct Row {
@@ -194,6 +199,12 @@ class DesignProblem : public NlpProblem {
   bool values(const double* z, double& f, double* g, bool keep);
   bool rows(const double* z, double& f, double* g);
   bool derivatives(const double* z, double* grad_f, double* jac);
+  /// Marks the last evaluation a fault (`why`, "non_finite_...: ..."), records it again in
+  /// the journal and history, and throws NonFiniteError: the solve ends as failed.
+  [[noreturn]] void fault_last(const std::string& why);
+  /// What row r of g measures, for messages ("objective", "peak_torque_Nm at t = 0.5 s, joint 1").
+  std::string row_name(std::size_t r) const;
+  bool capped_ = false;
 };
 
 }  // namespace spm::optim

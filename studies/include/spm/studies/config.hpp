@@ -23,7 +23,8 @@
 namespace spm::studies {
 
 /// One problem: a JSON pointer ("/design/alpha1_deg", "" for the whole document, or
-/// "FILE:LINE" for a trajectory file) and what is wrong, with the value and what was expected.
+/// "FILE:LINE" for a trajectory file, "FILE" for the file as a whole) and what is wrong, with the
+/// value and what was expected.
 struct ConfigIssue {
   std::string path;
   std::string message;
@@ -80,10 +81,11 @@ struct ParetoConfig {
 };
 
 struct TrajectoryConfig {
-  enum class Kind { Harmonic, Csv };
+  /// harmonic_zxz, csv (Euler angles), csv_quaternion (unit quaternions).
+  enum class Kind { Harmonic, Csv, CsvQuaternion };
   Kind kind = Kind::Harmonic;
   std::array<HarmonicAngle, 3> harmonic;
-  std::string csv_file;  ///< resolved path
+  std::string csv_file;  ///< resolved path (kinds csv and csv_quaternion)
   TimeGrid grid;
 };
 
@@ -110,6 +112,9 @@ struct StudyConfig {
   std::optional<ParetoConfig> pareto;
   int threads = 0;          ///< 0: all cores
   nlohmann::json resolved;  ///< the config with every default filled in, paths resolved
+  /// Plausibility warnings (values that are almost always a unit mistake): shown on the
+  /// terminal and recorded in the summary, never refused.
+  std::vector<ConfigIssue> warnings;
 };
 
 /// Reads and validates `path`. Throws ConfigError listing every problem found.
@@ -124,7 +129,8 @@ StudyConfig parse_config_text(const std::string& text, const std::string& config
 StudyConfig parse_config(const nlohmann::json& doc, const std::string& config_path,
                          const std::string& base_dir);
 
-/// Builds the trajectory a config describes (reads the CSV file for kind csv).
+/// Builds the trajectory a config describes (reads the CSV file for kinds csv and
+/// csv_quaternion).
 std::unique_ptr<Trajectory> make_trajectory(const TrajectoryConfig& t);
 
 using optim::get_design_key;
