@@ -355,6 +355,13 @@ std::vector<std::string> TimeGrid::validate() const {
   if (errors.empty() && (t_end - t_start) / dt + 1 > static_cast<double>(kMaxSamples))
     errors.push_back("(t_end - t_start)/dt + 1 = " + num((t_end - t_start) / dt + 1) +
                      " samples exceeds the limit of " + std::to_string(kMaxSamples));
+  if (errors.empty() && dt > t_end - t_start)
+    errors.push_back("dt = " + num(dt) +
+                     " s is larger than the span t_end - t_start = " + num(t_end - t_start) + " s");
+  else if (errors.empty() && size() < kMinSamples)
+    errors.push_back("dt = " + num(dt) + " s gives " + std::to_string(size()) + " samples over [" +
+                     num(t_start) + ", " + num(t_end) + "] s; at least " +
+                     std::to_string(kMinSamples) + " are needed");
   return errors;
 }
 

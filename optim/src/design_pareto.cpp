@@ -83,6 +83,8 @@ std::vector<Candidate> DesignMultiObjective::solve(const Scalarization& s,
   const OptimizeResult r = optimize(sp, solver_, ms);
   if (r.interrupted) throw Interrupted();
   std::vector<Candidate> out;
+  runs_ += r.starts.size();
+  for (const auto& st : r.starts) failed_runs_ += st.failed ? 1 : 0;
   for (const auto& st : r.starts)
     for (const auto& p : st.history) {
       out.push_back(candidate(p));

@@ -166,6 +166,7 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
         r.failed = true;
         r.error = e.what();
         r.solve.status = "STOPPED_NON_FINITE";
+        r.solve.success = false;
         r.solve.used = so.algorithm;
         r.solve.evals = static_cast<int>(problem.history.size());
         r.x_end = r.x_start;
@@ -182,6 +183,7 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
       for (const PointEval& p : problem.history) reached = reached || p.feasible;
       if (!reached && !r.failed) {
         r.failed = true;
+        r.solve.success = false;
         r.error = "no feasible design in its " + std::to_string(problem.history.size()) +
                   " evaluations (the solver ended with " + r.solve.status + ")";
       }

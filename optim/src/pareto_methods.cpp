@@ -108,6 +108,8 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
   }
   if (opts.method != "nnc" && opts.method != "epsilon_constraint" && opts.method != "weighted_sum")
     throw std::invalid_argument("unknown Pareto method " + opts.method);
+  const int anchor_starts = opts.anchor_starts > 0 ? opts.anchor_starts : opts.starts_per_point + 3;
+  run.anchor_starts = anchor_starts;
   // 1. Anchors, lexicographic: each objective minimized alone (raw objectives), then the sum of
   // the others with it held at its minimum -- a plain minimum can be weakly dominated (ZDT's f1 = 0
   // holds for any g), which would misplace the utopia point and the NNC hyperplane.
@@ -143,7 +145,7 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
     const Scalarization first{
         unit(m, static_cast<int>(i)), {}, zeros, ones, "anchor " + std::to_string(i)};
     std::vector<Candidate> cs =
-        p.solve(first, p.start(), opts.starts_per_point - 1 + 3, derive_seed(opts.seed, 1000 + i));
+        p.solve(first, p.start(), anchor_starts - 1, derive_seed(opts.seed, 1000 + i));
     const Candidate* b1 = best_in(cs, first);
     if (!b1) {
       anchor_error[i] = "no feasible design found for the anchor of objective " + std::to_string(i);

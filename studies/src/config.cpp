@@ -11,6 +11,7 @@
 #include <set>
 #include <sstream>
 
+#include "spm/studies/baseline.hpp"
 #include "spm/studies/csv_trajectory.hpp"
 
 namespace spm::studies {
@@ -347,6 +348,14 @@ void check_grid(Ctx& ctx, const std::string& path, const TimeGrid& g) {
   if (n > kMaxSamples)
     ctx.error(path + "/dt_s", num(g.dt) + " s gives " + num(std::floor(n)) +
                                   " samples over [t_start_s, t_end_s]; the limit is 10000000");
+  else if (g.dt > g.t_end - g.t_start)
+    ctx.error(path + "/dt_s", num(g.dt) + " s is larger than the span [" + num(g.t_start) + ", " +
+                                  num(g.t_end) + "] s: the trajectory would be one sample");
+  else if (g.size() < TimeGrid::kMinSamples)
+    ctx.error(path + "/dt_s", num(g.dt) + " s gives " + std::to_string(g.size()) +
+                                  " samples over [" + num(g.t_start) + ", " + num(g.t_end) +
+                                  "] s; at least 3 are needed (peaks, RMS and the rate checks "
+                                  "need a path)");
 }
 
 void parse_trajectory(Ctx& ctx, Obj& tr, const std::string& base_dir, TrajectoryConfig& out,
@@ -678,6 +687,61 @@ void check_optimize(Ctx& ctx, const StudyConfig& cfg) {
   }
 }
 
+/// Every number under `v` (a number, an array of them, a sweep axis's from/to) with its path.
+void numbers_in(const json& v, const std::string& path,
+                std::vector<std::pair<std::string, double>>& out) {
+  if (v.is_number()) {
+    out.push_back({path, v.get<double>()});
+  } else if (v.is_array()) {
+    for (std::size_t i = 0; i < v.size(); ++i)
+      numbers_in(v[i], path + "/" + std::to_string(i), out);
+  } else if (v.is_object()) {
+    for (const char* k : {"from", "to"})
+      if (v.contains(k)) numbers_in(v[k], path + "/" + k, out);
+  }
+}
+
+/// Plausibility warnings over the whole document: values of a key that are almost always a unit
+/// mistake. Never errors: a 2-degree cone or a 10 m robot can be meant.
+void plausibility(Ctx& ctx, const json& v, const std::string& path) {
+  if (v.is_array()) {
+    for (std::size_t i = 0; i < v.size(); ++i)
+      if (v[i].is_object() || v[i].is_array())
+        plausibility(ctx, v[i], path + "/" + std::to_string(i));
+    return;
+  }
+  if (!v.is_object()) return;
+  auto ends = [](const std::string& s, const std::string& suffix) {
+    return s.size() >= suffix.size() &&
+           s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  };
+  for (auto it = v.begin(); it != v.end(); ++it) {
+    const std::string& key = it.key();
+    const std::string at = path + "/" + key;
+    std::vector<std::pair<std::string, double>> nums;
+    numbers_in(it.value(), at, nums);
+    for (const auto& [p, x] : nums) {
+      if (!std::isfinite(x)) continue;
+      if (ends(key, "_deg") && x != 0 && std::abs(x) < 3)
+        ctx.warn(p, num(x) + " degrees is under 3 degrees: was it meant in radians?");
+      if (key == "amplitude_rad" && std::abs(x) > 2 * std::numbers::pi)
+        ctx.warn(p, num(x) + " rad is more than a full turn (2 pi): was it meant in degrees?");
+      if (key == "radius_m" && x > 5)
+        ctx.warn(p, num(x) + " m is a sphere over 5 m in radius: was it meant in mm or cm?");
+      if ((key == "proximal_density_kg_per_m" || key == "distal_density_kg_per_m") && x > 0 &&
+          (x < 1e-3 || x > 100))
+        ctx.warn(p, num(x) +
+                        " kg/m is far outside metal and plastic links (about 0.001 to 100 "
+                        "kg/m, 1 mm^2 to 100 cm^2 sections): is it a volume density?");
+      if (key == "platform_density_kg_per_m3" && x > 0 && (x < 100 || x > 25000))
+        ctx.warn(p, num(x) +
+                        " kg/m^3 is far outside metals and plastics (about 900 to 20000 "
+                        "kg/m^3)");
+    }
+    if (it.value().is_object() || it.value().is_array()) plausibility(ctx, it.value(), at);
+  }
+}
+
 ParetoMethodConfig parse_method(Ctx& ctx, const json* block, const std::string& path) {
   ParetoMethodConfig mc;
   Obj mo(ctx, block, path);
@@ -693,6 +757,11 @@ ParetoMethodConfig parse_method(Ctx& ctx, const json* block, const std::string& 
               nsga ? "nsga2 takes \"population\", not \"points\""
                    : "\"population\" is for nsga2; this method takes \"points\"");
   const auto spp = mo.integer("starts_per_point", false, 1, 1, 100);
+  const auto anchor = mo.integer("anchor_starts", false, std::nullopt, 1, 100);
+  if (nsga && mo.has("anchor_starts"))
+    ctx.error(mo.at("anchor_starts"),
+              "nsga2 has no anchors: \"anchor_starts\" is for nnc, "
+              "epsilon_constraint and weighted_sum");
   const auto seed = mo.integer("seed", false, 1, 0, std::numeric_limits<long long>::max());
   const auto gens = mo.integer("generations", false, 50, 1, 100000);
   if (!nsga && mo.has("generations"))
@@ -708,6 +777,7 @@ ParetoMethodConfig parse_method(Ctx& ctx, const json* block, const std::string& 
   mo.finish();
   if (points) mc.points = static_cast<int>(*points);
   if (spp) mc.starts_per_point = static_cast<int>(*spp);
+  if (anchor) mc.anchor_starts = static_cast<int>(*anchor);
   if (seed) mc.seed = static_cast<std::uint64_t>(*seed);
   if (gens) mc.generations = static_cast<int>(*gens);
   mc.resolved = {{"name", mc.name}, {"seed", mc.seed}};
@@ -717,6 +787,7 @@ ParetoMethodConfig parse_method(Ctx& ctx, const json* block, const std::string& 
   } else {
     mc.resolved["points"] = mc.points;
     mc.resolved["starts_per_point"] = mc.starts_per_point;
+    mc.resolved["anchor_starts"] = mc.anchor_starts.value_or(mc.starts_per_point + 3);
     mc.resolved["algorithm"] = jal;
   }
   return mc;
@@ -1008,6 +1079,41 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
       }
     }
   }
+  // report
+  {
+    const DesignParams paper = paper_baseline_design();
+    const auto close = [](double a, double b) { return std::abs(a - b) <= 1e-12; };
+    const bool paper_geometry =
+        close(cfg.design.alpha1, paper.alpha1) && close(cfg.design.alpha2, paper.alpha2) &&
+        close(cfg.design.beta, paper.beta) && close(cfg.design.gamma, paper.gamma);
+    bool paper_trajectory = cfg.trajectory.kind == TrajectoryConfig::Kind::Harmonic;
+    const auto pa = HarmonicTrajectory::paper().angles();
+    for (int a = 0; a < 3 && paper_trajectory; ++a) {
+      const HarmonicAngle &x = cfg.trajectory.harmonic[static_cast<std::size_t>(a)],
+                          &y = pa[static_cast<std::size_t>(a)];
+      paper_trajectory = x.offset == y.offset && x.terms.size() == y.terms.size();
+      for (std::size_t k = 0; k < x.terms.size() && paper_trajectory; ++k)
+        paper_trajectory =
+            x.terms[k].fn == y.terms[k].fn && x.terms[k].amplitude == y.terms[k].amplitude &&
+            x.terms[k].omega == y.terms[k].omega && x.terms[k].phase == y.terms[k].phase;
+    }
+    cfg.paper_findings = paper_geometry && paper_trajectory;
+    if (root.has("report")) {
+      Obj rep(ctx, root.get("report", false), "/report");
+      if (rep.ok()) {
+        const json* pf = rep.get("paper_findings", false);
+        if (pf && !pf->is_boolean())
+          ctx.error(rep.at("paper_findings"),
+                    "expected true or false (show the paper's findings checked for this design), "
+                    "got " +
+                        show(*pf));
+        else if (pf)
+          cfg.paper_findings = pf->get<bool>();
+        rep.finish();
+      }
+    }
+    resolved["report"] = {{"paper_findings", cfg.paper_findings}};
+  }
   if (cfg.optimize) check_optimize(ctx, cfg);
   if (cfg.pareto) check_pareto(ctx, cfg);
   root.get("$schema", false);  // tolerated, ignored
@@ -1026,6 +1132,7 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
       }
   }
   if (!ctx.issues.empty()) throw ConfigError(config_path, ctx.issues);
+  plausibility(ctx, doc, "");
   cfg.resolved = resolved;
   cfg.warnings = std::move(ctx.warnings);
   return cfg;
@@ -1089,6 +1196,12 @@ StudyConfig parse_config_text(const std::string& text, const std::string& config
     throw ConfigError(path, {{"", std::string("invalid JSON: ") + e.what()}});
   }
   return parse_config(doc, path, base_dir);
+}
+
+json warnings_json(const StudyConfig& cfg) {
+  json a = json::array();
+  for (const auto& w : cfg.warnings) a.push_back({{"path", w.path}, {"message", w.message}});
+  return a;
 }
 
 StudyConfig load_config(const std::string& path) {

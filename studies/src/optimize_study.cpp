@@ -201,7 +201,8 @@ int run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, StudyStor
   if (!opts.quiet)
     log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (optimize "
         << (oc.maximize ? "max " : "min ") << oc.objective << ", " << oc.solver.algorithm << ", "
-        << oc.starts << " starts of at most " << oc.solver.max_evals << " evaluations)\n";
+        << plural(static_cast<std::size_t>(oc.starts), "start") << " of at most "
+        << plural(static_cast<std::size_t>(oc.solver.max_evals), "evaluation") << ")\n";
   const optim::PointEval ref = optim::evaluate_point(spec, spec.start());
   const double scale = ref.design_feasible && std::isfinite(ref.objective) && ref.objective != 0
                            ? std::abs(ref.objective)
@@ -268,7 +269,7 @@ int run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, StudyStor
                {"end", vars_json(cfg, s.x_end)},
                {"status", s.solve.status},
                {"solver", s.solve.used},
-               {"success", s.solve.success},
+               {"success", s.solve.success && !s.failed},
                {"failed", s.failed},
                {"evaluations", s.history.size()},
                {"gradient_evaluations", s.solve.gradient_evals},
@@ -279,6 +280,13 @@ int run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, StudyStor
     starts.push_back(js);
   }
   result["starts"] = starts;
+  std::size_t faults = 0, failed_starts = 0;
+  for (const auto& s : r.starts) {
+    failed_starts += s.failed && !s.interrupted ? 1 : 0;
+    for (const auto& p : s.history) faults += p.fault.empty() ? 0 : 1;
+  }
+  result["failed_starts"] = failed_starts;
+  result["warnings"] = warnings_json(cfg);
   result["config"] = cfg.resolved;
   // The best design beside the design block's, for the report.
   const EvaluateResult ref_eval = evaluate_design(cfg, cfg.design, false);
@@ -299,11 +307,22 @@ int run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, StudyStor
           << " solver steps taken from the store, " << r.resumed_starts
           << " finished starts skipped\n";
     if (sig) log << "  PARTIAL: " << partial << "\n";
-    std::size_t failed = 0;
-    for (const auto& s : r.starts) failed += s.failed ? 1 : 0;
-    log << "  " << r.evaluations << " evaluations in " << fmtg(r.seconds, 4) << " s on "
-        << r.threads << " threads (" << to_string(r.formulation) << " formulation); " << failed
-        << " of " << r.starts.size() << " starts failed\n";
+    log << "  " << plural(r.evaluations, "evaluation") << " in " << fmtg(r.seconds, 4) << " s on "
+        << plural(static_cast<std::size_t>(r.threads), "thread") << " (" << to_string(r.formulation)
+        << " formulation); " << failed_starts << " of " << plural(r.starts.size(), "start")
+        << " failed";
+    if (faults) log << "; " << faults << " of the evaluations are faults";
+    log << "\n";
+    // Each failed start and why (the first few; result.json has them all).
+    std::size_t shown = 0;
+    for (const auto& s : r.starts) {
+      if (!s.failed || s.interrupted) continue;
+      if (++shown > 5) {
+        log << "    ... " << failed_starts - 5 << " more in result.json\n";
+        break;
+      }
+      log << "    start " << s.index << " FAILED (" << s.solve.status << "): " << s.error << "\n";
+    }
     log << "  design block: " << oc.objective << " = "
         << (r.reference.design_feasible ? fmtg(r.reference.objective, 8)
                                         : std::string("infeasible"))

@@ -87,4 +87,8 @@ std::string html_escape(const std::string& s) {
   return o;
 }
 
+std::string plural(std::size_t n, const std::string& noun) {
+  return std::to_string(n) + " " + noun + (n == 1 ? "" : "s");
+}
+
 }  // namespace spm::studies

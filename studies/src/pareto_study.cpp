@@ -31,7 +31,28 @@ struct MethodOutcome {
   std::string error;
   std::vector<std::size_t> front;  ///< indices into run.candidates (feasible, non-dominated)
   double hypervolume = 0, spacing = 0;
+  std::size_t faults = 0;  ///< evaluations that failed (exception, NaN, inf)
+  std::size_t solver_runs = 0, failed_runs = 0;
+  /// Why its front is not to be trusted (mostly faults or failed runs, no feasible design), or
+  /// empty: its hypervolume share is then not shown as a result.
+  std::string warning;
 };
+
+/// A method whose evaluations are mostly faults, or whose solver runs mostly failed, explored
+/// little of the design space: its front says more about the failures than about the designs.
+std::string method_warning(const MethodOutcome& o) {
+  const std::size_t n = o.run.candidates.size();
+  if (!o.error.empty()) return "the method stopped with an error";
+  if (n == 0) return "no evaluation";
+  if (2 * o.faults > n)
+    return std::to_string(o.faults) + " of its " + std::to_string(n) +
+           " evaluations are faults (an exception, a NaN or infinite value)";
+  if (o.solver_runs > 0 && 2 * o.failed_runs > o.solver_runs)
+    return std::to_string(o.failed_runs) + " of its " + std::to_string(o.solver_runs) +
+           " solver runs failed";
+  if (o.front.empty()) return "no feasible design";
+  return "";
+}
 
 struct FrontPoint {
   std::size_t method;  ///< index into the outcomes
@@ -93,7 +114,10 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
           else if (d == total || d % 10 == 0)
             log << "  " << mc.name << ": subproblems " << d << "/" << total << "\n" << std::flush;
         };
+      if (mc.anchor_starts) po.anchor_starts = *mc.anchor_starts;
       o.run = optim::run_pareto(problem, po);
+      o.solver_runs = problem.solver_runs();
+      o.failed_runs = problem.failed_runs();
       if (!opts.quiet && tty) log << "\r";
     } catch (const optim::Interrupted&) {
       sig = stop_signal();
@@ -112,12 +136,20 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
       f.push_back(c.feasible ? c.f
                              : optim::ObjectiveVector(m, std::numeric_limits<double>::quiet_NaN()));
     o.front = optim::non_dominated(f);
+    for (const auto& c : o.run.candidates) o.faults += c.fault ? 1 : 0;
+    o.warning = method_warning(o);
     outs.push_back(std::move(o));
     if (!opts.quiet) {
       const auto& r = outs.back();
-      log << "  " << r.name << ": " << r.run.candidates.size() << " evaluations, " << r.front.size()
-          << " points on its front, " << fmtg(r.run.seconds, 4) << " s"
-          << (r.error.empty() ? "" : " (" + r.error + ")") << "\n";
+      log << "  " << r.name << ": " << r.run.candidates.size() << " evaluations ("
+          << plural(r.faults, "fault") << "), " << r.front.size() << " points on its front, "
+          << fmtg(r.run.seconds, 4) << " s";
+      if (r.solver_runs > 0)
+        log << ", " << r.failed_runs << " of " << plural(r.solver_runs, "solver run") << " failed";
+      log << (r.error.empty() ? "" : " (" + r.error + ")") << "\n";
+      if (!r.warning.empty())
+        log << "  WARNING: " << r.name << ": " << r.warning
+            << "; its front is not a result and its hypervolume share is not shown\n";
     }
   }
   std::string partial;
@@ -234,7 +266,13 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
          {"subproblems", o.run.subproblems},
          {"front_points", o.front.size()},
          {"hypervolume", o.hypervolume},
-         {"hypervolume_ratio_to_merged", hv_merged > 0 ? o.hypervolume / hv_merged : 0.0},
+         {"hypervolume_ratio_to_merged",
+          hv_merged > 0 && o.warning.empty() ? json(o.hypervolume / hv_merged) : json(nullptr)},
+         {"faults", o.faults},
+         {"solver_runs", o.solver_runs},
+         {"failed_solver_runs", o.failed_runs},
+         {"anchor_starts", o.run.anchor_starts > 0 ? json(o.run.anchor_starts) : json(nullptr)},
+         {"warning", o.warning.empty() ? json(nullptr) : json(o.warning)},
          {"spacing", o.spacing},
          {"seconds", o.run.seconds},
          {"error", o.error.empty() ? json(nullptr) : json(o.error)}});
@@ -253,6 +291,7 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
              {"knee", knee},
              {"wall_time_s", seconds},
              {"partial", !partial.empty()},
+             {"warnings", warnings_json(cfg)},
              {"config", cfg.resolved}};
   if (sig) jf["interrupted_by"] = signal_name(sig);
   jf.update(store_json(sv));
@@ -266,6 +305,10 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
         v.evaluations = outs[k].run.candidates.size();
         v.hypervolume = outs[k].hypervolume;
         v.ratio = hv_merged > 0 ? outs[k].hypervolume / hv_merged : 0.0;
+        v.faults = outs[k].faults;
+        v.solver_runs = outs[k].solver_runs;
+        v.failed_runs = outs[k].failed_runs;
+        v.warning = outs[k].warning;
         v.spacing = outs[k].spacing;
         v.seconds = outs[k].run.seconds;
         for (std::size_t i : outs[k].front) v.front.push_back(natural(outs[k].run.candidates[i].f));
@@ -302,10 +345,15 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
     log << "  merged front: " << front.size() << " designs, hypervolume " << fmtg(hv_merged, 8)
         << " (reference " << (pc.reference_point ? "from the config" : "nadir + 10%") << "), "
         << dominating.size() << " dominate the design block; " << fmtg(seconds, 4) << " s\n";
-    for (const auto& o : outs)
-      log << "    " << o.name << ": hypervolume " << fmtg(o.hypervolume, 8) << " = "
-          << fmtg(hv_merged > 0 ? 100 * o.hypervolume / hv_merged : 0, 5)
-          << "% of the merged front's, " << o.run.candidates.size() << " evaluations\n";
+    for (const auto& o : outs) {
+      log << "    " << o.name << ": hypervolume " << fmtg(o.hypervolume, 8);
+      if (o.warning.empty())
+        log << " = " << fmtg(hv_merged > 0 ? 100 * o.hypervolume / hv_merged : 0, 5)
+            << "% of the merged front's";
+      else
+        log << " (share not shown: " << o.warning << ")";
+      log << ", " << plural(o.run.candidates.size(), "evaluation") << "\n";
+    }
     log << "  report: " << (out / "report.html").string() << "\n";
   }
   return sig ? 128 + sig : 0;

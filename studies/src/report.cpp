@@ -213,7 +213,15 @@ std::string metrics_table(const Metrics& m, const std::optional<WorkspaceResult>
 }
 
 std::string footer(const StudyConfig& cfg) {
-  return "<h2>Configuration (resolved)</h2>\n<p>Tool: spmopt " SPM_VERSION ". Config file: " +
+  std::string w;
+  if (!cfg.warnings.empty()) {
+    w = "<h2>Warnings on the config</h2>\n<p>Values that are almost always a unit mistake (not "
+        "refused):</p><ul>";
+    for (const auto& i : cfg.warnings)
+      w += "<li><code>" + html_escape(i.path) + "</code>: " + html_escape(i.message) + "</li>";
+    w += "</ul>\n";
+  }
+  return w + "<h2>Configuration (resolved)</h2>\n<p>Tool: spmopt " SPM_VERSION ". Config file: " +
          html_escape(cfg.config_path) +
          ". Seed: none (the study has no random element; workspace samples are a "
          "Halton sequence).</p>\n<pre>" +
@@ -297,7 +305,7 @@ std::string evaluate_report(const StudyConfig& cfg, const Model& model,
                                              "u_i (dashed grey), intermediate axes w_i, "
                                              "platform axes v_i, proximal arcs (blue) from u_i to "
                                              "w_i and distal arcs (red) from w_i to v_i.");
-    h += "<h2>The paper's figures for this design</h2>\n";
+    h += "<h2>Rates, torques and conditioning (as the paper's Figs. 4-7)</h2>\n";
     h += figure(line_plot(gp, file, "Actuated joint rates (paper Fig. 4)", "thetadot (rad/s)", 2,
                           "thetadot"),
                 "Actuated joint rates thetadot_i = (J omega)_i.");
@@ -316,62 +324,66 @@ std::string evaluate_report(const StudyConfig& cfg, const Model& model,
                        gp_quote(file) + " using 1:17 with lines lw 2 lc rgb '#444444'"),
                 "2-norm condition number of the Jacobian over time (1 is isotropic).");
   }
-  // Paper findings
-  const PaperFindings f = paper_findings(r);
-  h += "<h2>Paper findings, checked for this design</h2>\n";
-  h += "<h3>1. Are the actuated joint rates smooth and singularity-free? (Fig. 4)</h3>\n<p>";
-  if (f.smooth_and_regular)
-    h += "<span class=\"ok\">Yes.</span> ";
-  else
-    h += "<span class=\"bad\">No.</span> ";
-  h += "Peak |thetadot| = " + fmtg(f.peak_rate, 5) +
-       " rad/s, peak |thetaddot| = " + fmtg(f.peak_accel, 5) +
-       " rad/s^2; the largest change of a rate between consecutive samples is " +
-       fmtg(f.max_rate_step, 4) + " rad/s. The smallest serial margin |B_ii|/(sin a1 sin a2) is " +
-       fmtg(m.serial_margin, 4) + " and the smallest parallel margin |det A|/sin^3 a2 is " +
-       fmtg(m.parallel_margin, 4) +
-       " (both 1 for orthogonal axes, 0 at a singularity; the verdict asks at least 0.1 and "
-       "feasibility); the "
-       "condition number stays within [" +
-       fmtg(m.min_cond, 5) + ", " + fmtg(m.max_cond, 5) + "].</p>\n";
-  h += "<h3>2. Is the gravity term small against the acceleration and velocity terms? (Figs. "
-       "5-7)</h3>\n<p>";
-  if (m.split_samples == 0) {
-    h += "The split is undefined on every sample (sin(phi) = 0).</p>\n";
-  } else {
-    h += std::string(f.gravity_small ? "<span class=\"ok\">Yes</span>"
-                                     : "<span class=\"bad\">No</span>") +
-         ", for the densities given: RMS over joints and samples of the acceleration term " +
-         fmtg(m.rms_tau_acc_Nm, 5) + " N m, of the velocity term " + fmtg(m.rms_tau_vel_Nm, 5) +
-         " N m, of the gravity term " + fmtg(m.rms_tau_grav_Nm, 5) +
-         " N m (gravity / acceleration = " + fmtg(f.grav_over_acc, 4) +
-         ", gravity / velocity = " + fmtg(f.grav_over_vel, 4) + "; gravity carries " +
-         fmtg(100 * m.gravity_rms_share, 4) +
-         "% of the RMS torque). The verdict asks the gravity RMS to be below both.</p>\n";
-    h += "<p>Where the paper's claim holds: running the same path k times faster multiplies the "
-         "acceleration and "
-         "velocity terms by k^2 and leaves gravity unchanged, so the gravity RMS falls below the "
-         "acceleration RMS "
-         "for k &gt; " +
-         fmtg(f.speedup_acc, 4) + " and below the velocity RMS for k &gt; " +
-         fmtg(f.speedup_vel, 4) +
-         ". Scaling all densities together changes nothing in these ratios. The size matters: the "
-         "same "
-         "densities at other radii give</p>\n";
-    h += "<table><tr><th>R (m)</th><th>RMS tau_acc (N m)</th><th>RMS tau_vel (N m)</th><th>RMS "
-         "tau_grav (N m)</th>"
-         "<th>gravity below both?</th></tr>\n";
-    for (const auto& row : r.radius_scan) {
-      if (!row.feasible) {
-        h += "<tr><td>" + fmtg(row.radius_m, 4) + "</td><td colspan=\"4\">infeasible</td></tr>\n";
-        continue;
+  // Paper findings: for the paper's case, or when the config asks (report.paper_findings).
+  if (cfg.paper_findings) {
+    const PaperFindings f = paper_findings(r);
+    h += "<h2>Paper findings, checked for this design</h2>\n";
+    h += "<h3>1. Are the actuated joint rates smooth and singularity-free? (Fig. 4)</h3>\n<p>";
+    if (f.smooth_and_regular)
+      h += "<span class=\"ok\">Yes.</span> ";
+    else
+      h += "<span class=\"bad\">No.</span> ";
+    h += "Peak |thetadot| = " + fmtg(f.peak_rate, 5) +
+         " rad/s, peak |thetaddot| = " + fmtg(f.peak_accel, 5) +
+         " rad/s^2; the largest change of a rate between consecutive samples is " +
+         fmtg(f.max_rate_step, 4) +
+         " rad/s. The smallest serial margin |B_ii|/(sin a1 sin a2) is " +
+         fmtg(m.serial_margin, 4) + " and the smallest parallel margin |det A|/sin^3 a2 is " +
+         fmtg(m.parallel_margin, 4) +
+         " (both 1 for orthogonal axes, 0 at a singularity; the verdict asks at least 0.1 and "
+         "feasibility); the "
+         "condition number stays within [" +
+         fmtg(m.min_cond, 5) + ", " + fmtg(m.max_cond, 5) + "].</p>\n";
+    h += "<h3>2. Is the gravity term small against the acceleration and velocity terms? (Figs. "
+         "5-7)</h3>\n<p>";
+    if (m.split_samples == 0) {
+      h += "The split is undefined on every sample (sin(phi) = 0).</p>\n";
+    } else {
+      h += std::string(f.gravity_small ? "<span class=\"ok\">Yes</span>"
+                                       : "<span class=\"bad\">No</span>") +
+           ", for the densities given: RMS over joints and samples of the acceleration term " +
+           fmtg(m.rms_tau_acc_Nm, 5) + " N m, of the velocity term " + fmtg(m.rms_tau_vel_Nm, 5) +
+           " N m, of the gravity term " + fmtg(m.rms_tau_grav_Nm, 5) +
+           " N m (gravity / acceleration = " + fmtg(f.grav_over_acc, 4) +
+           ", gravity / velocity = " + fmtg(f.grav_over_vel, 4) + "; gravity carries " +
+           fmtg(100 * m.gravity_rms_share, 4) +
+           "% of the RMS torque). The verdict asks the gravity RMS to be below both.</p>\n";
+      h +=
+          "<p>Where the paper's claim holds: running the same path k times faster multiplies the "
+          "acceleration and "
+          "velocity terms by k^2 and leaves gravity unchanged, so the gravity RMS falls below the "
+          "acceleration RMS "
+          "for k &gt; " +
+          fmtg(f.speedup_acc, 4) + " and below the velocity RMS for k &gt; " +
+          fmtg(f.speedup_vel, 4) +
+          ". Scaling all densities together changes nothing in these ratios. The size matters: the "
+          "same "
+          "densities at other radii give</p>\n";
+      h += "<table><tr><th>R (m)</th><th>RMS tau_acc (N m)</th><th>RMS tau_vel (N m)</th><th>RMS "
+           "tau_grav (N m)</th>"
+           "<th>gravity below both?</th></tr>\n";
+      for (const auto& row : r.radius_scan) {
+        if (!row.feasible) {
+          h += "<tr><td>" + fmtg(row.radius_m, 4) + "</td><td colspan=\"4\">infeasible</td></tr>\n";
+          continue;
+        }
+        const bool small = row.rms_grav < row.rms_acc && row.rms_grav < row.rms_vel;
+        h += "<tr><td>" + fmtg(row.radius_m, 4) + "</td><td>" + fmtg(row.rms_acc, 5) + "</td><td>" +
+             fmtg(row.rms_vel, 5) + "</td><td>" + fmtg(row.rms_grav, 5) + "</td><td>" +
+             (small ? "yes" : "no") + "</td></tr>\n";
       }
-      const bool small = row.rms_grav < row.rms_acc && row.rms_grav < row.rms_vel;
-      h += "<tr><td>" + fmtg(row.radius_m, 4) + "</td><td>" + fmtg(row.rms_acc, 5) + "</td><td>" +
-           fmtg(row.rms_vel, 5) + "</td><td>" + fmtg(row.rms_grav, 5) + "</td><td>" +
-           (small ? "yes" : "no") + "</td></tr>\n";
+      h += "</table>\n";
     }
-    h += "</table>\n";
   }
   h += "<h2>Metrics</h2>\n" + metrics_table(m, r.workspace);
   if (r.workspace)
@@ -446,7 +458,7 @@ std::string sweep_report(const StudyConfig& cfg, const SweepResult& r) {
     h += (a ? " and " : "") + cfg.sweep[a].key + " from " + fmtg(cfg.sweep[a].from) + " to " +
          fmtg(cfg.sweep[a].to) + " (" + std::to_string(cfg.sweep[a].steps) + " steps)";
   h += "; " + std::to_string(feasible) + " feasible over the whole trajectory. Evaluated on " +
-       std::to_string(r.threads) + " threads in " + fmtg(r.wall_s, 4) +
+       plural(static_cast<std::size_t>(r.threads), "thread") + " in " + fmtg(r.wall_s, 4) +
        " s. Each design: the config's design with the swept keys replaced.</p>\n";
   Model base(cfg.design);
   h += "<h2>Base design</h2>\n" + design_table(base);
@@ -597,12 +609,15 @@ std::string optimize_report(const StudyConfig& cfg, const optim::ProblemSpec& sp
   for (std::size_t j = 0; j < spec.variables.size(); ++j)
     h += (j ? ", " : "") + spec.variables[j].key + " in [" + fmtg(spec.variables[j].lo) + ", " +
          fmtg(spec.variables[j].hi) + "]";
-  h += ", with " + oc.solver.algorithm + " from " + std::to_string(r.starts.size()) +
-       " starts (the design block's point first, the others quasi-random from seed " +
-       std::to_string(oc.seed) + "), at most " + std::to_string(oc.solver.max_evals) +
-       " evaluations each: " + std::to_string(r.evaluations) + " evaluations of the model in " +
-       fmtg(r.seconds, 4) + " s on " + std::to_string(r.threads) + " threads; " +
-       std::to_string(failed) + " starts ended with a solver error.</p>\n";
+  h += ", with " + oc.solver.algorithm + " from " + plural(r.starts.size(), "start") +
+       " (the design block's point first, the others quasi-random from seed " +
+       std::to_string(oc.seed) + "), at most " +
+       plural(static_cast<std::size_t>(oc.solver.max_evals), "evaluation") +
+       " each: " + plural(r.evaluations, "evaluation") + " of the model in " + fmtg(r.seconds, 4) +
+       " s on " + plural(static_cast<std::size_t>(r.threads), "thread") + "; " +
+       std::to_string(failed) +
+       " of the starts failed (a solver error, a NaN or infinite "
+       "value, or no feasible design reached).</p>\n";
   h += "<p>Formulation: <b>" + std::string(to_string(r.formulation)) + "</b>. " +
        (r.formulation == optim::Formulation::Epigraph
             ? "The algorithm uses exact gradients (forward-mode automatic differentiation through "
@@ -777,19 +792,34 @@ std::string pareto_report(const StudyConfig& cfg, const optim::ProblemSpec& spec
        "duplicates "
        "removed: " +
        std::to_string(fv.points.size()) + " designs; " + std::to_string(fv.dominating.size()) +
-       " of them dominate the design block's (the paper's) design.</p>\n";
+       " of them dominate the design block's design.</p>\n";
   // Methods table
-  h += "<h2>Methods</h2>\n<table><tr><th class=\"l\">method</th><th>evaluations</th><th>front "
-       "points</th>"
+  h += "<h2>Methods</h2>\n<table><tr><th class=\"l\">method</th><th>evaluations</th>"
+       "<th>faults</th><th>failed solver runs</th><th>front points</th>"
        "<th>hypervolume</th><th>of the merged front</th><th>spacing</th><th>time (s)</th></tr>\n";
-  for (const auto& v : views)
+  std::string warnings;
+  for (const auto& v : views) {
     h += "<tr><td class=\"l\">" + v.name +
          (v.error.empty() ? "" : " <span class=\"bad\">" + html_escape(v.error) + "</span>") +
-         "</td><td>" + std::to_string(v.evaluations) + "</td><td>" +
-         std::to_string(v.front.size()) + "</td><td>" + fmtg(v.hypervolume, 8) + "</td><td>" +
-         fmtg(100 * v.ratio, 5) + "%</td><td>" + fmtg(v.spacing, 4) + "</td><td>" +
-         fmtg(v.seconds, 4) + "</td></tr>\n";
-  h += "</table>\n<p>Hypervolume against the reference point (";
+         "</td><td>" + std::to_string(v.evaluations) + "</td><td" +
+         (2 * v.faults > v.evaluations ? " class=\"bad\"" : "") + ">" + std::to_string(v.faults) +
+         "</td><td>" +
+         (v.solver_runs ? std::to_string(v.failed_runs) + " of " + std::to_string(v.solver_runs)
+                        : std::string("-")) +
+         "</td><td>" + std::to_string(v.front.size()) + "</td><td>" + fmtg(v.hypervolume, 8) +
+         "</td><td>" +
+         (v.warning.empty() ? fmtg(100 * v.ratio, 5) + "%"
+                            : std::string("<span class=\"bad\">not shown</span>")) +
+         "</td><td>" + fmtg(v.spacing, 4) + "</td><td>" + fmtg(v.seconds, 4) + "</td></tr>\n";
+    if (!v.warning.empty())
+      warnings += "<li><b>" + html_escape(v.name) + "</b>: " + html_escape(v.warning) + "</li>";
+  }
+  h += "</table>\n";
+  if (!warnings.empty())
+    h += "<p class=\"bad\"><b>Warning:</b> these methods' fronts are not results, and their "
+         "share of the merged front's hypervolume is not shown:</p><ul>" +
+         warnings + "</ul>\n";
+  h += "<p>Hypervolume against the reference point (";
   for (std::size_t i = 0; i < fv.reference.size(); ++i)
     h += (i ? ", " : "") + fmtg(fv.reference[i], 8);
   h += "), the same for every method; merged front: " + fmtg(fv.hv_merged, 8) +
@@ -842,15 +872,15 @@ std::string pareto_report(const StudyConfig& cfg, const optim::ProblemSpec& spec
         s += ", " +
              gp_quote(
                  gp.data("base.dat", fmt17(fv.baseline[a]) + " " + fmt17(fv.baseline[b]) + "\n")) +
-             " using 1:2 with points pt 3 ps 2.5 lc rgb '#000000' title 'design block (paper)'";
+             " using 1:2 with points pt 3 ps 2.5 lc rgb '#000000' title 'design block'";
       h +=
           figure(gp.svg(s, 800, 480),
                  "Each method's non-dominated designs, the merged front, the design block's design "
-                 "(the paper's), the front designs that dominate it, and the knee.");
+                 "the front designs that dominate it, and the knee.");
     }
     // Torque plots of the baseline, the knee and each extreme.
     std::vector<std::pair<std::string, std::vector<double>>> picks;
-    picks.push_back({"design block (paper)", spec.start()});
+    picks.push_back({"design block", spec.start()});
     if (fv.knee >= 0) picks.push_back({"knee", fv.x[static_cast<std::size_t>(fv.knee)]});
     for (std::size_t i = 0; i < m; ++i) {
       std::size_t b = 0;

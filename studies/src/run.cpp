@@ -251,18 +251,20 @@ int run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log)
     auto opt = [&](double v, bool defined) {
       return defined && std::isfinite(v) ? json(v) : json(nullptr);
     };
-    summary["paper_findings"] = {
-        {"rates_smooth_and_singularity_free", f.smooth_and_regular},
-        {"gravity_term_small", split ? json(f.gravity_small) : json(nullptr)},
-        {"gravity_over_acceleration_rms",
-         opt(f.grav_over_acc, split && r.ev.metrics.rms_tau_acc_Nm > 0)},
-        {"gravity_over_velocity_rms",
-         opt(f.grav_over_vel, split && r.ev.metrics.rms_tau_vel_Nm > 0)},
-        {"speedup_for_acceleration_to_exceed_gravity",
-         opt(f.speedup_acc, split && r.ev.metrics.rms_tau_acc_Nm > 0)},
-        {"speedup_for_velocity_to_exceed_gravity",
-         opt(f.speedup_vel, split && r.ev.metrics.rms_tau_vel_Nm > 0)}};
+    if (cfg.paper_findings)
+      summary["paper_findings"] = {
+          {"rates_smooth_and_singularity_free", f.smooth_and_regular},
+          {"gravity_term_small", split ? json(f.gravity_small) : json(nullptr)},
+          {"gravity_over_acceleration_rms",
+           opt(f.grav_over_acc, split && r.ev.metrics.rms_tau_acc_Nm > 0)},
+          {"gravity_over_velocity_rms",
+           opt(f.grav_over_vel, split && r.ev.metrics.rms_tau_vel_Nm > 0)},
+          {"speedup_for_acceleration_to_exceed_gravity",
+           opt(f.speedup_acc, split && r.ev.metrics.rms_tau_acc_Nm > 0)},
+          {"speedup_for_velocity_to_exceed_gravity",
+           opt(f.speedup_vel, split && r.ev.metrics.rms_tau_vel_Nm > 0)}};
     summary["wall_time_s"] = r.wall_s;
+    summary["warnings"] = warnings_json(cfg);
     summary["config"] = cfg.resolved;
     // Every file's content first, then the writes: a failure leaves the folder as it was.
     const std::string csv = timeseries_csv(r.series), js = summary.dump(2) + "\n",
@@ -302,6 +304,7 @@ int run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log)
       summary["points"] = r.points.size();
       summary["points_done"] = r.done;
       summary.update(store_json(sv));
+      summary["warnings"] = warnings_json(cfg);
       summary["config"] = cfg.resolved;
       const std::string js = summary.dump(2) + "\n",
                         html =
@@ -348,6 +351,7 @@ int run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log)
           "gci", [](const SweepPoint& p) { return p.workspace->gci; }, true);
     summary["best"] = best;
     summary.update(store_json(store_view(store, "")));
+    summary["warnings"] = warnings_json(cfg);
     summary["config"] = cfg.resolved;
     const std::string csv = sweep_csv(cfg, r), js = summary.dump(2) + "\n",
                       html = sweep_report(cfg, r);
@@ -357,8 +361,9 @@ int run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log)
     store.close_run("complete");
     if (!opts.quiet) {
       log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (sweep, " << r.points.size()
-          << " points, " << feasible << " feasible, " << r.threads << " threads, "
-          << fmtg(r.wall_s, 3) << " s)\n";
+          << " points, " << feasible << " feasible, "
+          << plural(static_cast<std::size_t>(r.threads), "thread") << ", " << fmtg(r.wall_s, 3)
+          << " s)\n";
       for (auto it = best.begin(); it != best.end(); ++it) {
         std::string at;
         for (auto a = it.value()["at"].begin(); a != it.value()["at"].end(); ++a)

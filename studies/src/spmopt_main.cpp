@@ -60,6 +60,7 @@ int main(int argc, char** argv) {
   }
   try {
     const spm::studies::StudyConfig cfg = spm::studies::load_config(config);
+    for (const auto& w : cfg.warnings) std::cerr << "spmopt: warning: " << w.str() << "\n";
     if (validate->parsed()) {
       std::cout << "spmopt: " << config << " is valid ("
                 << cfg.resolved["study"]["kind"].get<std::string>() << " study \"" << cfg.name

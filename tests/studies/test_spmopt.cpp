@@ -420,6 +420,7 @@ TEST(Spmopt, StudiesWithNothingToPlotStillSucceed) {
   // The split is undefined on every sample (phi = 0): its figures become notes, the run succeeds.
   json cfg = json::parse(slurp(kConfigs + "/paper_baseline.json"));
   cfg["trajectory"]["phi"] = {{"fn", "sin"}, {"amplitude_rad", 0.0}, {"omega_rad_per_s", 1.0}};
+  cfg["report"] = {{"paper_findings", true}};  // not the paper's trajectory: asked for
   std::ofstream(d / "nosplit.json") << cfg.dump(1);
   Result r =
       spmopt("run " + (d / "nosplit.json").string() + " --quiet --out " + (d / "a").string());
@@ -543,7 +544,10 @@ TEST(Spmopt, ParetoFrontIsFeasibleNonDominatedAndReproducible) {
   }
   const std::string html = slurp(d / "a" / "report.html");
   EXPECT_NE(html.find("knee"), std::string::npos);
-  EXPECT_NE(html.find("design block (paper)"), std::string::npos);
+  EXPECT_NE(html.find("design block"), std::string::npos);
+  // The user's design block is never called the paper's.
+  EXPECT_EQ(html.find("(paper)"), std::string::npos);
+  EXPECT_EQ(html.find("the paper's design"), std::string::npos);
   std::size_t svgs = 0;
   for (std::size_t q = html.find("<svg"); q != std::string::npos; q = html.find("<svg", q + 1))
     ++svgs;

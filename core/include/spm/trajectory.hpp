@@ -177,6 +177,8 @@ class QuaternionTrajectory final : public Trajectory {
 struct TimeGrid {
   double t_start = 0, t_end = 0, dt = 0.01;
   static constexpr std::size_t kMaxSamples = 100'000'000;
+  /// Peaks, RMS values and the rate checks between samples need a path, not a pose.
+  static constexpr std::size_t kMinSamples = 3;
   std::vector<std::string> validate() const;
   std::size_t size() const;
   double time(std::size_t k) const { return t_start + static_cast<double>(k) * dt; }

@@ -36,8 +36,10 @@ class DesignMultiObjective : public MultiObjectiveProblem {
   /// Minimized objective vector of an evaluation (NaN entries when it cannot follow the path).
   ObjectiveVector objective_vector(const PointEval& p) const;
   const ProblemSpec& base() const { return base_; }
-  /// Every subproblem's solver status, in order of the calls (for the report).
-  std::vector<std::string> statuses() const;
+  /// Solver runs (starts of solve()) so far, and those that failed: the solver threw, was
+  /// stopped on a NaN or infinite value, or never reached a feasible design.
+  std::size_t solver_runs() const { return runs_.load(); }
+  std::size_t failed_runs() const { return failed_runs_.load(); }
 
  private:
   Candidate candidate(const PointEval& p) const;
@@ -46,6 +48,7 @@ class DesignMultiObjective : public MultiObjectiveProblem {
   SolverOptions solver_;
   int threads_;
   std::atomic<std::size_t> evaluations_{0};  ///< evaluate()'s sequence number (NSGA-II)
+  std::atomic<std::size_t> runs_{0}, failed_runs_{0};
 };
 
 /// Error message if a gradient-based algorithm cannot take this multi-objective problem.

@@ -59,6 +59,9 @@ struct ParetoOptions {
   std::string method = "nnc";  ///< "nnc", "epsilon_constraint", "weighted_sum", "nsga2"
   int points = 21;             ///< subproblems (scalarizations), or NSGA-II's population
   int starts_per_point = 1;
+  /// Starts of each anchor's first solve (each objective minimized alone); 0: starts_per_point
+  /// + 3 (an anchor fixes the normalization of every subproblem, so it gets more starts).
+  int anchor_starts = 0;
   std::uint64_t seed = 1;
   int threads = 0;
   int generations = 100;  ///< NSGA-II
@@ -72,6 +75,7 @@ struct ParetoRun {
   ObjectiveVector utopia, nadir;             ///< from the anchors (scalarization methods)
   std::vector<std::vector<double>> anchors;  ///< x of each objective's minimum
   int subproblems = 0;
+  int anchor_starts = 0;  ///< the starts each anchor's first solve was given
   /// Per subproblem: the index in `candidates` of its solution (feasible, its rows met to 1e-6,
   /// the least scalarized objective, not from a failed solver run), or -1.
   std::vector<long> solutions;

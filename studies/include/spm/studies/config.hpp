@@ -63,6 +63,7 @@ struct ParetoMethodConfig {
   std::string name;  ///< nnc, epsilon_constraint, weighted_sum, nsga2
   int points = 21;   ///< subproblems (NSGA-II: the population)
   int starts_per_point = 1;
+  std::optional<int> anchor_starts;  ///< each anchor's starts; default starts_per_point + 3
   std::uint64_t seed = 1;
   int generations = 50;      ///< NSGA-II
   OptimizeConfig algorithm;  ///< the subproblems' solver (not for NSGA-II)
@@ -110,12 +111,18 @@ struct StudyConfig {
   std::vector<SweepAxis> sweep;
   std::optional<OptimizeConfig> optimize;
   std::optional<ParetoConfig> pareto;
-  int threads = 0;          ///< 0: all cores
+  int threads = 0;  ///< 0: all cores
+  /// The report's "paper findings" section (an evaluate study): report.paper_findings, by
+  /// default on for the paper's geometry (alpha1, alpha2, beta, gamma) on the paper's trajectory.
+  bool paper_findings = false;
   nlohmann::json resolved;  ///< the config with every default filled in, paths resolved
   /// Plausibility warnings (values that are almost always a unit mistake): shown on the
   /// terminal and recorded in the summary, never refused.
   std::vector<ConfigIssue> warnings;
 };
+
+/// The plausibility warnings as a JSON array of {"path", "message"}, for the result files.
+nlohmann::json warnings_json(const StudyConfig& cfg);
 
 /// Reads and validates `path`. Throws ConfigError listing every problem found.
 StudyConfig load_config(const std::string& path);

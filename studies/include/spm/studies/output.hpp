@@ -1,6 +1,7 @@
 // Output helpers: atomic file writes (temporary name, then rename), number formatting.
 #pragma once
 
+#include <cstddef>
 #include <string>
 
 namespace spm::studies {
@@ -20,5 +21,8 @@ void write_file_atomic(const std::string& path, const std::string& content);
 void prepare_output_dir(const std::string& dir);
 
 std::string html_escape(const std::string& s);
+
+/// "1 start", "2 starts": a count and its noun, plural when the count is not 1.
+std::string plural(std::size_t n, const std::string& noun);
 
 }  // namespace spm::studies

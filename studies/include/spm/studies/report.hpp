@@ -51,8 +51,9 @@ std::string optimize_report(const StudyConfig& cfg, const optim::ProblemSpec& sp
 /// What the Pareto report shows of one method (objectives in natural units).
 struct ParetoMethodView {
   std::string name, error;
-  std::size_t evaluations = 0;
+  std::size_t evaluations = 0, faults = 0, solver_runs = 0, failed_runs = 0;
   double hypervolume = 0, ratio = 0, spacing = 0, seconds = 0;
+  std::string warning;  ///< why its front is not to be trusted; its share is then not shown
   std::vector<std::vector<double>> front;
 };
 /// The merged front (natural units), sorted; the design block's point, the designs that
