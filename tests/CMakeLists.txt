@@ -45,6 +45,7 @@ spm_test(test_core
 
 spm_test(test_studies
   studies/test_csv_trajectory.cpp
+  studies/test_outcomes.cpp
   studies/test_spmopt.cpp
   studies/test_store.cpp)
 add_dependencies(test_studies spmopt)

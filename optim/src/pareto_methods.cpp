@@ -174,9 +174,14 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
       for (std::size_t i = 0; i < static_cast<std::size_t>(m); ++i) solve_anchor(i);
   });
   for (std::size_t i = 0; i < static_cast<std::size_t>(m); ++i) {
-    if (!anchor_error[i].empty()) throw std::runtime_error(anchor_error[i]);
+    if (!anchor_error[i].empty() && run.error.empty()) run.error = anchor_error[i];
     run.anchors.push_back(anchor_x[i]);
     run.candidates.insert(run.candidates.end(), anchor_runs[i].begin(), anchor_runs[i].end());
+  }
+  if (!run.error.empty()) {  // no normalization: the subproblems cannot be set up
+    run.anchors.clear();
+    run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return run;
   }
   run.utopia.assign(static_cast<std::size_t>(m), kInf);
   run.nadir.assign(static_cast<std::size_t>(m), -kInf);

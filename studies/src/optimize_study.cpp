@@ -309,7 +309,7 @@ int run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, StudyStor
     if (sig) log << "  PARTIAL: " << partial << "\n";
     log << "  " << plural(r.evaluations, "evaluation") << " in " << fmtg(r.seconds, 4) << " s on "
         << plural(static_cast<std::size_t>(r.threads), "thread") << " (" << to_string(r.formulation)
-        << " formulation); " << failed_starts << " of " << plural(r.starts.size(), "start")
+        << " formulation); " << plural(r.starts.size(), "start") << ", " << failed_starts
         << " failed";
     if (faults) log << "; " << faults << " of the evaluations are faults";
     log << "\n";

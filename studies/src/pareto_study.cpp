@@ -42,14 +42,14 @@ struct MethodOutcome {
 /// little of the design space: its front says more about the failures than about the designs.
 std::string method_warning(const MethodOutcome& o) {
   const std::size_t n = o.run.candidates.size();
-  if (!o.error.empty()) return "the method stopped with an error";
-  if (n == 0) return "no evaluation";
+  if (n == 0) return o.error.empty() ? "no evaluation" : "the method stopped: " + o.error;
   if (2 * o.faults > n)
     return std::to_string(o.faults) + " of its " + std::to_string(n) +
            " evaluations are faults (an exception, a NaN or infinite value)";
   if (o.solver_runs > 0 && 2 * o.failed_runs > o.solver_runs)
     return std::to_string(o.failed_runs) + " of its " + std::to_string(o.solver_runs) +
            " solver runs failed";
+  if (!o.error.empty()) return "the method stopped: " + o.error;
   if (o.front.empty()) return "no feasible design";
   return "";
 }
@@ -116,6 +116,7 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
         };
       if (mc.anchor_starts) po.anchor_starts = *mc.anchor_starts;
       o.run = optim::run_pareto(problem, po);
+      o.error = o.run.error;
       o.solver_runs = problem.solver_runs();
       o.failed_runs = problem.failed_runs();
       if (!opts.quiet && tty) log << "\r";

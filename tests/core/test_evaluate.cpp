@@ -1,6 +1,8 @@
 // Whole-trajectory evaluation: the paper baseline, metrics against the series, infeasibility.
 #include <gtest/gtest.h>
 
+#include <sstream>
+
 #include <iostream>
 
 #include "../test_util.hpp"
@@ -106,6 +108,14 @@ TEST(Evaluate, ReportsTheFirstInfeasibleSampleWithReasonTimeAndLeg) {
   }
   std::cout << ev.infeasibility.message() << "\n";
   EXPECT_NE(ev.infeasibility.message().find("leg"), std::string::npos);
+  // The pose of the bad sample, in degrees, beside its time.
+  EXPECT_EQ(ev.infeasibility.x, bad.x);
+  std::ostringstream pose;
+  pose.precision(6);
+  pose << "(psi, phi, delta = " << bad.x[0] / test::kDeg << ", " << bad.x[1] / test::kDeg << ", "
+       << bad.x[2] / test::kDeg << " deg)";
+  EXPECT_NE(ev.infeasibility.message().find(pose.str()), std::string::npos)
+      << ev.infeasibility.message() << " lacks " << pose.str();
   // No NaN reaches the metrics.
   EXPECT_TRUE(std::isfinite(ev.metrics.rms_torque_Nm) && std::isfinite(ev.metrics.max_cond));
 }

@@ -105,11 +105,17 @@ TEST(Faults, ANonFiniteMetricIsAFaultNotAResult) {
   EXPECT_FALSE(p.feasible);
   EXPECT_EQ(failure_reason(p), "non_finite_metric");
   EXPECT_NE(p.fault.find("rms_tau_grav_Nm"), std::string::npos) << p.fault;
-  // An optimization of it goes through its whole budget without a result and without a throw.
+  // An optimization of it stops at the first such evaluation, which never reaches the solver:
+  // every start failed, nothing found, nothing thrown.
   for (const char* algo : {"nlopt:LN_COBYLA", "nlopt:LN_BOBYQA"}) {
     const OptimizeResult r = run(s, algo, 30, 2);
     EXPECT_FALSE(r.found) << algo;
     EXPECT_FALSE(r.best_of_failed.has_value());
+    for (const auto& st : r.starts) {
+      EXPECT_TRUE(st.failed);
+      EXPECT_EQ(st.solve.status, "STOPPED_NON_FINITE");
+      EXPECT_NE(st.error.find("non_finite_metric"), std::string::npos) << st.error;
+    }
     for (const auto& st : r.starts)
       for (const auto& q : st.history) {
         if (q.design_feasible) {

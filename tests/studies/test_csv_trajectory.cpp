@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include "spm/evaluate.hpp"
 #include "spm/studies/baseline.hpp"
@@ -85,6 +86,53 @@ TEST(CsvTrajectory, BadFilesNameTheLineAndTheProblem) {
     EXPECT_EQ(std::string(e.what()).find("/nonexistent/file.csv: the file does not exist"), 0u)
         << e.what();
     EXPECT_EQ(std::string(e.what()).find(":0"), std::string::npos) << e.what();
+  }
+}
+
+TEST(CsvTrajectory, AMissingFileSuggestsASimilarNameAndTimesInMillisecondsAreNoticed) {
+  const std::string real = write_temp("tilt_motion.csv", "t_s,psi_rad,phi_rad,delta_rad\n");
+  const std::string dir = std::filesystem::path(real).parent_path().string();
+  try {
+    read_euler_csv(dir + "/tilt_moiton.csv");
+    FAIL();
+  } catch (const CsvError& e) {
+    EXPECT_NE(std::string(e.what()).find("did you mean tilt_motion.csv?"), std::string::npos)
+        << e.what();
+  }
+  try {  // nothing alike: no suggestion
+    read_euler_csv(dir + "/zzzzzzzzzzzzzzzzzz.csv");
+    FAIL();
+  } catch (const CsvError& e) {
+    EXPECT_EQ(std::string(e.what()).find("did you mean"), std::string::npos) << e.what();
+  }
+  // 10 ms steps written as milliseconds, over 2 s: warned; the same in seconds: not.
+  std::vector<double> ms, s;
+  for (int k = 0; k <= 200; ++k) {
+    ms.push_back(10.0 * k);
+    s.push_back(0.01 * k);
+  }
+  EXPECT_NE(milliseconds_warning(ms).find("milliseconds"), std::string::npos);
+  EXPECT_EQ(milliseconds_warning(s), "");
+  // Integer times of a short file (seconds, 1 s apart, 30 s): not taken for milliseconds.
+  std::vector<double> coarse;
+  for (int k = 0; k <= 30; ++k) coarse.push_back(k);
+  EXPECT_EQ(milliseconds_warning(coarse), "");
+}
+
+TEST(CsvTrajectory, QuaternionFilesAreReadAndBadQuaternionsNamedAtTheirLine) {
+  std::istringstream good(
+      "t_s,qx,qy,qz,qw\n0,0,0,0,1\n0.5,0.0998334166,0,0,0.995004165\n"
+      "1,0.1986693308,0,0,0.9800665778\n");
+  const QuaternionSamples q = read_quaternion_csv(good, "good.csv");
+  ASSERT_EQ(q.t.size(), 3u);
+  EXPECT_EQ(q.q[0][2], 0.9800665778);  // qw, whatever the column order
+  EXPECT_EQ(q.q[1][1], 0.0998334166);
+  std::istringstream bad("t_s,qw,qx,qy,qz\n0,1,0,0,0\n0.5,1,0,0,0\n1,0,0,0,0\n");
+  try {
+    read_quaternion_csv(bad, "bad.csv");
+    FAIL();
+  } catch (const CsvError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("bad.csv:4: ", 0), 0u) << e.what();
   }
 }
 

@@ -89,7 +89,9 @@ S largest_eigenvalue_sym3(const Eigen::Matrix<S, 3, 3>& M) {
 /// equals the double path's to the bit), the derivatives from first-order perturbation theory,
 /// d lambda = v^T dM v. The closed form's derivative, through acos at r = +-1, is infinite or
 /// cut to 0 wherever two eigenvalues coincide, which a symmetric mechanism's Jacobian does at
-/// the home pose (phi = 0: one axial and a double transverse eigenvalue). Where the largest
+/// the home pose (phi = 0: one axial and a double transverse eigenvalue). A well separated
+/// eigenvalue's v is the largest column of adj(M - lambda I) (cross products of its rows,
+/// |column| ~ the product of the two gaps); otherwise the eigensolver's. Where the largest
 /// eigenvalue is repeated (to a relative 1e-9), the derivative is the mean of v^T dM v over
 /// its eigenspace: exact for perturbations that keep the multiplicity, as design changes do at
 /// the home pose (three identical legs: dM is a multiple of the identity on the eigenspace).
@@ -98,7 +100,30 @@ ad::Dual<double, N> largest_eigenvalue_sym3(const Eigen::Matrix<ad::Dual<double,
   Eigen::Matrix3d V;
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j) V(i, j) = M(i, j).v;
-  ad::Dual<double, N> r(largest_eigenvalue_sym3<double>(V));
+  const double lambda = largest_eigenvalue_sym3<double>(V);
+  ad::Dual<double, N> r(lambda);
+  auto directional = [&](const Eigen::Vector3d& v, int k) {
+    double d = 0;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) d += v[i] * M(i, j).d[static_cast<std::size_t>(k)] * v[j];
+    return d;
+  };
+  // Cross products of the rows of V - lambda I: columns of its adjugate, parallel to v.
+  Eigen::Matrix3d A = V;
+  A.diagonal().array() -= lambda;
+  const Eigen::Vector3d c[3] = {A.row(0).cross(A.row(1)), A.row(0).cross(A.row(2)),
+                                A.row(1).cross(A.row(2))};
+  int best = 0;
+  for (int i = 1; i < 3; ++i)
+    if (c[i].squaredNorm() > c[best].squaredNorm()) best = i;
+  // v's error ~ eps ||M||^2 / |c|: below 1e-10 when |c| > 1e-6 ||M||^2.
+  constexpr double kSeparated = 1e-6;
+  const double scale = V.squaredNorm();
+  if (c[best].norm() > kSeparated * scale) {
+    const Eigen::Vector3d v = c[best].normalized();
+    for (int k = 0; k < N; ++k) r.d[static_cast<std::size_t>(k)] = directional(v, k);
+    return r;
+  }
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(V);  // eigenvalues ascending
   const Eigen::Vector3d& lam = es.eigenvalues();
   constexpr double kRepeatedRel = 1e-9;  // eigenvector accuracy ~ eps / gap stays <= 1e-7
@@ -107,12 +132,8 @@ ad::Dual<double, N> largest_eigenvalue_sym3(const Eigen::Matrix<ad::Dual<double,
   while (first > 0 && lam[2] - lam[first - 1] <= tol) --first;
   const double share = 1.0 / static_cast<double>(3 - first);
   for (int k = 0; k < N; ++k) {
-    Eigen::Matrix3d dM;
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) dM(i, j) = M(i, j).d[static_cast<std::size_t>(k)];
     double d = 0;
-    for (int c = first; c < 3; ++c)
-      d += es.eigenvectors().col(c).dot(dM * es.eigenvectors().col(c));
+    for (int col = first; col < 3; ++col) d += directional(es.eigenvectors().col(col), k);
     r.d[static_cast<std::size_t>(k)] = share * d;
   }
   return r;

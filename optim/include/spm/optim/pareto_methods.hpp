@@ -76,6 +76,9 @@ struct ParetoRun {
   std::vector<std::vector<double>> anchors;  ///< x of each objective's minimum
   int subproblems = 0;
   int anchor_starts = 0;  ///< the starts each anchor's first solve was given
+  /// Why the method stopped early (an anchor found no feasible design): its candidates so far
+  /// are kept, the subproblems were not run. Empty when it ran to the end.
+  std::string error;
   /// Per subproblem: the index in `candidates` of its solution (feasible, its rows met to 1e-6,
   /// the least scalarized objective, not from a failed solver run), or -1.
   std::vector<long> solutions;
