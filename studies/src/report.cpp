@@ -287,11 +287,14 @@ std::string evaluate_report(const StudyConfig& cfg, const Model& model,
          ". The plots and metrics below cover the " + std::to_string(m.samples) +
          " samples before it.</p>\n";
   h += "<h2>Design</h2>\n" + design_table(model);
-  h += "<p class=\"note\">The seed paper gives no link or platform densities. The densities above "
-       "are this "
-       "config's assumptions; every torque scales linearly with them (all three together), and the "
-       "split between "
-       "gravity and inertial terms depends on their ratios and on the radius.</p>\n";
+  if (cfg.paper_findings)
+    h +=
+        "<p class=\"note\">The seed paper gives no link or platform densities. The densities above "
+        "are this "
+        "config's assumptions; every torque scales linearly with them (all three together), and "
+        "the "
+        "split between "
+        "gravity and inertial terms depends on their ratios and on the radius.</p>\n";
   std::string plots;
   if (!Gnuplot::available()) {
     h += "<p class=\"bad\">gnuplot was not found on this machine: the plots are omitted (install "
@@ -819,11 +822,16 @@ std::string pareto_report(const StudyConfig& cfg, const optim::ProblemSpec& spec
     h += "<p class=\"bad\"><b>Warning:</b> these methods' fronts are not results, and their "
          "share of the merged front's hypervolume is not shown:</p><ul>" +
          warnings + "</ul>\n";
-  h += "<p>Hypervolume against the reference point (";
-  for (std::size_t i = 0; i < fv.reference.size(); ++i)
-    h += (i ? ", " : "") + fmtg(fv.reference[i], 8);
-  h += "), the same for every method; merged front: " + fmtg(fv.hv_merged, 8) +
-       ". nnc: normalized normal constraint (Messac 2003); epsilon_constraint: the first objective "
+  if (fv.reference.empty()) {
+    h += "<p>No hypervolume: no method found a feasible design, so there is no reference point. "
+         "nnc:";
+  } else {
+    h += "<p>Hypervolume against the reference point (";
+    for (std::size_t i = 0; i < fv.reference.size(); ++i)
+      h += (i ? ", " : "") + fmtg(fv.reference[i], 8);
+    h += "), the same for every method; merged front: " + fmtg(fv.hv_merged, 8) + ". nnc:";
+  }
+  h += " normalized normal constraint (Messac 2003); epsilon_constraint: the first objective "
        "minimized "
        "with the others bounded on an even grid; weighted_sum: cannot reach non-convex parts of a "
        "front; nsga2: "

@@ -1,6 +1,7 @@
 // libFuzzer target over the trajectory CSV reader: the input is a CSV file's text, read by
 // read_euler_csv (the stream overload the file reader uses) and, when accepted, splined as
-// make_trajectory does and evaluated at its ends and middle. CsvError is the expected outcome
+// make_trajectory does and evaluated at its ends and middle; then the same as a quaternion file
+// (read_quaternion_csv, QuaternionTrajectory). CsvError is the expected outcome
 // of bad input; any other exception, a crash, a hang or a sanitizer report is a finding.
 #include <Eigen/Core>
 #include <cmath>
@@ -30,6 +31,23 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   } catch (const spm::studies::CsvError&) {
   } catch (const std::exception& e) {
     std::fprintf(stderr, "unexpected exception (not CsvError): %s\n", e.what());
+    std::abort();
+  }
+  // The same text as a quaternion file: accepted means a trajectory with finite poses.
+  std::istringstream qin(std::string(reinterpret_cast<const char*>(data), size));
+  try {
+    spm::studies::QuaternionSamples s = spm::studies::read_quaternion_csv(qin, "fuzz.csv");
+    const spm::QuaternionTrajectory traj(std::move(s.t), std::move(s.q));
+    for (const double t : {traj.t_min(), 0.5 * (traj.t_min() + traj.t_max()), traj.t_max()}) {
+      const spm::PoseSample p = traj.pose(t);
+      if (!p.Rp.allFinite() || !p.omega.allFinite() || !p.omegadot.allFinite()) {
+        std::fprintf(stderr, "a quaternion file gave a non-finite pose at t = %g\n", t);
+        std::abort();
+      }
+    }
+  } catch (const spm::studies::CsvError&) {
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "unexpected exception from the quaternion reader: %s\n", e.what());
     std::abort();
   }
   return 0;
