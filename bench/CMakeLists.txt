@@ -1,4 +1,4 @@
 find_package(benchmark REQUIRED)
 add_executable(bench_core bench_core.cpp)
-target_link_libraries(bench_core PRIVATE spm::studies spm::core benchmark::benchmark)
+target_link_libraries(bench_core PRIVATE spm::core benchmark::benchmark)
 spm_warnings(bench_core)

@@ -4,19 +4,19 @@
 
 #include "spm/evaluate.hpp"
 #include "spm/gradient.hpp"
-#include "spm/studies/baseline.hpp"
+#include "spm/paper.hpp"
 
 namespace {
 
 using namespace spm;
 
 const std::vector<PoseSample>& paper_samples() {
-  static const auto s = sample(HarmonicTrajectory::paper(), studies::paper_time_grid());
+  static const auto s = sample(HarmonicTrajectory::paper(), paper_time_grid());
   return s;
 }
 
 void run_samples(benchmark::State& state, bool split) {
-  const Model model(studies::paper_baseline_design());
+  const Model model(paper_design());
   Data data(model);
   EvalOptions opts;
   opts.compute_split = split;
@@ -41,14 +41,14 @@ void BM_SampleTorqueAndCond(benchmark::State& state) { run_samples(state, false)
 void BM_SampleWithSplit(benchmark::State& state) { run_samples(state, true); }
 
 void run_trajectory(benchmark::State& state, bool split, bool resample) {
-  const Model model(studies::paper_baseline_design());
+  const Model model(paper_design());
   Data data(model);
   EvalOptions opts;
   opts.compute_split = split;
   const HarmonicTrajectory traj = HarmonicTrajectory::paper();
   for (auto _ : state) {
     if (resample) {
-      const auto samples = sample(traj, studies::paper_time_grid());
+      const auto samples = sample(traj, paper_time_grid());
       benchmark::DoNotOptimize(evaluate_trajectory(model, data, samples, opts));
     } else {
       benchmark::DoNotOptimize(evaluate_trajectory(model, data, paper_samples(), opts));
@@ -68,7 +68,7 @@ void BM_PaperTrajectoryIncludingSampling(benchmark::State& state) {
 
 void BM_PaperTrajectoryGradient(benchmark::State& state) {
   // Exact design gradients (8 directions) of every metric and per-sample value, one thread.
-  DesignParamsTpl<DesignDual> p = studies::paper_baseline_design().cast<DesignDual>();
+  DesignParamsTpl<DesignDual> p = paper_design().cast<DesignDual>();
   p.alpha1.d[0] = p.alpha2.d[1] = p.beta.d[2] = p.gamma.d[3] = 1;
   p.radius.d[4] = p.rho1.d[5] = p.rho2.d[6] = p.rhoP.d[7] = 1;
   TrajectoryGradient g;
@@ -84,7 +84,7 @@ void BM_PaperTrajectoryGradient(benchmark::State& state) {
 }
 
 void BM_ModelConstruction(benchmark::State& state) {
-  const DesignParams p = studies::paper_baseline_design();
+  const DesignParams p = paper_design();
   for (auto _ : state) benchmark::DoNotOptimize(Model(p));
 }
 

@@ -5,7 +5,6 @@ find_package(SQLite3 REQUIRED)
 
 add_library(spm_studies STATIC
   src/csv_trajectory.cpp
-  src/baseline.cpp
   src/config.cpp
   src/output.cpp
   src/plot.cpp

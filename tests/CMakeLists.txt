@@ -26,16 +26,18 @@ if("thread" IN_LIST SPM_SANITIZE)
   set(SPM_TEST_TIME_SCALE 20)
 endif()
 
-function(spm_test name)
+# spm_test(NAME LAYER SOURCES...): LAYER is the library the tests are of (spm::core,
+# spm::optim or spm::studies), the only one they link: a core test cannot use optim or studies.
+function(spm_test name layer)
   add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE spm::studies spm::core GTest::gtest GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE ${layer} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE SPM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
                                              SPM_TEST_TIME_SCALE=${SPM_TEST_TIME_SCALE})
   spm_warnings(${name})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${SPM_TEST_TIMEOUT})
 endfunction()
 
-spm_test(test_core
+spm_test(test_core spm::core
   core/test_model.cpp
   core/test_mass.cpp
   core/test_kinematics.cpp
@@ -43,7 +45,7 @@ spm_test(test_core
   core/test_trajectory.cpp
   core/test_evaluate.cpp)
 
-spm_test(test_studies
+spm_test(test_studies spm::studies
   studies/test_csv_trajectory.cpp
   studies/test_outcomes.cpp
   studies/test_spmopt.cpp
@@ -54,7 +56,7 @@ target_link_libraries(test_studies PRIVATE SQLite::SQLite3)
 target_compile_definitions(test_studies PRIVATE SPM_SPMOPT="$<TARGET_FILE:spmopt>"
                                                 SPM_CONFIGS_DIR="${PROJECT_SOURCE_DIR}/configs")
 
-spm_test(test_optim
+spm_test(test_optim spm::optim
   optim/test_solvers.cpp
   optim/test_design_problem.cpp
   optim/test_optimize.cpp
@@ -63,7 +65,6 @@ spm_test(test_optim
   optim/test_faults.cpp
   optim/test_home_pose.cpp
   optim/test_journal.cpp)
-target_link_libraries(test_optim PRIVATE spm::optim)
 
 # The sanitizer environment on every discovered test, and the longest tests first (COST: on a
 # fresh build ctest has no timings yet and would start them last, the suite then taking their

@@ -11,7 +11,7 @@
 #include <set>
 #include <sstream>
 
-#include "spm/studies/baseline.hpp"
+#include "spm/paper.hpp"
 #include "spm/studies/csv_trajectory.hpp"
 
 namespace spm::studies {
@@ -1081,7 +1081,7 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
   }
   // report
   {
-    const DesignParams paper = paper_baseline_design();
+    const DesignParams paper = paper_design();
     const auto close = [](double a, double b) { return std::abs(a - b) <= 1e-12; };
     const bool paper_geometry =
         close(cfg.design.alpha1, paper.alpha1) && close(cfg.design.alpha2, paper.alpha2) &&

@@ -9,14 +9,14 @@
 #include "spm/euler.hpp"
 #include "spm/evaluate.hpp"
 #include "spm/lagrange.hpp"
-#include "spm/studies/baseline.hpp"
+#include "spm/paper.hpp"
 
 namespace spm {
 namespace {
 
 TEST(Evaluate, PaperBaselineIsFeasibleOverAll651Samples) {
-  const Model model(studies::paper_baseline_design());
-  const auto samples = sample(HarmonicTrajectory::paper(), studies::paper_time_grid());
+  const Model model(paper_design());
+  const auto samples = sample(HarmonicTrajectory::paper(), paper_time_grid());
   Data data(model);
   TimeSeries series;
   const Evaluation ev = evaluate_trajectory(model, data, samples, EvalOptions{}, &series);
@@ -36,8 +36,8 @@ TEST(Evaluate, PaperBaselineIsFeasibleOverAll651Samples) {
 }
 
 TEST(Evaluate, MetricsMatchTheTimeSeries) {
-  const Model model(studies::paper_baseline_design());
-  const auto samples = sample(HarmonicTrajectory::paper(), studies::paper_time_grid());
+  const Model model(paper_design());
+  const auto samples = sample(HarmonicTrajectory::paper(), paper_time_grid());
   Data data(model);
   TimeSeries s;
   const Evaluation ev = evaluate_trajectory(model, data, samples, EvalOptions{}, &s);
@@ -78,7 +78,7 @@ TEST(Evaluate, MetricsMatchTheTimeSeries) {
 
 TEST(Evaluate, ReportsTheFirstInfeasibleSampleWithReasonTimeAndLeg) {
   // Short arcs on a tilted path: the legs run out of reach part way.
-  DesignParams p = studies::paper_baseline_design();
+  DesignParams p = paper_design();
   p.alpha1 = p.alpha2 = 55 * test::kDeg;
   const Model model(p);
   using Fn = HarmonicTerm::Fn;
@@ -123,7 +123,7 @@ TEST(Evaluate, ReportsTheFirstInfeasibleSampleWithReasonTimeAndLeg) {
 TEST(Evaluate, ParallelSingularityIsInfeasible) {
   // alpha2 = 90 deg, gamma = 90 - tiny: the platform axes are nearly coplanar; at the pose
   // where all w_i coincide with the platform normal, det A = 0. A huge tolerance stands in.
-  const Model model(studies::paper_baseline_design());
+  const Model model(paper_design());
   const auto samples = sample(HarmonicTrajectory::paper(), TimeGrid{0, 1, 0.1});
   Data data(model);
   EvalOptions o;
@@ -143,7 +143,7 @@ TEST(Evaluate, SplitIsUndefinedWhereSinPhiVanishesButTheTotalIsNot) {
        HarmonicAngle{0, {{Fn::Sin, 0.2, std::numbers::pi, -std::numbers::pi / 2}}},
        HarmonicAngle{0, {{Fn::Sin, -0.3, 1.0, 0}}}});
   // phi = 0.2 sin(pi t - pi/2) = -0.2 cos(pi t): zero at t = 0.5 exactly.
-  const Model model(studies::paper_baseline_design());
+  const Model model(paper_design());
   const auto samples = sample(traj, TimeGrid{0, 1, 0.25});
   Data data(model);
   TimeSeries s;
@@ -163,7 +163,7 @@ TEST(Evaluate, SplitIsUndefinedWhereSinPhiVanishesButTheTotalIsNot) {
 }
 
 TEST(Evaluate, NonFiniteInputIsReportedNotPropagated) {
-  const Model model(studies::paper_baseline_design());
+  const Model model(paper_design());
   std::vector<PoseSample> samples = sample(HarmonicTrajectory::paper(), TimeGrid{0, 0.05, 0.01});
   samples[3].omega[1] = std::numeric_limits<double>::quiet_NaN();
   Data data(model);
@@ -176,7 +176,7 @@ TEST(Evaluate, NonFiniteInputIsReportedNotPropagated) {
 
 TEST(Evaluate, BranchJumpBetweenSamplesIsCaught) {
   // Same poses, but the samples claim zero velocity while theta moves: a jump.
-  const Model model(studies::paper_baseline_design());
+  const Model model(paper_design());
   std::vector<PoseSample> samples = sample(HarmonicTrajectory::paper(), TimeGrid{0, 6.5, 0.5});
   for (auto& s : samples)
     s = make_pose_sample(s.t, s.x, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
@@ -229,10 +229,10 @@ TEST(Evaluate, ParallelSingularityCrossedBetweenSamplesIsInfeasible) {
 }
 
 TEST(Evaluate, OverflowingMetricsAreNonFiniteNotFeasible) {
-  DesignParams p = studies::paper_baseline_design();
+  DesignParams p = paper_design();
   p.rho1 = p.rho2 = 1e160;  // torques ~1e160: their squares overflow
   const Model model(p);
-  const auto samples = sample(HarmonicTrajectory::paper(), studies::paper_time_grid());
+  const auto samples = sample(HarmonicTrajectory::paper(), paper_time_grid());
   Data data(model);
   const Evaluation ev = evaluate_trajectory(model, data, samples, EvalOptions{});
   EXPECT_FALSE(ev.feasible);
@@ -244,7 +244,7 @@ TEST(Evaluate, OverflowingMetricsAreNonFiniteNotFeasible) {
 }
 
 TEST(Evaluate, EmptyTrajectoryIsNotFeasible) {
-  const Model model(studies::paper_baseline_design());
+  const Model model(paper_design());
   Data data(model);
   const Evaluation ev =
       evaluate_trajectory(model, data, std::span<const PoseSample>{}, EvalOptions{});
@@ -341,7 +341,7 @@ TEST(Evaluate, SingularityMeasuresAreNormalizedToOne) {
 TEST(Evaluate, GravityActsDownwardsOnThePotentialEnergy) {
   // Platform only (links of negligible density), gravity -9.81 z: V = m_P 9.81 z_c with the
   // centre of mass at Rp (0, 0, 3/4 R cos gamma), positive when it is above O.
-  DesignParams p = studies::paper_baseline_design();
+  DesignParams p = paper_design();
   p.rho1 = p.rho2 = 1e-30;
   p.rhoP = 500;
   p.radius = 0.4;

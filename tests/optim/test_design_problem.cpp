@@ -5,14 +5,14 @@
 #include "fd_check.hpp"
 #include "spm/optim/multistart.hpp"
 #include "spm/optim/problem.hpp"
-#include "spm/studies/baseline.hpp"
+#include "spm/paper.hpp"
 
 namespace spm::optim {
 namespace {
 
 ProblemSpec paper_spec() {
   ProblemSpec s;
-  s.base = studies::paper_baseline_design();
+  s.base = paper_design();
   s.base.radius = 0.15;
   s.base.rho1 = s.base.rho2 = 0.432;
   s.base.rhoP = 2700;

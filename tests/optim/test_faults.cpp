@@ -14,14 +14,14 @@
 #include "spm/optim/design_space.hpp"
 #include "spm/optim/multistart.hpp"
 #include "spm/optim/pareto_methods.hpp"
-#include "spm/studies/baseline.hpp"
+#include "spm/paper.hpp"
 
 namespace spm::optim {
 namespace {
 
 ProblemSpec spec_for(const Trajectory& traj = HarmonicTrajectory::paper()) {
   ProblemSpec s;
-  s.base = studies::paper_baseline_design();
+  s.base = paper_design();
   s.samples = std::make_shared<const std::vector<PoseSample>>(sample(traj, TimeGrid{0, 6.5, 0.05}));
   s.variables = {{"alpha1_deg", 45, 120}, {"alpha2_deg", 45, 120}, {"beta_deg", 15, 80}};
   s.objective = "rms_torque_Nm";

@@ -14,7 +14,7 @@
 #include "spm/optim/pareto.hpp"
 #include "spm/optim/pareto_methods.hpp"
 #include "spm/optim/problem.hpp"
-#include "spm/studies/baseline.hpp"
+#include "spm/paper.hpp"
 #include "spm/workspace.hpp"
 
 namespace spm::optim {
@@ -54,7 +54,7 @@ HarmonicTrajectory through_home() {
 
 ProblemSpec home_spec(const Trajectory& traj) {
   ProblemSpec s;
-  s.base = studies::paper_baseline_design();
+  s.base = paper_design();
   s.base.radius = 0.1;
   s.base.rho1 = s.base.rho2 = 0.432;
   s.base.rhoP = 2700;

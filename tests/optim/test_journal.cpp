@@ -11,7 +11,7 @@
 
 #include "memory_journal.hpp"
 #include "spm/optim/multistart.hpp"
-#include "spm/studies/baseline.hpp"
+#include "spm/paper.hpp"
 
 namespace spm::optim {
 namespace {
@@ -20,7 +20,7 @@ using test::MemoryJournal;
 
 TEST(Journal, AStoppedMultiStartResumesWithoutComputingAnythingAgain) {
   ProblemSpec s;
-  s.base = studies::paper_baseline_design();
+  s.base = paper_design();
   s.samples = std::make_shared<const std::vector<PoseSample>>(
       sample(HarmonicTrajectory::paper(), TimeGrid{0, 6.5, 0.05}));
   s.variables = {{"alpha1_deg", 45, 120}, {"alpha2_deg", 45, 120}, {"beta_deg", 15, 80}};

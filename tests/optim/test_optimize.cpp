@@ -3,14 +3,14 @@
 #include <gtest/gtest.h>
 
 #include "spm/optim/multistart.hpp"
-#include "spm/studies/baseline.hpp"
+#include "spm/paper.hpp"
 
 namespace spm::optim {
 namespace {
 
 ProblemSpec smooth_spec() {
   ProblemSpec s;
-  s.base = studies::paper_baseline_design();
+  s.base = paper_design();
   s.samples = std::make_shared<const std::vector<PoseSample>>(
       sample(HarmonicTrajectory::paper(), TimeGrid{0, 6.5, 0.05}));
   s.variables = {{"alpha1_deg", 45, 120},

@@ -6,7 +6,7 @@
 #include <sstream>
 
 #include "spm/evaluate.hpp"
-#include "spm/studies/baseline.hpp"
+#include "spm/paper.hpp"
 #include "spm/studies/csv_trajectory.hpp"
 
 namespace spm::studies {
@@ -37,7 +37,7 @@ TEST(CsvTrajectory, ReadsThePaperTrajectoryAndSplinesIt) {
   const SplineTrajectory traj(s.t, s.x);
   // The spline of 0.05 s samples against the exact harmonic trajectory: the torques agree
   // to the spline's O(h^2) accuracy in the accelerations.
-  const Model model(paper_baseline_design());
+  const Model model(paper_design());
   Data d(model);
   const auto a = sample(traj, paper_time_grid());
   const auto b = sample(HarmonicTrajectory::paper(), paper_time_grid());

@@ -263,7 +263,11 @@ TEST(Spmopt, BadInputCorpusExitsTwoNamesThePathAndWritesNothing) {
     fs::remove_all(d);
     ++checked;
   }
-  EXPECT_GE(checked, 40);
+  // Every config of the corpus is listed (a file left out would never be checked).
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(SPM_TEST_DATA_DIR "/bad"))
+    files += e.path().extension() == ".json" ? 1 : 0;
+  EXPECT_EQ(checked, files);
 }
 
 TEST(Spmopt, EveryProblemIsReportedAtOnce) {

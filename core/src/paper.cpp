@@ -1,10 +1,10 @@
-#include "spm/studies/baseline.hpp"
+#include "spm/paper.hpp"
 
 #include <numbers>
 
-namespace spm::studies {
+namespace spm {
 
-DesignParams paper_baseline_design() {
+DesignParams paper_design() {
   constexpr double deg = std::numbers::pi / 180.0;
   DesignParams p;
   p.alpha1 = 90 * deg;
@@ -20,4 +20,4 @@ DesignParams paper_baseline_design() {
 
 TimeGrid paper_time_grid() { return TimeGrid{0.0, 6.5, 0.01}; }
 
-}  // namespace spm::studies
+}  // namespace spm
