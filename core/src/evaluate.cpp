@@ -79,17 +79,17 @@ std::string Infeasibility::message() const {
   return os.str();
 }
 
-std::vector<std::string> EvalOptions::validate() const {
-  std::vector<std::string> e;
-  auto check = [&](const char* name, double v, bool allow_zero) {
-    if (!std::isfinite(v) || v < 0 || (!allow_zero && v == 0))
-      e.push_back(std::string(name) + " = " + std::to_string(v) + " must be " +
-                  (allow_zero ? "finite and >= 0" : "finite and > 0"));
+std::vector<FieldIssue> EvalOptions::validate() const {
+  std::vector<FieldIssue> e;
+  auto check = [&](const char* field, double v, bool open_lo, double hi) {
+    if (!(std::isfinite(v) && (open_lo ? v > 0 : v >= 0) && v <= hi))
+      e.push_back({field, field_value(v) + " is out of range: expected a finite number " +
+                              (open_lo ? "(0, " : "[0, ") + field_value(hi) + "]"});
   };
-  check("serial_tol", serial_tol, true);
-  check("parallel_tol", parallel_tol, true);
-  check("split_sin_phi_tol", split_sin_phi_tol, true);
-  check("branch_jump_tol_rad", branch_jump_tol_rad, false);
+  check("serial_tol", serial_tol, false, 1);
+  check("parallel_tol", parallel_tol, false, 1);
+  check("split_sin_phi_tol", split_sin_phi_tol, false, 1);
+  check("branch_jump_tol_rad", branch_jump_tol_rad, true, 2);
   return e;
 }
 
@@ -184,6 +184,7 @@ void TimeSeries::reserve(std::size_t n) {
 
 Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const PoseSample> samples,
                                const EvalOptions& opts, TimeSeries* series) {
+  throw_if_invalid(opts.validate(), "EvalOptions");
   Evaluation ev;
   Metrics& m = ev.metrics;
   m.moving_mass_kg = model.moving_mass;

@@ -1,8 +1,10 @@
 #include "spm/workspace.hpp"
 
 #include <cmath>
-
 #include <numbers>
+#include <stdexcept>
+#include <string>
+
 #include "spm/halton.hpp"
 
 namespace spm {
@@ -32,6 +34,11 @@ Eigen::Matrix3d ry(double a) {
 }  // namespace
 
 std::vector<Eigen::Matrix3d> workspace_orientations(const WorkspaceRegion& region) {
+  if (const auto e = region.validate(); !e.empty()) {
+    std::string s = "invalid WorkspaceRegion: ";
+    for (std::size_t k = 0; k < e.size(); ++k) s += (k ? "; " : "") + e[k];
+    throw std::invalid_argument(s);
+  }
   std::vector<Eigen::Matrix3d> out;
   out.reserve(region.samples);
   const double c_min = std::cos(region.tilt_max);

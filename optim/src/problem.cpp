@@ -1,5 +1,6 @@
 #include "spm/optim/problem.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -100,8 +101,10 @@ std::vector<std::string> ProblemSpec::validate() const {
       e.push_back("variables/" + v.key + ": bounds [" + num(v.lo) + ", " + num(v.hi) +
                   "] leave the key's range (" + num(k->lo) + ", " + num(k->hi) + ") " + k->unit);
     else {
+      // In config units through the SI design: 15 deg reads back as 14.999999999999998.
       const double x0 = get_design_key(base, v.key);
-      if (!(x0 >= v.lo && x0 <= v.hi))
+      const double slack = 1e-12 * std::max({1.0, std::abs(v.lo), std::abs(v.hi)});
+      if (!(x0 >= v.lo - slack && x0 <= v.hi + slack))
         e.push_back("variables/" + v.key + ": the start " + num(x0) +
                     " (the design block's value) is outside [" + num(v.lo) + ", " + num(v.hi) +
                     "]");

@@ -1034,17 +1034,18 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
   // evaluation options
   Obj ev(ctx, root.get("evaluation", false), "/evaluation");
   if (ev.ok()) {
-    const auto st = ev.number("serial_tol", false, cfg.eval.serial_tol, 0, 1, false, false, "");
-    const auto pt = ev.number("parallel_tol", false, cfg.eval.parallel_tol, 0, 1, false, false, "");
-    const auto sp =
-        ev.number("split_sin_phi_tol", false, cfg.eval.split_sin_phi_tol, 0, 1, false, false, "");
-    const auto bj =
-        ev.number("branch_jump_tol", false, cfg.eval.branch_jump_tol_rad, 0, 2, true, false, "");
+    // The JSON's types here; the ranges are EvalOptions::validate()'s, mapped to JSON paths.
+    const auto st = ev.finite("serial_tol", false, cfg.eval.serial_tol, "");
+    const auto pt = ev.finite("parallel_tol", false, cfg.eval.parallel_tol, "");
+    const auto sp = ev.finite("split_sin_phi_tol", false, cfg.eval.split_sin_phi_tol, "");
+    const auto bj = ev.finite("branch_jump_tol", false, cfg.eval.branch_jump_tol_rad, "rad");
     ev.finish();
     if (st) cfg.eval.serial_tol = *st;
     if (pt) cfg.eval.parallel_tol = *pt;
     if (sp) cfg.eval.split_sin_phi_tol = *sp;
     if (bj) cfg.eval.branch_jump_tol_rad = *bj;
+    for (const FieldIssue& i : cfg.eval.validate())
+      ctx.error(ev.at(i.field == "branch_jump_tol_rad" ? "branch_jump_tol" : i.field), i.message);
   }
   resolved["evaluation"] = {{"serial_tol", cfg.eval.serial_tol},
                             {"parallel_tol", cfg.eval.parallel_tol},

@@ -187,13 +187,33 @@ TEST(Evaluate, BranchJumpBetweenSamplesIsCaught) {
   EXPECT_GE(ev.infeasibility.leg, 0);
 }
 
-TEST(Evaluate, OptionsValidateCollectsEveryError) {
+TEST(Evaluate, OptionsValidateCollectsEveryErrorAndTheEntryPointEnforcesIt) {
   EvalOptions o;
   EXPECT_TRUE(o.validate().empty());
   o.serial_tol = -1;
   o.branch_jump_tol_rad = 0;
   o.parallel_tol = NAN;
-  EXPECT_EQ(o.validate().size(), 3u);
+  o.split_sin_phi_tol = 2;  // a tolerance on |sin(phi)|, at most 1
+  const auto e = o.validate();
+  ASSERT_EQ(e.size(), 4u);
+  EXPECT_EQ(e[0].field, "serial_tol");
+  EXPECT_EQ(e[0].message, "-1 is out of range: expected a finite number [0, 1]");
+  EXPECT_EQ(e[1].field, "parallel_tol");
+  EXPECT_EQ(e[2].field, "split_sin_phi_tol");
+  EXPECT_EQ(e[3].field, "branch_jump_tol_rad");
+  EXPECT_EQ(e[3].message, "0 is out of range: expected a finite number (0, 2]");
+  // The validator the tests cover is the one every caller meets.
+  const Model model(paper_design());
+  Data data(model);
+  const auto samples = sample(HarmonicTrajectory::paper(), TimeGrid{0, 1, 0.1});
+  try {
+    evaluate_trajectory(model, data, samples, o);
+    FAIL() << "invalid options were taken";
+  } catch (const std::invalid_argument& ex) {
+    EXPECT_NE(std::string(ex.what()).find("invalid EvalOptions: serial_tol: -1 is out of range"),
+              std::string::npos)
+        << ex.what();
+  }
 }
 
 }  // namespace

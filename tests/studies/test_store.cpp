@@ -205,9 +205,10 @@ double query_double(const fs::path& db, const std::string& sql) {
   return v;
 }
 
-/// Waits until the store records its first finished task (the study is well under way).
+/// Waits until the store records its first finished task (the study is well under way): up to
+/// 12 s, scaled under sanitizers (an Ipopt start alone takes longer than that under TSan).
 void wait_for_a_finished_task(const fs::path& db) {
-  for (int i = 0; i < 600; ++i) {
+  for (int i = 0; i < 600 * SPM_TEST_TIME_SCALE; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     if (!fs::exists(db)) continue;
     sqlite3* h = nullptr;
@@ -222,7 +223,7 @@ void wait_for_a_finished_task(const fs::path& db) {
       if (done) return;
     }
   }
-  FAIL() << "no task finished within 12 s";
+  FAIL() << "no task finished within " << 12 * SPM_TEST_TIME_SCALE << " s";
 }
 
 TEST(Store, SigintAndSigtermStopCleanlyWithAConsistentStoreAndPartialOutputs) {

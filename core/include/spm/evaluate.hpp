@@ -14,6 +14,7 @@
 #include "spm/kinematics.hpp"
 #include "spm/model.hpp"
 #include "spm/trajectory.hpp"
+#include "spm/validation.hpp"
 
 namespace spm {
 
@@ -36,8 +37,10 @@ struct EvalOptions {
   /// evaluate_sample: fill data.theta (three atan2). evaluate_trajectory sets it itself: the
   /// angles are needed only for its time series.
   bool compute_angles = true;
-  /// Every problem, one message each; empty when valid.
-  std::vector<std::string> validate() const;
+  /// Every problem, each with its field; empty when valid. The tolerances lie in [0, 1] (the
+  /// measures they bound are at most 1), branch_jump_tol_rad in (0, 2] (a chord on the unit
+  /// sphere). evaluate_trajectory and trajectory_gradient refuse invalid options.
+  std::vector<FieldIssue> validate() const;
 };
 
 enum class Reason {

@@ -38,6 +38,7 @@ template <class ForEach>
 void trajectory_gradient(const DesignParamsTpl<DesignDual>& params,
                          std::span<const PoseSample> samples, const EvalOptions& opts,
                          TrajectoryGradient& out, ForEach&& for_each) {
+  throw_if_invalid(opts.validate(), "EvalOptions");
   using S = DesignDual;
   using V3 = Eigen::Matrix<S, 3, 1>;
   const ModelTpl<S> model(params, true);
@@ -111,6 +112,7 @@ template <class ForEach>
 DesignDual workspace_gci_gradient(const DesignParamsTpl<DesignDual>& params,
                                   const std::vector<Eigen::Matrix3d>& orientations,
                                   const EvalOptions& opts, ForEach&& for_each) {
+  throw_if_invalid(opts.validate(), "EvalOptions");
   using S = DesignDual;
   const ModelTpl<S> model(params, true);
   std::vector<S> inv(orientations.size(), S(0));
