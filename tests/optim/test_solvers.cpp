@@ -192,5 +192,69 @@ TEST(Solvers, UnknownAlgorithmAndBadOptionsAreErrors) {
   EXPECT_THROW(solve(p, {0, 0}, o), std::invalid_argument);
 }
 
+/// Rosenbrock whose value (or gradient, or first constraint) turns NaN or infinite once the
+/// solver has moved away from the start: the guard must stop the solver before it sees it.
+class PoisonedRosenbrock : public Rosenbrock {
+ public:
+  enum class Where { Value, Gradient } where;
+  double poison;
+  explicit PoisonedRosenbrock(Where w, double v) : where(w), poison(v) {}
+  int evals = 0, grads = 0;
+  std::vector<double> after;  ///< every value the solver received after the poisoned one
+  bool poisoned = false;
+  bool eval(const double* z, double& f, double* g) override {
+    Rosenbrock::eval(z, f, g);
+    ++evals;
+    if (poisoned) after.push_back(f);
+    if (where == Where::Value && evals == 3) {
+      f = poison;
+      poisoned = true;
+    }
+    return true;
+  }
+  bool gradient(const double* z, double* gr, double* jac) override {
+    Rosenbrock::gradient(z, gr, jac);
+    ++grads;
+    if (where == Where::Gradient && grads == 2) {
+      gr[1] = poison;
+      poisoned = true;
+    }
+    return true;
+  }
+};
+
+TEST(Solvers, ANanOrInfiniteValueOrGradientStopsTheSolverBeforeItSeesIt) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (const char* algo : {"nlopt:LD_SLSQP", "nlopt:LD_LBFGS", "nlopt:LN_COBYLA", "ipopt"}) {
+    for (auto where : {PoisonedRosenbrock::Where::Value, PoisonedRosenbrock::Where::Gradient}) {
+      if (where == PoisonedRosenbrock::Where::Gradient && std::string(algo) == "nlopt:LN_COBYLA")
+        continue;  // derivative-free: never asks a gradient
+      for (double poison : {nan, kInf}) {
+        SCOPED_TRACE(std::string(algo) +
+                     (where == PoisonedRosenbrock::Where::Value ? " value " : " gradient ") +
+                     std::to_string(poison));
+        PoisonedRosenbrock p(where, poison);
+        SolverOptions o;
+        o.algorithm = algo;
+        o.max_evals = 200;
+        try {
+          solve(p, {-1.2, 1.0}, o);
+          FAIL() << "the solver went on past a non-finite "
+                 << (where == PoisonedRosenbrock::Where::Value ? "value" : "gradient");
+        } catch (const NonFiniteError& e) {
+          EXPECT_NE(std::string(e.what()).find(where == PoisonedRosenbrock::Where::Value
+                                                   ? "the objective or a constraint is not finite"
+                                                   : "a derivative"),
+                    std::string::npos)
+              << e.what();
+        }
+        EXPECT_TRUE(p.poisoned);
+        // Nothing more was evaluated once the solver was stopped (at most the cached point).
+        EXPECT_LE(p.after.size(), 1u);
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace spm::optim
