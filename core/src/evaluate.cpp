@@ -83,8 +83,8 @@ std::vector<FieldIssue> EvalOptions::validate() const {
   std::vector<FieldIssue> e;
   auto check = [&](const char* field, double v, bool open_lo, double hi) {
     if (!(std::isfinite(v) && (open_lo ? v > 0 : v >= 0) && v <= hi))
-      e.push_back({field, field_value(v) + " is out of range: expected a finite number " +
-                              (open_lo ? "(0, " : "[0, ") + field_value(hi) + "]"});
+      e.push_back({field, format_number(v) + " is out of range: expected a finite number " +
+                              (open_lo ? "(0, " : "[0, ") + format_number(hi) + "]"});
   };
   check("serial_tol", serial_tol, false, 1);
   check("parallel_tol", parallel_tol, false, 1);

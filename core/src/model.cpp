@@ -1,27 +1,20 @@
 #include "spm/model.hpp"
+#include "spm/validation.hpp"
 
-#include <sstream>
 
 namespace spm {
 namespace {
 
-std::string fmt(double v) {
-  std::ostringstream os;
-  os.precision(17);
-  os << v;
-  return os.str();
-}
-
 void open_range(std::vector<std::string>& errors, const char* name, double v, double lo, double hi,
                 const char* range) {
   if (!(v > lo && v < hi))
-    errors.push_back(std::string(name) + " = " + fmt(v) + " rad is outside its open range " +
-                     range);
+    errors.push_back(std::string(name) + " = " + format_number(v) +
+                     " rad is outside its open range " + range);
 }
 
 void positive(std::vector<std::string>& errors, const char* name, double v, const char* unit) {
   if (!(v > 0.0 && std::isfinite(v)))
-    errors.push_back(std::string(name) + " = " + fmt(v) + " " + unit +
+    errors.push_back(std::string(name) + " = " + format_number(v) + " " + unit +
                      " must be positive and finite");
 }
 
@@ -40,15 +33,15 @@ std::vector<std::string> validate(const DesignParams& p) {
   positive(errors, "rhoP", p.rhoP, "kg/m^3");
   for (int k = 0; k < 3; ++k)
     if (!std::isfinite(p.gravity[k]))
-      errors.push_back("gravity[" + std::to_string(k) + "] = " + fmt(p.gravity[k]) +
+      errors.push_back("gravity[" + std::to_string(k) + "] = " + format_number(p.gravity[k]) +
                        " m/s^2 must be finite");
   for (int i = 0; i < 3; ++i) {
     if (p.mode[i] != 1 && p.mode[i] != -1)
       errors.push_back("mode[" + std::to_string(i) + "] = " + std::to_string(p.mode[i]) +
                        " must be +1 or -1");
     if (!std::isfinite(p.theta_reference[i]))
-      errors.push_back("theta_reference[" + std::to_string(i) + "] = " + fmt(p.theta_reference[i]) +
-                       " rad must be finite");
+      errors.push_back("theta_reference[" + std::to_string(i) +
+                       "] = " + format_number(p.theta_reference[i]) + " rad must be finite");
   }
   return errors;
 }
@@ -73,9 +66,9 @@ Model::Model(const DesignParams& p) : ModelTpl<double>(checked(p), true) {
   // Finite inputs can still overflow (a density of 1e300): the derived constants must be finite.
   if (!std::isfinite(moving_mass) || !platform_inertia.allFinite() || !std::isfinite(proximal.k) ||
       !std::isfinite(distal.k))
-    throw DesignError({"radius, rho1, rho2, rhoP = " + fmt(p.radius) + ", " + fmt(p.rho1) + ", " +
-                       fmt(p.rho2) + ", " + fmt(p.rhoP) +
-                       ": the masses or inertias overflow (not finite)"});
+    throw DesignError({"radius, rho1, rho2, rhoP = " + format_number(p.radius) + ", " +
+                       format_number(p.rho1) + ", " + format_number(p.rho2) + ", " +
+                       format_number(p.rhoP) + ": the masses or inertias overflow (not finite)"});
 }
 
 }  // namespace spm

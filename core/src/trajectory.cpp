@@ -1,11 +1,11 @@
 #include "spm/trajectory.hpp"
+#include "spm/validation.hpp"
 
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
-#include <sstream>
 #include <stdexcept>
 
 #include "spm/euler.hpp"
@@ -14,18 +14,6 @@ namespace spm {
 namespace {
 const char* kAngleNames[3] = {"psi", "phi", "delta"};
 
-std::string num(double v, int precision = 17) {
-  std::ostringstream os;
-  os.precision(precision);
-  os << v;
-  return os.str();
-}
-
-[[noreturn]] void fail(const std::vector<std::string>& errors, const char* what) {
-  std::string s = what;
-  for (std::size_t k = 0; k < errors.size(); ++k) s += (k ? "; " : ": ") + errors[k];
-  throw std::invalid_argument(s);
-}
 }  // namespace
 
 HarmonicTrajectory::HarmonicTrajectory(std::array<HarmonicAngle, 3> angles)
@@ -34,20 +22,21 @@ HarmonicTrajectory::HarmonicTrajectory(std::array<HarmonicAngle, 3> angles)
   for (int a = 0; a < 3; ++a) {
     const auto& ang = angles_[a];
     if (!std::isfinite(ang.offset))
-      errors.push_back(std::string(kAngleNames[a]) + ".offset = " + num(ang.offset) +
+      errors.push_back(std::string(kAngleNames[a]) + ".offset = " + format_number(ang.offset) +
                        " must be finite");
     for (std::size_t k = 0; k < ang.terms.size(); ++k) {
       const auto& term = ang.terms[k];
       const std::string where = std::string(kAngleNames[a]) + ".terms[" + std::to_string(k) + "]";
       if (!std::isfinite(term.amplitude))
-        errors.push_back(where + ".amplitude = " + num(term.amplitude) + " must be finite");
+        errors.push_back(where + ".amplitude = " + format_number(term.amplitude) +
+                         " must be finite");
       if (!std::isfinite(term.omega))
-        errors.push_back(where + ".omega = " + num(term.omega) + " must be finite");
+        errors.push_back(where + ".omega = " + format_number(term.omega) + " must be finite");
       if (!std::isfinite(term.phase))
-        errors.push_back(where + ".phase = " + num(term.phase) + " must be finite");
+        errors.push_back(where + ".phase = " + format_number(term.phase) + " must be finite");
     }
   }
-  if (!errors.empty()) fail(errors, "invalid harmonic trajectory");
+  throw_if_invalid(errors, "harmonic trajectory");
 }
 
 HarmonicTrajectory HarmonicTrajectory::paper() {
@@ -152,17 +141,18 @@ SplineTrajectory::SplineTrajectory(std::vector<double> t, std::array<std::vector
   if (errors.empty()) {
     for (std::size_t k = 0; k < t.size(); ++k) {
       if (!std::isfinite(t[k]))
-        errors.push_back("sample " + std::to_string(k) + ": t = " + num(t[k]) + " is not finite");
+        errors.push_back("sample " + std::to_string(k) + ": t = " + format_number(t[k]) +
+                         " is not finite");
       else if (k > 0 && !(t[k] > t[k - 1]))
-        errors.push_back("sample " + std::to_string(k) + ": t = " + num(t[k]) +
-                         " is not greater than the previous t = " + num(t[k - 1]));
+        errors.push_back("sample " + std::to_string(k) + ": t = " + format_number(t[k]) +
+                         " is not greater than the previous t = " + format_number(t[k - 1]));
       for (int a = 0; a < 3; ++a)
         if (!std::isfinite(x[a][k]))
           errors.push_back("sample " + std::to_string(k) + ": " + kAngleNames[a] + " = " +
-                           num(x[a][k]) + " is not finite");
+                           format_number(x[a][k]) + " is not finite");
     }
   }
-  if (!errors.empty()) fail(errors, "invalid sampled trajectory");
+  throw_if_invalid(errors, "sampled trajectory");
   t0_ = t.front();
   t1_ = t.back();
   for (int a = 0; a < 3; ++a) splines_[a] = CubicSpline(t, std::move(x[a]));
@@ -237,21 +227,24 @@ QuaternionTrajectory::QuaternionTrajectory(std::vector<double> t,
                                       " samples, t has " + std::to_string(n));
   const double cos_half_max = std::cos(0.5 * kMaxStepRad);
   for (std::size_t k = 0; k < n; ++k) {
-    if (!std::isfinite(t[k])) throw TrajectorySampleError(k, "t = " + num(t[k]) + " is not finite");
+    if (!std::isfinite(t[k]))
+      throw TrajectorySampleError(k, "t = " + format_number(t[k]) + " is not finite");
     if (k > 0 && !(t[k] > t[k - 1]))
       throw TrajectorySampleError(
-          k, "t = " + num(t[k]) + " is not greater than the previous t = " + num(t[k - 1]));
+          k, "t = " + format_number(t[k]) +
+                 " is not greater than the previous t = " + format_number(t[k - 1]));
     Eigen::Vector4d v;
     for (int c = 0; c < 4; ++c) {
       v[c] = q[c][k];
       if (!std::isfinite(v[c]))
-        throw TrajectorySampleError(k,
-                                    std::string(names[c]) + " = " + num(v[c]) + " is not finite");
+        throw TrajectorySampleError(
+            k, std::string(names[c]) + " = " + format_number(v[c]) + " is not finite");
     }
     const double norm = v.norm();
     if (!(std::abs(norm - 1) <= kNormTol))
-      throw TrajectorySampleError(k, "|q| = " + num(norm, 9) + " differs from 1 by more than " +
-                                         num(kNormTol) + " (not a unit quaternion)");
+      throw TrajectorySampleError(k, "|q| = " + format_number(norm, 9) +
+                                         " differs from 1 by more than " + format_number(kNormTol) +
+                                         " (not a unit quaternion)");
     v /= norm;
     if (k > 0) {
       Eigen::Vector4d prev;
@@ -263,9 +256,9 @@ QuaternionTrajectory::QuaternionTrajectory(std::vector<double> t,
       }
       if (dot < cos_half_max - 1e-12) {  // 1e-12: exactly 90 deg passes despite rounding
         const double deg = 2 * std::acos(std::min(dot, 1.0)) * 180 / std::numbers::pi;
-        throw TrajectorySampleError(k, "the rotation from the previous sample is " + num(deg, 6) +
-                                           " deg, more than " +
-                                           num(kMaxStepRad * 180 / std::numbers::pi, 6) +
+        throw TrajectorySampleError(k, "the rotation from the previous sample is " +
+                                           format_number(deg, 6) + " deg, more than " +
+                                           format_number(kMaxStepRad * 180 / std::numbers::pi, 6) +
                                            " deg (sample the motion more finely)");
       }
     }
@@ -289,9 +282,10 @@ QuaternionTrajectory::QuaternionTrajectory(std::vector<double> t,
       }
       if (!(p.norm() >= kMinNorm && p.norm() <= kMaxNorm))
         throw TrajectorySampleError(
-            k + 1, "between this sample and the previous one (t = " + num(t[k]) + " .. " +
-                       num(t[k + 1]) + " s) the spline of the quaternions strays from the unit " +
-                       "sphere (|p| = " + num(p.norm(), 3) +
+            k + 1, "between this sample and the previous one (t = " + format_number(t[k]) + " .. " +
+                       format_number(t[k + 1]) +
+                       " s) the spline of the quaternions strays from the unit " +
+                       "sphere (|p| = " + format_number(p.norm(), 3) +
                        "): the samples are too unevenly spaced for the motion");
     }
 }
@@ -347,21 +341,25 @@ void QuaternionTrajectory::evaluate(double t, Eigen::Vector3d& x, Eigen::Vector3
 
 std::vector<std::string> TimeGrid::validate() const {
   std::vector<std::string> errors;
-  if (!std::isfinite(t_start)) errors.push_back("t_start = " + num(t_start) + " s must be finite");
-  if (!std::isfinite(t_end)) errors.push_back("t_end = " + num(t_end) + " s must be finite");
-  if (!(dt > 0 && std::isfinite(dt))) errors.push_back("dt = " + num(dt) + " s must be positive");
+  if (!std::isfinite(t_start))
+    errors.push_back("t_start = " + format_number(t_start) + " s must be finite");
+  if (!std::isfinite(t_end))
+    errors.push_back("t_end = " + format_number(t_end) + " s must be finite");
+  if (!(dt > 0 && std::isfinite(dt)))
+    errors.push_back("dt = " + format_number(dt) + " s must be positive");
   if (errors.empty() && !(t_end >= t_start))
-    errors.push_back("t_end = " + num(t_end) + " s is before t_start = " + num(t_start) + " s");
+    errors.push_back("t_end = " + format_number(t_end) +
+                     " s is before t_start = " + format_number(t_start) + " s");
   if (errors.empty() && (t_end - t_start) / dt + 1 > static_cast<double>(kMaxSamples))
-    errors.push_back("(t_end - t_start)/dt + 1 = " + num((t_end - t_start) / dt + 1) +
+    errors.push_back("(t_end - t_start)/dt + 1 = " + format_number((t_end - t_start) / dt + 1) +
                      " samples exceeds the limit of " + std::to_string(kMaxSamples));
   if (errors.empty() && dt > t_end - t_start)
-    errors.push_back("dt = " + num(dt) +
-                     " s is larger than the span t_end - t_start = " + num(t_end - t_start) + " s");
+    errors.push_back("dt = " + format_number(dt) + " s is larger than the span t_end - t_start = " +
+                     format_number(t_end - t_start) + " s");
   else if (errors.empty() && size() < kMinSamples)
-    errors.push_back("dt = " + num(dt) + " s gives " + std::to_string(size()) + " samples over [" +
-                     num(t_start) + ", " + num(t_end) + "] s; at least " +
-                     std::to_string(kMinSamples) + " are needed");
+    errors.push_back("dt = " + format_number(dt) + " s gives " + std::to_string(size()) +
+                     " samples over [" + format_number(t_start) + ", " + format_number(t_end) +
+                     "] s; at least " + std::to_string(kMinSamples) + " are needed");
   return errors;
 }
 
@@ -393,14 +391,15 @@ PoseSample Trajectory::pose(double t) const {
 
 std::vector<PoseSample> sample(const Trajectory& traj, const TimeGrid& grid) {
   const auto errors = grid.validate();
-  if (!errors.empty()) fail(errors, "invalid time grid");
+  throw_if_invalid(errors, "time grid");
   const std::size_t n = grid.size();
   const double t_last = grid.time(n - 1);
   const double slack = 1e-9 * grid.dt;
   if (grid.t_start < traj.t_min() - slack || t_last > traj.t_max() + slack)
-    throw std::invalid_argument("time grid [" + num(grid.t_start) + ", " + num(t_last) +
-                                "] s leaves the trajectory's domain [" + num(traj.t_min()) + ", " +
-                                num(traj.t_max()) + "] s");
+    throw std::invalid_argument("time grid [" + format_number(grid.t_start) + ", " +
+                                format_number(t_last) + "] s leaves the trajectory's domain [" +
+                                format_number(traj.t_min()) + ", " + format_number(traj.t_max()) +
+                                "] s");
   std::vector<PoseSample> out;
   out.reserve(n);
   for (std::size_t k = 0; k < n; ++k) {

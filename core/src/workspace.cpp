@@ -6,6 +6,7 @@
 #include <string>
 
 #include "spm/halton.hpp"
+#include "spm/validation.hpp"
 
 namespace spm {
 
@@ -34,11 +35,7 @@ Eigen::Matrix3d ry(double a) {
 }  // namespace
 
 std::vector<Eigen::Matrix3d> workspace_orientations(const WorkspaceRegion& region) {
-  if (const auto e = region.validate(); !e.empty()) {
-    std::string s = "invalid WorkspaceRegion: ";
-    for (std::size_t k = 0; k < e.size(); ++k) s += (k ? "; " : "") + e[k];
-    throw std::invalid_argument(s);
-  }
+  throw_if_invalid(region.validate(), "WorkspaceRegion");
   std::vector<Eigen::Matrix3d> out;
   out.reserve(region.samples);
   const double c_min = std::cos(region.tilt_max);

@@ -61,11 +61,7 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
   const auto t0 = std::chrono::steady_clock::now();
   const AlgorithmInfo* algo = find_algorithm(solver.algorithm);
   if (!algo) throw std::invalid_argument("unknown algorithm " + solver.algorithm);
-  if (const auto e = spec.validate(); !e.empty()) {  // the rules the tests cover, enforced
-    std::string s = "invalid ProblemSpec: ";
-    for (std::size_t k = 0; k < e.size(); ++k) s += (k ? "; " : "") + e[k];
-    throw std::invalid_argument(s);
-  }
+  throw_if_invalid(spec.validate(), "ProblemSpec");  // the rules the tests cover, enforced
   OptimizeResult out;
   if (const auto why = choose_formulation(spec, *algo, out.formulation))
     throw std::invalid_argument(*why);

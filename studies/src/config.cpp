@@ -711,10 +711,6 @@ void plausibility(Ctx& ctx, const json& v, const std::string& path) {
     return;
   }
   if (!v.is_object()) return;
-  auto ends = [](const std::string& s, const std::string& suffix) {
-    return s.size() >= suffix.size() &&
-           s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
-  };
   for (auto it = v.begin(); it != v.end(); ++it) {
     const std::string& key = it.key();
     const std::string at = path + "/" + key;
@@ -722,7 +718,7 @@ void plausibility(Ctx& ctx, const json& v, const std::string& path) {
     numbers_in(it.value(), at, nums);
     for (const auto& [p, x] : nums) {
       if (!std::isfinite(x)) continue;
-      if (ends(key, "_deg") && x != 0 && std::abs(x) < 3)
+      if (key.ends_with("_deg") && x != 0 && std::abs(x) < 3)
         ctx.warn(p, num(x) + " degrees is under 3 degrees: was it meant in radians?");
       if (key == "amplitude_rad" && std::abs(x) > 2 * std::numbers::pi)
         ctx.warn(p, num(x) + " rad is more than a full turn (2 pi): was it meant in degrees?");

@@ -16,20 +16,29 @@ struct FieldIssue {
   std::string str() const { return field + ": " + message; }
 };
 
-/// The value as a config would write it (up to 17 significant digits, no trailing zeros).
-inline std::string field_value(double v) {
+/// A number in a message as a config would write it: up to `precision` significant digits (17
+/// round-trips every double), no trailing zeros.
+inline std::string format_number(double v, int precision = 17) {
   std::ostringstream os;
-  os.precision(17);
+  os.precision(precision);
   os << v;
   return os.str();
 }
 
-/// Throws std::invalid_argument "invalid WHAT: field: message; ..." when `issues` is not empty.
+/// Throws std::invalid_argument "invalid WHAT: message; message ..." when `errors` is not empty.
+inline void throw_if_invalid(const std::vector<std::string>& errors, const std::string& what) {
+  if (errors.empty()) return;
+  std::string s = "invalid " + what + ": ";
+  for (std::size_t k = 0; k < errors.size(); ++k) s += (k ? "; " : "") + errors[k];
+  throw std::invalid_argument(s);
+}
+
+/// The same for field issues: "invalid WHAT: field: message; ...".
 inline void throw_if_invalid(const std::vector<FieldIssue>& issues, const std::string& what) {
   if (issues.empty()) return;
-  std::string s = "invalid " + what + ": ";
-  for (std::size_t k = 0; k < issues.size(); ++k) s += (k ? "; " : "") + issues[k].str();
-  throw std::invalid_argument(s);
+  std::vector<std::string> errors;
+  for (const FieldIssue& i : issues) errors.push_back(i.str());
+  throw_if_invalid(errors, what);
 }
 
 }  // namespace spm
