@@ -13,7 +13,8 @@ add_library(spm_studies STATIC
   src/optimize_study.cpp
   src/pareto_study.cpp
   src/signals.cpp
-  src/store.cpp)
+  src/store.cpp
+  src/store_codec.cpp)
 add_library(spm::studies ALIAS spm_studies)
 target_include_directories(spm_studies PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(spm_studies PUBLIC spm::optim spm::core nlohmann_json::nlohmann_json TBB::tbb

@@ -43,13 +43,16 @@ spm_test(test_core spm::core
   core/test_kinematics.cpp
   core/test_dynamics.cpp
   core/test_trajectory.cpp
-  core/test_evaluate.cpp)
+  core/test_evaluate.cpp
+  core/test_metric_table.cpp
+  core/test_split_terms.cpp)
 
 spm_test(test_studies spm::studies
   studies/test_csv_trajectory.cpp
   studies/test_outcomes.cpp
   studies/test_spmopt.cpp
-  studies/test_store.cpp)
+  studies/test_store.cpp
+  studies/test_store_codec.cpp)
 add_dependencies(test_studies spmopt)
 find_package(SQLite3 REQUIRED)
 target_link_libraries(test_studies PRIVATE SQLite::SQLite3)
@@ -64,7 +67,8 @@ spm_test(test_optim spm::optim
   optim/test_pareto_methods.cpp
   optim/test_faults.cpp
   optim/test_home_pose.cpp
-  optim/test_journal.cpp)
+  optim/test_journal.cpp
+  optim/test_metric_rows.cpp)
 
 # The sanitizer environment on every discovered test, and the longest tests first (COST: on a
 # fresh build ctest has no timings yet and would start them last, the suite then taking their

@@ -9,6 +9,7 @@
 
 #include "spm/euler.hpp"
 #include "spm/evaluate.hpp"
+#include "spm/kinematics.hpp"
 #include "spm/model.hpp"
 #include "spm/trajectory.hpp"
 
@@ -59,6 +60,35 @@ inline void random_design_and_pose(std::mt19937_64& rng, DesignParams& p, Eigen:
     p = random_design(rng);
     if (random_feasible_pose(Model(p), rng, x, 500)) return;
   }
+}
+
+/// A random regular case: a design and a pose of it where the IK succeeds with margins >= 0.1,
+/// the model, and its data after inverse_kinematics at the pose and (when that succeeded, as it
+/// did for random_feasible_pose) jacobian.
+struct RegularCase {
+  RegularCase(const DesignParams& design, const Eigen::Vector3d& angles)
+      : p(design),
+        x(angles),
+        Rp(rotation_zxz(x[0], x[1], x[2])),
+        model(p),
+        d(model),
+        ik(inverse_kinematics(model, d, Rp)) {
+    if (ik == KinStatus::Ok) jacobian(model, d);
+  }
+  DesignParams p;
+  Eigen::Vector3d x;   ///< ZXZ Euler angles of the pose, rad
+  Eigen::Matrix3d Rp;  ///< rotation_zxz(x)
+  Model model;
+  Data d;
+  KinStatus ik;  ///< what inverse_kinematics returned
+};
+
+/// The case of random_design_and_pose's draw (the same draws from rng, the same design and pose).
+inline RegularCase random_regular_case(std::mt19937_64& rng) {
+  DesignParams p;
+  Eigen::Vector3d x;
+  random_design_and_pose(rng, p, x);
+  return RegularCase(p, x);
 }
 
 /// Gauss-Legendre nodes and weights on [a, b].

@@ -100,18 +100,6 @@ bool finite(const PoseSample& s) {
 }
 }  // namespace
 
-bool all_finite(const Metrics& m) {
-  return std::isfinite(m.peak_torque_Nm) && m.peak_torque_per_joint_Nm.allFinite() &&
-         std::isfinite(m.rms_torque_Nm) && m.rms_torque_per_joint_Nm.allFinite() &&
-         std::isfinite(m.max_cond) && std::isfinite(m.min_cond) &&
-         std::isfinite(m.mean_inverse_cond) && std::isfinite(m.energy_J) &&
-         std::isfinite(m.serial_margin) && std::isfinite(m.parallel_margin) &&
-         std::isfinite(m.moving_mass_kg) && std::isfinite(m.rms_tau_acc_Nm) &&
-         std::isfinite(m.rms_tau_vel_Nm) && std::isfinite(m.rms_tau_grav_Nm) &&
-         std::isfinite(m.rms_tau_split_Nm) && std::isfinite(m.gravity_rms_share) &&
-         std::isfinite(m.peak_thetadot_rad_per_s);
-}
-
 SampleStatus evaluate_sample(const Model& model, Data& data, const PoseSample& s,
                              const EvalOptions& opts) {
   SampleStatus st;

@@ -36,50 +36,19 @@ struct ParallelForEach {
 double bound_scale(double b) { return b != 0 ? std::abs(b) : 1.0; }
 }  // namespace
 
-const std::vector<MetricInfo>& optimizable_metrics() {
-  static const std::vector<MetricInfo> m = {
-      {"peak_torque_Nm", MetricKind::Max, false},
-      {"rms_torque_Nm", MetricKind::Smooth, false},
-      {"max_cond", MetricKind::Max, false},
-      {"min_cond", MetricKind::Min, false},
-      {"mean_inverse_cond", MetricKind::Smooth, false},
-      {"energy_J", MetricKind::Smooth, false},
-      {"serial_margin", MetricKind::Min, false},
-      {"parallel_margin", MetricKind::Min, false},
-      {"moving_mass_kg", MetricKind::Smooth, false},
-      {"gravity_rms_share", MetricKind::Smooth, false},
-      {"rms_tau_acc_Nm", MetricKind::Smooth, false},
-      {"rms_tau_vel_Nm", MetricKind::Smooth, false},
-      {"rms_tau_grav_Nm", MetricKind::Smooth, false},
-      {"gci", MetricKind::Smooth, true},
-  };
+const std::vector<const MetricDef*>& optimizable_metrics() {
+  static const std::vector<const MetricDef*> m = [] {
+    std::vector<const MetricDef*> v;
+    for (const MetricDef& d : metric_table())
+      if (d.optimizable()) v.push_back(&d);
+    return v;
+  }();
   return m;
 }
 
-const MetricInfo* find_metric(const std::string& name) {
-  for (const auto& m : optimizable_metrics())
-    if (name == m.name) return &m;
-  return nullptr;
-}
-
-double metric_value(const std::string& name, const Metrics& m,
-                    const std::optional<WorkspaceResult>& ws) {
-  const bool split = m.split_samples > 0;
-  if (name == "peak_torque_Nm") return m.peak_torque_Nm;
-  if (name == "rms_torque_Nm") return m.rms_torque_Nm;
-  if (name == "max_cond") return m.max_cond;
-  if (name == "min_cond") return m.min_cond;
-  if (name == "mean_inverse_cond") return m.mean_inverse_cond;
-  if (name == "energy_J") return m.energy_J;
-  if (name == "serial_margin") return m.serial_margin;
-  if (name == "parallel_margin") return m.parallel_margin;
-  if (name == "moving_mass_kg") return m.moving_mass_kg;
-  if (name == "gravity_rms_share") return split ? m.gravity_rms_share : kNaN;
-  if (name == "rms_tau_acc_Nm") return split ? m.rms_tau_acc_Nm : kNaN;
-  if (name == "rms_tau_vel_Nm") return split ? m.rms_tau_vel_Nm : kNaN;
-  if (name == "rms_tau_grav_Nm") return split ? m.rms_tau_grav_Nm : kNaN;
-  if (name == "gci") return ws ? ws->gci : kNaN;
-  return kNaN;
+const MetricDef* find_optimizable(const std::string& name) {
+  const MetricDef* d = find_metric(name);
+  return d && d->optimizable() ? d : nullptr;
 }
 
 std::vector<std::string> ProblemSpec::validate() const {
@@ -112,17 +81,17 @@ std::vector<std::string> ProblemSpec::validate() const {
   }
   if (variables.size() > static_cast<std::size_t>(kMaxDesignDirections))
     e.push_back("variables: at most " + std::to_string(kMaxDesignDirections) + " design keys");
-  const MetricInfo* obj = find_metric(objective);
+  const MetricDef* obj = find_optimizable(objective);
   if (!obj) e.push_back("objective/metric: unknown metric \"" + objective + "\"");
-  if (obj && obj->workspace && !orientations)
-    e.push_back("objective/metric: gci needs a workspace block");
+  if (obj && obj->needs_workspace && !orientations)
+    e.push_back("objective/metric: " + objective + " needs a workspace block");
   for (std::size_t c = 0; c < constraints.size(); ++c) {
     const Bound& b = constraints[c];
     const std::string at = "constraints/" + std::to_string(c);
-    const MetricInfo* mi = find_metric(b.metric);
+    const MetricDef* mi = find_optimizable(b.metric);
     if (!mi) e.push_back(at + "/metric: unknown metric \"" + b.metric + "\"");
-    if (mi && mi->workspace && !orientations)
-      e.push_back(at + "/metric: gci needs a workspace block");
+    if (mi && mi->needs_workspace && !orientations)
+      e.push_back(at + "/metric: " + b.metric + " needs a workspace block");
     if (!b.min && !b.max) e.push_back(at + ": needs \"min\", \"max\" or both");
     if (b.min && b.max && !(*b.max >= *b.min))
       e.push_back(at + ": min " + num(*b.min) + " is above max " + num(*b.max));
@@ -255,8 +224,8 @@ std::optional<std::string> choose_formulation(const ProblemSpec& spec, const Alg
   }
   out = Formulation::Epigraph;
   for (std::size_t k = 0; k < spec.lin_metrics.size(); ++k) {
-    const MetricInfo* mi = find_metric(spec.lin_metrics[k]);
-    if (!mi || mi->kind == MetricKind::Smooth) continue;
+    const MetricDef* mi = find_optimizable(spec.lin_metrics[k]);
+    if (!mi || mi->kind == MetricKind::Sum) continue;
     // An epigraph variable stands for a maximum only where more is worse (coefficients >= 0),
     // for a minimum only where more is better (<= 0).
     auto ok = [&](const LinearForm& f) {
@@ -271,7 +240,7 @@ std::optional<std::string> choose_formulation(const ProblemSpec& spec, const Alg
              "gradient-based " +
              a.name + " cannot take it";
   }
-  const MetricInfo* obj = spec.lin_objective ? nullptr : find_metric(spec.objective);
+  const MetricDef* obj = spec.lin_objective ? nullptr : find_optimizable(spec.objective);
   if (obj && ((obj->kind == MetricKind::Max && spec.maximize) ||
               (obj->kind == MetricKind::Min && !spec.maximize)))
     return "objective " + spec.objective + " is a " +
@@ -282,7 +251,7 @@ std::optional<std::string> choose_formulation(const ProblemSpec& spec, const Alg
            a.name + " cannot take it: use a derivative-free algorithm";
   for (std::size_t c = 0; c < spec.constraints.size(); ++c) {
     const Bound& b = spec.constraints[c];
-    const MetricInfo* mi = find_metric(b.metric);
+    const MetricDef* mi = find_optimizable(b.metric);
     if (!mi) continue;
     if ((mi->kind == MetricKind::Max && b.min) || (mi->kind == MetricKind::Min && b.max))
       return "constraint " + std::to_string(c) + " (" + b.metric + (b.min ? " >= " : " <= ") +
@@ -296,14 +265,14 @@ std::optional<std::string> choose_formulation(const ProblemSpec& spec, const Alg
 
 DesignProblem::DesignProblem(const ProblemSpec& spec, Formulation form, double f_scale,
                              const std::vector<double>& lin_scales)
-    : spec_(spec), form_(form), obj_(find_metric(spec.objective)) {
+    : spec_(spec), form_(form), obj_(find_optimizable(spec.objective)) {
   lin_ = spec.lin_objective.has_value();
-  epigraph_t_ = !lin_ && form_ == Formulation::Epigraph && obj_->kind != MetricKind::Smooth;
+  epigraph_t_ = !lin_ && form_ == Formulation::Epigraph && obj_->kind != MetricKind::Sum;
   f_scale_ = !lin_ && std::isfinite(f_scale) && f_scale > 0 ? f_scale : 1.0;
   n_ = static_cast<int>(spec.variables.size()) + (epigraph_t_ ? 1 : 0);
   for (std::size_t k = 0; k < spec.lin_metrics.size(); ++k) {
-    const MetricInfo* mi = find_metric(spec.lin_metrics[k]);
-    const bool t = form_ == Formulation::Epigraph && mi && mi->kind != MetricKind::Smooth;
+    const MetricDef* mi = find_optimizable(spec.lin_metrics[k]);
+    const bool t = form_ == Formulation::Epigraph && mi && mi->kind != MetricKind::Sum;
     lin_tvar_.push_back(t ? n_++ : -1);
     const double sc = k < lin_scales.size() ? std::abs(lin_scales[k]) : 1.0;
     lin_scale_.push_back(std::isfinite(sc) && sc > 0 ? sc : 1.0);
@@ -313,44 +282,35 @@ DesignProblem::DesignProblem(const ProblemSpec& spec, Formulation form, double f
 
 void DesignProblem::build_rows() {
   const std::size_t ns = spec_.samples->size();
-  auto per_sample = [&](Row::Kind kind, int legs, int side, double scale, int tvar) {
+  // One row per sample (and joint or leg) of the metric's quantity.
+  auto per_sample_rows = [&](const std::string& metric, int side, double scale, int tvar) {
+    const SampleQuantity q = find_optimizable(metric)->sample;
     for (std::size_t k = 0; k < ns; ++k)
-      for (int i = 0; i < legs; ++i) rows_.push_back(Row{kind, -1, side, k, i, scale, tvar});
-  };
-  auto kind_of = [](const std::string& m) {
-    if (m == "peak_torque_Nm") return Row::TorqueSq;
-    if (m == "max_cond" || m == "min_cond") return Row::Cond;
-    if (m == "serial_margin") return Row::Serial;
-    return Row::Parallel;
+      for (int i = 0; i < per_sample(q); ++i)
+        rows_.push_back(Row{Row::Sample, -1, side, k, i, scale, tvar, q});
   };
   for (std::size_t c = 0; c < spec_.constraints.size(); ++c) {
     const Bound& b = spec_.constraints[c];
-    const MetricInfo* mi = find_metric(b.metric);
-    const bool samplewise = form_ == Formulation::Epigraph && mi->kind != MetricKind::Smooth;
+    const MetricDef* mi = find_optimizable(b.metric);
+    const bool samplewise = form_ == Formulation::Epigraph && mi->kind != MetricKind::Sum;
     for (int side : {-1, +1}) {
       const std::optional<double>& B = side < 0 ? b.min : b.max;
       if (!B) continue;
-      if (samplewise) {
-        const Row::Kind k = kind_of(b.metric);
-        per_sample(k, k == Row::TorqueSq || k == Row::Serial ? 3 : 1, side, *B, -1);
-      } else {
+      if (samplewise)
+        per_sample_rows(b.metric, side, *B, -1);
+      else
         rows_.push_back(Row{Row::Metric, static_cast<int>(c), side, 0, 0, bound_scale(*B), -1});
-      }
     }
   }
-  if (epigraph_t_) {
-    const Row::Kind k = kind_of(spec_.objective);
-    per_sample(k, k == Row::TorqueSq || k == Row::Serial ? 3 : 1, spec_.maximize ? -1 : +1,
-               f_scale_, static_cast<int>(spec_.variables.size()));
-  }
+  if (epigraph_t_)
+    per_sample_rows(spec_.objective, spec_.maximize ? -1 : +1, f_scale_,
+                    static_cast<int>(spec_.variables.size()));
   for (std::size_t c = 0; c < spec_.lin_constraints.size(); ++c)
     rows_.push_back(Row{Row::Linear, static_cast<int>(c), +1, 0, 0, 1.0, -1});
   for (std::size_t m = 0; m < lin_tvar_.size(); ++m) {
     if (lin_tvar_[m] < 0) continue;
-    const Row::Kind k = kind_of(spec_.lin_metrics[m]);
-    const bool is_max = find_metric(spec_.lin_metrics[m])->kind == MetricKind::Max;
-    per_sample(k, k == Row::TorqueSq || k == Row::Serial ? 3 : 1, is_max ? +1 : -1, lin_scale_[m],
-               lin_tvar_[m]);
+    const bool is_max = find_optimizable(spec_.lin_metrics[m])->kind == MetricKind::Max;
+    per_sample_rows(spec_.lin_metrics[m], is_max ? +1 : -1, lin_scale_[m], lin_tvar_[m]);
   }
 }
 
@@ -394,7 +354,7 @@ std::vector<double> DesignProblem::z_of(const std::vector<double>& x, const Poin
   }
   for (std::size_t m = 0; m < lin_tvar_.size(); ++m) {
     if (lin_tvar_[m] < 0) continue;
-    const bool is_max = find_metric(spec_.lin_metrics[m])->kind == MetricKind::Max;
+    const bool is_max = find_optimizable(spec_.lin_metrics[m])->kind == MetricKind::Max;
     const double v = p.design_feasible && m < p.lin_values.size() ? p.lin_values[m] : kNaN;
     const double t = std::isfinite(v) ? v / lin_scale_[m] : 1.0;
     z[static_cast<std::size_t>(lin_tvar_[m])] =
@@ -514,21 +474,17 @@ bool DesignProblem::rows(const double* z, double& f, double* g) {
       case Row::Linear:
         v = spec_.lin_constraints[static_cast<std::size_t>(w.bound)](lv);
         break;
-      case Row::TorqueSq: {
-        const double q = series_.tau[w.sample][w.leg] / w.scale;
-        v = epi ? q * q - t * t : q * q - 1;
-        break;
-      }
-      case Row::Cond: {
-        const double q = series_.cond[w.sample] / w.scale;
-        v = epi ? (w.side > 0 ? q - t : t - q) : (w.side > 0 ? q - 1 : 1 - q);
-        break;
-      }
-      case Row::Serial:
-      case Row::Parallel: {
-        const double sm =
-            w.kind == Row::Serial ? series_.serial[w.sample][w.leg] : series_.parallel[w.sample];
-        v = epi ? t - sm / w.scale : (w.scale > 0 ? 1 - sm / w.scale : w.scale - sm);
+      case Row::Sample: {
+        const double q = sample_value(w.q, series_, w.sample, w.leg);
+        if (of_absolute_value(w.q)) {  // (q / s)^2 <= t^2 (or <= 1 for a bound)
+          const double a = q / w.scale;
+          v = epi ? a * a - t * t : a * a - 1;
+        } else if (w.side > 0) {  // a maximum: q / s <= t
+          const double a = q / w.scale;
+          v = epi ? a - t : a - 1;
+        } else {  // a minimum: q / s >= t (q >= B for a bound B <= 0)
+          v = epi ? t - q / w.scale : (w.scale > 0 ? 1 - q / w.scale : w.scale - q);
+        }
         break;
       }
     }
@@ -542,8 +498,7 @@ std::string DesignProblem::row_name(std::size_t r) const {
   const Row& w = rows_[r];
   auto at = [&](const char* what, bool legs) {
     std::string s = std::string(what) + " at t = " + num((*spec_.samples)[w.sample].t) + " s";
-    if (legs)
-      s += std::string(w.kind == Row::TorqueSq ? ", joint " : ", leg ") + std::to_string(w.leg + 1);
+    if (legs) s += std::string(", ") + part_name(w.q) + " " + std::to_string(w.leg + 1);
     return s;
   };
   switch (w.kind) {
@@ -552,14 +507,8 @@ std::string DesignProblem::row_name(std::size_t r) const {
              spec_.constraints[static_cast<std::size_t>(w.bound)].metric + ")";
     case Row::Linear:
       return "scalarization row " + std::to_string(w.bound);
-    case Row::TorqueSq:
-      return at("the torque row", true);
-    case Row::Cond:
-      return at("the condition-number row", false);
-    case Row::Serial:
-      return at("the serial-margin row", true);
-    case Row::Parallel:
-      return at("the parallel-margin row", false);
+    case Row::Sample:
+      return at(spm::row_name(w.q), per_sample(w.q) == 3);
   }
   return "row " + std::to_string(r);
 }
@@ -635,15 +584,9 @@ bool DesignProblem::derivatives(const double* z, double* grad_f, double* jac) {
   trajectory_gradient(pd, *spec_.samples, spec_.eval, tg, ParallelForEach{});
   std::optional<DesignDual> gci;
   auto metric_dual = [&](const std::string& name) -> DesignDual {
-    if (name == "rms_torque_Nm") return tg.rms_torque;
-    if (name == "mean_inverse_cond") return tg.mean_inverse_cond;
-    if (name == "energy_J") return tg.energy;
-    if (name == "moving_mass_kg") return tg.moving_mass;
-    if (name == "gravity_rms_share") return tg.gravity_rms_share;
-    if (name == "rms_tau_acc_Nm") return tg.rms_tau_acc;
-    if (name == "rms_tau_vel_Nm") return tg.rms_tau_vel;
-    if (name == "rms_tau_grav_Nm") return tg.rms_tau_grav;
-    if (name == "gci") {
+    const MetricDef* d = find_optimizable(name);
+    if (d && d->dual) return tg.*(d->dual);
+    if (d && d->name == "gci") {
       if (!gci)
         gci = workspace_gci_gradient(pd, *spec_.orientations, spec_.eval, ParallelForEach{});
       return *gci;
@@ -695,26 +638,19 @@ bool DesignProblem::derivatives(const double* z, double* grad_f, double* jac) {
       case Row::Linear:
         linear_grad(spec_.lin_constraints[static_cast<std::size_t>(w.bound)], row);
         break;
-      case Row::TorqueSq: {
-        const DesignDual& tau = tg.tau[w.sample][w.leg];
-        for (std::size_t j = 0; j < nv; ++j) row[j] = 2 * tau.v * tau.d[j] / (w.scale * w.scale);
-        if (w.tvar >= 0) row[tv] = -2 * t;
-        break;
-      }
-      case Row::Cond: {
-        const DesignDual& c = tg.cond[w.sample];
-        const double sgn = w.side > 0 ? 1 : -1;
-        for (std::size_t j = 0; j < nv; ++j) row[j] = sgn * c.d[j] / w.scale;
-        if (w.tvar >= 0) row[tv] = -sgn;
-        break;
-      }
-      case Row::Serial:
-      case Row::Parallel: {
-        const DesignDual& s =
-            w.kind == Row::Serial ? tg.serial[w.sample][w.leg] : tg.parallel[w.sample];
-        const double div = w.tvar >= 0 || w.scale > 0 ? w.scale : 1.0;
-        for (std::size_t j = 0; j < nv; ++j) row[j] = -s.d[j] / div;
-        if (w.tvar >= 0) row[tv] = 1;
+      case Row::Sample: {
+        const DesignDual& q = sample_dual(w.q, tg, w.sample, w.leg);
+        if (of_absolute_value(w.q)) {
+          for (std::size_t j = 0; j < nv; ++j) row[j] = 2 * q.v * q.d[j] / (w.scale * w.scale);
+          if (w.tvar >= 0) row[tv] = -2 * t;
+        } else if (w.side > 0) {
+          for (std::size_t j = 0; j < nv; ++j) row[j] = q.d[j] / w.scale;
+          if (w.tvar >= 0) row[tv] = -1;
+        } else {
+          const double div = w.tvar >= 0 || w.scale > 0 ? w.scale : 1.0;
+          for (std::size_t j = 0; j < nv; ++j) row[j] = -q.d[j] / div;
+          if (w.tvar >= 0) row[tv] = 1;
+        }
         break;
       }
     }

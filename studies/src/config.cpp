@@ -435,14 +435,14 @@ const DesignKey* design_key_or_error(Ctx& ctx, const std::string& key, const std
 
 std::vector<std::string> metric_names() {
   std::vector<std::string> n;
-  for (const auto& m : optim::optimizable_metrics()) n.push_back(m.name);
+  for (const MetricDef* m : optim::optimizable_metrics()) n.emplace_back(m->name);
   return n;
 }
 
 std::optional<std::string> metric_choice(Ctx& ctx, Obj& o) {
   const auto m = o.string("metric", true);
   if (!m) return m;
-  if (!optim::find_metric(*m)) {
+  if (!optim::find_optimizable(*m)) {
     std::string msg = "\"" + *m + "\" is not a metric that can be optimized or bounded; one of " +
                       join(metric_names());
     const std::string hint = did_you_mean(*m, metric_names());
@@ -660,10 +660,10 @@ void check_problem(Ctx& ctx, const StudyConfig& cfg, const std::vector<optim::Va
                                                  "]");
   }
   for (std::size_t c = 0; c < constraints.size(); ++c) {
-    const optim::MetricInfo* mi = optim::find_metric(constraints[c].metric);
-    if (mi && mi->workspace && !cfg.workspace)
+    const MetricDef* mi = optim::find_optimizable(constraints[c].metric);
+    if (mi && mi->needs_workspace && !cfg.workspace)
       ctx.error("/study/constraints/" + std::to_string(c) + "/metric",
-                "gci needs a \"workspace\" block");
+                std::string(mi->name) + " needs a \"workspace\" block");
   }
 }
 
@@ -672,9 +672,9 @@ void check_optimize(Ctx& ctx, const StudyConfig& cfg) {
   const OptimizeConfig& oc = *cfg.optimize;
   check_problem(ctx, cfg, oc.variables, oc.constraints);
   if (oc.variables.size() > 8) ctx.error("/study/variables", "at most 8 design keys can be free");
-  const optim::MetricInfo* obj = optim::find_metric(oc.objective);
-  if (obj && obj->workspace && !cfg.workspace)
-    ctx.error("/study/objective/metric", "gci needs a \"workspace\" block");
+  const MetricDef* obj = optim::find_optimizable(oc.objective);
+  if (obj && obj->needs_workspace && !cfg.workspace)
+    ctx.error("/study/objective/metric", std::string(obj->name) + " needs a \"workspace\" block");
   const optim::AlgorithmInfo* a = optim::find_algorithm(oc.solver.algorithm);
   if (a && obj) {
     optim::ProblemSpec spec;
@@ -870,10 +870,10 @@ void check_pareto(Ctx& ctx, const StudyConfig& cfg) {
   const ParetoConfig& pc = *cfg.pareto;
   check_problem(ctx, cfg, pc.variables, pc.constraints);
   for (std::size_t i = 0; i < pc.objectives.size(); ++i) {
-    const optim::MetricInfo* mi = optim::find_metric(pc.objectives[i].metric);
-    if (mi && mi->workspace && !cfg.workspace)
+    const MetricDef* mi = optim::find_optimizable(pc.objectives[i].metric);
+    if (mi && mi->needs_workspace && !cfg.workspace)
       ctx.error("/study/objectives/" + std::to_string(i) + "/metric",
-                "gci needs a \"workspace\" block");
+                std::string(mi->name) + " needs a \"workspace\" block");
   }
   optim::ProblemSpec base;
   base.constraints = pc.constraints;
@@ -887,8 +887,8 @@ void check_pareto(Ctx& ctx, const StudyConfig& cfg) {
       ctx.error(at, *why);
     // NNC minimizes the last objective and bounds it from below on its normal: a gradient-based
     // solver needs that one smooth.
-    const optim::MetricInfo* last = optim::find_metric(pc.objectives.back().metric);
-    if (a->gradient && mc.name == "nnc" && last && last->kind != optim::MetricKind::Smooth)
+    const MetricDef* last = optim::find_optimizable(pc.objectives.back().metric);
+    if (a->gradient && mc.name == "nnc" && last && last->kind != MetricKind::Sum)
       ctx.error(at,
                 "nnc minimizes the last objective and its normal constraints weigh it negatively: "
                 "with the "

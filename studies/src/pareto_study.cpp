@@ -218,8 +218,8 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
   const auto& block = cfg.resolved["design"];
   std::string fcsv;
   for (auto it = block.begin(); it != block.end(); ++it) fcsv += it.key() + ",";
-  for (const auto& mi : optim::optimizable_metrics())
-    if (!mi.workspace || spec.orientations) fcsv += std::string(mi.name) + ",";
+  for (const MetricDef* mi : optim::optimizable_metrics())
+    if (!mi->needs_workspace || spec.orientations) fcsv += std::string(mi->name) + ",";
   fcsv += "method,subproblem\n";
   json jfront = json::array();
   for (std::size_t k = 0; k < front.size(); ++k) {
@@ -230,9 +230,9 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
     for (auto it = d.begin(); it != d.end(); ++it)
       row +=
           (it.value().is_array() ? join_modes(it.value()) : fmt17(it.value().get<double>())) + ",";
-    for (const auto& mi : optim::optimizable_metrics())
-      if (!mi.workspace || spec.orientations)
-        row += fmt17(optim::metric_value(mi.name, p.eval.metrics, p.eval.workspace)) + ",";
+    for (const MetricDef* mi : optim::optimizable_metrics())
+      if (!mi->needs_workspace || spec.orientations)
+        row += fmt17(metric_value(mi->name, p.eval.metrics, p.eval.workspace)) + ",";
     const auto& cand = outs[p.method].run.candidates[p.cand];
     row += outs[p.method].name + "," +
            (cand.subproblem >= 0 ? std::to_string(cand.subproblem) : std::string()) + "\n";

@@ -183,31 +183,17 @@ std::string design_table(const Model& model) {
 
 std::string metrics_table(const Metrics& m, const std::optional<WorkspaceResult>& ws) {
   std::string h =
-      "<table><tr><th class=\"l\">metric (SPEC.md section 7)</th><th>value</th><th "
-      "class=\"l\">unit</th></tr>\n";
-  auto v3 = [](const Eigen::Vector3d& v) {
-    return fmtg(v[0], 8) + ", " + fmtg(v[1], 8) + ", " + fmtg(v[2], 8);
-  };
-  h += tr("peak_torque_Nm", fmtg(m.peak_torque_Nm, 10), "N m");
-  h += tr("peak_torque_per_joint_Nm", v3(m.peak_torque_per_joint_Nm), "N m");
-  h += tr("rms_torque_Nm", fmtg(m.rms_torque_Nm, 10), "N m");
-  h += tr("rms_torque_per_joint_Nm", v3(m.rms_torque_per_joint_Nm), "N m");
-  h += tr("max_cond (min)", fmtg(m.max_cond, 10) + " (" + fmtg(m.min_cond, 8) + ")", "");
-  h += tr("mean_inverse_cond", fmtg(m.mean_inverse_cond, 10), "");
-  h += tr("energy_J", fmtg(m.energy_J, 10), "J");
-  h += tr("serial_margin", fmtg(m.serial_margin, 8), "");
-  h += tr("parallel_margin", fmtg(m.parallel_margin, 8), "");
-  h += tr("moving_mass_kg", fmtg(m.moving_mass_kg, 10), "kg");
-  if (m.split_samples > 0) {
-    h += tr("rms_tau_acc_Nm / rms_tau_vel_Nm / rms_tau_grav_Nm",
-            fmtg(m.rms_tau_acc_Nm, 8) + " / " + fmtg(m.rms_tau_vel_Nm, 8) + " / " +
-                fmtg(m.rms_tau_grav_Nm, 8),
-            "N m");
-    h += tr("gravity_rms_share", fmtg(m.gravity_rms_share, 8), "rms(tau_grav) / rms(tau)");
-  }
-  if (ws) {
-    h += tr("gci", fmtg(ws->gci, 8), "mean 1/kappa over the workspace region");
-    h += tr("workspace_reachable_share", fmtg(ws->reachable_share, 8), "");
+      "<table><tr><th class=\"l\">metric</th><th>value</th><th class=\"l\">unit</th><th "
+      "class=\"l\">what it is</th></tr>\n";
+  const WorkspaceResult* w = ws ? &*ws : nullptr;
+  for (const MetricDef& d : metric_table()) {
+    if (!metric_defined(d, m, w)) continue;
+    std::string v;
+    for (int i = 0; i < components(d); ++i)
+      v += (i ? ", " : "") + fmtg(metric_component(d, m, w, i), d.digits + 2);
+    h += "<tr><td class=\"l\">" + std::string(d.name) + "</td><td>" + v + "</td><td class=\"l\">" +
+         std::string(d.unit) + "</td><td class=\"l\">" + html_escape(std::string(d.what)) +
+         "</td></tr>\n";
   }
   return h + "</table>\n";
 }
@@ -400,43 +386,25 @@ std::string evaluate_report(const StudyConfig& cfg, const Model& model,
 std::string sweep_csv(const StudyConfig& cfg, const SweepResult& r) {
   std::string out;
   for (const auto& ax : cfg.sweep) out += ax.key + ",";
-  out +=
-      "feasible,peak_torque_Nm,peak_torque_per_joint1_Nm,peak_torque_per_joint2_Nm,peak_torque_per_"
-      "joint3_Nm,"
-      "rms_torque_Nm,"
-      "rms_torque_per_joint1_Nm,rms_torque_per_joint2_Nm,rms_torque_per_joint3_Nm,max_cond,min_"
-      "cond,mean_"
-      "inverse_cond,energy_J,"
-      "serial_margin,parallel_margin,moving_mass_kg,rms_tau_acc_Nm,rms_tau_vel_Nm,rms_tau_grav_Nm,"
-      "gravity_rms_share";
-  if (cfg.workspace) out += ",gci,workspace_reachable_share";
+  out += "feasible";
+  std::vector<const MetricDef*> cols;
+  for (const MetricDef& d : metric_table()) {
+    if (d.needs_workspace && !cfg.workspace) continue;
+    cols.push_back(&d);
+    for (int i = 0; i < components(d); ++i) out += "," + component_name(d, i);
+  }
   out += ",infeasible_reason,infeasible_t_s,infeasible_leg\n";
   for (const auto& p : r.points) {
     std::string row;
     for (double v : p.values) row += fmt17(v) + ",";
-    const Metrics& m = p.ev.metrics;
     const bool f = p.ev.feasible;
-    auto put = [&](double v, bool defined) { row += "," + (defined ? fmt17(v) : std::string()); };
     row += f ? "true" : "false";
-    put(m.peak_torque_Nm, f);
-    for (int i = 0; i < 3; ++i) put(m.peak_torque_per_joint_Nm[i], f);
-    put(m.rms_torque_Nm, f);
-    for (int i = 0; i < 3; ++i) put(m.rms_torque_per_joint_Nm[i], f);
-    put(m.max_cond, f);
-    put(m.min_cond, f);
-    put(m.mean_inverse_cond, f);
-    put(m.energy_J, f);
-    put(m.serial_margin, f);
-    put(m.parallel_margin, f);
-    put(p.moving_mass_kg, true);
-    const bool split = f && m.split_samples > 0;
-    put(m.rms_tau_acc_Nm, split);
-    put(m.rms_tau_vel_Nm, split);
-    put(m.rms_tau_grav_Nm, split);
-    put(m.gravity_rms_share, split);
-    if (cfg.workspace) {
-      put(p.workspace->gci, true);
-      put(p.workspace->reachable_share, true);
+    const WorkspaceResult* w = p.workspace ? &*p.workspace : nullptr;
+    // Empty where undefined: a trajectory metric of an infeasible design, a split without samples.
+    for (const MetricDef* d : cols) {
+      const bool defined = (f || d->design_only) && metric_defined(*d, p.ev.metrics, w);
+      for (int i = 0; i < components(*d); ++i)
+        row += "," + (defined ? fmt17(metric_component(*d, p.ev.metrics, w, i)) : std::string());
     }
     if (f) {
       row += ",,,";
@@ -465,25 +433,20 @@ std::string sweep_report(const StudyConfig& cfg, const SweepResult& r) {
        " s. Each design: the config's design with the swept keys replaced.</p>\n";
   Model base(cfg.design);
   h += "<h2>Base design</h2>\n" + design_table(base);
+  // The atlas: the metric table's rows marked for it.
   struct M {
-    const char* key;
-    const char* label;
+    std::string key, label;
     bool log;
-    double (*get)(const SweepPoint&);
+    const MetricDef* def;
+    double get(const SweepPoint& p) const { return sweep_value(p, *def); }
   };
-  std::vector<M> metrics = {
-      {"peak_torque_Nm", "peak torque (N m)", false,
-       [](const SweepPoint& p) { return p.ev.metrics.peak_torque_Nm; }},
-      {"rms_torque_Nm", "RMS torque (N m)", false,
-       [](const SweepPoint& p) { return p.ev.metrics.rms_torque_Nm; }},
-      {"max_cond", "max condition number", true,
-       [](const SweepPoint& p) { return p.ev.metrics.max_cond; }},
-      {"mean_inverse_cond", "mean 1/kappa", false,
-       [](const SweepPoint& p) { return p.ev.metrics.mean_inverse_cond; }},
-  };
-  if (cfg.workspace)
-    metrics.push_back({"gci", "GCI over the workspace", false,
-                       [](const SweepPoint& p) { return p.workspace->gci; }});
+  std::vector<M> metrics;
+  for (const MetricDef& d : metric_table())
+    if (d.atlas && (!d.needs_workspace || cfg.workspace))
+      metrics.push_back(
+          {std::string(d.name),
+           std::string(d.label) + (d.unit.empty() ? "" : " (" + std::string(d.unit) + ")"),
+           d.log_scale, &d});
   if (!Gnuplot::available()) {
     h += "<p class=\"bad\">gnuplot was not found on this machine: the plots are omitted (install "
          "gnuplot-nox).</p>\n";
@@ -492,7 +455,7 @@ std::string sweep_report(const StudyConfig& cfg, const SweepResult& r) {
     h += "<h2>Performance atlas</h2>\n";
     const double nan = std::numeric_limits<double>::quiet_NaN();
     for (const auto& mt : metrics) {
-      const bool always = std::string(mt.key) == "gci";
+      const bool always = mt.def->design_only;
       std::string data, bad;
       if (cfg.sweep.size() == 1) {
         for (const auto& p : r.points) {
@@ -550,14 +513,9 @@ std::string sweep_report(const StudyConfig& cfg, const SweepResult& r) {
   for (const auto& ax : cfg.sweep) h += "<th>" + ax.key + "</th>";
   h += "</tr>\n";
   for (const auto& mt : metrics) {
-    const bool maximize =
-        std::string(mt.key) == "mean_inverse_cond" || std::string(mt.key) == "gci";
-    const SweepPoint* b = nullptr;
-    for (const auto& p : r.points)
-      if (p.ev.feasible && (!b || (maximize ? mt.get(p) > mt.get(*b) : mt.get(p) < mt.get(*b))))
-        b = &p;
+    const SweepPoint* b = best_point(r, *mt.def);
     if (!b) continue;
-    h += "<tr><td class=\"l\">" + std::string(mt.key) + (maximize ? " (max)" : " (min)") +
+    h += "<tr><td class=\"l\">" + mt.key + (mt.def->higher_is_better ? " (max)" : " (min)") +
          "</td><td>" + fmtg(mt.get(*b), 8) + "</td>";
     for (double v : b->values) h += "<td>" + fmtg(v, 8) + "</td>";
     h += "</tr>\n";
@@ -672,15 +630,15 @@ std::string optimize_report(const StudyConfig& cfg, const optim::ProblemSpec& sp
   h += "</table>\n";
   // Metrics side by side
   h += "<table><tr><th class=\"l\">metric</th><th>design block</th><th>best</th></tr>\n";
-  for (const auto& mi : optim::optimizable_metrics()) {
-    if (mi.workspace && !spec.orientations) continue;
+  for (const MetricDef* mi : optim::optimizable_metrics()) {
+    if (mi->needs_workspace && !spec.orientations) continue;
     const double a = r.reference.design_feasible
-                         ? optim::metric_value(mi.name, r.reference.metrics, r.reference.workspace)
+                         ? metric_value(mi->name, r.reference.metrics, r.reference.workspace)
                          : NAN;
-    const double b = r.found ? optim::metric_value(mi.name, r.best.metrics, r.best.workspace) : NAN;
-    h += "<tr><td class=\"l\">" + std::string(mi.name) +
-         (mi.name == oc.objective ? " (objective)" : "") + "</td><td>" + v(a) + "</td><td>" + v(b) +
-         "</td></tr>\n";
+    const double b = r.found ? metric_value(mi->name, r.best.metrics, r.best.workspace) : NAN;
+    h += "<tr><td class=\"l\">" + std::string(mi->name) +
+         (mi->name == oc.objective ? " (objective)" : "") + "</td><td>" + v(a) + "</td><td>" +
+         v(b) + "</td></tr>\n";
   }
   h += "</table>\n";
   // Constraints

@@ -33,32 +33,17 @@ json infeasible_json(const Infeasibility& inf) {
 }  // namespace
 
 json metrics_json(const Metrics& m, const std::optional<WorkspaceResult>& ws) {
-  json j = {{"peak_torque_Nm", m.peak_torque_Nm},
-            {"peak_torque_per_joint_Nm", vec_json(m.peak_torque_per_joint_Nm)},
-            {"rms_torque_Nm", m.rms_torque_Nm},
-            {"rms_torque_per_joint_Nm", vec_json(m.rms_torque_per_joint_Nm)},
-            {"max_cond", m.max_cond},
-            {"min_cond", m.min_cond},
-            {"mean_inverse_cond", m.mean_inverse_cond},
-            {"energy_J", m.energy_J},
-            {"serial_margin", m.serial_margin},
-            {"parallel_margin", m.parallel_margin},
-            {"moving_mass_kg", m.moving_mass_kg},
-            {"peak_thetadot_rad_per_s", m.peak_thetadot_rad_per_s},
-            {"samples", m.samples},
-            {"split_samples", m.split_samples}};
-  if (m.split_samples > 0) {
-    j["rms_tau_acc_Nm"] = m.rms_tau_acc_Nm;
-    j["rms_tau_vel_Nm"] = m.rms_tau_vel_Nm;
-    j["rms_tau_grav_Nm"] = m.rms_tau_grav_Nm;
-    j["gravity_rms_share"] = m.gravity_rms_share;
-  } else {
-    j["rms_tau_acc_Nm"] = j["rms_tau_vel_Nm"] = j["rms_tau_grav_Nm"] = j["gravity_rms_share"] =
-        nullptr;
-  }
-  if (ws) {
-    j["gci"] = ws->gci;
-    j["workspace_reachable_share"] = ws->reachable_share;
+  json j = {{"samples", m.samples}, {"split_samples", m.split_samples}};
+  const WorkspaceResult* w = ws ? &*ws : nullptr;
+  for (const MetricDef& d : metric_table()) {
+    const std::string name(d.name);
+    if (d.needs_workspace && !w) continue;  // no workspace block: no key
+    if (!metric_defined(d, m, w))
+      j[name] = nullptr;
+    else if (d.vector())
+      j[name] = vec_json(m.*d.vec);
+    else
+      j[name] = metric_value(d, m, w);
   }
   return j;
 }
@@ -92,6 +77,19 @@ EvaluateResult evaluate_design(const StudyConfig& cfg, const DesignParams& desig
     }
   r.wall_s = seconds_since(t0);
   return r;
+}
+
+double sweep_value(const SweepPoint& p, const MetricDef& d) {
+  return metric_value(d, p.ev.metrics, p.workspace ? &*p.workspace : nullptr);
+}
+
+const SweepPoint* best_point(const SweepResult& r, const MetricDef& d) {
+  const SweepPoint* b = nullptr;
+  for (const auto& p : r.points)
+    if (p.ev.feasible && (!b || (d.higher_is_better ? sweep_value(p, d) > sweep_value(*b, d)
+                                                    : sweep_value(p, d) < sweep_value(*b, d))))
+      b = &p;
+  return b;
 }
 
 SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore* store) {
@@ -146,7 +144,6 @@ SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore* store) {
       pt.ev.infeasibility = pe.infeasibility;
       pt.ev.metrics = pe.metrics;
       pt.workspace = pe.workspace;
-      pt.moving_mass_kg = pe.metrics.moving_mass_kg;
       pt.done = true;
     });
   });
@@ -162,7 +159,6 @@ SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore* store) {
       pt.ev.infeasibility = rows[idx].infeasibility;
       pt.ev.metrics = rows[idx].metrics;
       pt.workspace = rows[idx].workspace;
-      pt.moving_mass_kg = rows[idx].metrics.moving_mass_kg;
     }
   }
   return r;
@@ -172,27 +168,17 @@ namespace {
 
 void print_metrics_table(std::ostream& log, const Metrics& m,
                          const std::optional<WorkspaceResult>& ws) {
-  auto row = [&](const char* name, const std::string& v, const char* unit) {
-    char buf[160];
-    std::snprintf(buf, sizeof buf, "  %-26s %16s %s\n", name, v.c_str(), unit);
+  const WorkspaceResult* w = ws ? &*ws : nullptr;
+  for (const MetricDef& d : metric_table()) {
+    if (!metric_defined(d, m, w)) continue;
+    std::string v;
+    for (int i = 0; i < components(d); ++i)
+      v += (i ? ", " : "") + fmtg(metric_component(d, m, w, i), d.digits);
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "  %-28s %16s %s\n", std::string(d.label).c_str(), v.c_str(),
+                  std::string(d.unit).c_str());
     log << buf;
-  };
-  row("peak torque", fmtg(m.peak_torque_Nm, 8), "N m");
-  row("RMS torque", fmtg(m.rms_torque_Nm, 8), "N m");
-  if (m.split_samples > 0) {
-    row("RMS acceleration term", fmtg(m.rms_tau_acc_Nm, 8), "N m");
-    row("RMS velocity term", fmtg(m.rms_tau_vel_Nm, 8), "N m");
-    row("RMS gravity term", fmtg(m.rms_tau_grav_Nm, 8), "N m");
-    row("gravity share of RMS", fmtg(m.gravity_rms_share, 6), "");
   }
-  row("condition number min", fmtg(m.min_cond, 8), "");
-  row("condition number max", fmtg(m.max_cond, 8), "");
-  row("mean 1/kappa", fmtg(m.mean_inverse_cond, 8), "");
-  row("actuator energy", fmtg(m.energy_J, 8), "J");
-  row("serial margin", fmtg(m.serial_margin, 6), "");
-  row("parallel margin", fmtg(m.parallel_margin, 6), "");
-  row("moving mass", fmtg(m.moving_mass_kg, 8), "kg");
-  if (ws) row("GCI (workspace)", fmtg(ws->gci, 6), "");
 }
 
 }  // namespace
@@ -327,28 +313,14 @@ int run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log)
     summary["wall_time_s"] = r.wall_s;
     // Best feasible point per metric.
     json best = json::object();
-    auto pick = [&](const char* name, auto value, bool maximize) {
-      const SweepPoint* b = nullptr;
-      for (const auto& p : r.points)
-        if (p.ev.feasible && (!b || (maximize ? value(p) > value(*b) : value(p) < value(*b))))
-          b = &p;
-      if (!b) return;
+    for (const MetricDef& d : metric_table()) {
+      if (!d.atlas || (d.needs_workspace && !cfg.workspace)) continue;
+      const SweepPoint* b = best_point(r, d);
+      if (!b) continue;
       json at = json::object();
       for (std::size_t a = 0; a < cfg.sweep.size(); ++a) at[cfg.sweep[a].key] = b->values[a];
-      best[name] = {{"value", value(*b)}, {"at", at}};
-    };
-    pick(
-        "peak_torque_Nm", [](const SweepPoint& p) { return p.ev.metrics.peak_torque_Nm; }, false);
-    pick(
-        "rms_torque_Nm", [](const SweepPoint& p) { return p.ev.metrics.rms_torque_Nm; }, false);
-    pick(
-        "max_cond", [](const SweepPoint& p) { return p.ev.metrics.max_cond; }, false);
-    pick(
-        "mean_inverse_cond", [](const SweepPoint& p) { return p.ev.metrics.mean_inverse_cond; },
-        true);
-    if (cfg.workspace)
-      pick(
-          "gci", [](const SweepPoint& p) { return p.workspace->gci; }, true);
+      best[std::string(d.name)] = {{"value", sweep_value(*b, d)}, {"at", at}};
+    }
     summary["best"] = best;
     summary.update(store_json(store_view(store, "")));
     summary["warnings"] = warnings_json(cfg);

@@ -14,6 +14,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "spm/studies/signals.hpp"
@@ -25,7 +26,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr int kSchemaVersion = 1;
+/// 2: the model blob's columns recorded by name (meta "model_columns", "reasons"); version 1
+/// stored them by position and is refused.
+constexpr int kSchemaVersion = 2;
 constexpr std::size_t kFlushRows = 256;
 constexpr auto kFlushEvery = std::chrono::milliseconds(250);
 constexpr auto kReplayAfter = std::chrono::seconds(1);
@@ -101,88 +104,6 @@ std::vector<double> doubles_of(const void* p, int n) {
   return v;
 }
 
-/// The model's part of an evaluation, exactly (NaN and infinities included).
-std::vector<double> model_blob(const optim::PointEval& p) {
-  const Metrics& m = p.metrics;
-  std::vector<double> b = {p.design_feasible ? 1.0 : 0.0,
-                           static_cast<double>(static_cast<int>(p.infeasibility.reason)),
-                           p.infeasibility.t,
-                           static_cast<double>(p.infeasibility.leg),
-                           p.workspace ? 1.0 : 0.0,
-                           p.workspace ? p.workspace->gci : 0.0,
-                           p.workspace ? p.workspace->reachable_share : 0.0,
-                           p.workspace ? static_cast<double>(p.workspace->samples) : 0.0,
-                           static_cast<double>(m.samples),
-                           static_cast<double>(m.split_samples),
-                           m.peak_torque_Nm,
-                           m.peak_torque_per_joint_Nm[0],
-                           m.peak_torque_per_joint_Nm[1],
-                           m.peak_torque_per_joint_Nm[2],
-                           m.rms_torque_Nm,
-                           m.rms_torque_per_joint_Nm[0],
-                           m.rms_torque_per_joint_Nm[1],
-                           m.rms_torque_per_joint_Nm[2],
-                           m.max_cond,
-                           m.min_cond,
-                           m.mean_inverse_cond,
-                           m.energy_J,
-                           m.serial_margin,
-                           m.parallel_margin,
-                           m.moving_mass_kg,
-                           m.rms_tau_acc_Nm,
-                           m.rms_tau_vel_Nm,
-                           m.rms_tau_grav_Nm,
-                           m.rms_tau_split_Nm,
-                           m.gravity_rms_share,
-                           m.peak_thetadot_rad_per_s,
-                           p.infeasibility.x[0],
-                           p.infeasibility.x[1],
-                           p.infeasibility.x[2]};
-  return b;
-}
-/// 34 values; stores written before the infeasible pose was kept have 31 (read with the pose
-/// unknown, NaN).
-constexpr std::size_t kModelBlobSize = 34, kModelBlobSizeWithoutPose = 31;
-
-bool model_from_blob(const std::vector<double>& b, optim::PointEval& p) {
-  if (b.size() != kModelBlobSize && b.size() != kModelBlobSizeWithoutPose) return false;
-  std::size_t k = 0;
-  auto next = [&] { return b[k++]; };
-  p.design_feasible = next() != 0;
-  p.infeasibility.reason = static_cast<Reason>(static_cast<int>(next()));
-  p.infeasibility.t = next();
-  p.infeasibility.leg = static_cast<int>(next());
-  const bool ws = next() != 0;
-  WorkspaceResult w;
-  w.gci = next();
-  w.reachable_share = next();
-  w.samples = static_cast<std::size_t>(next());
-  if (ws) p.workspace = w;
-  Metrics& m = p.metrics;
-  m.samples = static_cast<std::size_t>(next());
-  m.split_samples = static_cast<std::size_t>(next());
-  m.peak_torque_Nm = next();
-  for (int i = 0; i < 3; ++i) m.peak_torque_per_joint_Nm[i] = next();
-  m.rms_torque_Nm = next();
-  for (int i = 0; i < 3; ++i) m.rms_torque_per_joint_Nm[i] = next();
-  m.max_cond = next();
-  m.min_cond = next();
-  m.mean_inverse_cond = next();
-  m.energy_J = next();
-  m.serial_margin = next();
-  m.parallel_margin = next();
-  m.moving_mass_kg = next();
-  m.rms_tau_acc_Nm = next();
-  m.rms_tau_vel_Nm = next();
-  m.rms_tau_grav_Nm = next();
-  m.rms_tau_split_Nm = next();
-  m.gravity_rms_share = next();
-  m.peak_thetadot_rad_per_s = next();
-  if (b.size() == kModelBlobSize)
-    for (int i = 0; i < 3; ++i) p.infeasibility.x[i] = next();
-  return true;
-}
-
 json num_json(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 double json_num(const json& j) { return j.is_number() ? j.get<double>() : kNaN; }
 json vec_json(const std::vector<double>& v) {
@@ -232,12 +153,12 @@ std::string replay_key(const std::string& task, const std::string& what, const v
 
 /// An evaluation from a row whose first columns are x, fault, model, seconds; false when its
 /// model blob is damaged.
-bool point_of_row(sqlite3_stmt* st, optim::PointEval& p) {
+bool point_of_row(sqlite3_stmt* st, const codec::Layout& layout, optim::PointEval& p) {
   p.x = doubles_of(sqlite3_column_blob(st, 0), sqlite3_column_bytes(st, 0));
   const unsigned char* f = sqlite3_column_text(st, 1);
   p.fault = f ? reinterpret_cast<const char*>(f) : "";
   p.seconds = sqlite3_column_double(st, 3);
-  return model_from_blob(doubles_of(sqlite3_column_blob(st, 2), sqlite3_column_bytes(st, 2)), p);
+  return layout.decode(doubles_of(sqlite3_column_blob(st, 2), sqlite3_column_bytes(st, 2)), p);
 }
 
 }  // namespace
@@ -340,8 +261,8 @@ StudyStore::StudyStore(const std::string& dir, const StudyConfig& cfg,
         ", follows_trajectory, feasible, failure, infeasible_reason, infeasible_t_s, "
         "infeasible_leg, fault, objective";
     qs += ",?,?,?,?,?,?,?,?";
-    for (const auto& mi : optim::optimizable_metrics()) {
-      cols += ", " + quoted(mi.name);
+    for (const MetricDef* mi : optim::optimizable_metrics()) {
+      cols += ", " + quoted(std::string(mi->name));
       qs += ",?";
     }
     cols += ", samples, split_samples, model, seconds, recorded_at";
@@ -426,7 +347,8 @@ void StudyStore::create_schema(const StudyConfig& cfg) {
       "  infeasible_leg INTEGER,\n"
       "  fault TEXT,\n"
       "  objective REAL,\n";
-  for (const auto& mi : optim::optimizable_metrics()) ev += "  " + quoted(mi.name) + " REAL,\n";
+  for (const MetricDef* mi : optim::optimizable_metrics())
+    ev += "  " + quoted(std::string(mi->name)) + " REAL,\n";
   ev +=
       "  samples INTEGER,\n"
       "  split_samples INTEGER,\n"
@@ -465,6 +387,8 @@ void StudyStore::create_schema(const StudyConfig& cfg) {
   put("config_file", fs::absolute(cfg.config_path).lexically_normal().string());
   put("study_name", cfg.name);
   put("variables", keys);
+  put("model_columns", codec::join(codec::model_columns()));
+  put("reasons", codec::join(codec::reason_names()));
   put("created_at", now_utc());
   put("status", "running");
   exec("COMMIT");
@@ -484,6 +408,22 @@ void StudyStore::check_config(const StudyConfig& cfg) {
     throw StoreRefused(path_ + " has store schema version " + meta["schema_version"] +
                        ", this spmopt writes version " + std::to_string(kSchemaVersion) +
                        "; use --force to start the study again");
+  // Blobs are read by their recorded column names; a store lacking a column this tool needs
+  // (a metric added since) is refused rather than read with the value missing.
+  layout_ = codec::Layout(codec::split(meta["model_columns"]), codec::split(meta["reasons"]));
+  std::vector<std::string> lacking = layout_.missing();
+  {
+    std::set<std::string> have;
+    Stmt cols(db_, "SELECT name FROM pragma_table_info('evaluations')", path_);
+    while (cols.row()) have.insert(cols.column_text(0));
+    for (const MetricDef* mi : optim::optimizable_metrics())
+      if (!have.count(std::string(mi->name)))
+        lacking.push_back(std::string(mi->name) + " (column)");
+  }
+  if (!lacking.empty())
+    throw StoreRefused(path_ + " was written by a tool whose evaluations lack " +
+                       codec::join(lacking) + " (store " + meta["tool"] + ", this is spmopt " +
+                       SPM_VERSION + "); use --force to start the study again");
   if (meta["config_hash"] == hash_) return;
   json old;
   try {
@@ -514,7 +454,7 @@ void StudyStore::load() {
     st.text(1, hash_);
     while (st.row()) {
       optim::PointEval p;
-      if (!point_of_row(st, p)) continue;
+      if (!point_of_row(st, layout_, p)) continue;
       ++stored_at_open_;
       std::string key = bytes_of(p.x);  // before p is moved from
       by_x_.emplace(std::move(key), Known{std::move(p), true});
@@ -661,11 +601,11 @@ void StudyStore::bind_and_insert(const Pending& e, const std::string& t) {
     else
       text(p.fault);
     real(p.design_feasible ? p.objective : kNaN);
-    for (const auto& mi : optim::optimizable_metrics())
-      real(p.design_feasible ? optim::metric_value(mi.name, p.metrics, p.workspace) : kNaN);
+    for (const MetricDef* mi : optim::optimizable_metrics())
+      real(p.design_feasible ? metric_value(mi->name, p.metrics, p.workspace) : kNaN);
     sqlite3_bind_int64(s, c++, static_cast<sqlite3_int64>(p.metrics.samples));
     sqlite3_bind_int64(s, c++, static_cast<sqlite3_int64>(p.metrics.split_samples));
-    const std::string mb = bytes_of(model_blob(p));
+    const std::string mb = bytes_of(codec::encode(p));
     sqlite3_bind_blob(s, c++, mb.data(), static_cast<int>(mb.size()), SQLITE_TRANSIENT);
     real(p.seconds);
     text(t);
@@ -715,7 +655,7 @@ std::vector<optim::PointEval> StudyStore::evaluations(const std::string& task) {
   std::vector<optim::PointEval> out;
   while (st.row()) {
     optim::PointEval p;
-    if (!point_of_row(st, p) ||
+    if (!point_of_row(st, layout_, p) ||
         sqlite3_column_int64(st, 4) != static_cast<sqlite3_int64>(out.size()))
       throw optim::JournalError(path_ + ": evaluation " + std::to_string(out.size()) + " of task " +
                                 task + " is missing or damaged");

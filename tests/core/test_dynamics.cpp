@@ -38,10 +38,10 @@ TEST(Dynamics, VirtualPowerEqualsLagrangeWithSplit) {
   std::mt19937_64 rng(31);
   double worst = 0, worst_split = 0;
   for (int n = 0; n < 60; ++n) {
-    DesignParams p;
-    Eigen::Vector3d x;
-    test::random_design_and_pose(rng, p, x);
-    const Model model(p);
+    const test::RegularCase c = test::random_regular_case(rng);
+    const DesignParams& p = c.p;
+    const Eigen::Vector3d& x = c.x;
+    const Model& model = c.model;
     const Eigen::Vector3d xd = Eigen::Vector3d::Random() * 2, xdd = Eigen::Vector3d::Random() * 5;
     Fast f(model);
     ASSERT_TRUE(fast_eval(model, f, 0, x, xd, xdd));
@@ -69,12 +69,9 @@ TEST(Dynamics, VirtualPowerEqualsLagrangeWithSplit) {
 
 TEST(Dynamics, LagrangeMassMatrixIsSymmetricPositiveDefinite) {
   std::mt19937_64 rng(32);
-  DesignParams p;
-  Eigen::Vector3d x;
-  test::random_design_and_pose(rng, p, x);
-  const Model model(p);
+  const test::RegularCase c = test::random_regular_case(rng);
   const lagrange::Terms L =
-      lagrange::terms(p, x, Eigen::Vector3d(0.3, -0.2, 0.5), Eigen::Vector3d::Zero());
+      lagrange::terms(c.p, c.x, Eigen::Vector3d(0.3, -0.2, 0.5), Eigen::Vector3d::Zero());
   ASSERT_TRUE(L.ok);
   EXPECT_LT((L.M - L.M.transpose()).norm(), 1e-12 * L.M.norm());
   EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(L.M).eigenvalues().minCoeff(), 0);
@@ -120,10 +117,9 @@ TEST(Dynamics, PowerBalanceAlongTrajectory) {
 TEST(Dynamics, StaticsEqualsGravityTermAndVirtualWork) {
   std::mt19937_64 rng(34);
   for (int n = 0; n < 40; ++n) {
-    DesignParams p;
-    Eigen::Vector3d x;
-    test::random_design_and_pose(rng, p, x);
-    const Model model(p);
+    const test::RegularCase c = test::random_regular_case(rng);
+    const Model& model = c.model;
+    const Eigen::Vector3d& x = c.x;
     Fast f(model);
     ASSERT_TRUE(fast_eval(model, f, 0, x, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
     EXPECT_LT(test::rel_err(f.d.tau, f.d.tau_grav), 1e-14);

@@ -43,12 +43,10 @@ TEST(InverseKinematics, RoundTripBothRootsAndModeSigns) {
 TEST(InverseKinematics, DataMatchesRequestedModes) {
   std::mt19937_64 rng(22);
   for (int n = 0; n < 50; ++n) {
-    DesignParams p;
-    Eigen::Vector3d x;
-    test::random_design_and_pose(rng, p, x);
-    const Model model(p);
-    Data d(model);
-    ASSERT_EQ(inverse_kinematics(model, d, rotation_zxz(x[0], x[1], x[2])), KinStatus::Ok);
+    const test::RegularCase c = test::random_regular_case(rng);
+    ASSERT_EQ(c.ik, KinStatus::Ok);
+    const Model& model = c.model;
+    const Data& d = c.d;
     for (int i = 0; i < 3; ++i) {
       const double B = model.u[i].cross(d.w[i]).dot(d.v[i]);
       EXPECT_NEAR(B, d.Bdiag[i], 1e-13);
@@ -110,14 +108,12 @@ TEST(InverseKinematics, DoubleRootIsASerialSingularity) {
 TEST(Jacobian, MatchesFiniteDifferencesOfIk) {
   std::mt19937_64 rng(23);
   for (int n = 0; n < 100; ++n) {
-    DesignParams p;
-    Eigen::Vector3d x;
-    test::random_design_and_pose(rng, p, x);
-    const Model model(p);
-    const Eigen::Matrix3d Rp = rotation_zxz(x[0], x[1], x[2]);
-    Data d(model), dp(model), dm(model);
-    ASSERT_EQ(inverse_kinematics(model, d, Rp), KinStatus::Ok);
-    jacobian(model, d);
+    const test::RegularCase c = test::random_regular_case(rng);
+    ASSERT_EQ(c.ik, KinStatus::Ok);
+    const Model& model = c.model;
+    const Eigen::Matrix3d& Rp = c.Rp;
+    const Data& d = c.d;
+    Data dp(model), dm(model);
     const Eigen::Vector3d omega = Eigen::Vector3d::Random();
     // Central differences of theta along the rotation exp(h omega) Rp, Richardson-extrapolated
     // (h = 1e-4 and h/2): truncation O(h^4) ~ 1e-15, rounding ~ 1e-16 / h ~ 1e-12.
@@ -142,13 +138,10 @@ TEST(Jacobian, MatchesFiniteDifferencesOfIk) {
 TEST(Jacobian, ConditionNumberMatchesSvd) {
   std::mt19937_64 rng(24);
   for (int n = 0; n < 200; ++n) {
-    DesignParams p;
-    Eigen::Vector3d x;
-    test::random_design_and_pose(rng, p, x);
-    const Model model(p);
-    Data d(model);
-    ASSERT_EQ(inverse_kinematics(model, d, rotation_zxz(x[0], x[1], x[2])), KinStatus::Ok);
-    jacobian(model, d);
+    test::RegularCase c = test::random_regular_case(rng);
+    ASSERT_EQ(c.ik, KinStatus::Ok);
+    const Model& model = c.model;
+    Data& d = c.d;
     const double kappa = condition_number(model, d);
     // Dynamic-size SVD (a different code path from the closed form under test).
     const Eigen::VectorXd sv =

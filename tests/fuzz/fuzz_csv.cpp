@@ -3,6 +3,7 @@
 // make_trajectory does and evaluated at its ends and middle; then the same as a quaternion file
 // (read_quaternion_csv, QuaternionTrajectory). CsvError is the expected outcome
 // of bad input; any other exception, a crash, a hang or a sanitizer report is a finding.
+// The seeds: corpus/csv, then tests/data with its CSV files (seed_dirs.hpp).
 #include <Eigen/Core>
 #include <cmath>
 #include <cstddef>
@@ -13,8 +14,14 @@
 #include <sstream>
 #include <string>
 
+#include "seed_dirs.hpp"
 #include "spm/studies/csv_trajectory.hpp"
 #include "spm/trajectory.hpp"
+
+extern "C" int LLVMFuzzerInitialize(int* argc, char*** argv) {
+  spm::fuzz::add_seed_dirs(argc, argv);
+  return 0;
+}
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   std::istringstream in(std::string(reinterpret_cast<const char*>(data), size));

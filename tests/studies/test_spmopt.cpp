@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <algorithm>
 
 #include <chrono>
 #include <filesystem>
@@ -166,14 +167,29 @@ TEST(Spmopt, AtlasSweepIsReproducibleAcrossThreadCountsAndMatchesDirectEvaluatio
   Data data(model);
   const auto samples = sample(*make_trajectory(cfg.trajectory), cfg.trajectory.grid);
   const Evaluation ev = evaluate_trajectory(model, data, samples, cfg.eval);
+  // Columns by their header names (the metric table's order is not a contract).
+  std::vector<std::string> names;
+  for (std::size_t a = 0, b; a <= header.size(); a = b + 1) {
+    b = header.find(',', a);
+    if (b == std::string::npos) b = header.size();
+    names.push_back(header.substr(a, b - a));
+  }
+  auto col = [&](const std::string& n) {
+    const auto it = std::find(names.begin(), names.end(), n);
+    EXPECT_NE(it, names.end()) << n;
+    return static_cast<std::size_t>(it - names.begin());
+  };
   bool found = false;
   for (const auto& row : rows)
     if (row[0] == "84" && row[1] == "108") {
       found = true;
       EXPECT_EQ(row[2], ev.feasible ? "true" : "false");
-      EXPECT_EQ(std::stod(row[3]), ev.metrics.peak_torque_Nm);
-      EXPECT_EQ(std::stod(row[7]), ev.metrics.rms_torque_Nm);
-      EXPECT_EQ(std::stod(row[11]), ev.metrics.max_cond);
+      EXPECT_EQ(std::stod(row[col("peak_torque_Nm")]), ev.metrics.peak_torque_Nm);
+      EXPECT_EQ(std::stod(row[col("rms_torque_Nm")]), ev.metrics.rms_torque_Nm);
+      EXPECT_EQ(std::stod(row[col("max_cond")]), ev.metrics.max_cond);
+      EXPECT_EQ(std::stod(row[col("peak_thetadot_rad_per_s")]), ev.metrics.peak_thetadot_rad_per_s);
+      EXPECT_EQ(std::stod(row[col("peak_torque_per_joint2_Nm")]),
+                ev.metrics.peak_torque_per_joint_Nm[1]);
     }
   EXPECT_TRUE(found);
   // Infeasible rows: empty metrics and a reason.
@@ -567,14 +583,11 @@ TEST(Spmopt, ParetoFrontIsFeasibleNonDominatedAndReproducible) {
 }
 
 TEST(Spmopt, DefaultParetoStudyFrontIsFeasibleNonDominatedAndReproducesExactly) {
-  // The default job itself (configs/paper_pareto.json, about 45 s here).
+  // The default job itself (configs/paper_pareto.json, about 45 s here; its speed is
+  // bench material, not a test's).
   const fs::path d = temp_dir();
-  const auto t0 = std::chrono::steady_clock::now();
   const Result r = spmopt("run " + kConfigs + "/paper_pareto.json --out " + (d / "a").string());
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_EQ(r.rc, 0) << r.err;
-  EXPECT_LT(seconds, 180.0 * SPM_TEST_TIME_SCALE);  // scaled under sanitizers
   const json f = json::parse(slurp(d / "a" / "front.json"));
   const StudyConfig cfg = load_config(kConfigs + "/paper_pareto.json");
   optim::ProblemSpec spec;

@@ -32,60 +32,102 @@ Eigen::Matrix<S, 3, 1> platform_inertia_times(const ModelTpl<S>& model, const Da
                                               const Eigen::Matrix<S, 3, 1>& x) {
   return data.Rp * model.platform_inertia.cwiseProduct(data.Rp.transpose() * x);
 }
+
+/// The gravity moments -c_k x m_k g = m_k g x c_k after inverse_kinematics(): platform h_P,
+/// distal links h_d and the proximal links' projections p_i = u_i . (m_1 g x c_1i). The one
+/// place gravity enters: inverse_dynamics adds them to the inertial moments, dynamics_split
+/// projects them alone (tau_grav).
+template <class S>
+void gravity_moments(const ModelTpl<S>& model, const DataTpl<S>& data, Eigen::Matrix<S, 3, 1>& h_P,
+                     std::array<Eigen::Matrix<S, 3, 1>, 3>& h_d, Eigen::Matrix<S, 3, 1>& p) {
+  using Vec3 = Eigen::Matrix<S, 3, 1>;
+  const Vec3 mg_P = model.platform_mass * model.gravity;
+  const Vec3 mg_1 = model.proximal.mass * model.gravity;
+  const Vec3 mg_2 = model.distal.mass * model.gravity;
+  h_P = mg_P.cross(data.Rp * model.platform_com);
+  for (int i = 0; i < 3; ++i) {
+    h_d[i] = mg_2.cross(model.distal.com(data.w[i], data.n_dist[i]));
+    p[i] = model.u[i].dot(mg_1.cross(model.proximal.com(model.u[i], data.n_prox[i])));
+  }
+}
+
+/// Platform gyroscopic moment Omega x I_P Omega in the platform frame (Omega = Rp^T omega),
+/// after rates().
+template <class S>
+Eigen::Matrix<S, 3, 1> platform_gyroscopic(const ModelTpl<S>& model, const DataTpl<S>& data) {
+  using Vec3 = Eigen::Matrix<S, 3, 1>;
+  const Vec3 Omega = data.Rp.transpose() * data.omega;
+  const Vec3 IO = model.platform_inertia.cwiseProduct(Omega);
+  return Omega.cross(IO);
+}
+
+/// Angular velocity of distal link i, omega_2 = thetadot u + phi2dot w, after rates().
+template <class S>
+Eigen::Matrix<S, 3, 1> distal_rate(const ModelTpl<S>& model, const DataTpl<S>& data, int i) {
+  return data.thetadot[i] * model.u[i] + data.phi2dot[i] * data.w[i];
+}
+
+/// The velocity product in distal link i's angular acceleration: w turns with the proximal
+/// link, phi2dot wdot = phi2dot thetadot (u x w). After rates().
+template <class S>
+Eigen::Matrix<S, 3, 1> distal_transport(const DataTpl<S>& data, int i) {
+  return (data.phi2dot[i] * data.thetadot[i]) * data.uxw[i];
+}
 }  // namespace detail
 
 /// Total actuator torques after rates(). Fills tau.
 template <class S>
 const Eigen::Matrix<S, 3, 1>& inverse_dynamics(const ModelTpl<S>& model, DataTpl<S>& data) {
   using Vec3 = Eigen::Matrix<S, 3, 1>;
-  const Vec3 Omega = data.Rp.transpose() * data.omega;
+  Vec3 g_P, g_p;
+  std::array<Vec3, 3> g_d;
+  detail::gravity_moments(model, data, g_P, g_d, g_p);
   const Vec3 Omegadot = data.Rp.transpose() * data.omegadot;
-  const Vec3 IO = model.platform_inertia.cwiseProduct(Omega);
-  const Vec3 mg_P = model.platform_mass * model.gravity;
-  const Vec3 h_P = data.Rp * (model.platform_inertia.cwiseProduct(Omegadot) + Omega.cross(IO)) +
-                   mg_P.cross(data.Rp * model.platform_com);
+  const Vec3 h_P = data.Rp * (model.platform_inertia.cwiseProduct(Omegadot) +
+                              detail::platform_gyroscopic(model, data)) +
+                   g_P;
   std::array<Vec3, 3> h_d;
   Vec3 p;
-  const Vec3 mg_1 = model.proximal.mass * model.gravity;
-  const Vec3 mg_2 = model.distal.mass * model.gravity;
   const S J_uu = model.proximal.inertia_ee();
   for (int i = 0; i < 3; ++i) {
     const Vec3& u = model.u[i];
     const Vec3& w = data.w[i];
-    const Vec3 om2 = data.thetadot[i] * u + data.phi2dot[i] * w;
-    const Vec3 om2dot = data.thetaddot[i] * u + data.phi2ddot[i] * w +
-                        (data.phi2dot[i] * data.thetadot[i]) * data.uxw[i];
+    const Vec3 om2 = detail::distal_rate(model, data, i);
+    const Vec3 om2dot =
+        data.thetaddot[i] * u + data.phi2ddot[i] * w + detail::distal_transport(data, i);
     const Vec3 I_om2 = model.distal.inertia_times(w, data.n_dist[i], om2);
-    h_d[i] = model.distal.inertia_times(w, data.n_dist[i], om2dot) + om2.cross(I_om2) +
-             mg_2.cross(model.distal.com(w, data.n_dist[i]));
-    p[i] = J_uu * data.thetaddot[i] + u.dot(mg_1.cross(model.proximal.com(u, data.n_prox[i])));
+    h_d[i] = model.distal.inertia_times(w, data.n_dist[i], om2dot) + om2.cross(I_om2) + g_d[i];
+    p[i] = J_uu * data.thetaddot[i] + g_p[i];
   }
   data.tau = detail::project(data, h_P, h_d, p);
   return data.tau;
 }
 
-/// The paper's split after inverse_dynamics(), with accel = G_T xddot (the part of omegadot
-/// due to the Euler accelerations): tau_acc = (J_x^T)^-1 M(x) xddot = J^-T M_omega G_T xddot,
-/// tau_grav = (J_x^T)^-1 F(x) = J^-T F_omega, tau_vel = tau - tau_acc - tau_grav (the
-/// (J_x^T)^-1 c term). Fills tau_acc, tau_vel, tau_grav. Meaningful only where sin(phi) != 0.
+/// The paper's split after rates(), with accel = G_T xddot (the part of omegadot due to the
+/// Euler accelerations; the rest, omegadot - accel = Gdot_T xdot, is quadratic in the rates):
+///   tau_acc = (J_x^T)^-1 M(x) xddot = J^-T M_omega accel,
+///   tau_vel = (J_x^T)^-1 c(x, xdot): the virtual power of the velocity terms alone, i.e. the
+///     gyroscopic moments omega_k x I_k omega_k, the velocity products in the bodies'
+///     angular accelerations (those of the passive joints, phi2dot wdot, phi3dot vdot) and the
+///     inertia times Gdot_T xdot,
+///   tau_grav = (J_x^T)^-1 F(x) = J^-T F_omega, from detail::gravity_moments as in
+///     inverse_dynamics.
+/// Each term has its own formula (none is a remainder), so tau_acc + tau_vel + tau_grav = tau
+/// holds to rounding as a check, and tau_vel = 0 exactly at rest (omega = 0, omegadot =
+/// accel). Fills tau_acc, tau_vel, tau_grav; does not read tau. Meaningful only where
+/// sin(phi) != 0.
 template <class S>
 void dynamics_split(const ModelTpl<S>& model, DataTpl<S>& data,
                     const std::type_identity_t<Eigen::Matrix<S, 3, 1>>& accel) {
   using Vec3 = Eigen::Matrix<S, 3, 1>;
   std::array<Vec3, 3> h_d;
-  Vec3 p;
+  Vec3 h_P, p;
   // Gravity
-  const Vec3 mg_1 = model.proximal.mass * model.gravity;
-  const Vec3 mg_2 = model.distal.mass * model.gravity;
-  const Vec3 h_Pg = (model.platform_mass * model.gravity).cross(data.Rp * model.platform_com);
-  for (int i = 0; i < 3; ++i) {
-    h_d[i] = mg_2.cross(model.distal.com(data.w[i], data.n_dist[i]));
-    p[i] = model.u[i].dot(mg_1.cross(model.proximal.com(model.u[i], data.n_prox[i])));
-  }
-  data.tau_grav = detail::project(data, h_Pg, h_d, p);
+  detail::gravity_moments(model, data, h_P, h_d, p);
+  data.tau_grav = detail::project(data, h_P, h_d, p);
   // Acceleration: M_omega applied to accel, through the same velocity maps S_k
   const S J_uu = model.proximal.inertia_ee();
-  const Vec3 h_Pa = detail::platform_inertia_times(model, data, accel);
+  h_P = detail::platform_inertia_times(model, data, accel);
   for (int i = 0; i < 3; ++i) {
     const S invB = S(1) / data.Bdiag[i];
     const S th = data.A.row(i).dot(accel) * invB;
@@ -94,8 +136,27 @@ void dynamics_split(const ModelTpl<S>& model, DataTpl<S>& data,
                                         Vec3(th * model.u[i] + ph2 * data.w[i]));
     p[i] = J_uu * th;
   }
-  data.tau_acc = detail::project(data, h_Pa, h_d, p);
-  data.tau_vel = data.tau - data.tau_acc - data.tau_grav;
+  data.tau_acc = detail::project(data, h_P, h_d, p);
+  // Velocity: the inertia times the rates' share of omegadot, its joint accelerations from
+  // rates()' closure with the velocity products, plus the gyroscopic moments.
+  const Vec3 omegadot_vel = data.omegadot - accel;  // Gdot_T xdot
+  h_P = data.Rp * (model.platform_inertia.cwiseProduct(data.Rp.transpose() * omegadot_vel) +
+                   detail::platform_gyroscopic(model, data));
+  for (int i = 0; i < 3; ++i) {
+    const S invB = S(1) / data.Bdiag[i];
+    const Vec3& u = model.u[i];
+    const Vec3& w = data.w[i];
+    const Vec3 b = omegadot_vel - detail::distal_transport(data, i) -
+                   data.phi3dot[i] * data.omega.cross(data.v[i]);
+    const S th = data.A.row(i).dot(b) * invB;
+    const S ph2 = data.vxu[i].dot(b) * invB;
+    const Vec3 om2 = detail::distal_rate(model, data, i);
+    const Vec3 om2dot = th * u + ph2 * w + detail::distal_transport(data, i);
+    const Vec3 I_om2 = model.distal.inertia_times(w, data.n_dist[i], om2);
+    h_d[i] = model.distal.inertia_times(w, data.n_dist[i], om2dot) + om2.cross(I_om2);
+    p[i] = J_uu * th;
+  }
+  data.tau_vel = detail::project(data, h_P, h_d, p);
 }
 
 /// Kinetic energy of all moving bodies after rates(), J.

@@ -105,7 +105,7 @@ struct Metrics {
   double peak_thetadot_rad_per_s = 0;
 };
 
-/// True when every field is finite.
+/// True when every field is finite (every row of the metric table, spm/metric_table.hpp).
 bool all_finite(const Metrics& m);
 
 /// Time series, one entry per evaluated sample; tau_* hold NaN where the split is undefined

@@ -22,11 +22,13 @@ using DesignDual = ad::Dual<double, kMaxDesignDirections>;
 
 /// Per-sample values with their design gradients, and the smooth trajectory metrics.
 struct TrajectoryGradient {
-  std::vector<Eigen::Matrix<DesignDual, 3, 1>> tau;     ///< per sample
-  std::vector<Eigen::Matrix<DesignDual, 3, 1>> serial;  ///< serial measures per sample
-  std::vector<DesignDual> cond, parallel;               ///< per sample
+  std::vector<Eigen::Matrix<DesignDual, 3, 1>> tau;       ///< per sample
+  std::vector<Eigen::Matrix<DesignDual, 3, 1>> serial;    ///< serial measures per sample
+  std::vector<Eigen::Matrix<DesignDual, 3, 1>> thetadot;  ///< joint rates per sample
+  std::vector<DesignDual> cond, parallel;                 ///< per sample
   DesignDual rms_torque, mean_inverse_cond, energy, moving_mass;
-  DesignDual rms_tau_acc, rms_tau_vel, rms_tau_grav, gravity_rms_share;  ///< over split samples
+  /// Over the split samples.
+  DesignDual rms_tau_acc, rms_tau_vel, rms_tau_grav, rms_tau_split, gravity_rms_share;
 };
 
 /// Gradients of the metrics of a trajectory that evaluate_trajectory() found feasible, with
@@ -45,6 +47,7 @@ void trajectory_gradient(const DesignParamsTpl<DesignDual>& params,
   const std::size_t n = samples.size();
   out.tau.assign(n, V3::Zero());
   out.serial.assign(n, V3::Zero());
+  out.thetadot.assign(n, V3::Zero());
   out.cond.assign(n, S(0));
   out.parallel.assign(n, S(0));
   std::vector<V3> acc(n, V3::Zero()), vel(n, V3::Zero()), grav(n, V3::Zero());
@@ -60,6 +63,7 @@ void trajectory_gradient(const DesignParamsTpl<DesignDual>& params,
     inverse_dynamics(model, d);
     out.tau[k] = d.tau;
     out.serial[k] = d.serial_measure;
+    out.thetadot[k] = d.thetadot;
     out.cond[k] = d.cond;
     out.parallel[k] = d.parallel_measure;
     S p(0);
@@ -100,9 +104,9 @@ void trajectory_gradient(const DesignParamsTpl<DesignDual>& params,
     out.rms_tau_acc = root(sa / S(n3));
     out.rms_tau_vel = root(sv / S(n3));
     out.rms_tau_grav = root(sg / S(n3));
-    const S rms_split = root(st / S(n3));
+    out.rms_tau_split = root(st / S(n3));
     // As evaluate_trajectory: 0 where the total vanishes on every split sample.
-    out.gravity_rms_share = rms_split.v > 0 ? out.rms_tau_grav / rms_split : S(0);
+    out.gravity_rms_share = out.rms_tau_split.v > 0 ? out.rms_tau_grav / out.rms_tau_split : S(0);
   }
 }
 

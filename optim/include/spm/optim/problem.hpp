@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "spm/evaluate.hpp"
+#include "spm/metric_table.hpp"
 #include "spm/model.hpp"
 #include "spm/optim/journal.hpp"
 #include "spm/optim/nlp.hpp"
@@ -24,19 +25,11 @@
 
 namespace spm::optim {
 
-/// Smooth: differentiable where feasible. Max: a maximum over samples (and joints). Min: a
-/// minimum over samples (and legs).
-enum class MetricKind { Smooth, Max, Min };
-struct MetricInfo {
-  const char* name;
-  MetricKind kind;
-  bool workspace;  ///< needs a workspace region (gci)
-};
-const std::vector<MetricInfo>& optimizable_metrics();
-const MetricInfo* find_metric(const std::string& name);
-/// The value of a metric (NaN where undefined, e.g. the split's RMS without split samples).
-double metric_value(const std::string& name, const Metrics& m,
-                    const std::optional<WorkspaceResult>& ws);
+/// The metrics an objective or a bound can name: the scalar rows of the metric table
+/// (spm/metric_table.hpp) that have a gradient, in the table's order.
+const std::vector<const MetricDef*>& optimizable_metrics();
+/// The optimizable metric named `name`, or null.
+const MetricDef* find_optimizable(const std::string& name);
 
 struct Variable {
   std::string key;  ///< a numeric design key, config units
@@ -171,18 +164,21 @@ class DesignProblem : public NlpProblem {
 
  private:
   struct Row {
-    enum Kind { Metric, Linear, TorqueSq, Cond, Serial, Parallel } kind;
+    /// Metric: a bound on a smooth metric; Linear: a scalarization's form; Sample: an
+    /// epigraph row of a Max or Min metric at one sample (and joint or leg).
+    enum Kind { Metric, Linear, Sample } kind;
     int bound = -1;  ///< Metric rows: which bound; min (-1) or max (+1) side in `side`
     int side = 0;
     std::size_t sample = 0;
     int leg = 0;
-    double scale = 1;  ///< bound value B (or s for epigraph rows)
-    int tvar = -1;     ///< an epigraph row: the index in z of its variable t
+    double scale = 1;                         ///< bound value B (or s for epigraph rows)
+    int tvar = -1;                            ///< an epigraph row: the index in z of its variable t
+    SampleQuantity q = SampleQuantity::None;  ///< Sample rows: the quantity
   };
   void build_rows();
   const ProblemSpec& spec_;
   Formulation form_;
-  const MetricInfo* obj_;
+  const MetricDef* obj_;
   bool epigraph_t_ = false;
   double f_scale_ = 1;
   bool lin_ = false;               ///< lin_objective mode

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "spm/evaluate.hpp"
+#include "spm/metric_table.hpp"
 #include "spm/studies/config.hpp"
 #include "spm/studies/store.hpp"
 #include "spm/workspace.hpp"
@@ -40,7 +41,6 @@ struct SweepPoint {
   std::vector<double> values;  ///< one per axis, config units
   Evaluation ev;
   std::optional<WorkspaceResult> workspace;
-  double moving_mass_kg = 0;
   bool done = false;  ///< evaluated (false: the study was stopped first)
 };
 
@@ -51,8 +51,14 @@ struct SweepResult {
   std::size_t done = 0;  ///< points evaluated
 };
 
-/// The metrics of SPEC.md section 7 as JSON (null where undefined).
+/// Every row of the metric table as JSON (null where undefined; workspace rows only with a
+/// workspace), with the sample counts.
 nlohmann::json metrics_json(const Metrics& m, const std::optional<WorkspaceResult>& ws);
+
+/// A sweep point's value of a metric (NaN where undefined).
+double sweep_value(const SweepPoint& p, const MetricDef& d);
+/// The feasible point with the best value of `d` (the first of equals), or null.
+const SweepPoint* best_point(const SweepResult& r, const MetricDef& d);
 
 EvaluateResult run_evaluate(const StudyConfig& cfg);
 /// An evaluate study of `design` on the config's trajectory (and workspace).

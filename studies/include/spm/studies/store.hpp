@@ -18,6 +18,7 @@
 #include "spm/optim/journal.hpp"
 #include "spm/optim/problem.hpp"
 #include "spm/studies/config.hpp"
+#include "spm/studies/store_codec.hpp"
 
 struct sqlite3;
 struct sqlite3_stmt;
@@ -126,6 +127,7 @@ class StudyStore : public optim::Journal {
   void load();
   std::string path_, hash_;
   std::vector<std::string> keys_;
+  codec::Layout layout_;  ///< how this store's model blobs read (its recorded columns)
   sqlite3* db_ = nullptr;
   sqlite3_stmt* insert_ = nullptr;
   mutable std::mutex m_;
