@@ -10,6 +10,7 @@ add_library(spm_optim STATIC
   src/nlopt_solver.cpp
   src/ipopt_solver.cpp
   src/problem.cpp
+  src/design_problem.cpp
   src/multistart.cpp
   src/pareto.cpp
   src/pareto_methods.cpp

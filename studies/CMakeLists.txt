@@ -6,10 +6,21 @@ find_package(SQLite3 REQUIRED)
 add_library(spm_studies STATIC
   src/csv_trajectory.cpp
   src/config.cpp
+  src/json_reader.cpp
   src/output.cpp
   src/plot.cpp
   src/report.cpp
+  src/report_evaluate.cpp
+  src/report_sweep.cpp
+  src/report_optimize.cpp
+  src/report_pareto.cpp
+  src/html.cpp
+  src/csv_writers.cpp
+  src/study_json.cpp
+  src/finish.cpp
   src/run.cpp
+  src/evaluate_study.cpp
+  src/sweep_study.cpp
   src/optimize_study.cpp
   src/pareto_study.cpp
   src/signals.cpp

@@ -39,6 +39,7 @@ endfunction()
 
 spm_test(test_core spm::core
   core/test_model.cpp
+  core/test_validation.cpp
   core/test_mass.cpp
   core/test_kinematics.cpp
   core/test_dynamics.cpp
@@ -48,11 +49,13 @@ spm_test(test_core spm::core
   core/test_split_terms.cpp)
 
 spm_test(test_studies spm::studies
+  studies/test_config_errors.cpp
   studies/test_csv_trajectory.cpp
   studies/test_outcomes.cpp
   studies/test_spmopt.cpp
   studies/test_store.cpp
-  studies/test_store_codec.cpp)
+  studies/test_store_codec.cpp
+  studies/test_journal_contract.cpp)
 add_dependencies(test_studies spmopt)
 find_package(SQLite3 REQUIRED)
 target_link_libraries(test_studies PRIVATE SQLite::SQLite3)

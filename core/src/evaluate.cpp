@@ -170,6 +170,120 @@ void TimeSeries::reserve(std::size_t n) {
   split_defined.reserve(n);
 }
 
+namespace {
+/// What evaluate_trajectory carries from sample to sample: the running sums and the previous
+/// sample's power, time, intermediate axes and their rates, and det A.
+class TrajectoryAccumulator {
+ public:
+  explicit TrajectoryAccumulator(Metrics& m) : m_(m) {
+    m_.serial_margin = std::numeric_limits<double>::infinity();
+    m_.parallel_margin = std::numeric_limits<double>::infinity();
+    m_.min_cond = std::numeric_limits<double>::infinity();
+  }
+
+  /// Sample k against the previous one: a leg that left its branch or det A changing sign
+  /// marks `st` infeasible. Fills `wdot`, the rates of the intermediate axes.
+  void check_continuity(const Data& data, const PoseSample& s, std::size_t k, double jump_tol,
+                        SampleStatus& st, std::array<Eigen::Vector3d, 3>& wdot) const {
+    const double dt = s.t - prev_t_;
+    for (int i = 0; i < 3; ++i) {
+      wdot[i] = data.thetadot[i] * data.uxw[i];
+      if (k > 0 &&
+          (data.w[i] - prev_w_[i] - 0.5 * dt * (wdot[i] + prev_wdot_[i])).norm() > jump_tol) {
+        st.reason = Reason::BranchJump;
+        st.leg = i;
+        break;
+      }
+    }
+    // A is continuous along a branch: a sign change of det A proves a crossing.
+    if (st.ok() && k > 0 && (data.detA > 0) != (prev_detA_ > 0))
+      st.reason = Reason::ParallelSingularity;
+  }
+
+  /// Adds feasible sample k to the metrics and the sums; it becomes the previous sample.
+  void add(const Data& data, const PoseSample& s, std::size_t k, bool split_defined,
+           const std::array<Eigen::Vector3d, 3>& wdot) {
+    ++m_.samples;
+    for (int i = 0; i < 3; ++i) {
+      const double a = std::abs(data.tau[i]);
+      m_.peak_torque_per_joint_Nm[i] = std::max(m_.peak_torque_per_joint_Nm[i], a);
+      sum_sq_[i] += a * a;
+      m_.serial_margin = std::min(m_.serial_margin, data.serial_measure[i]);
+      m_.peak_thetadot_rad_per_s = std::max(m_.peak_thetadot_rad_per_s, std::abs(data.thetadot[i]));
+    }
+    m_.parallel_margin = std::min(m_.parallel_margin, data.parallel_measure);
+    m_.max_cond = std::max(m_.max_cond, data.cond);
+    m_.min_cond = std::min(m_.min_cond, data.cond);
+    sum_inv_cond_ += 1.0 / data.cond;
+    if (split_defined) {
+      ++m_.split_samples;
+      sum_sq_acc_ += data.tau_acc.squaredNorm();
+      sum_sq_vel_ += data.tau_vel.squaredNorm();
+      sum_sq_grav_ += data.tau_grav.squaredNorm();
+      sum_sq_split_ += data.tau.squaredNorm();
+    }
+    const double power = data.tau.cwiseProduct(data.thetadot).cwiseAbs().sum();
+    if (k > 0) m_.energy_J += 0.5 * (s.t - prev_t_) * (power + prev_power_);
+    prev_power_ = power;
+    prev_t_ = s.t;
+    prev_w_ = data.w;
+    prev_wdot_ = wdot;
+    prev_detA_ = data.detA;
+  }
+
+  /// The metrics made of the sums: peak and RMS torques, mean inverse condition, split RMS.
+  void finish() {
+    if (m_.samples > 0) {
+      const double n = static_cast<double>(m_.samples);
+      m_.peak_torque_Nm = m_.peak_torque_per_joint_Nm.maxCoeff();
+      m_.rms_torque_per_joint_Nm = (sum_sq_ / n).cwiseSqrt();
+      m_.rms_torque_Nm = std::sqrt(sum_sq_.sum() / (3.0 * n));
+      m_.mean_inverse_cond = sum_inv_cond_ / n;
+    } else {
+      m_.serial_margin = m_.parallel_margin = m_.min_cond = 0;
+    }
+    if (m_.split_samples > 0) {
+      const double n3 = 3.0 * static_cast<double>(m_.split_samples);
+      m_.rms_tau_acc_Nm = std::sqrt(sum_sq_acc_ / n3);
+      m_.rms_tau_vel_Nm = std::sqrt(sum_sq_vel_ / n3);
+      m_.rms_tau_grav_Nm = std::sqrt(sum_sq_grav_ / n3);
+      m_.rms_tau_split_Nm = std::sqrt(sum_sq_split_ / n3);
+      m_.gravity_rms_share =
+          m_.rms_tau_split_Nm > 0 ? m_.rms_tau_grav_Nm / m_.rms_tau_split_Nm : 0.0;
+    }
+  }
+
+  /// Time of the last sample added (0 before any).
+  double prev_t() const { return prev_t_; }
+
+ private:
+  Metrics& m_;
+  Eigen::Vector3d sum_sq_ = Eigen::Vector3d::Zero();
+  double sum_sq_acc_ = 0, sum_sq_vel_ = 0, sum_sq_grav_ = 0, sum_sq_split_ = 0, sum_inv_cond_ = 0;
+  double prev_power_ = 0, prev_t_ = 0, prev_detA_ = 0;
+  std::array<Eigen::Vector3d, 3> prev_w_, prev_wdot_;
+};
+
+/// Appends a feasible sample to the time series (NaN split terms where the split is undefined).
+void push_sample(TimeSeries& series, const PoseSample& s, const Data& data, bool split_defined) {
+  series.t.push_back(s.t);
+  series.x.push_back(s.x);
+  series.theta.push_back(data.theta);
+  series.thetadot.push_back(data.thetadot);
+  series.thetaddot.push_back(data.thetaddot);
+  series.tau.push_back(data.tau);
+  series.cond.push_back(data.cond);
+  series.parallel.push_back(data.parallel_measure);
+  series.serial.push_back(data.serial_measure);
+  series.split_defined.push_back(split_defined ? 1 : 0);
+  const Eigen::Vector3d undefined =
+      Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  series.tau_acc.push_back(split_defined ? data.tau_acc : undefined);
+  series.tau_vel.push_back(split_defined ? data.tau_vel : undefined);
+  series.tau_grav.push_back(split_defined ? data.tau_grav : undefined);
+}
+}  // namespace
+
 Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const PoseSample> samples,
                                const EvalOptions& opts, TimeSeries* series) {
   throw_if_invalid(opts.validate(), "EvalOptions");
@@ -180,106 +294,29 @@ Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const P
     series->clear();
     series->reserve(samples.size());
   }
-  Eigen::Vector3d sum_sq = Eigen::Vector3d::Zero();
-  double sum_sq_acc = 0, sum_sq_vel = 0, sum_sq_grav = 0, sum_sq_split = 0, sum_inv_cond = 0;
-  double prev_power = 0, prev_t = 0, prev_detA = 0;
-  std::array<Eigen::Vector3d, 3> prev_w, prev_wdot;
+  TrajectoryAccumulator acc(m);
   EvalOptions o = opts;
   o.compute_angles = series != nullptr;
-  m.serial_margin = std::numeric_limits<double>::infinity();
-  m.parallel_margin = std::numeric_limits<double>::infinity();
-  m.min_cond = std::numeric_limits<double>::infinity();
-  const double nan = std::numeric_limits<double>::quiet_NaN();
   for (std::size_t k = 0; k < samples.size(); ++k) {
     const PoseSample& s = samples[k];
     SampleStatus st = evaluate_sample(model, data, s, o);
     std::array<Eigen::Vector3d, 3> wdot;
-    if (st.ok()) {
-      const double dt = s.t - prev_t;
-      for (int i = 0; i < 3; ++i) {
-        wdot[i] = data.thetadot[i] * data.uxw[i];
-        if (k > 0 && (data.w[i] - prev_w[i] - 0.5 * dt * (wdot[i] + prev_wdot[i])).norm() >
-                         opts.branch_jump_tol_rad) {
-          st.reason = Reason::BranchJump;
-          st.leg = i;
-          break;
-        }
-      }
-      // A is continuous along a branch: a sign change of det A proves a crossing.
-      if (st.ok() && k > 0 && (data.detA > 0) != (prev_detA > 0))
-        st.reason = Reason::ParallelSingularity;
-    }
+    if (st.ok()) acc.check_continuity(data, s, k, opts.branch_jump_tol_rad, st, wdot);
     if (!st.ok()) {
       ev.infeasibility = {st.reason, s.t, st.leg, s.x};
       break;
     }
-    ++m.samples;
-    for (int i = 0; i < 3; ++i) {
-      const double a = std::abs(data.tau[i]);
-      m.peak_torque_per_joint_Nm[i] = std::max(m.peak_torque_per_joint_Nm[i], a);
-      sum_sq[i] += a * a;
-      m.serial_margin = std::min(m.serial_margin, data.serial_measure[i]);
-      m.peak_thetadot_rad_per_s = std::max(m.peak_thetadot_rad_per_s, std::abs(data.thetadot[i]));
-    }
-    m.parallel_margin = std::min(m.parallel_margin, data.parallel_measure);
-    m.max_cond = std::max(m.max_cond, data.cond);
-    m.min_cond = std::min(m.min_cond, data.cond);
-    sum_inv_cond += 1.0 / data.cond;
-    if (st.split_defined) {
-      ++m.split_samples;
-      sum_sq_acc += data.tau_acc.squaredNorm();
-      sum_sq_vel += data.tau_vel.squaredNorm();
-      sum_sq_grav += data.tau_grav.squaredNorm();
-      sum_sq_split += data.tau.squaredNorm();
-    }
-    const double power = data.tau.cwiseProduct(data.thetadot).cwiseAbs().sum();
-    if (k > 0) m.energy_J += 0.5 * (s.t - prev_t) * (power + prev_power);
-    prev_power = power;
-    prev_t = s.t;
-    prev_w = data.w;
-    prev_wdot = wdot;
-    prev_detA = data.detA;
-    if (series) {
-      series->t.push_back(s.t);
-      series->x.push_back(s.x);
-      series->theta.push_back(data.theta);
-      series->thetadot.push_back(data.thetadot);
-      series->thetaddot.push_back(data.thetaddot);
-      series->tau.push_back(data.tau);
-      series->cond.push_back(data.cond);
-      series->parallel.push_back(data.parallel_measure);
-      series->serial.push_back(data.serial_measure);
-      series->split_defined.push_back(st.split_defined ? 1 : 0);
-      const Eigen::Vector3d undefined = Eigen::Vector3d::Constant(nan);
-      series->tau_acc.push_back(st.split_defined ? data.tau_acc : undefined);
-      series->tau_vel.push_back(st.split_defined ? data.tau_vel : undefined);
-      series->tau_grav.push_back(st.split_defined ? data.tau_grav : undefined);
-    }
+    acc.add(data, s, k, st.split_defined, wdot);
+    if (series) push_sample(*series, s, data, st.split_defined);
   }
   ev.feasible = ev.infeasibility.reason == Reason::None;
-  if (m.samples > 0) {
-    const double n = static_cast<double>(m.samples);
-    m.peak_torque_Nm = m.peak_torque_per_joint_Nm.maxCoeff();
-    m.rms_torque_per_joint_Nm = (sum_sq / n).cwiseSqrt();
-    m.rms_torque_Nm = std::sqrt(sum_sq.sum() / (3.0 * n));
-    m.mean_inverse_cond = sum_inv_cond / n;
-  } else {
-    m.serial_margin = m.parallel_margin = m.min_cond = 0;
-  }
-  if (m.split_samples > 0) {
-    const double n3 = 3.0 * static_cast<double>(m.split_samples);
-    m.rms_tau_acc_Nm = std::sqrt(sum_sq_acc / n3);
-    m.rms_tau_vel_Nm = std::sqrt(sum_sq_vel / n3);
-    m.rms_tau_grav_Nm = std::sqrt(sum_sq_grav / n3);
-    m.rms_tau_split_Nm = std::sqrt(sum_sq_split / n3);
-    m.gravity_rms_share = m.rms_tau_split_Nm > 0 ? m.rms_tau_grav_Nm / m.rms_tau_split_Nm : 0.0;
-  }
+  acc.finish();
   if (samples.empty()) {
     ev.feasible = false;
     ev.infeasibility = {Reason::EmptyTrajectory, 0.0, -1};
   } else if (ev.feasible && !all_finite(m)) {  // e.g. absurd densities overflowing a sum
     ev.feasible = false;
-    ev.infeasibility = {Reason::NonFiniteInput, prev_t, -1, samples[m.samples - 1].x};
+    ev.infeasibility = {Reason::NonFiniteInput, acc.prev_t(), -1, samples[m.samples - 1].x};
   }
   return ev;
 }

@@ -1,49 +1,51 @@
 #include "spm/model.hpp"
+
 #include "spm/validation.hpp"
 
-
 namespace spm {
-namespace {
 
-void open_range(std::vector<std::string>& errors, const char* name, double v, double lo, double hi,
-                const char* range) {
-  if (!(v > lo && v < hi))
-    errors.push_back(std::string(name) + " = " + format_number(v) +
-                     " rad is outside its open range " + range);
-}
-
-void positive(std::vector<std::string>& errors, const char* name, double v, const char* unit) {
-  if (!(v > 0.0 && std::isfinite(v)))
-    errors.push_back(std::string(name) + " = " + format_number(v) + " " + unit +
-                     " must be positive and finite");
-}
-
-}  // namespace
-
-std::vector<std::string> validate(const DesignParams& p) {
+const std::vector<DesignField>& design_fields() {
   constexpr double pi = std::numbers::pi;
-  std::vector<std::string> errors;
-  open_range(errors, "alpha1", p.alpha1, 0.0, pi, "(0, pi)");
-  open_range(errors, "alpha2", p.alpha2, 0.0, pi, "(0, pi)");
-  open_range(errors, "beta", p.beta, 0.0, pi, "(0, pi)");
-  open_range(errors, "gamma", p.gamma, 0.0, pi / 2, "(0, pi/2)");
-  positive(errors, "radius", p.radius, "m");
-  positive(errors, "rho1", p.rho1, "kg/m");
-  positive(errors, "rho2", p.rho2, "kg/m");
-  positive(errors, "rhoP", p.rhoP, "kg/m^3");
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  constexpr ValueRange arc{0, pi, true, true, "(0, pi)"};
+  constexpr ValueRange positive{0, inf, true, false};
+  static const std::vector<DesignField> fields = {
+      {"alpha1", &DesignParams::alpha1, arc, "rad"},
+      {"alpha2", &DesignParams::alpha2, arc, "rad"},
+      {"beta", &DesignParams::beta, arc, "rad"},
+      {"gamma", &DesignParams::gamma, ValueRange{0, pi / 2, true, true, "(0, pi/2)"}, "rad"},
+      {"radius", &DesignParams::radius, positive, "m"},
+      {"rho1", &DesignParams::rho1, positive, "kg/m"},
+      {"rho2", &DesignParams::rho2, positive, "kg/m"},
+      {"rhoP", &DesignParams::rhoP, positive, "kg/m^3"},
+  };
+  return fields;
+}
+
+const DesignField* find_design_field(double DesignParams::*member) {
+  for (const DesignField& f : design_fields())
+    if (f.member == member) return &f;
+  return nullptr;
+}
+
+std::vector<FieldIssue> validate(const DesignParams& p) {
+  std::vector<FieldIssue> e;
+  for (const DesignField& f : design_fields())
+    if (const double v = p.*f.member; !f.range.contains(v))
+      e.push_back({f.name, out_of_range_message(format_number(v), f.range, f.unit), f.range});
   for (int k = 0; k < 3; ++k)
     if (!std::isfinite(p.gravity[k]))
-      errors.push_back("gravity[" + std::to_string(k) + "] = " + format_number(p.gravity[k]) +
-                       " m/s^2 must be finite");
+      e.push_back({"gravity[" + std::to_string(k) + "]",
+                   format_number(p.gravity[k]) + " m/s^2 must be finite"});
   for (int i = 0; i < 3; ++i) {
     if (p.mode[i] != 1 && p.mode[i] != -1)
-      errors.push_back("mode[" + std::to_string(i) + "] = " + std::to_string(p.mode[i]) +
-                       " must be +1 or -1");
+      e.push_back({"mode[" + std::to_string(i) + "]",
+                   "expected 1 or -1, got " + std::to_string(p.mode[i])});
     if (!std::isfinite(p.theta_reference[i]))
-      errors.push_back("theta_reference[" + std::to_string(i) +
-                       "] = " + format_number(p.theta_reference[i]) + " rad must be finite");
+      e.push_back({"theta_reference[" + std::to_string(i) + "]",
+                   format_number(p.theta_reference[i]) + " rad must be finite"});
   }
-  return errors;
+  return e;
 }
 
 namespace {
@@ -52,15 +54,25 @@ std::string join(const std::vector<std::string>& errors) {
   for (std::size_t k = 0; k < errors.size(); ++k) s += (k ? "; " : "") + errors[k];
   return s;
 }
+std::vector<std::string> strs(const std::vector<FieldIssue>& issues) {
+  std::vector<std::string> s;
+  for (const FieldIssue& i : issues) s.push_back(i.str());
+  return s;
+}
 const DesignParams& checked(const DesignParams& p) {
-  auto errors = validate(p);
-  if (!errors.empty()) throw DesignError(std::move(errors));
+  auto issues = validate(p);
+  if (!issues.empty()) throw DesignError(std::move(issues));
   return p;
 }
 }  // namespace
 
 DesignError::DesignError(std::vector<std::string> errors)
     : std::invalid_argument(join(errors)), errors_(std::move(errors)) {}
+
+DesignError::DesignError(std::vector<FieldIssue> issues)
+    : std::invalid_argument(join(strs(issues))),
+      issues_(std::move(issues)),
+      errors_(strs(issues_)) {}
 
 Model::Model(const DesignParams& p) : ModelTpl<double>(checked(p), true) {
   // Finite inputs can still overflow (a density of 1e300): the derived constants must be finite.

@@ -339,28 +339,32 @@ void QuaternionTrajectory::evaluate(double t, Eigen::Vector3d& x, Eigen::Vector3
   xddot = s.xddot;
 }
 
-std::vector<std::string> TimeGrid::validate() const {
-  std::vector<std::string> errors;
+std::vector<FieldIssue> TimeGrid::validate() const {
+  std::vector<FieldIssue> e;
   if (!std::isfinite(t_start))
-    errors.push_back("t_start = " + format_number(t_start) + " s must be finite");
-  if (!std::isfinite(t_end))
-    errors.push_back("t_end = " + format_number(t_end) + " s must be finite");
-  if (!(dt > 0 && std::isfinite(dt)))
-    errors.push_back("dt = " + format_number(dt) + " s must be positive");
-  if (errors.empty() && !(t_end >= t_start))
-    errors.push_back("t_end = " + format_number(t_end) +
-                     " s is before t_start = " + format_number(t_start) + " s");
-  if (errors.empty() && (t_end - t_start) / dt + 1 > static_cast<double>(kMaxSamples))
-    errors.push_back("(t_end - t_start)/dt + 1 = " + format_number((t_end - t_start) / dt + 1) +
-                     " samples exceeds the limit of " + std::to_string(kMaxSamples));
-  if (errors.empty() && dt > t_end - t_start)
-    errors.push_back("dt = " + format_number(dt) + " s is larger than the span t_end - t_start = " +
-                     format_number(t_end - t_start) + " s");
-  else if (errors.empty() && size() < kMinSamples)
-    errors.push_back("dt = " + format_number(dt) + " s gives " + std::to_string(size()) +
-                     " samples over [" + format_number(t_start) + ", " + format_number(t_end) +
-                     "] s; at least " + std::to_string(kMinSamples) + " are needed");
-  return errors;
+    e.push_back({"t_start", format_number(t_start) + " s must be finite"});
+  if (!std::isfinite(t_end)) e.push_back({"t_end", format_number(t_end) + " s must be finite"});
+  constexpr ValueRange positive{0, std::numeric_limits<double>::infinity(), true, false};
+  if (!positive.contains(dt))
+    e.push_back({"dt", out_of_range_message(format_number(dt), positive, "s"), positive});
+  if (!e.empty()) return e;
+  if (!(t_end > t_start))
+    return {{"t_end",
+             format_number(t_end) + " must be greater than t_start = " + format_number(t_start)}};
+  const double n = (t_end - t_start) / dt + 1;
+  if (n > static_cast<double>(kMaxSamples))
+    return {{"dt", format_number(dt) + " s gives " + format_number(std::floor(n)) +
+                       " samples over [t_start, t_end]; the limit is " +
+                       std::to_string(kMaxSamples)}};
+  if (dt > t_end - t_start)
+    return {{"dt", format_number(dt) + " s is larger than the span [" + format_number(t_start) +
+                       ", " + format_number(t_end) + "] s: the trajectory would be one sample"}};
+  if (size() < kMinSamples)
+    return {{"dt", format_number(dt) + " s gives " + std::to_string(size()) + " samples over [" +
+                       format_number(t_start) + ", " + format_number(t_end) + "] s; at least " +
+                       std::to_string(kMinSamples) +
+                       " are needed (peaks, RMS and the rate checks need a path)"}};
+  return e;
 }
 
 std::size_t TimeGrid::size() const {
@@ -390,8 +394,7 @@ PoseSample Trajectory::pose(double t) const {
 }
 
 std::vector<PoseSample> sample(const Trajectory& traj, const TimeGrid& grid) {
-  const auto errors = grid.validate();
-  throw_if_invalid(errors, "time grid");
+  throw_if_invalid(grid.validate(), "time grid");
   const std::size_t n = grid.size();
   const double t_last = grid.time(n - 1);
   const double slack = 1e-9 * grid.dt;

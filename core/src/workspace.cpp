@@ -1,6 +1,7 @@
 #include "spm/workspace.hpp"
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <stdexcept>
 #include <string>
@@ -10,14 +11,24 @@
 
 namespace spm {
 
-std::vector<std::string> WorkspaceRegion::validate() const {
-  std::vector<std::string> e;
-  if (!(tilt_max >= 0 && tilt_max <= std::numbers::pi))
-    e.push_back("tilt_max = " + std::to_string(tilt_max) + " rad must be in [0, pi]");
-  if (!std::isfinite(torsion_lo) || !std::isfinite(torsion_hi) || !(torsion_hi >= torsion_lo))
-    e.push_back("torsion range [" + std::to_string(torsion_lo) + ", " + std::to_string(torsion_hi) +
-                "] rad must be finite with lo <= hi");
-  if (samples < 1) e.push_back("samples must be at least 1");
+std::vector<FieldIssue> WorkspaceRegion::validate() const {
+  std::vector<FieldIssue> e;
+  if (!kTiltRange.contains(tilt_max))
+    e.push_back(
+        {"tilt_max", out_of_range_message(format_number(tilt_max), kTiltRange, "rad"), kTiltRange});
+  if (!std::isfinite(torsion_lo))
+    e.push_back({"torsion_lo", format_number(torsion_lo) + " rad must be finite"});
+  if (!std::isfinite(torsion_hi))
+    e.push_back({"torsion_hi", format_number(torsion_hi) + " rad must be finite"});
+  else if (std::isfinite(torsion_lo) && !(torsion_hi >= torsion_lo))
+    e.push_back({"torsion_hi",
+                 "[" + format_number(torsion_lo) + ", " + format_number(torsion_hi) +
+                     "] rad must have torsion_lo <= torsion_hi",
+                 ValueRange{torsion_lo, std::numeric_limits<double>::infinity(), false, false}});
+  if (samples < kMinSamples || samples > kMaxSamples)
+    e.push_back({"samples", std::to_string(samples) + " is out of range: expected an integer in [" +
+                                std::to_string(kMinSamples) + ", " + std::to_string(kMaxSamples) +
+                                "]"});
   return e;
 }
 

@@ -8,8 +8,9 @@
 namespace spm::optim {
 
 DesignMultiObjective::DesignMultiObjective(ProblemSpec base, std::vector<ObjectiveSpec> objectives,
-                                           SolverOptions solver, int threads)
+                                           SolverOptions solver, int threads, RunContext run)
     : base_(std::move(base)),
+      run_(std::move(run)),
       objectives_(std::move(objectives)),
       solver_(std::move(solver)),
       threads_(threads) {
@@ -79,8 +80,7 @@ std::vector<Candidate> DesignMultiObjective::solve(const Scalarization& s,
   ms.starts = 1 + extra_starts;
   ms.seed = seed;
   ms.threads = concurrent() ? 1 : threads_;  // concurrent subproblems: one thread each
-  sp.task_prefix = base_.task_prefix + s.label + "/";
-  const OptimizeResult r = optimize(sp, solver_, ms);
+  const OptimizeResult r = optimize(sp, solver_, ms, run_.nested(s.label + "/"));
   if (r.interrupted) throw Interrupted();
   std::vector<Candidate> out;
   runs_ += r.starts.size();
@@ -96,13 +96,14 @@ std::vector<Candidate> DesignMultiObjective::solve(const Scalarization& s,
 Candidate DesignMultiObjective::evaluate(const std::vector<double>& x) {
   // NSGA-II asks one point after another: the sequence number is the order of its requests.
   return candidate(
-      evaluate_recorded(base_, x, nullptr, base_.task_prefix + "nsga2", evaluations_++));
+      evaluate_recorded(base_, run_, x, nullptr, run_.task_prefix + "nsga2", evaluations_++));
 }
 
 std::optional<std::vector<Candidate>> DesignMultiObjective::finished_evaluations() {
-  if (!base_.journal || !base_.journal->finished(base_.task_prefix + "nsga2")) return std::nullopt;
+  Journal* j = run_.journal;
+  if (!j || !j->finished(run_.task_prefix + "nsga2")) return std::nullopt;
   std::vector<Candidate> out;
-  for (PointEval& p : base_.journal->evaluations(base_.task_prefix + "nsga2")) {
+  for (PointEval& p : j->evaluations(run_.task_prefix + "nsga2")) {
     finish_point(base_, p);
     out.push_back(candidate(p));
   }
@@ -110,10 +111,10 @@ std::optional<std::vector<Candidate>> DesignMultiObjective::finished_evaluations
 }
 
 void DesignMultiObjective::evaluations_finished() {
-  if (!base_.journal) return;
+  if (!run_.journal) return;
   TaskRecord r;
   r.evaluations = evaluations_.load();
-  base_.journal->finish(base_.task_prefix + "nsga2", r);
+  run_.journal->finish(run_.task_prefix + "nsga2", r);
 }
 
 std::optional<std::string> check_pareto_algorithm(const ProblemSpec& base,

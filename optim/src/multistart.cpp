@@ -56,178 +56,226 @@ std::vector<std::vector<double>> start_points(const ProblemSpec& spec, int start
   return pts;
 }
 
-OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
-                        const MultiStartOptions& ms) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const AlgorithmInfo* algo = find_algorithm(solver.algorithm);
-  if (!algo) throw std::invalid_argument("unknown algorithm " + solver.algorithm);
-  throw_if_invalid(spec.validate(), "ProblemSpec");  // the rules the tests cover, enforced
-  OptimizeResult out;
-  if (const auto why = choose_formulation(spec, *algo, out.formulation))
-    throw std::invalid_argument(*why);
-  out.reference = evaluate_point(spec, spec.start());
-  if (out.reference.design_feasible && std::isfinite(out.reference.objective) &&
-      out.reference.objective != 0)
-    out.f_scale = std::abs(out.reference.objective);
-  const auto pts = start_points(spec, std::max(1, ms.starts), ms.seed);
-  out.starts.resize(pts.size());
-  std::vector<double> lin_scales;
-  for (double v : out.reference.lin_values)
-    lin_scales.push_back(std::isfinite(v) ? std::abs(v) : 1.0);
-  Journal* journal = spec.journal.get();
-  // Every evaluation of a finished start, read back from the journal: the outputs are made of
-  // what the journal holds, whether the start ran now or in an earlier run.
-  auto history_of = [&](const std::string& task) {
-    std::vector<PointEval> h = journal->evaluations(task);
-    for (PointEval& p : h) finish_point(spec, p);
-    return h;
-  };
-  auto end_point = [&](const std::vector<double>& x) {
-    PointEval p;
-    if (journal && journal->find(x, p)) {
-      finish_point(spec, p);
-      return p;
-    }
-    return evaluate_point(spec, x);
-  };
-  auto run_start = [&](std::size_t s) {
-    StartResult& r = out.starts[s];
-    r.index = static_cast<int>(s);
-    r.seed = derive_seed(ms.seed, s);
-    r.x_start = pts[s];
-    r.task = spec.task_prefix + "start " + std::to_string(s);
-    if (journal) {
-      if (const auto rec = journal->finished(r.task)) {
-        r.resumed = true;
-        r.x_start = rec->x_start;
-        r.x_end = rec->x_end;
-        r.solve.z = rec->z_end;
-        r.solve.f = rec->f;
-        r.solve.status = rec->status;
-        r.solve.used = rec->used;
-        r.solve.success = rec->success;
-        r.solve.evals = rec->evals;
-        r.solve.gradient_evals = rec->gradient_evals;
-        r.solve.seconds = rec->seconds;
-        r.failed = rec->failed;
-        r.error = rec->error;
-        r.history = history_of(r.task);
-        r.end = end_point(r.x_end);
-        if (ms.progress) {
-          ms.progress->evaluations += r.history.size();
-          ++ms.progress->starts_done;
-        }
-        return;
+namespace {
+/// The starts of one optimize() call: what they share (the problem, the solver, the start
+/// points, the journal) and the result each fills in at its own index.
+class MultiStart {
+ public:
+  MultiStart(const ProblemSpec& spec, const SolverOptions& solver, const MultiStartOptions& ms,
+             const RunContext& ctx, const AlgorithmInfo& algo, OptimizeResult& out)
+      : spec_(spec),
+        solver_(solver),
+        ms_(ms),
+        ctx_(ctx),
+        algo_(algo),
+        out_(out),
+        pts_(start_points(spec, std::max(1, ms.starts), ms.seed)),
+        journal_(ctx.journal),
+        progress_(ctx.progress) {
+    out_.starts.resize(pts_.size());
+    for (double v : out_.reference.lin_values)
+      lin_scales_.push_back(std::isfinite(v) ? std::abs(v) : 1.0);
+  }
+
+  /// Every start in the arena: Ipopt's one after another (its evaluations run in parallel
+  /// inside), the others in parallel.
+  void run_all() {
+    par::in_arena(out_.threads, [&] {
+      if (algo_.name == "ipopt") {
+        for (std::size_t s = 0; s < pts_.size(); ++s)
+          run_start(s);  // evaluations inside run in parallel
+      } else {
+        par::for_each(pts_.size(), [&](std::size_t s) { run_start(s); });
       }
-    }
-    DesignProblem problem(spec, out.formulation, out.f_scale, lin_scales);
+    });
+  }
+
+ private:
+  /// Start s: taken from the journal when it finished in an earlier run, else solved and
+  /// recorded.
+  void run_start(std::size_t s) {
+    StartResult& r = out_.starts[s];
+    r.index = static_cast<int>(s);
+    r.seed = derive_seed(ms_.seed, s);
+    r.x_start = pts_[s];
+    r.task = ctx_.task_prefix + "start " + std::to_string(s);
+    if (journal_ && resume(r)) return;
+    DesignProblem problem(spec_, out_.formulation, out_.f_scale, lin_scales_);
     problem.task = r.task;
-    problem.max_evaluations = static_cast<std::size_t>(std::max(1, solver.max_evals));
+    problem.run = ctx_;
+    problem.max_evaluations = static_cast<std::size_t>(std::max(1, solver_.max_evals));
     problem.on_eval = [&](const PointEval& p) {
-      if (!ms.progress) return;
-      ++ms.progress->evaluations;
-      if (p.feasible) update_best(ms.progress->best_scaled, problem.scaled_objective(p));
+      if (!progress_) return;
+      ++progress_->evaluations;
+      if (p.feasible) update_best(progress_->best_scaled, problem.scaled_objective(p));
     };
     try {
-      // The solver's first call at z0 is served from the cache. A gradient-based solver cannot
-      // start where the model cannot be evaluated: its quasi-random starts are redrawn (further
-      // along the same sequence, so deterministically) until one follows the trajectory; the
-      // tries are evaluations and count against the budget.
-      std::vector<double> z0;
-      int redraws = 0;
-      PointEval p0 = problem.evaluate_start(r.x_start, z0);
-      while (algo->gradient && s > 0 && !p0.design_feasible && redraws < kRedraws &&
-             redraws + 1 < solver.max_evals) {
-        ++redraws;
-        const std::size_t k =
-            pts.size() + s * static_cast<std::size_t>(kRedraws) + static_cast<std::size_t>(redraws);
-        p0 = problem.evaluate_start(halton_point(spec, k, ms.seed), z0);
-      }
-      r.x_start = problem.history.back().x;
-      SolverOptions so = solver;
-      so.seed = r.seed;
-      so.max_evals = solver.max_evals - redraws;
-      try {
-        if (so.max_evals <= 1) {  // the start point is the whole budget
-          r.solve.z = z0;
-          r.solve.status = "MAXEVAL_REACHED";
-          r.solve.success = true;
-          r.solve.used = "(none: max_evals = 1)";
-        } else {
-          r.solve = solve(problem, z0, so);
-        }
-        r.x_end = problem.x_of(r.solve.z.data());
-        r.failed = !r.solve.success;
-      } catch (const Interrupted&) {
-        throw;
-      } catch (const JournalError&) {
-        throw;  // the record failed, not the solver: fatal
-      } catch (const NonFiniteError& e) {
-        // A NaN or infinite value or derivative: the solver was stopped before it saw it.
-        r.failed = true;
-        r.error = e.what();
-        r.solve.status = "STOPPED_NON_FINITE";
-        r.solve.success = false;
-        r.solve.used = so.algorithm;
-        r.solve.evals = static_cast<int>(problem.history.size());
-        r.x_end = r.x_start;
-      } catch (const std::exception& e) {
-        r.failed = true;
-        r.error = e.what();
-        r.solve.status = "EXCEPTION";
-        r.x_end = r.x_start;
-      }
-      if (journal && journal->stop_requested()) throw Interrupted();
-      // A start that never reached a feasible design has not succeeded, whatever its solver's
-      // status says (a solver can stop "converged" on infeasible or unevaluable points).
-      bool reached = false;
-      for (const PointEval& p : problem.history) reached = reached || p.feasible;
-      if (!reached && !r.failed) {
-        r.failed = true;
-        r.solve.success = false;
-        r.error = "no feasible design in its " + std::to_string(problem.history.size()) +
-                  " evaluations (the solver ended with " + r.solve.status + ")";
-      }
+      solve_start(s, problem, r);
     } catch (const Interrupted&) {
       r.interrupted = true;
       r.history = std::move(problem.history);
       return;
     }
     r.end = end_point(r.x_end);
-    if (journal) {
-      TaskRecord rec;
-      rec.seed = r.seed;
-      rec.x_start = r.x_start;
-      rec.x_end = r.x_end;
-      rec.z_end = r.solve.z;
-      rec.f = r.solve.f;
-      rec.status = r.solve.status;
-      rec.used = r.solve.used;
-      rec.error = r.error;
-      rec.success = r.solve.success;
-      rec.failed = r.failed;
-      rec.evals = r.solve.evals;
-      rec.gradient_evals = r.solve.gradient_evals;
-      rec.seconds = r.solve.seconds;
-      rec.evaluations = problem.history.size();
-      journal->finish(r.task, rec);
-      r.history = history_of(r.task);
+    if (journal_) {
+      record(r, problem);
     } else {
       r.history = std::move(problem.history);
     }
-    if (ms.progress) ++ms.progress->starts_done;
-  };
-  out.threads = ms.threads <= 0 ? par::default_concurrency() : ms.threads;
-  par::in_arena(out.threads, [&] {
-    if (algo->name == "ipopt") {
-      for (std::size_t s = 0; s < pts.size(); ++s)
-        run_start(s);  // evaluations inside run in parallel
-    } else {
-      par::for_each(pts.size(), run_start);
+    if (progress_) ++progress_->starts_done;
+  }
+
+  /// Fills r from its TaskRecord if the journal holds the task as finished; false if not.
+  bool resume(StartResult& r) {
+    const auto rec = journal_->finished(r.task);
+    if (!rec) return false;
+    r.resumed = true;
+    r.x_start = rec->x_start;
+    r.x_end = rec->x_end;
+    r.solve.z = rec->z_end;
+    r.solve.f = rec->f;
+    r.solve.status = rec->status;
+    r.solve.used = rec->used;
+    r.solve.success = rec->success;
+    r.solve.evals = rec->evals;
+    r.solve.gradient_evals = rec->gradient_evals;
+    r.solve.seconds = rec->seconds;
+    r.failed = rec->failed;
+    r.error = rec->error;
+    r.history = history_of(r.task);
+    r.end = end_point(r.x_end);
+    if (progress_) {
+      progress_->evaluations += r.history.size();
+      ++progress_->starts_done;
     }
-  });
-  // The best feasible evaluation of the finished starts whose solver did not fail (ties: the
-  // first found); failed starts only ever give best_of_failed.
+    return true;
+  }
+
+  /// The start point's evaluation, then the solve from it; a start that never reached a
+  /// feasible design fails. Throws Interrupted on a stop request.
+  void solve_start(std::size_t s, DesignProblem& problem, StartResult& r) {
+    std::vector<double> z0;
+    const int redraws = evaluate_start_point(s, r.x_start, problem, z0);
+    r.x_start = problem.history.back().x;
+    SolverOptions so = solver_;
+    so.seed = r.seed;
+    so.max_evals = solver_.max_evals - redraws;
+    try {
+      if (so.max_evals <= 1) {  // the start point is the whole budget
+        r.solve.z = z0;
+        r.solve.status = "MAXEVAL_REACHED";
+        r.solve.success = true;
+        r.solve.used = "(none: max_evals = 1)";
+      } else {
+        r.solve = solve(problem, z0, so);
+      }
+      r.x_end = problem.x_of(r.solve.z.data());
+      r.failed = !r.solve.success;
+    } catch (const Interrupted&) {
+      throw;
+    } catch (const JournalError&) {
+      throw;  // the record failed, not the solver: fatal
+    } catch (const NonFiniteError& e) {
+      // A NaN or infinite value or derivative: the solver was stopped before it saw it.
+      r.failed = true;
+      r.error = e.what();
+      r.solve.status = "STOPPED_NON_FINITE";
+      r.solve.success = false;
+      r.solve.used = so.algorithm;
+      r.solve.evals = static_cast<int>(problem.history.size());
+      r.x_end = r.x_start;
+    } catch (const std::exception& e) {
+      r.failed = true;
+      r.error = e.what();
+      r.solve.status = "EXCEPTION";
+      r.x_end = r.x_start;
+    }
+    if (ctx_.stop_requested()) throw Interrupted();
+    // A start that never reached a feasible design has not succeeded, whatever its solver's
+    // status says (a solver can stop "converged" on infeasible or unevaluable points).
+    bool reached = false;
+    for (const PointEval& p : problem.history) reached = reached || p.feasible;
+    if (!reached && !r.failed) {
+      r.failed = true;
+      r.solve.success = false;
+      r.error = "no feasible design in its " + std::to_string(problem.history.size()) +
+                " evaluations (the solver ended with " + r.solve.status + ")";
+    }
+  }
+
+  /// Evaluates start s's point x (or its redraws), filling z0; returns the number of redraws.
+  int evaluate_start_point(std::size_t s, const std::vector<double>& x, DesignProblem& problem,
+                           std::vector<double>& z0) const {
+    // The solver's first call at z0 is served from the cache. A gradient-based solver cannot
+    // start where the model cannot be evaluated: its quasi-random starts are redrawn (further
+    // along the same sequence, so deterministically) until one follows the trajectory; the
+    // tries are evaluations and count against the budget.
+    int redraws = 0;
+    PointEval p0 = problem.evaluate_start(x, z0);
+    while (algo_.gradient && s > 0 && !p0.design_feasible && redraws < kRedraws &&
+           redraws + 1 < solver_.max_evals) {
+      ++redraws;
+      const std::size_t k =
+          pts_.size() + s * static_cast<std::size_t>(kRedraws) + static_cast<std::size_t>(redraws);
+      p0 = problem.evaluate_start(halton_point(spec_, k, ms_.seed), z0);
+    }
+    return redraws;
+  }
+
+  /// Records the finished start in the journal; its history is read back from there.
+  void record(StartResult& r, const DesignProblem& problem) {
+    TaskRecord rec;
+    rec.seed = r.seed;
+    rec.x_start = r.x_start;
+    rec.x_end = r.x_end;
+    rec.z_end = r.solve.z;
+    rec.f = r.solve.f;
+    rec.status = r.solve.status;
+    rec.used = r.solve.used;
+    rec.error = r.error;
+    rec.success = r.solve.success;
+    rec.failed = r.failed;
+    rec.evals = r.solve.evals;
+    rec.gradient_evals = r.solve.gradient_evals;
+    rec.seconds = r.solve.seconds;
+    rec.evaluations = problem.history.size();
+    journal_->finish(r.task, rec);
+    r.history = history_of(r.task);
+  }
+
+  /// Every evaluation of a finished start, read back from the journal: the outputs are made of
+  /// what the journal holds, whether the start ran now or in an earlier run.
+  std::vector<PointEval> history_of(const std::string& task) const {
+    std::vector<PointEval> h = journal_->evaluations(task);
+    for (PointEval& p : h) finish_point(spec_, p);
+    return h;
+  }
+
+  /// The model at a start's end point: from the journal when it holds the point.
+  PointEval end_point(const std::vector<double>& x) const {
+    PointEval p;
+    if (journal_ && journal_->find(x, p)) {
+      finish_point(spec_, p);
+      return p;
+    }
+    return evaluate_point(spec_, x, nullptr, &ctx_);
+  }
+
+  const ProblemSpec& spec_;
+  const SolverOptions& solver_;
+  const MultiStartOptions& ms_;
+  const RunContext& ctx_;
+  const AlgorithmInfo& algo_;
+  OptimizeResult& out_;
+  const std::vector<std::vector<double>> pts_;
+  std::vector<double> lin_scales_;
+  Journal* journal_;
+  Progress* progress_;
+};
+
+/// The best feasible evaluation of the finished starts whose solver did not fail (ties: the
+/// first found); failed starts only ever give best_of_failed.
+void select_best(const ProblemSpec& spec, OptimizeResult& out) {
   for (int pass = 0; pass < 2; ++pass) {
     double best = std::numeric_limits<double>::infinity();
     for (const StartResult& r : out.starts) {
@@ -252,6 +300,10 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
     }
     if (out.found) break;
   }
+}
+
+/// The totals over the starts: interrupted, resumed, evaluations and gradient evaluations.
+void add_totals(OptimizeResult& out) {
   for (const StartResult& r : out.starts) {
     out.interrupted = out.interrupted || r.interrupted;
     out.resumed_starts += r.resumed ? 1 : 0;
@@ -260,6 +312,27 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
     out.evaluations += r.history.size();
     out.gradient_evaluations += static_cast<std::size_t>(r.solve.gradient_evals);
   }
+}
+}  // namespace
+
+OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
+                        const MultiStartOptions& ms, const RunContext& ctx) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const AlgorithmInfo* algo = find_algorithm(solver.algorithm);
+  if (!algo) throw std::invalid_argument("unknown algorithm " + solver.algorithm);
+  throw_if_invalid(spec.validate(), "ProblemSpec");  // the rules the tests cover, enforced
+  OptimizeResult out;
+  if (const auto why = choose_formulation(spec, *algo, out.formulation))
+    throw std::invalid_argument(*why);
+  out.reference = evaluate_point(spec, spec.start(), nullptr, &ctx);
+  if (out.reference.design_feasible && std::isfinite(out.reference.objective) &&
+      out.reference.objective != 0)
+    out.f_scale = std::abs(out.reference.objective);
+  MultiStart starts(spec, solver, ms, ctx, *algo, out);
+  out.threads = ms.threads <= 0 ? par::default_concurrency() : ms.threads;
+  starts.run_all();
+  select_best(spec, out);
+  add_totals(out);
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }

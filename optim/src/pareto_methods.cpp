@@ -54,6 +54,282 @@ ObjectiveVector unit(int m, int i) {
   return e;
 }
 
+/// Seconds since t0.
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+/// NSGA-II through pagmo; the candidates are the journal's when it holds a finished run.
+void run_nsga2(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads, ParetoRun& run) {
+  if (auto done = p.finished_evaluations()) {
+    run.candidates = std::move(*done);
+    return;
+  }
+  PagmoAdapter a{&p, std::make_shared<std::vector<Candidate>>(), std::make_shared<std::mutex>()};
+  const pagmo::problem prob{a};
+  // NSGA-II needs a population that is a multiple of 4, at least 8.
+  const int pop = std::max(8, (opts.points + 3) / 4 * 4);
+  par::in_arena(threads, [&] {
+    pagmo::population popu{prob, static_cast<pagmo::population::size_type>(pop),
+                           static_cast<unsigned>(opts.seed)};
+    const pagmo::algorithm algo{pagmo::nsga2(static_cast<unsigned>(opts.generations), 0.95, 10.,
+                                             0.01, 50., static_cast<unsigned>(opts.seed))};
+    popu = algo.evolve(popu);
+  });
+  // The adapter was copied into pagmo's problem: read the log through the shared pointer.
+  run.candidates = *a.log;
+  p.evaluations_finished();
+  // With a journal, the candidates are read back from it, as a resume reads them.
+  if (auto stored = p.finished_evaluations()) run.candidates = std::move(*stored);
+}
+
+/// The feasible candidate (not from a failed run) meeting s's rows with the least weighted sum
+/// of raw objectives; null if none.
+const Candidate* best_in(const std::vector<Candidate>& cs, const Scalarization& s, int m) {
+  const Candidate* best = nullptr;
+  double bv = kInf;
+  for (const auto& c : cs) {
+    if (!c.feasible || c.from_failed) continue;
+    bool rows_ok = true;
+    for (const auto& [a, b] : s.rows) {
+      double v = 0;
+      for (int i = 0; i < m; ++i)
+        v += a[static_cast<std::size_t>(i)] * c.f[static_cast<std::size_t>(i)];
+      rows_ok = rows_ok && v <= b;
+    }
+    double v = 0;
+    for (int i = 0; i < m; ++i)
+      v += s.weights[static_cast<std::size_t>(i)] * c.f[static_cast<std::size_t>(i)];
+    if (rows_ok && v < bv) {
+      bv = v;
+      best = &c;
+    }
+  }
+  return best;
+}
+
+/// Per objective: its anchor runs' candidates, the anchor's objectives and design, or why it
+/// has none.
+struct Anchors {
+  explicit Anchors(int m)
+      : runs(static_cast<std::size_t>(m)),
+        f(static_cast<std::size_t>(m)),
+        x(static_cast<std::size_t>(m)),
+        error(static_cast<std::size_t>(m)) {}
+  std::vector<std::vector<Candidate>> runs;
+  std::vector<ObjectiveVector> f;
+  std::vector<std::vector<double>> x;
+  std::vector<std::string> error;
+};
+
+/// The anchor of objective i, lexicographic: the objective minimized alone (raw objectives),
+/// then the sum of the others with it held at its minimum.
+void solve_anchor(MultiObjectiveProblem& p, const ParetoOptions& opts, int m, int anchor_starts,
+                  std::size_t i, Anchors& an) {
+  const ObjectiveVector zeros(static_cast<std::size_t>(m), 0.0),
+      ones(static_cast<std::size_t>(m), 1.0);
+  const Scalarization first{
+      unit(m, static_cast<int>(i)), {}, zeros, ones, "anchor " + std::to_string(i)};
+  std::vector<Candidate> cs =
+      p.solve(first, p.start(), anchor_starts - 1, derive_seed(opts.seed, 1000 + i));
+  const Candidate* b1 = best_in(cs, first, m);
+  if (!b1) {
+    an.error[i] = "no feasible design found for the anchor of objective " + std::to_string(i);
+    an.runs[i] = std::move(cs);
+    return;
+  }
+  const double fi = b1->f[i];
+  Scalarization second{ObjectiveVector(static_cast<std::size_t>(m), 1.0),
+                       {{unit(m, static_cast<int>(i)), fi + 1e-9 * std::max(1.0, std::abs(fi))}},
+                       zeros,
+                       ones,
+                       "anchor " + std::to_string(i) + " lexicographic"};
+  second.weights[i] = 0;
+  const std::vector<double> x1 = b1->x;
+  std::vector<Candidate> cs2 = p.solve(second, x1, 0, derive_seed(opts.seed, 2000 + i));
+  cs.insert(cs.end(), cs2.begin(), cs2.end());
+  const Candidate* b2 = best_in(cs, second, m);
+  an.f[i] = b2 ? b2->f : cs.front().f;
+  an.x[i] = b2 ? b2->x : x1;
+  an.runs[i] = std::move(cs);
+}
+
+/// Every anchor (in parallel when the problem allows), appended to run in objective order; the
+/// first anchor error becomes run.error.
+Anchors solve_anchors(MultiObjectiveProblem& p, const ParetoOptions& opts, int m, int anchor_starts,
+                      int threads, ParetoRun& run) {
+  Anchors an(m);
+  auto solve_one = [&](std::size_t i) { solve_anchor(p, opts, m, anchor_starts, i, an); };
+  par::in_arena(threads, [&] {
+    if (p.concurrent())
+      par::for_each(static_cast<std::size_t>(m), solve_one);
+    else
+      for (std::size_t i = 0; i < static_cast<std::size_t>(m); ++i) solve_one(i);
+  });
+  for (std::size_t i = 0; i < static_cast<std::size_t>(m); ++i) {
+    if (!an.error[i].empty() && run.error.empty()) run.error = an.error[i];
+    run.anchors.push_back(an.x[i]);
+    run.candidates.insert(run.candidates.end(), an.runs[i].begin(), an.runs[i].end());
+  }
+  return an;
+}
+
+/// The objectives' scale (nadir - utopia, 1 where zero) and the anchors normalized by it.
+struct Normalization {
+  ObjectiveVector scale;
+  std::vector<ObjectiveVector> mu;
+};
+
+/// Sets run's utopia and nadir from the anchors' objectives and normalizes by them.
+Normalization normalize(const std::vector<ObjectiveVector>& anchor_f, int m, ParetoRun& run) {
+  run.utopia.assign(static_cast<std::size_t>(m), kInf);
+  run.nadir.assign(static_cast<std::size_t>(m), -kInf);
+  for (const auto& f : anchor_f)
+    for (int i = 0; i < m; ++i) {
+      run.utopia[static_cast<std::size_t>(i)] =
+          std::min(run.utopia[static_cast<std::size_t>(i)], f[static_cast<std::size_t>(i)]);
+      run.nadir[static_cast<std::size_t>(i)] =
+          std::max(run.nadir[static_cast<std::size_t>(i)], f[static_cast<std::size_t>(i)]);
+    }
+  Normalization nz;
+  nz.scale.resize(static_cast<std::size_t>(m));
+  for (int i = 0; i < m; ++i) {
+    const double r =
+        run.nadir[static_cast<std::size_t>(i)] - run.utopia[static_cast<std::size_t>(i)];
+    nz.scale[static_cast<std::size_t>(i)] = r > 0 ? r : 1.0;
+  }
+  nz.mu.resize(static_cast<std::size_t>(m));  // normalized anchors
+  for (int i = 0; i < m; ++i)
+    for (int k = 0; k < m; ++k)
+      nz.mu[static_cast<std::size_t>(i)].push_back(
+          (anchor_f[static_cast<std::size_t>(i)][static_cast<std::size_t>(k)] -
+           run.utopia[static_cast<std::size_t>(k)]) /
+          nz.scale[static_cast<std::size_t>(k)]);
+  return nz;
+}
+
+/// NNC's rows at lattice point a: on the normal through X = sum a_i mu_i to the hyperplane of
+/// the normalized anchors mu.
+void add_nnc_rows(Scalarization& s, const ObjectiveVector& a, int m,
+                  const std::vector<ObjectiveVector>& mu) {
+  ObjectiveVector X(static_cast<std::size_t>(m), 0.0);
+  for (int i = 0; i < m; ++i)
+    for (int k = 0; k < m; ++k)
+      X[static_cast<std::size_t>(k)] +=
+          a[static_cast<std::size_t>(i)] *
+          mu[static_cast<std::size_t>(i)][static_cast<std::size_t>(k)];
+  for (int k = 0; k < m - 1; ++k) {
+    ObjectiveVector N(static_cast<std::size_t>(m));
+    double b = 0;
+    for (int j = 0; j < m; ++j) {
+      N[static_cast<std::size_t>(j)] =
+          mu[static_cast<std::size_t>(m - 1)][static_cast<std::size_t>(j)] -
+          mu[static_cast<std::size_t>(k)][static_cast<std::size_t>(j)];
+      b += N[static_cast<std::size_t>(j)] * X[static_cast<std::size_t>(j)];
+    }
+    s.rows.push_back({N, b});
+  }
+}
+
+/// Subproblem `index` of the method at lattice point a, in normalized objectives.
+Scalarization make_subproblem(const std::string& method, const ObjectiveVector& a, int m,
+                              std::size_t index, const ParetoRun& run, const Normalization& nz) {
+  Scalarization s;
+  s.label = "subproblem " + std::to_string(index);
+  s.shift = run.utopia;
+  s.scale = nz.scale;
+  if (method == "weighted_sum") {
+    s.weights = a;
+  } else if (method == "epsilon_constraint") {
+    // minimize the first objective; the others below a grid level between their extremes.
+    s.weights = unit(m, 0);
+    for (int k = 1; k < m; ++k) s.rows.push_back({unit(m, k), a[static_cast<std::size_t>(k)]});
+  } else {  // nnc: minimize the last normalized objective on the normal through X = sum a_i mu_i
+    s.weights = unit(m, m - 1);
+    add_nnc_rows(s, a, m, nz.mu);
+  }
+  return s;
+}
+
+/// Warm start: the combination of the anchors' designs nearest this subproblem's part of the
+/// front: the lattice weights for NNC and the weighted sum; for the epsilon-constraint the
+/// level of f_k near 0 means near anchor k.
+std::vector<double> warm_start(const std::string& method, const ObjectiveVector& a, int m,
+                               const std::vector<std::vector<double>>& anchors) {
+  ObjectiveVector wa = a;
+  if (method == "epsilon_constraint") {
+    double sum = 0;
+    for (int k = 1; k < m; ++k)
+      sum += (wa[static_cast<std::size_t>(k)] = 1 - a[static_cast<std::size_t>(k)]);
+    wa[0] = std::max(0.0, 1 - sum);
+    sum = 0;
+    for (double w : wa) sum += w;
+    for (double& w : wa) w /= sum;
+  }
+  std::vector<double> x(anchors[0].size(), 0.0);
+  for (int i = 0; i < m; ++i)
+    for (std::size_t j = 0; j < x.size(); ++j)
+      x[j] += wa[static_cast<std::size_t>(i)] * anchors[static_cast<std::size_t>(i)][j];
+  return x;
+}
+
+/// Every subproblem from its warm start (in parallel when the problem allows), reporting
+/// progress; each candidate is tagged with its subproblem.
+std::vector<std::vector<Candidate>> solve_subproblems(MultiObjectiveProblem& p,
+                                                      const ParetoOptions& opts,
+                                                      const std::vector<Scalarization>& subs,
+                                                      const std::vector<std::vector<double>>& warm,
+                                                      int threads) {
+  std::vector<std::vector<Candidate>> results(subs.size());
+  std::atomic<int> done{0};
+  auto solve_sub = [&](std::size_t k) {
+    results[k] = p.solve(subs[k], warm[k], opts.starts_per_point - 1, derive_seed(opts.seed, k));
+    for (auto& c : results[k]) c.subproblem = static_cast<int>(k);
+    const int d = ++done;
+    if (opts.progress) opts.progress(d, static_cast<int>(subs.size()));
+  };
+  par::in_arena(threads, [&] {
+    if (p.concurrent())
+      par::for_each(subs.size(), solve_sub);
+    else
+      for (std::size_t k = 0; k < subs.size(); ++k) solve_sub(k);
+  });
+  return results;
+}
+
+/// Appends subproblem s's candidates to run, and as its solution the index of the feasible one
+/// (not from a failed run) meeting its rows to 1e-6 with the least scalarized objective, or -1.
+void add_subproblem(const Scalarization& s, const std::vector<Candidate>& results, int m,
+                    ParetoRun& run) {
+  long best = -1;
+  double best_v = kInf;
+  for (const auto& c : results) {
+    if (!c.feasible || c.from_failed) continue;
+    ObjectiveVector fn(static_cast<std::size_t>(m));
+    for (int i = 0; i < m; ++i)
+      fn[static_cast<std::size_t>(i)] =
+          (c.f[static_cast<std::size_t>(i)] - s.shift[static_cast<std::size_t>(i)]) /
+          s.scale[static_cast<std::size_t>(i)];
+    bool rows_ok = true;
+    for (const auto& [a, b] : s.rows) {
+      double v = 0;
+      for (int i = 0; i < m; ++i)
+        v += a[static_cast<std::size_t>(i)] * fn[static_cast<std::size_t>(i)];
+      rows_ok = rows_ok && v <= b + 1e-6;
+    }
+    double obj = 0;
+    for (int i = 0; i < m; ++i)
+      obj += s.weights[static_cast<std::size_t>(i)] * fn[static_cast<std::size_t>(i)];
+    if (rows_ok && obj < best_v) {
+      best_v = obj;
+      best =
+          static_cast<long>(run.candidates.size() + static_cast<std::size_t>(&c - results.data()));
+    }
+  }
+  run.solutions.push_back(best);
+  run.candidates.insert(run.candidates.end(), results.begin(), results.end());
+}
+
 }  // namespace
 
 std::vector<ObjectiveVector> simplex_lattice(int m, int points) {
@@ -82,28 +358,8 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
   run.method = opts.method;
   const int threads = opts.threads <= 0 ? par::default_concurrency() : opts.threads;
   if (opts.method == "nsga2") {
-    if (auto done = p.finished_evaluations()) {
-      run.candidates = std::move(*done);
-      run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      return run;
-    }
-    PagmoAdapter a{&p, std::make_shared<std::vector<Candidate>>(), std::make_shared<std::mutex>()};
-    const pagmo::problem prob{a};
-    // NSGA-II needs a population that is a multiple of 4, at least 8.
-    const int pop = std::max(8, (opts.points + 3) / 4 * 4);
-    par::in_arena(threads, [&] {
-      pagmo::population popu{prob, static_cast<pagmo::population::size_type>(pop),
-                             static_cast<unsigned>(opts.seed)};
-      const pagmo::algorithm algo{pagmo::nsga2(static_cast<unsigned>(opts.generations), 0.95, 10.,
-                                               0.01, 50., static_cast<unsigned>(opts.seed))};
-      popu = algo.evolve(popu);
-    });
-    // The adapter was copied into pagmo's problem: read the log through the shared pointer.
-    run.candidates = *a.log;
-    p.evaluations_finished();
-    // With a journal, the candidates are read back from it, as a resume reads them.
-    if (auto stored = p.finished_evaluations()) run.candidates = std::move(*stored);
-    run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    run_nsga2(p, opts, threads, run);
+    run.seconds = seconds_since(t0);
     return run;
   }
   if (opts.method != "nnc" && opts.method != "epsilon_constraint" && opts.method != "weighted_sum")
@@ -113,199 +369,25 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
   // 1. Anchors, lexicographic: each objective minimized alone (raw objectives), then the sum of
   // the others with it held at its minimum -- a plain minimum can be weakly dominated (ZDT's f1 = 0
   // holds for any g), which would misplace the utopia point and the NNC hyperplane.
-  auto best_in = [&](const std::vector<Candidate>& cs, const Scalarization& s) -> const Candidate* {
-    const Candidate* best = nullptr;
-    double bv = kInf;
-    for (const auto& c : cs) {
-      if (!c.feasible || c.from_failed) continue;
-      bool rows_ok = true;
-      for (const auto& [a, b] : s.rows) {
-        double v = 0;
-        for (int i = 0; i < m; ++i)
-          v += a[static_cast<std::size_t>(i)] * c.f[static_cast<std::size_t>(i)];
-        rows_ok = rows_ok && v <= b;
-      }
-      double v = 0;
-      for (int i = 0; i < m; ++i)
-        v += s.weights[static_cast<std::size_t>(i)] * c.f[static_cast<std::size_t>(i)];
-      if (rows_ok && v < bv) {
-        bv = v;
-        best = &c;
-      }
-    }
-    return best;
-  };
-  const ObjectiveVector zeros(static_cast<std::size_t>(m), 0.0),
-      ones(static_cast<std::size_t>(m), 1.0);
-  std::vector<std::vector<Candidate>> anchor_runs(static_cast<std::size_t>(m));
-  std::vector<ObjectiveVector> anchor_f(static_cast<std::size_t>(m));
-  std::vector<std::vector<double>> anchor_x(static_cast<std::size_t>(m));
-  std::vector<std::string> anchor_error(static_cast<std::size_t>(m));
-  auto solve_anchor = [&](std::size_t i) {
-    const Scalarization first{
-        unit(m, static_cast<int>(i)), {}, zeros, ones, "anchor " + std::to_string(i)};
-    std::vector<Candidate> cs =
-        p.solve(first, p.start(), anchor_starts - 1, derive_seed(opts.seed, 1000 + i));
-    const Candidate* b1 = best_in(cs, first);
-    if (!b1) {
-      anchor_error[i] = "no feasible design found for the anchor of objective " + std::to_string(i);
-      anchor_runs[i] = std::move(cs);
-      return;
-    }
-    const double fi = b1->f[i];
-    Scalarization second{ObjectiveVector(static_cast<std::size_t>(m), 1.0),
-                         {{unit(m, static_cast<int>(i)), fi + 1e-9 * std::max(1.0, std::abs(fi))}},
-                         zeros,
-                         ones,
-                         "anchor " + std::to_string(i) + " lexicographic"};
-    second.weights[i] = 0;
-    const std::vector<double> x1 = b1->x;
-    std::vector<Candidate> cs2 = p.solve(second, x1, 0, derive_seed(opts.seed, 2000 + i));
-    cs.insert(cs.end(), cs2.begin(), cs2.end());
-    const Candidate* b2 = best_in(cs, second);
-    anchor_f[i] = b2 ? b2->f : cs.front().f;
-    anchor_x[i] = b2 ? b2->x : x1;
-    anchor_runs[i] = std::move(cs);
-  };
-  par::in_arena(threads, [&] {
-    if (p.concurrent())
-      par::for_each(static_cast<std::size_t>(m), solve_anchor);
-    else
-      for (std::size_t i = 0; i < static_cast<std::size_t>(m); ++i) solve_anchor(i);
-  });
-  for (std::size_t i = 0; i < static_cast<std::size_t>(m); ++i) {
-    if (!anchor_error[i].empty() && run.error.empty()) run.error = anchor_error[i];
-    run.anchors.push_back(anchor_x[i]);
-    run.candidates.insert(run.candidates.end(), anchor_runs[i].begin(), anchor_runs[i].end());
-  }
+  const Anchors an = solve_anchors(p, opts, m, anchor_starts, threads, run);
   if (!run.error.empty()) {  // no normalization: the subproblems cannot be set up
     run.anchors.clear();
-    run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    run.seconds = seconds_since(t0);
     return run;
   }
-  run.utopia.assign(static_cast<std::size_t>(m), kInf);
-  run.nadir.assign(static_cast<std::size_t>(m), -kInf);
-  for (const auto& f : anchor_f)
-    for (int i = 0; i < m; ++i) {
-      run.utopia[static_cast<std::size_t>(i)] =
-          std::min(run.utopia[static_cast<std::size_t>(i)], f[static_cast<std::size_t>(i)]);
-      run.nadir[static_cast<std::size_t>(i)] =
-          std::max(run.nadir[static_cast<std::size_t>(i)], f[static_cast<std::size_t>(i)]);
-    }
-  ObjectiveVector scale(static_cast<std::size_t>(m));
-  for (int i = 0; i < m; ++i) {
-    const double r =
-        run.nadir[static_cast<std::size_t>(i)] - run.utopia[static_cast<std::size_t>(i)];
-    scale[static_cast<std::size_t>(i)] = r > 0 ? r : 1.0;
-  }
-  std::vector<ObjectiveVector> mu(static_cast<std::size_t>(m));  // normalized anchors
-  for (int i = 0; i < m; ++i)
-    for (int k = 0; k < m; ++k)
-      mu[static_cast<std::size_t>(i)].push_back(
-          (anchor_f[static_cast<std::size_t>(i)][static_cast<std::size_t>(k)] -
-           run.utopia[static_cast<std::size_t>(k)]) /
-          scale[static_cast<std::size_t>(k)]);
+  const Normalization nz = normalize(an.f, m, run);
   // 2. The subproblems.
-  const std::vector<ObjectiveVector> lattice = simplex_lattice(m, opts.points);
   std::vector<Scalarization> subs;
   std::vector<std::vector<double>> warm;
-  for (const ObjectiveVector& a : lattice) {
-    Scalarization s;
-    s.label = "subproblem " + std::to_string(subs.size());
-    s.shift = run.utopia;
-    s.scale = scale;
-    if (opts.method == "weighted_sum") {
-      s.weights = a;
-    } else if (opts.method == "epsilon_constraint") {
-      // minimize the first objective; the others below a grid level between their extremes.
-      s.weights = unit(m, 0);
-      for (int k = 1; k < m; ++k) s.rows.push_back({unit(m, k), a[static_cast<std::size_t>(k)]});
-    } else {  // nnc: minimize the last normalized objective on the normal through X = sum a_i mu_i
-      s.weights = unit(m, m - 1);
-      ObjectiveVector X(static_cast<std::size_t>(m), 0.0);
-      for (int i = 0; i < m; ++i)
-        for (int k = 0; k < m; ++k)
-          X[static_cast<std::size_t>(k)] +=
-              a[static_cast<std::size_t>(i)] *
-              mu[static_cast<std::size_t>(i)][static_cast<std::size_t>(k)];
-      for (int k = 0; k < m - 1; ++k) {
-        ObjectiveVector N(static_cast<std::size_t>(m));
-        double b = 0;
-        for (int j = 0; j < m; ++j) {
-          N[static_cast<std::size_t>(j)] =
-              mu[static_cast<std::size_t>(m - 1)][static_cast<std::size_t>(j)] -
-              mu[static_cast<std::size_t>(k)][static_cast<std::size_t>(j)];
-          b += N[static_cast<std::size_t>(j)] * X[static_cast<std::size_t>(j)];
-        }
-        s.rows.push_back({N, b});
-      }
-    }
-    subs.push_back(s);
-    // Warm start: the combination of the anchors' designs nearest this subproblem's part of the
-    // front: the lattice weights for NNC and the weighted sum; for the epsilon-constraint the
-    // level of f_k near 0 means near anchor k.
-    ObjectiveVector wa = a;
-    if (opts.method == "epsilon_constraint") {
-      double sum = 0;
-      for (int k = 1; k < m; ++k)
-        sum += (wa[static_cast<std::size_t>(k)] = 1 - a[static_cast<std::size_t>(k)]);
-      wa[0] = std::max(0.0, 1 - sum);
-      sum = 0;
-      for (double w : wa) sum += w;
-      for (double& w : wa) w /= sum;
-    }
-    std::vector<double> x(run.anchors[0].size(), 0.0);
-    for (int i = 0; i < m; ++i)
-      for (std::size_t j = 0; j < x.size(); ++j)
-        x[j] += wa[static_cast<std::size_t>(i)] * run.anchors[static_cast<std::size_t>(i)][j];
-    warm.push_back(x);
+  for (const ObjectiveVector& a : simplex_lattice(m, opts.points)) {
+    subs.push_back(make_subproblem(opts.method, a, m, subs.size(), run, nz));
+    warm.push_back(warm_start(opts.method, a, m, run.anchors));
   }
-  std::vector<std::vector<Candidate>> results(subs.size());
-  std::atomic<int> done{0};
-  auto solve_sub = [&](std::size_t k) {
-    results[k] = p.solve(subs[k], warm[k], opts.starts_per_point - 1, derive_seed(opts.seed, k));
-    for (auto& c : results[k]) c.subproblem = static_cast<int>(k);
-    const int d = ++done;
-    if (opts.progress) opts.progress(d, static_cast<int>(subs.size()));
-  };
-  par::in_arena(threads, [&] {
-    if (p.concurrent())
-      par::for_each(subs.size(), solve_sub);
-    else
-      for (std::size_t k = 0; k < subs.size(); ++k) solve_sub(k);
-  });
-  for (std::size_t k = 0; k < results.size(); ++k) {
-    const Scalarization& s = subs[k];
-    long best = -1;
-    double best_v = kInf;
-    for (const auto& c : results[k]) {
-      if (!c.feasible || c.from_failed) continue;
-      ObjectiveVector fn(static_cast<std::size_t>(m));
-      for (int i = 0; i < m; ++i)
-        fn[static_cast<std::size_t>(i)] =
-            (c.f[static_cast<std::size_t>(i)] - s.shift[static_cast<std::size_t>(i)]) /
-            s.scale[static_cast<std::size_t>(i)];
-      bool rows_ok = true;
-      for (const auto& [a, b] : s.rows) {
-        double v = 0;
-        for (int i = 0; i < m; ++i)
-          v += a[static_cast<std::size_t>(i)] * fn[static_cast<std::size_t>(i)];
-        rows_ok = rows_ok && v <= b + 1e-6;
-      }
-      double obj = 0;
-      for (int i = 0; i < m; ++i)
-        obj += s.weights[static_cast<std::size_t>(i)] * fn[static_cast<std::size_t>(i)];
-      if (rows_ok && obj < best_v) {
-        best_v = obj;
-        best = static_cast<long>(run.candidates.size() +
-                                 static_cast<std::size_t>(&c - results[k].data()));
-      }
-    }
-    run.solutions.push_back(best);
-    run.candidates.insert(run.candidates.end(), results[k].begin(), results[k].end());
-  }
+  const std::vector<std::vector<Candidate>> results =
+      solve_subproblems(p, opts, subs, warm, threads);
+  for (std::size_t k = 0; k < results.size(); ++k) add_subproblem(subs[k], results[k], m, run);
   run.subproblems = static_cast<int>(subs.size());
-  run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  run.seconds = seconds_since(t0);
   return run;
 }
 

@@ -4,13 +4,13 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <functional>
 #include <limits>
 #include <numbers>
 #include <regex>
-#include <set>
 #include <sstream>
 
+#include "json_reader.hpp"
+#include "spm/gradient.hpp"
 #include "spm/paper.hpp"
 #include "spm/studies/csv_trajectory.hpp"
 
@@ -21,247 +21,81 @@ namespace fs = std::filesystem;
 
 namespace {
 
+using json_reader::Ctx;
+using json_reader::FieldKey;
+using json_reader::join;
+using json_reader::kInf;
+using json_reader::num;
+using json_reader::number_array;
+using json_reader::Obj;
+using json_reader::report_issues;
+using json_reader::show;
+using json_reader::type_name;
+
 constexpr double kDeg = std::numbers::pi / 180.0;
-constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kMaxSamples = 10'000'000;
 constexpr double kMaxSweepPoints = 1'000'000;
-constexpr double kMaxWorkspaceSamples = 10'000'000;
-
-std::string num(double v) {
-  std::ostringstream os;
-  os.precision(15);
-  os << v;
-  return os.str();
-}
-
-std::string type_name(const json& j) {
-  if (j.is_number_integer() || j.is_number_unsigned()) return "an integer";
-  if (j.is_number()) return "a number";
-  if (j.is_string()) return "a string";
-  if (j.is_boolean()) return "a boolean";
-  if (j.is_null()) return "null";
-  if (j.is_array()) return "an array";
-  return "an object";
-}
-
-std::string show(const json& j) {
-  std::string s = j.dump();
-  if (s.size() > 60) s = s.substr(0, 57) + "...";
-  return s;
-}
-
-std::string join(const std::vector<std::string>& v, const char* sep = ", ") {
-  std::string s;
-  for (std::size_t k = 0; k < v.size(); ++k) s += (k ? sep : "") + v[k];
-  return s;
-}
-
-std::size_t edit_distance(const std::string& a, const std::string& b) {
-  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    cur[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j)
-      cur[j] =
-          std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] != b[j - 1] ? 1u : 0u)});
-    std::swap(prev, cur);
-  }
-  return prev[b.size()];
-}
-
-/// Error collector.
-struct Ctx {
-  std::vector<ConfigIssue> issues;
-  std::vector<ConfigIssue> warnings;  ///< plausibility: almost always a unit mistake, not refused
-  void error(const std::string& path, const std::string& msg) { issues.push_back({path, msg}); }
-  void warn(const std::string& path, const std::string& msg) { warnings.push_back({path, msg}); }
-};
-
-/// Reads one JSON object, remembering which keys were read, to report the others as unknown.
-class Obj {
- public:
-  Obj(Ctx& ctx, const json* j, std::string path) : ctx_(ctx), j_(j), path_(std::move(path)) {
-    if (j_ && !j_->is_object()) {
-      ctx_.error(path_, "expected an object, got " + type_name(*j_) + " " + show(*j_));
-      j_ = nullptr;
-    }
-  }
-  bool ok() const { return j_ != nullptr; }
-  const std::string& path() const { return path_; }
-  std::string at(const std::string& key) const { return path_ + "/" + key; }
-  bool has(const std::string& key) const { return j_ && j_->contains(key); }
-
-  /// The member, or nullptr (an error when required).
-  const json* get(const std::string& key, bool required) {
-    allowed_.push_back(key);
-    if (!j_) return nullptr;
-    auto it = j_->find(key);
-    if (it == j_->end()) {
-      if (required) ctx_.error(at(key), "required key is missing");
-      return nullptr;
-    }
-    return &*it;
-  }
-
-  /// A finite number in [lo, hi] (open ends when `open`); `def` when optional and absent.
-  std::optional<double> number(const std::string& key, bool required, std::optional<double> def,
-                               double lo, double hi, bool open_lo, bool open_hi, const char* unit) {
-    const json* v = get(key, required);
-    if (!v) return def;
-    if (!v->is_number()) {
-      ctx_.error(at(key), "expected a number" + std::string(unit[0] ? " (" : "") + unit +
-                              (unit[0] ? ")" : "") + ", got " + type_name(*v) + " " + show(*v));
-      return std::nullopt;
-    }
-    const double x = v->get<double>();
-    const bool bad_lo = open_lo ? !(x > lo) : !(x >= lo);
-    const bool bad_hi = open_hi ? !(x < hi) : !(x <= hi);
-    if (!std::isfinite(x) || bad_lo || bad_hi) {
-      std::string range;
-      if (hi == kInf)
-        range = open_lo ? "> " + num(lo) : ">= " + num(lo);
-      else if (lo == -kInf)
-        range = open_hi ? "< " + num(hi) : "<= " + num(hi);
-      else
-        range = std::string(open_lo ? "(" : "[") + num(lo) + ", " + num(hi) + (open_hi ? ")" : "]");
-      ctx_.error(at(key), show(*v) + " is out of range: expected a finite number " + range +
-                              (unit[0] ? " " : "") + unit);
-      return std::nullopt;
-    }
-    return x;
-  }
-  std::optional<double> finite(const std::string& key, bool required, std::optional<double> def,
-                               const char* unit) {
-    return number(key, required, def, -kInf, kInf, true, true, unit);
-  }
-
-  std::optional<long long> integer(const std::string& key, bool required,
-                                   std::optional<long long> def, long long lo, long long hi) {
-    const json* v = get(key, required);
-    if (!v) return def;
-    if (!v->is_number_integer() && !v->is_number_unsigned()) {
-      ctx_.error(at(key), "expected an integer, got " + type_name(*v) + " " + show(*v));
-      return std::nullopt;
-    }
-    if (v->is_number_unsigned() &&
-        v->get<unsigned long long>() > static_cast<unsigned long long>(hi)) {
-      ctx_.error(at(key), show(*v) + " is out of range: expected an integer in [" +
-                              std::to_string(lo) + ", " + std::to_string(hi) + "]");
-      return std::nullopt;
-    }
-    const long long x = v->get<long long>();
-    if (x < lo || x > hi) {
-      ctx_.error(at(key), show(*v) + " is out of range: expected an integer in [" +
-                              std::to_string(lo) + ", " + std::to_string(hi) + "]");
-      return std::nullopt;
-    }
-    return x;
-  }
-
-  std::optional<std::string> string(const std::string& key, bool required,
-                                    std::optional<std::string> def = std::nullopt) {
-    const json* v = get(key, required);
-    if (!v) return def;
-    if (!v->is_string()) {
-      ctx_.error(at(key), "expected a string, got " + type_name(*v) + " " + show(*v));
-      return std::nullopt;
-    }
-    return v->get<std::string>();
-  }
-
-  /// One of `choices`.
-  std::optional<std::string> choice(const std::string& key, bool required,
-                                    const std::vector<std::string>& choices,
-                                    std::optional<std::string> def = std::nullopt) {
-    const auto s = string(key, required, def);
-    if (!s || !has(key)) return s;
-    if (std::find(choices.begin(), choices.end(), *s) == choices.end()) {
-      std::string msg = "\"" + *s + "\" is not one of " + join(choices);
-      const std::string hint = did_you_mean(*s, choices);
-      if (!hint.empty()) msg += " (did you mean \"" + hint + "\"?)";
-      ctx_.error(at(key), msg);
-      return std::nullopt;
-    }
-    return s;
-  }
-
-  /// Reports every key that no get() asked for.
-  void finish() {
-    if (!j_) return;
-    for (auto it = j_->begin(); it != j_->end(); ++it) {
-      if (std::find(allowed_.begin(), allowed_.end(), it.key()) != allowed_.end()) continue;
-      std::string msg = "unknown key";
-      const std::string hint = did_you_mean(it.key(), allowed_);
-      if (!hint.empty())
-        msg += " (did you mean \"" + hint + "\"?)";
-      else
-        msg += "; allowed here: " + join(allowed_);
-      ctx_.error(at(it.key()), msg);
-    }
-  }
-
- private:
-  Ctx& ctx_;
-  const json* j_;
-  std::string path_;
-  std::vector<std::string> allowed_;
-};
-
-/// A fixed-length array of numbers.
-template <std::size_t N>
-std::optional<std::array<double, N>> number_array(Ctx& ctx, const json* v, const std::string& path,
-                                                  const char* unit) {
-  if (!v) return std::nullopt;
-  if (!v->is_array() || v->size() != N) {
-    ctx.error(path, "expected an array of " + std::to_string(N) + " numbers (" + unit + "), got " +
-                        type_name(*v) + " " + show(*v));
-    return std::nullopt;
-  }
-  std::array<double, N> out{};
-  bool ok = true;
-  for (std::size_t k = 0; k < N; ++k) {
-    const json& e = (*v)[k];
-    if (!e.is_number() || !std::isfinite(e.get<double>())) {
-      ctx.error(path + "/" + std::to_string(k), "expected a finite number (" + std::string(unit) +
-                                                    "), got " + type_name(e) + " " + show(e));
-      ok = false;
-    } else {
-      out[k] = e.get<double>();
-    }
-  }
-  if (!ok) return std::nullopt;
-  return out;
-}
 
 using optim::design_keys;
 using optim::DesignKey;
 using optim::find_design_key;
 
-/// Fills `p` (SI) and `resolved` (config units, as written, with the defaults).
+/// The design block's keys of DesignParams' fields (spm::validate's field names).
+const std::vector<FieldKey>& design_field_keys() {
+  static const std::vector<FieldKey> keys = [] {
+    std::vector<FieldKey> k;
+    for (const auto& d : design_keys())
+      if (const DesignField* f = find_design_field(d.member))
+        k.push_back({f->name, d.key, d.scale, d.unit});
+    for (int i = 0; i < 3; ++i) {
+      const std::string n = std::to_string(i);
+      k.push_back({"mode[" + n + "]", "working_mode/" + n});
+      k.push_back({"theta_reference[" + n + "]", "theta_reference_deg/" + n, kDeg, "deg"});
+    }
+    return k;
+  }();
+  return keys;
+}
+
+/// design.working_mode: each 1 or -1 (an integer that spm::validate accepts).
+void parse_working_mode(Ctx& ctx, Obj& design, DesignParams& p) {
+  const json* m = design.get("working_mode", false);
+  if (!m) return;
+  const std::string path = design.at("working_mode");
+  if (!m->is_array() || m->size() != 3) {
+    ctx.error(path,
+              "expected an array of 3 modes, each 1 or -1, got " + type_name(*m) + " " + show(*m));
+    return;
+  }
+  for (int i = 0; i < 3; ++i) {
+    const json& e = (*m)[static_cast<std::size_t>(i)];
+    constexpr int lo = std::numeric_limits<int>::min(), hi = std::numeric_limits<int>::max();
+    const bool is_int =
+        e.is_number_unsigned()  ? e.get<unsigned long long>() <= static_cast<unsigned long long>(hi)
+        : e.is_number_integer() ? e.get<long long>() >= lo && e.get<long long>() <= hi
+                                : false;
+    if (!is_int) {
+      ctx.error(path + "/" + std::to_string(i), "expected 1 or -1, got " + show(e));
+      continue;
+    }
+    p.mode[static_cast<std::size_t>(i)] = static_cast<int>(e.get<long long>());
+    report_issues(ctx, design, issues_of(validate(p), "mode[" + std::to_string(i) + "]"),
+                  design_field_keys());
+  }
+}
+
+/// Fills `p` (SI) and `resolved` (config units, as written, with the defaults). Each number is
+/// checked as it is read, by spm::validate (its issues with that field).
 void parse_design(Ctx& ctx, Obj& design, DesignParams& p, json& resolved) {
   resolved = json::object();
   for (const auto& k : design_keys()) {
-    const auto v = design.number(k.key, true, std::nullopt, k.lo, k.hi, true, k.open_hi, k.unit);
-    if (v) {
-      p.*k.member = *v * k.scale;
-      resolved[k.key] = *v;
-    }
+    const auto v = design.finite(k.key, true, std::nullopt, k.unit);
+    const DesignField* f = find_design_field(k.member);
+    if (!v || !f) continue;
+    p.*k.member = *v * k.scale;
+    resolved[k.key] = *v;
+    report_issues(ctx, design, issues_of(validate(p), f->name), design_field_keys());
   }
-  if (const json* m = design.get("working_mode", false)) {
-    const std::string path = design.at("working_mode");
-    if (!m->is_array() || m->size() != 3) {
-      ctx.error(path, "expected an array of 3 modes, each 1 or -1, got " + type_name(*m) + " " +
-                          show(*m));
-    } else {
-      for (int i = 0; i < 3; ++i) {
-        const json& e = (*m)[static_cast<std::size_t>(i)];
-        if (!e.is_number_integer() || (e.get<long long>() != 1 && e.get<long long>() != -1))
-          ctx.error(path + "/" + std::to_string(i), "expected 1 or -1, got " + show(e));
-        else
-          p.mode[static_cast<std::size_t>(i)] = static_cast<int>(e.get<long long>());
-      }
-    }
-  }
+  parse_working_mode(ctx, design, p);
   if (const auto xi = number_array<3>(ctx, design.get("theta_reference_deg", false),
                                       design.at("theta_reference_deg"), "deg"))
     for (int i = 0; i < 3; ++i)
@@ -338,24 +172,19 @@ std::optional<HarmonicAngle> parse_angle(Ctx& ctx, const json* j, const std::str
   return angle;
 }
 
-void check_grid(Ctx& ctx, const std::string& path, const TimeGrid& g) {
-  if (!(g.t_end > g.t_start)) {
-    ctx.error(path + "/t_end_s",
-              num(g.t_end) + " must be greater than t_start_s = " + num(g.t_start));
-    return;
-  }
-  const double n = (g.t_end - g.t_start) / g.dt + 1;
-  if (n > kMaxSamples)
-    ctx.error(path + "/dt_s", num(g.dt) + " s gives " + num(std::floor(n)) +
-                                  " samples over [t_start_s, t_end_s]; the limit is 10000000");
-  else if (g.dt > g.t_end - g.t_start)
-    ctx.error(path + "/dt_s", num(g.dt) + " s is larger than the span [" + num(g.t_start) + ", " +
-                                  num(g.t_end) + "] s: the trajectory would be one sample");
-  else if (g.size() < TimeGrid::kMinSamples)
-    ctx.error(path + "/dt_s", num(g.dt) + " s gives " + std::to_string(g.size()) +
-                                  " samples over [" + num(g.t_start) + ", " + num(g.t_end) +
-                                  "] s; at least 3 are needed (peaks, RMS and the rate checks "
-                                  "need a path)");
+/// The trajectory block's keys of TimeGrid's fields.
+const std::vector<FieldKey> kGridKeys = {
+    {"t_start", "t_start_s", 1, "s"}, {"t_end", "t_end_s", 1, "s"}, {"dt", "dt_s", 1, "s"}};
+
+/// dt_s: a finite number TimeGrid::validate accepts as a step (checked as it is read, so that it
+/// is reported even when the grid cannot be formed).
+std::optional<double> parse_dt(Ctx& ctx, Obj& tr) {
+  auto dt = tr.finite("dt_s", true, std::nullopt, "s");
+  if (!dt) return dt;
+  TimeGrid g;
+  g.dt = *dt;
+  if (report_issues(ctx, tr, issues_of(g.validate(), "dt"), kGridKeys)) dt.reset();
+  return dt;
 }
 
 void parse_trajectory(Ctx& ctx, Obj& tr, const std::string& base_dir, TrajectoryConfig& out,
@@ -363,7 +192,7 @@ void parse_trajectory(Ctx& ctx, Obj& tr, const std::string& base_dir, Trajectory
   const auto kind = tr.choice("kind", true, {"harmonic_zxz", "csv", "csv_quaternion"});
   const auto t0 = tr.finite("t_start_s", kind && *kind == "harmonic_zxz", std::nullopt, "s");
   const auto t1 = tr.finite("t_end_s", kind && *kind == "harmonic_zxz", std::nullopt, "s");
-  const auto dt = tr.number("dt_s", true, std::nullopt, 0, kInf, true, false, "s");
+  const auto dt = parse_dt(ctx, tr);
   resolved = json::object();
   if (!kind) {
     tr.finish();
@@ -384,7 +213,7 @@ void parse_trajectory(Ctx& ctx, Obj& tr, const std::string& base_dir, Trajectory
     tr.finish();
     if (t0 && t1 && dt) {
       out.grid = TimeGrid{*t0, *t1, *dt};
-      check_grid(ctx, tr.path(), out.grid);
+      report_issues(ctx, tr, out.grid.validate(), kGridKeys);
     }
   } else {
     const bool quaternion = *kind == "csv_quaternion";
@@ -410,7 +239,7 @@ void parse_trajectory(Ctx& ctx, Obj& tr, const std::string& base_dir, Trajectory
                   num(*t1) + " s is after the file's last time " + num(t.back()) + " s");
       if (dt) {
         out.grid = TimeGrid{a, b, *dt};
-        check_grid(ctx, tr.path(), out.grid);
+        report_issues(ctx, tr, out.grid.validate(), kGridKeys);
       }
     } catch (const CsvError& e) {
       ctx.error(e.where(), e.message() + " (trajectory file of " + tr.at("file") + ")");
@@ -453,108 +282,120 @@ std::optional<std::string> metric_choice(Ctx& ctx, Obj& o) {
   return m;
 }
 
+/// algorithm.options: solver options by name (NLopt numbers; Ipopt numbers or strings, each
+/// checked by Ipopt's option table). Returns them as resolved.
+json parse_solver_options(Ctx& ctx, const Obj& al, const json* extra, bool ipopt,
+                          optim::SolverOptions& so) {
+  json jextra = json::object();
+  if (extra && !extra->is_object()) {
+    ctx.error(al.at("options"),
+              "expected an object of solver options by name, got " + show(*extra));
+    return jextra;
+  }
+  if (!extra) return jextra;
+  for (auto it = extra->begin(); it != extra->end(); ++it) {
+    const json& v = it.value();
+    if (v.is_number_integer())
+      so.extra.push_back({it.key(), static_cast<long long>(v.get<long long>())});
+    else if (v.is_number() && std::isfinite(v.get<double>()))
+      so.extra.push_back({it.key(), v.get<double>()});
+    else if (v.is_string() && ipopt)
+      so.extra.push_back({it.key(), v.get<std::string>()});
+    else {
+      ctx.error(al.at("options") + "/" + it.key(), "expected a finite number" +
+                                                       std::string(ipopt ? " or a string" : "") +
+                                                       ", got " + type_name(v) + " " + show(v));
+      continue;
+    }
+    if (ipopt)
+      if (const auto why = optim::check_ipopt_option(so.extra.back().first, so.extra.back().second))
+        ctx.error(al.at("options") + "/" + it.key(), *why);
+    jextra[it.key()] = v;
+  }
+  return jextra;
+}
+
+/// The algorithm block as resolved: the solver's own keys only.
+json algorithm_json(const OptimizeConfig& oc, bool ipopt, const json& jextra) {
+  const optim::SolverOptions& so = oc.solver;
+  json jal = {
+      {"name", so.algorithm}, {"max_evals", so.max_evals},           {"starts", oc.starts},
+      {"seed", oc.seed},      {"constraint_tol", oc.constraint_tol}, {"maxtime", so.maxtime},
+      {"options", jextra}};
+  if (ipopt) {
+    jal["tol"] = so.tol;
+    jal["max_iter"] = so.max_iter;
+    jal["hessian_approximation"] = so.hessian_approximation;
+    jal["print_level"] = so.print_level;
+  } else {
+    jal["xtol_rel"] = so.xtol_rel;
+    jal["ftol_rel"] = so.ftol_rel;
+    jal["population"] = so.population;
+  }
+  return jal;
+}
+
 /// An "algorithm" block (optimize studies, and each Pareto method's subproblems).
 json parse_algorithm(Ctx& ctx, const json* block, const std::string& path, OptimizeConfig& oc) {
   Obj al(ctx, block, path);
-  json jal = json::object();
-  if (al.ok()) {
-    std::vector<std::string> names;
-    for (const auto& a : optim::algorithms()) names.push_back(a.name);
-    const auto name = al.choice("name", true, names);
-    optim::SolverOptions& so = oc.solver;
-    const bool ipopt = name && *name == "ipopt";
-    if (al.has("max_evals") && al.has("maxeval"))
-      ctx.error(al.at("maxeval"), "give max_evals or its NLopt name maxeval, not both");
-    const auto max_evals = al.has("maxeval")
-                               ? al.integer("maxeval", false, so.max_evals, 1, 100000000)
-                               : al.integer("max_evals", false, so.max_evals, 1, 100000000);
-    if (!al.has("maxeval"))
-      al.get("maxeval", false);
-    else
-      al.get("max_evals", false);
-    const auto starts = al.integer("starts", false, 1, 1, 1000);
-    const auto seed = al.integer("seed", false, 1, 0, std::numeric_limits<long long>::max());
-    const auto ctol = al.number("constraint_tol", false, oc.constraint_tol, 0, 1, false, false, "");
-    const auto maxtime = al.number("maxtime", false, 0.0, 0, kInf, false, false, "s");
-    // NLopt-only and Ipopt-only keys: an error when given for the other solver.
-    auto only = [&](const char* key, bool for_ipopt) {
-      if (name && al.has(key) && for_ipopt != ipopt)
-        ctx.error(al.at(key), std::string("applies to ") +
-                                  (for_ipopt ? "ipopt" : "NLopt algorithms") + " only, not " +
-                                  *name);
-    };
-    only("xtol_rel", false);
-    only("ftol_rel", false);
-    only("population", false);
-    only("tol", true);
-    only("max_iter", true);
-    only("hessian_approximation", true);
-    only("print_level", true);
-    const auto xtol = al.number("xtol_rel", false, so.xtol_rel, 0, 1, false, false, "");
-    const auto ftol = al.number("ftol_rel", false, so.ftol_rel, 0, 1, false, false, "");
-    const auto pop = al.integer("population", false, 0, 0, 1000000);
-    const auto tol = al.number("tol", false, so.tol, 0, 1, true, false, "");
-    const auto max_iter = al.integer("max_iter", false, so.max_iter, 0, 100000000);
-    const auto hess =
-        al.choice("hessian_approximation", false, {"limited-memory"}, so.hessian_approximation);
-    const auto pl = al.integer("print_level", false, so.print_level, 0,
-                               5);  // Ipopt 3.11 crashes above 5 in restoration output
-    const json* extra = al.get("options", false);
-    al.finish();
-    if (name) so.algorithm = *name;
-    if (max_evals) so.max_evals = static_cast<int>(*max_evals);
-    if (starts) oc.starts = static_cast<int>(*starts);
-    if (seed) oc.seed = static_cast<std::uint64_t>(*seed);
-    if (ctol) oc.constraint_tol = *ctol;
-    if (maxtime) so.maxtime = *maxtime;
-    if (xtol) so.xtol_rel = *xtol;
-    if (ftol) so.ftol_rel = *ftol;
-    if (pop) so.population = static_cast<int>(*pop);
-    if (tol) so.tol = *tol;
-    if (max_iter) so.max_iter = static_cast<int>(*max_iter);
-    if (hess) so.hessian_approximation = *hess;
-    if (pl) so.print_level = static_cast<int>(*pl);
-    json jextra = json::object();
-    if (extra && !extra->is_object()) {
-      ctx.error(al.at("options"),
-                "expected an object of solver options by name, got " + show(*extra));
-    } else if (extra) {
-      for (auto it = extra->begin(); it != extra->end(); ++it) {
-        const json& v = it.value();
-        if (v.is_number_integer())
-          so.extra.push_back({it.key(), static_cast<long long>(v.get<long long>())});
-        else if (v.is_number() && std::isfinite(v.get<double>()))
-          so.extra.push_back({it.key(), v.get<double>()});
-        else if (v.is_string() && ipopt)
-          so.extra.push_back({it.key(), v.get<std::string>()});
-        else {
-          ctx.error(al.at("options") + "/" + it.key(),
-                    "expected a finite number" + std::string(ipopt ? " or a string" : "") +
-                        ", got " + type_name(v) + " " + show(v));
-          continue;
-        }
-        if (ipopt)
-          if (const auto why =
-                  optim::check_ipopt_option(so.extra.back().first, so.extra.back().second))
-            ctx.error(al.at("options") + "/" + it.key(), *why);
-        jextra[it.key()] = v;
-      }
-    }
-    jal = {{"name", so.algorithm}, {"max_evals", so.max_evals},           {"starts", oc.starts},
-           {"seed", oc.seed},      {"constraint_tol", oc.constraint_tol}, {"maxtime", so.maxtime},
-           {"options", jextra}};
-    if (ipopt) {
-      jal["tol"] = so.tol;
-      jal["max_iter"] = so.max_iter;
-      jal["hessian_approximation"] = so.hessian_approximation;
-      jal["print_level"] = so.print_level;
-    } else {
-      jal["xtol_rel"] = so.xtol_rel;
-      jal["ftol_rel"] = so.ftol_rel;
-      jal["population"] = so.population;
-    }
-  }
-  return jal;
+  if (!al.ok()) return json::object();
+  std::vector<std::string> names;
+  for (const auto& a : optim::algorithms()) names.push_back(a.name);
+  const auto name = al.choice("name", true, names);
+  optim::SolverOptions& so = oc.solver;
+  const bool ipopt = name && *name == "ipopt";
+  if (al.has("max_evals") && al.has("maxeval"))
+    ctx.error(al.at("maxeval"), "give max_evals or its NLopt name maxeval, not both");
+  const auto max_evals = al.has("maxeval")
+                             ? al.integer("maxeval", false, so.max_evals, 1, 100000000)
+                             : al.integer("max_evals", false, so.max_evals, 1, 100000000);
+  if (!al.has("maxeval"))
+    al.get("maxeval", false);
+  else
+    al.get("max_evals", false);
+  const auto starts = al.integer("starts", false, 1, 1, 1000);
+  const auto seed = al.integer("seed", false, 1, 0, std::numeric_limits<long long>::max());
+  const auto ctol = al.number("constraint_tol", false, oc.constraint_tol, 0, 1, false, false, "");
+  const auto maxtime = al.number("maxtime", false, 0.0, 0, kInf, false, false, "s");
+  // NLopt-only and Ipopt-only keys: an error when given for the other solver.
+  auto only = [&](const char* key, bool for_ipopt) {
+    if (name && al.has(key) && for_ipopt != ipopt)
+      ctx.error(al.at(key), std::string("applies to ") +
+                                (for_ipopt ? "ipopt" : "NLopt algorithms") + " only, not " + *name);
+  };
+  only("xtol_rel", false);
+  only("ftol_rel", false);
+  only("population", false);
+  only("tol", true);
+  only("max_iter", true);
+  only("hessian_approximation", true);
+  only("print_level", true);
+  const auto xtol = al.number("xtol_rel", false, so.xtol_rel, 0, 1, false, false, "");
+  const auto ftol = al.number("ftol_rel", false, so.ftol_rel, 0, 1, false, false, "");
+  const auto pop = al.integer("population", false, 0, 0, 1000000);
+  const auto tol = al.number("tol", false, so.tol, 0, 1, true, false, "");
+  const auto max_iter = al.integer("max_iter", false, so.max_iter, 0, 100000000);
+  const auto hess =
+      al.choice("hessian_approximation", false, {"limited-memory"}, so.hessian_approximation);
+  const auto pl = al.integer("print_level", false, so.print_level, 0,
+                             5);  // Ipopt 3.11 crashes above 5 in restoration output
+  const json* extra = al.get("options", false);
+  al.finish();
+  if (name) so.algorithm = *name;
+  if (max_evals) so.max_evals = static_cast<int>(*max_evals);
+  if (starts) oc.starts = static_cast<int>(*starts);
+  if (seed) oc.seed = static_cast<std::uint64_t>(*seed);
+  if (ctol) oc.constraint_tol = *ctol;
+  if (maxtime) so.maxtime = *maxtime;
+  if (xtol) so.xtol_rel = *xtol;
+  if (ftol) so.ftol_rel = *ftol;
+  if (pop) so.population = static_cast<int>(*pop);
+  if (tol) so.tol = *tol;
+  if (max_iter) so.max_iter = static_cast<int>(*max_iter);
+  if (hess) so.hessian_approximation = *hess;
+  if (pl) so.print_level = static_cast<int>(*pl);
+  const json jextra = parse_solver_options(ctx, al, extra, ipopt, so);
+  return algorithm_json(oc, ipopt, jextra);
 }
 
 /// study.variables (optimize and Pareto studies).
@@ -648,8 +489,8 @@ OptimizeConfig parse_optimize(Ctx& ctx, Obj& study, json& jstudy) {
 }
 
 /// What optimize and Pareto studies share that needs the design and the workspace: each free
-/// key's start (the design block's value) inside its bounds, and gci bounded only with a
-/// workspace.
+/// key's start (the design block's value) inside its bounds, gci bounded only with a workspace,
+/// at most kMaxDesignDirections free keys.
 void check_problem(Ctx& ctx, const StudyConfig& cfg, const std::vector<optim::Variable>& variables,
                    const std::vector<optim::Bound>& constraints) {
   for (const auto& v : variables) {
@@ -665,13 +506,16 @@ void check_problem(Ctx& ctx, const StudyConfig& cfg, const std::vector<optim::Va
       ctx.error("/study/constraints/" + std::to_string(c) + "/metric",
                 std::string(mi->name) + " needs a \"workspace\" block");
   }
+  // The design gradients' directions (each free key one).
+  if (variables.size() > static_cast<std::size_t>(kMaxDesignDirections))
+    ctx.error("/study/variables",
+              "at most " + std::to_string(kMaxDesignDirections) + " design keys can be free");
 }
 
 /// Checks that need the design and the workspace: starts inside bounds, gci, the algorithm.
 void check_optimize(Ctx& ctx, const StudyConfig& cfg) {
   const OptimizeConfig& oc = *cfg.optimize;
   check_problem(ctx, cfg, oc.variables, oc.constraints);
-  if (oc.variables.size() > 8) ctx.error("/study/variables", "at most 8 design keys can be free");
   const MetricDef* obj = optim::find_optimizable(oc.objective);
   if (obj && obj->needs_workspace && !cfg.workspace)
     ctx.error("/study/objective/metric", std::string(obj->name) + " needs a \"workspace\" block");
@@ -898,6 +742,202 @@ void check_pareto(Ctx& ctx, const StudyConfig& cfg) {
   }
 }
 
+/// The config's name for the study: study.name, by default the config file's stem made safe.
+std::string default_study_name(const std::string& config_path) {
+  std::string stem = fs::path(config_path).stem().string();
+  for (char& c : stem)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-' && c != '.') c = '_';
+  if (stem.empty() || stem.find_first_not_of('.') == std::string::npos) stem = "study";
+  return stem;
+}
+
+/// study.vary (sweep studies): one or two design keys, each {"from", "to", "steps"}.
+void parse_sweep(Ctx& ctx, Obj& study, StudyConfig& cfg, json& jstudy) {
+  const json* vary = study.get("vary", true);
+  const std::string vpath = study.at("vary");
+  if (vary && (!vary->is_object() || vary->empty() || vary->size() > 2)) {
+    ctx.error(
+        vpath,
+        "expected an object of one or two design keys, each {\"from\", \"to\", \"steps\"}, got " +
+            show(*vary));
+    return;
+  }
+  if (!vary) return;
+  double points = 1;
+  json jvary = json::object();
+  for (auto it = vary->begin(); it != vary->end(); ++it) {
+    const std::string kpath = vpath + "/" + it.key();
+    const DesignKey* dk = design_key_or_error(ctx, it.key(), kpath);
+    if (!dk) continue;
+    Obj ax(ctx, &it.value(), kpath);
+    if (!ax.ok()) continue;
+    const auto from =
+        ax.number("from", true, std::nullopt, dk->lo, dk->hi, true, dk->open_hi, dk->unit);
+    const auto to =
+        ax.number("to", true, std::nullopt, dk->lo, dk->hi, true, dk->open_hi, dk->unit);
+    const auto steps = ax.integer("steps", true, std::nullopt, 1, 100000);
+    ax.finish();
+    if (!from || !to || !steps) continue;
+    if (*steps > 1 && !(*to > *from))
+      ctx.error(kpath + "/to",
+                num(*to) + " must be greater than from = " + num(*from) + " when steps > 1");
+    points *= static_cast<double>(*steps);
+    cfg.sweep.push_back(SweepAxis{it.key(), *from, *to, static_cast<int>(*steps)});
+    jvary[it.key()] = {{"from", *from}, {"to", *to}, {"steps", *steps}};
+  }
+  if (points > kMaxSweepPoints)
+    ctx.error(vpath, num(points) + " grid points exceed the limit of 1000000");
+  jstudy["vary"] = jvary;
+}
+
+/// The study block: kind, name, threads and the kind's own keys. Returns it as resolved.
+json parse_study(Ctx& ctx, Obj& root, StudyConfig& cfg) {
+  Obj study(ctx, root.get("study", true), "/study");
+  const auto kind = study.choice("kind", true, {"evaluate", "sweep", "optimize", "pareto"});
+  const auto name = study.string("name", false, default_study_name(cfg.config_path));
+  if (name && (!std::regex_match(*name, std::regex("[A-Za-z0-9_.-]{1,100}")) ||
+               name->find_first_not_of('.') == std::string::npos))
+    ctx.error(study.at("name"),
+              "\"" + *name +
+                  "\" must be 1-100 characters of letters, digits, '_', '.', '-', not only dots "
+                  "(it names the output folder)");
+  if (name) cfg.name = *name;
+  if (kind)
+    cfg.kind = *kind == "sweep"      ? StudyKind::Sweep
+               : *kind == "optimize" ? StudyKind::Optimize
+               : *kind == "pareto"   ? StudyKind::Pareto
+                                     : StudyKind::Evaluate;
+  const auto threads = study.integer("threads", false, 0, 0, 512);
+  if (threads) cfg.threads = static_cast<int>(*threads);
+  json jstudy = {{"kind", kind.value_or("?")}, {"name", cfg.name}, {"threads", cfg.threads}};
+  if (kind && *kind == "sweep") parse_sweep(ctx, study, cfg, jstudy);
+  if (kind && *kind == "optimize") cfg.optimize = parse_optimize(ctx, study, jstudy);
+  if (kind && *kind == "pareto") cfg.pareto = parse_pareto(ctx, study, jstudy);
+  study.finish();
+  return jstudy;
+}
+
+/// The design block and gravity_m_per_s2 (into cfg.design and `resolved`).
+void parse_design_and_gravity(Ctx& ctx, Obj& root, StudyConfig& cfg, json& resolved) {
+  Obj design(ctx, root.get("design", true), "/design");
+  json jdesign = json::object();
+  if (design.ok()) parse_design(ctx, design, cfg.design, jdesign);
+  if (const auto g =
+          number_array<3>(ctx, root.get("gravity_m_per_s2", false), "/gravity_m_per_s2", "m/s^2")) {
+    cfg.design.gravity = Eigen::Vector3d((*g)[0], (*g)[1], (*g)[2]);
+    for (std::size_t k = 0; k < 3; ++k)
+      if (std::abs((*g)[k]) > 1e4)
+        ctx.error("/gravity_m_per_s2/" + std::to_string(k),
+                  num((*g)[k]) + " is out of range: expected |g| <= 10000 m/s^2");
+  }
+  resolved["design"] = jdesign;
+  resolved["gravity_m_per_s2"] = {cfg.design.gravity[0], cfg.design.gravity[1],
+                                  cfg.design.gravity[2]};
+}
+
+/// The evaluation block: the JSON's types here; the ranges are EvalOptions::validate()'s,
+/// mapped to the block's keys. Returns it as resolved.
+json parse_evaluation(Ctx& ctx, Obj& root, EvalOptions& eval) {
+  Obj ev(ctx, root.get("evaluation", false), "/evaluation");
+  if (ev.ok()) {
+    const auto st = ev.finite("serial_tol", false, eval.serial_tol, "");
+    const auto pt = ev.finite("parallel_tol", false, eval.parallel_tol, "");
+    const auto sp = ev.finite("split_sin_phi_tol", false, eval.split_sin_phi_tol, "");
+    const auto bj = ev.finite("branch_jump_tol", false, eval.branch_jump_tol_rad, "rad");
+    ev.finish();
+    if (st) eval.serial_tol = *st;
+    if (pt) eval.parallel_tol = *pt;
+    if (sp) eval.split_sin_phi_tol = *sp;
+    if (bj) eval.branch_jump_tol_rad = *bj;
+    report_issues(ctx, ev, eval.validate(), {{"branch_jump_tol_rad", "branch_jump_tol"}});
+  }
+  return {{"serial_tol", eval.serial_tol},
+          {"parallel_tol", eval.parallel_tol},
+          {"split_sin_phi_tol", eval.split_sin_phi_tol},
+          {"branch_jump_tol", eval.branch_jump_tol_rad}};
+}
+
+/// The workspace block's keys of WorkspaceRegion's fields.
+const std::vector<FieldKey> kWorkspaceKeys = {{"tilt_max", "tilt_max_deg", kDeg, "deg"},
+                                              {"torsion_lo", "torsion_deg/0", kDeg, "deg"},
+                                              {"torsion_hi", "torsion_deg/1", kDeg, "deg"},
+                                              {"samples", "samples"}};
+
+/// The workspace block (optional): each field checked by WorkspaceRegion::validate as it is
+/// read (samples against its limits as an integer), in degrees.
+void parse_workspace(Ctx& ctx, Obj& root, StudyConfig& cfg, json& resolved) {
+  if (!root.has("workspace")) return;
+  Obj ws(ctx, root.get("workspace", false), "/workspace");
+  if (!ws.ok()) return;
+  WorkspaceRegion r;
+  auto tilt = ws.finite("tilt_max_deg", true, std::nullopt, "deg");
+  if (tilt) {
+    r.tilt_max = *tilt * kDeg;
+    if (report_issues(ctx, ws, issues_of(r.validate(), "tilt_max"), kWorkspaceKeys)) tilt.reset();
+  }
+  const auto tor = number_array<2>(ctx, ws.get("torsion_deg", false), ws.at("torsion_deg"), "deg");
+  const auto n = ws.integer("samples", false, 1000, WorkspaceRegion::kMinSamples,
+                            WorkspaceRegion::kMaxSamples);
+  ws.finish();
+  if (tor) {
+    r.torsion_lo = (*tor)[0] * kDeg;
+    r.torsion_hi = (*tor)[1] * kDeg;
+    // In degrees as written: the only torsion issue a finite pair can have is lo > hi.
+    for (const FieldIssue& i : r.validate())
+      if (i.field == "torsion_lo" || i.field == "torsion_hi")
+        ctx.error(ws.at("torsion_deg"),
+                  "[" + num((*tor)[0]) + ", " + num((*tor)[1]) + "] must have lo <= hi");
+  }
+  if (!tilt || !n) return;
+  r.samples = static_cast<std::size_t>(*n);
+  cfg.workspace = r;
+  resolved["workspace"] = {{"tilt_max_deg", *tilt},
+                           {"torsion_deg", tor ? json{(*tor)[0], (*tor)[1]} : json{0.0, 0.0}},
+                           {"samples", *n}};
+}
+
+/// Whether the study is the paper's: its geometry (alpha1, alpha2, beta, gamma) on its harmonic
+/// trajectory.
+bool is_paper_study(const StudyConfig& cfg) {
+  const DesignParams paper = paper_design();
+  const auto close = [](double a, double b) { return std::abs(a - b) <= 1e-12; };
+  const bool paper_geometry =
+      close(cfg.design.alpha1, paper.alpha1) && close(cfg.design.alpha2, paper.alpha2) &&
+      close(cfg.design.beta, paper.beta) && close(cfg.design.gamma, paper.gamma);
+  bool paper_trajectory = cfg.trajectory.kind == TrajectoryConfig::Kind::Harmonic;
+  const auto pa = HarmonicTrajectory::paper().angles();
+  for (int a = 0; a < 3 && paper_trajectory; ++a) {
+    const HarmonicAngle &x = cfg.trajectory.harmonic[static_cast<std::size_t>(a)],
+                        &y = pa[static_cast<std::size_t>(a)];
+    paper_trajectory = x.offset == y.offset && x.terms.size() == y.terms.size();
+    for (std::size_t k = 0; k < x.terms.size() && paper_trajectory; ++k)
+      paper_trajectory =
+          x.terms[k].fn == y.terms[k].fn && x.terms[k].amplitude == y.terms[k].amplitude &&
+          x.terms[k].omega == y.terms[k].omega && x.terms[k].phase == y.terms[k].phase;
+  }
+  return paper_geometry && paper_trajectory;
+}
+
+/// The report block (optional): paper_findings, by default on for the paper's study.
+void parse_report(Ctx& ctx, Obj& root, StudyConfig& cfg, json& resolved) {
+  cfg.paper_findings = is_paper_study(cfg);
+  if (root.has("report")) {
+    Obj rep(ctx, root.get("report", false), "/report");
+    if (rep.ok()) {
+      const json* pf = rep.get("paper_findings", false);
+      if (pf && !pf->is_boolean())
+        ctx.error(rep.at("paper_findings"),
+                  "expected true or false (show the paper's findings checked for this design), "
+                  "got " +
+                      show(*pf));
+      else if (pf)
+        cfg.paper_findings = pf->get<bool>();
+      rep.finish();
+    }
+  }
+  resolved["report"] = {{"paper_findings", cfg.paper_findings}};
+}
+
 }  // namespace
 
 ConfigError::ConfigError(std::string file, std::vector<ConfigIssue> issues)
@@ -908,20 +948,6 @@ ConfigError::ConfigError(std::string file, std::vector<ConfigIssue> issues)
       }()),
       file_(std::move(file)),
       issues_(std::move(issues)) {}
-
-std::string did_you_mean(const std::string& word, const std::vector<std::string>& candidates) {
-  std::string best;
-  std::size_t best_d = std::numeric_limits<std::size_t>::max();
-  for (const auto& c : candidates) {
-    const std::size_t d = edit_distance(word, c);
-    if (d < best_d) {
-      best_d = d;
-      best = c;
-    }
-  }
-  const std::size_t limit = std::max<std::size_t>(2, word.size() / 3);
-  return best_d <= limit ? best : "";
-}
 
 json design_to_json(const DesignParams& p) {
   json d = json::object();
@@ -940,177 +966,15 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
   Obj root(ctx, &doc, "");
   if (!root.ok()) throw ConfigError(config_path, ctx.issues);
   json resolved = json::object();
-
-  // study
-  Obj study(ctx, root.get("study", true), "/study");
-  const auto kind = study.choice("kind", true, {"evaluate", "sweep", "optimize", "pareto"});
-  std::string stem = fs::path(config_path).stem().string();
-  for (char& c : stem)
-    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-' && c != '.') c = '_';
-  if (stem.empty() || stem.find_first_not_of('.') == std::string::npos) stem = "study";
-  const auto name = study.string("name", false, stem);
-  if (name && (!std::regex_match(*name, std::regex("[A-Za-z0-9_.-]{1,100}")) ||
-               name->find_first_not_of('.') == std::string::npos))
-    ctx.error(study.at("name"),
-              "\"" + *name +
-                  "\" must be 1-100 characters of letters, digits, '_', '.', '-', not only dots "
-                  "(it names the output folder)");
-  if (name) cfg.name = *name;
-  if (kind)
-    cfg.kind = *kind == "sweep"      ? StudyKind::Sweep
-               : *kind == "optimize" ? StudyKind::Optimize
-               : *kind == "pareto"   ? StudyKind::Pareto
-                                     : StudyKind::Evaluate;
-  const auto threads = study.integer("threads", false, 0, 0, 512);
-  if (threads) cfg.threads = static_cast<int>(*threads);
-  json jstudy = {{"kind", kind.value_or("?")}, {"name", cfg.name}, {"threads", cfg.threads}};
-  if (kind && *kind == "sweep") {
-    const json* vary = study.get("vary", true);
-    const std::string vpath = study.at("vary");
-    if (vary && (!vary->is_object() || vary->empty() || vary->size() > 2)) {
-      ctx.error(
-          vpath,
-          "expected an object of one or two design keys, each {\"from\", \"to\", \"steps\"}, got " +
-              show(*vary));
-    } else if (vary) {
-      double points = 1;
-      json jvary = json::object();
-      for (auto it = vary->begin(); it != vary->end(); ++it) {
-        const std::string kpath = vpath + "/" + it.key();
-        const DesignKey* dk = design_key_or_error(ctx, it.key(), kpath);
-        if (!dk) continue;
-        Obj ax(ctx, &it.value(), kpath);
-        if (!ax.ok()) continue;
-        const auto from =
-            ax.number("from", true, std::nullopt, dk->lo, dk->hi, true, dk->open_hi, dk->unit);
-        const auto to =
-            ax.number("to", true, std::nullopt, dk->lo, dk->hi, true, dk->open_hi, dk->unit);
-        const auto steps = ax.integer("steps", true, std::nullopt, 1, 100000);
-        ax.finish();
-        if (!from || !to || !steps) continue;
-        if (*steps > 1 && !(*to > *from))
-          ctx.error(kpath + "/to",
-                    num(*to) + " must be greater than from = " + num(*from) + " when steps > 1");
-        points *= static_cast<double>(*steps);
-        cfg.sweep.push_back(SweepAxis{it.key(), *from, *to, static_cast<int>(*steps)});
-        jvary[it.key()] = {{"from", *from}, {"to", *to}, {"steps", *steps}};
-      }
-      if (points > kMaxSweepPoints)
-        ctx.error(vpath, num(points) + " grid points exceed the limit of 1000000");
-      jstudy["vary"] = jvary;
-    }
-  }
-  if (kind && *kind == "optimize") cfg.optimize = parse_optimize(ctx, study, jstudy);
-  if (kind && *kind == "pareto") cfg.pareto = parse_pareto(ctx, study, jstudy);
-  study.finish();
-  resolved["study"] = jstudy;
-
-  // design and gravity
-  Obj design(ctx, root.get("design", true), "/design");
-  json jdesign = json::object();
-  if (design.ok()) parse_design(ctx, design, cfg.design, jdesign);
-  if (const auto g =
-          number_array<3>(ctx, root.get("gravity_m_per_s2", false), "/gravity_m_per_s2", "m/s^2")) {
-    cfg.design.gravity = Eigen::Vector3d((*g)[0], (*g)[1], (*g)[2]);
-    for (std::size_t k = 0; k < 3; ++k)
-      if (std::abs((*g)[k]) > 1e4)
-        ctx.error("/gravity_m_per_s2/" + std::to_string(k),
-                  num((*g)[k]) + " is out of range: expected |g| <= 10000 m/s^2");
-  }
-  resolved["design"] = jdesign;
-  resolved["gravity_m_per_s2"] = {cfg.design.gravity[0], cfg.design.gravity[1],
-                                  cfg.design.gravity[2]};
-
-  // trajectory
+  resolved["study"] = parse_study(ctx, root, cfg);
+  parse_design_and_gravity(ctx, root, cfg, resolved);
   Obj tr(ctx, root.get("trajectory", true), "/trajectory");
   json jtr;
   if (tr.ok()) parse_trajectory(ctx, tr, base_dir, cfg.trajectory, jtr);
   resolved["trajectory"] = jtr;
-
-  // evaluation options
-  Obj ev(ctx, root.get("evaluation", false), "/evaluation");
-  if (ev.ok()) {
-    // The JSON's types here; the ranges are EvalOptions::validate()'s, mapped to JSON paths.
-    const auto st = ev.finite("serial_tol", false, cfg.eval.serial_tol, "");
-    const auto pt = ev.finite("parallel_tol", false, cfg.eval.parallel_tol, "");
-    const auto sp = ev.finite("split_sin_phi_tol", false, cfg.eval.split_sin_phi_tol, "");
-    const auto bj = ev.finite("branch_jump_tol", false, cfg.eval.branch_jump_tol_rad, "rad");
-    ev.finish();
-    if (st) cfg.eval.serial_tol = *st;
-    if (pt) cfg.eval.parallel_tol = *pt;
-    if (sp) cfg.eval.split_sin_phi_tol = *sp;
-    if (bj) cfg.eval.branch_jump_tol_rad = *bj;
-    for (const FieldIssue& i : cfg.eval.validate())
-      ctx.error(ev.at(i.field == "branch_jump_tol_rad" ? "branch_jump_tol" : i.field), i.message);
-  }
-  resolved["evaluation"] = {{"serial_tol", cfg.eval.serial_tol},
-                            {"parallel_tol", cfg.eval.parallel_tol},
-                            {"split_sin_phi_tol", cfg.eval.split_sin_phi_tol},
-                            {"branch_jump_tol", cfg.eval.branch_jump_tol_rad}};
-
-  // workspace
-  if (root.has("workspace")) {
-    Obj ws(ctx, root.get("workspace", false), "/workspace");
-    if (ws.ok()) {
-      WorkspaceRegion r;
-      const auto tilt = ws.number("tilt_max_deg", true, std::nullopt, 0, 180, false, false, "deg");
-      const auto tor =
-          number_array<2>(ctx, ws.get("torsion_deg", false), ws.at("torsion_deg"), "deg");
-      const auto n =
-          ws.integer("samples", false, 1000, 1, static_cast<long long>(kMaxWorkspaceSamples));
-      ws.finish();
-      if (tor && !((*tor)[1] >= (*tor)[0]))
-        ctx.error(ws.at("torsion_deg"),
-                  "[" + num((*tor)[0]) + ", " + num((*tor)[1]) + "] must have lo <= hi");
-      if (tilt && n) {
-        r.tilt_max = *tilt * kDeg;
-        if (tor) {
-          r.torsion_lo = (*tor)[0] * kDeg;
-          r.torsion_hi = (*tor)[1] * kDeg;
-        }
-        r.samples = static_cast<std::size_t>(*n);
-        cfg.workspace = r;
-        resolved["workspace"] = {{"tilt_max_deg", *tilt},
-                                 {"torsion_deg", tor ? json{(*tor)[0], (*tor)[1]} : json{0.0, 0.0}},
-                                 {"samples", *n}};
-      }
-    }
-  }
-  // report
-  {
-    const DesignParams paper = paper_design();
-    const auto close = [](double a, double b) { return std::abs(a - b) <= 1e-12; };
-    const bool paper_geometry =
-        close(cfg.design.alpha1, paper.alpha1) && close(cfg.design.alpha2, paper.alpha2) &&
-        close(cfg.design.beta, paper.beta) && close(cfg.design.gamma, paper.gamma);
-    bool paper_trajectory = cfg.trajectory.kind == TrajectoryConfig::Kind::Harmonic;
-    const auto pa = HarmonicTrajectory::paper().angles();
-    for (int a = 0; a < 3 && paper_trajectory; ++a) {
-      const HarmonicAngle &x = cfg.trajectory.harmonic[static_cast<std::size_t>(a)],
-                          &y = pa[static_cast<std::size_t>(a)];
-      paper_trajectory = x.offset == y.offset && x.terms.size() == y.terms.size();
-      for (std::size_t k = 0; k < x.terms.size() && paper_trajectory; ++k)
-        paper_trajectory =
-            x.terms[k].fn == y.terms[k].fn && x.terms[k].amplitude == y.terms[k].amplitude &&
-            x.terms[k].omega == y.terms[k].omega && x.terms[k].phase == y.terms[k].phase;
-    }
-    cfg.paper_findings = paper_geometry && paper_trajectory;
-    if (root.has("report")) {
-      Obj rep(ctx, root.get("report", false), "/report");
-      if (rep.ok()) {
-        const json* pf = rep.get("paper_findings", false);
-        if (pf && !pf->is_boolean())
-          ctx.error(rep.at("paper_findings"),
-                    "expected true or false (show the paper's findings checked for this design), "
-                    "got " +
-                        show(*pf));
-        else if (pf)
-          cfg.paper_findings = pf->get<bool>();
-        rep.finish();
-      }
-    }
-    resolved["report"] = {{"paper_findings", cfg.paper_findings}};
-  }
+  resolved["evaluation"] = parse_evaluation(ctx, root, cfg.eval);
+  parse_workspace(ctx, root, cfg, resolved);
+  parse_report(ctx, root, cfg, resolved);
   if (cfg.optimize) check_optimize(ctx, cfg);
   if (cfg.pareto) check_pareto(ctx, cfg);
   root.get("$schema", false);  // tolerated, ignored
@@ -1118,16 +982,13 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
     ctx.error("/comment", "expected a string (free text), got " + type_name(*c));
   root.finish();
 
-  // The core's own validation, as a backstop (messages mapped to config keys).
-  if (ctx.issues.empty()) {
-    const auto errors = validate(cfg.design);
-    for (const auto& e : errors) ctx.error("/design", e);
-    if (errors.empty()) try {
-        const Model m(cfg.design);  // derived masses and inertias must be finite
-      } catch (const DesignError& e) {
-        for (const auto& msg : e.errors()) ctx.error("/design", msg);
-      }
-  }
+  // The design's numbers were each checked by spm::validate as they were read; the model's own
+  // check is the backstop (the derived masses and inertias must be finite too).
+  if (ctx.issues.empty()) try {
+      const Model m(cfg.design);
+    } catch (const DesignError& e) {
+      for (const auto& msg : e.errors()) ctx.error("/design", msg);
+    }
   if (!ctx.issues.empty()) throw ConfigError(config_path, ctx.issues);
   plausibility(ctx, doc, "");
   cfg.resolved = resolved;
@@ -1137,62 +998,7 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
 
 StudyConfig parse_config_text(const std::string& text, const std::string& config_path,
                               const std::string& base_dir) {
-  const std::string& path = config_path;
-  json doc;
-  // Duplicate keys (which JSON parsers silently resolve, last one wins) are errors here.
-  struct Frame {
-    bool array;
-    std::size_t index = 0;
-    std::string key;
-    std::set<std::string> keys;
-  };
-  std::vector<Frame> frames;
-  std::vector<ConfigIssue> duplicates;
-  auto child_done = [&] {
-    if (!frames.empty() && frames.back().array) ++frames.back().index;
-  };
-  const json::parser_callback_t cb = [&](int, json::parse_event_t ev, json& parsed) {
-    switch (ev) {
-      case json::parse_event_t::object_start:
-        frames.push_back(Frame{false, 0, {}, {}});
-        break;
-      case json::parse_event_t::array_start:
-        frames.push_back(Frame{true, 0, {}, {}});
-        break;
-      case json::parse_event_t::object_end:
-      case json::parse_event_t::array_end:
-        if (!frames.empty()) frames.pop_back();
-        child_done();
-        break;
-      case json::parse_event_t::value:
-        child_done();
-        break;
-      case json::parse_event_t::key: {
-        Frame& f = frames.back();
-        f.key = parsed.get<std::string>();
-        if (!f.keys.insert(f.key).second) {
-          std::string at;
-          for (std::size_t i = 0; i + 1 < frames.size(); ++i)
-            at += "/" + (frames[i].array ? std::to_string(frames[i].index) : frames[i].key);
-          duplicates.push_back({at + "/" + f.key, "the key appears twice in this object"});
-        }
-        break;
-      }
-    }
-    return true;
-  };
-  try {
-    doc = json::parse(text, cb);
-    if (!duplicates.empty()) throw ConfigError(path, duplicates);
-  } catch (const json::parse_error& e) {
-    std::string what = e.what();
-    const auto p = what.find("parse error");
-    throw ConfigError(path,
-                      {{"", "invalid JSON: " + (p == std::string::npos ? what : what.substr(p))}});
-  } catch (const json::exception& e) {
-    throw ConfigError(path, {{"", std::string("invalid JSON: ") + e.what()}});
-  }
-  return parse_config(doc, path, base_dir);
+  return parse_config(json_reader::parse_document(text, config_path), config_path, base_dir);
 }
 
 json warnings_json(const StudyConfig& cfg) {

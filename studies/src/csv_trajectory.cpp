@@ -9,6 +9,7 @@
 
 #include "spm/studies/config.hpp"
 #include "spm/trajectory.hpp"
+#include "spm/validation.hpp"
 
 namespace spm::studies {
 
@@ -36,13 +37,6 @@ std::vector<std::string> split(const std::string& line) {
   return out;
 }
 bool blank(const std::string& line) { return line.find_first_not_of(" \t\r") == std::string::npos; }
-
-std::string num(double v, int precision = 17) {
-  std::ostringstream os;
-  os.precision(precision);
-  os << v;
-  return os.str();
-}
 
 /// "the file does not exist", with the most similar regular file's name in the same folder.
 std::string missing_file_message(const fs::path& p) {
@@ -134,9 +128,9 @@ Table read_table(std::istream& in, const std::string& path, const std::vector<st
     }
     if (!out.cols[0].empty() && !(v[0] > out.cols[0].back()))
       throw CsvError(path, lineno,
-                     names[0] + " = " + num(v[0]) + " is not greater than the previous " +
-                         names[0] + " = " + num(out.cols[0].back()) +
-                         " (time must increase strictly)");
+                     names[0] + " = " + format_number(v[0], 17) +
+                         " is not greater than the previous " + names[0] + " = " +
+                         format_number(out.cols[0].back(), 17) + " (time must increase strictly)");
     for (std::size_t k = 0; k < nn; ++k) out.cols[k].push_back(v[k]);
     out.lines.push_back(lineno);
   }
@@ -196,8 +190,9 @@ std::string milliseconds_warning(const std::vector<double>& t) {
   const double median = steps.size() % 2 ? steps[m] : 0.5 * (steps[m - 1] + steps[m]);
   const double span = t.back() - t.front();
   if (!((median >= 1 && span > 100) || (integers && steps.front() >= 1 && span > 60))) return "";
-  return "the times look like milliseconds (median step " + num(median, 6) + ", span " +
-         num(span, 6) + (integers ? ", every time an integer" : "") + "): t_s must be in seconds";
+  return "the times look like milliseconds (median step " + format_number(median, 6) + ", span " +
+         format_number(span, 6) + (integers ? ", every time an integer" : "") +
+         "): t_s must be in seconds";
 }
 
 }  // namespace spm::studies

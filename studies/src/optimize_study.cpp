@@ -6,19 +6,21 @@
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
-#include <filesystem>
 #include <mutex>
 #include <ostream>
 #include <thread>
 
+#include "spm/studies/csv_writers.hpp"
+#include "spm/studies/evaluate_study.hpp"
+#include "spm/studies/finish.hpp"
 #include "spm/studies/output.hpp"
 #include "spm/studies/report.hpp"
 #include "spm/studies/signals.hpp"
+#include "spm/studies/study_json.hpp"
 
 namespace spm::studies {
 
 using json = nlohmann::json;
-namespace fs = std::filesystem;
 
 optim::ProblemSpec problem_base(const StudyConfig& cfg,
                                 const std::vector<optim::Variable>& variables,
@@ -69,11 +71,7 @@ json point_json(const StudyConfig& cfg, const optim::ProblemSpec& spec, const op
     j["metrics"] = metrics_json(p.metrics, p.workspace);
   } else {
     j["metrics"] = nullptr;
-    j["infeasible"] = {
-        {"reason", to_string(p.infeasibility.reason)},
-        {"t_s", p.infeasibility.t},
-        {"leg", p.infeasibility.leg >= 0 ? json(p.infeasibility.leg + 1) : json(nullptr)},
-        {"message", p.infeasibility.message()}};
+    j["infeasible"] = infeasible_json(p.infeasibility);
   }
   json cons = json::array();
   for (std::size_t c = 0; c < spec.constraints.size(); ++c) {
@@ -94,30 +92,6 @@ json point_json(const StudyConfig& cfg, const optim::ProblemSpec& spec, const op
   }
   j["constraints"] = cons;
   return j;
-}
-
-std::string history_csv(const StudyConfig& cfg, const optim::ProblemSpec& spec,
-                        const optim::OptimizeResult& r) {
-  std::string out = "start,index";
-  for (const auto& v : spec.variables) out += "," + v.key;
-  out += ",objective_" + spec.objective;
-  for (std::size_t c = 0; c < spec.constraints.size(); ++c)
-    out += ",c" + std::to_string(c) + "_" + spec.constraints[c].metric;
-  out += ",feasible,follows_trajectory,infeasible_reason\n";
-  for (const auto& s : r.starts)
-    for (std::size_t k = 0; k < s.history.size(); ++k) {
-      const optim::PointEval& p = s.history[k];
-      std::string row = std::to_string(s.index) + "," + std::to_string(k);
-      for (double v : p.x) row += "," + fmt17(v);
-      row += "," + fmt17(p.objective);
-      for (double v : p.constraints) row += "," + fmt17(v);
-      row += std::string(",") + (p.feasible ? "true" : "false") + "," +
-             (p.design_feasible ? "true" : "false") + "," +
-             (p.design_feasible ? "" : to_string(p.infeasibility.reason));
-      out += row + "\n";
-    }
-  (void)cfg;
-  return out;
 }
 
 /// A progress line on a terminal, plain lines otherwise; stops when `done` is set.
@@ -184,74 +158,7 @@ class ProgressDisplay {
   bool done_ = false;
 };
 
-}  // namespace
-
-int run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore& store,
-                       std::ostream& log) {
-  const OptimizeConfig& oc = *cfg.optimize;
-  optim::ProblemSpec spec = make_problem(cfg);
-  spec.journal = std::shared_ptr<optim::Journal>(&store, [](optim::Journal*) {});
-  const int threads = opts.threads >= 0 ? opts.threads : cfg.threads;
-  optim::Progress progress;
-  optim::MultiStartOptions ms;
-  ms.starts = oc.starts;
-  ms.seed = oc.seed;
-  ms.threads = threads;
-  ms.progress = &progress;
-  if (!opts.quiet)
-    log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (optimize "
-        << (oc.maximize ? "max " : "min ") << oc.objective << ", " << oc.solver.algorithm << ", "
-        << plural(static_cast<std::size_t>(oc.starts), "start") << " of at most "
-        << plural(static_cast<std::size_t>(oc.solver.max_evals), "evaluation") << ")\n";
-  const optim::PointEval ref = optim::evaluate_point(spec, spec.start());
-  const double scale = ref.design_feasible && std::isfinite(ref.objective) && ref.objective != 0
-                           ? std::abs(ref.objective)
-                           : 1.0;
-  optim::OptimizeResult r;
-  {
-    ProgressDisplay display(log, progress, oc.starts, oc.maximize, scale, opts.quiet);
-    r = optim::optimize(spec, oc.solver, ms);
-  }
-  const int sig = r.interrupted ? stop_signal() : 0;
-  std::size_t finished = 0;
-  for (const auto& s : r.starts) finished += s.interrupted ? 0 : 1;
-  const std::string partial =
-      sig ? std::string("The study was stopped by ") + signal_name(sig) + ": " +
-                std::to_string(finished) + " of " + std::to_string(r.starts.size()) +
-                " starts finished; the best design and the tables cover those only."
-          : "";
-  const StoreView sv = store_view(store, partial);
-  const fs::path out(opts.out_dir);
-  json result = {{"tool", {{"name", "spmopt"}, {"version", SPM_VERSION}}},
-                 {"seed", oc.seed},
-                 {"threads", r.threads},
-                 {"wall_time_s", r.seconds},
-                 {"evaluations", r.evaluations},
-                 {"gradient_evaluations", r.gradient_evaluations},
-                 {"formulation", to_string(r.formulation)},
-                 {"formulation_note",
-                  r.formulation == optim::Formulation::Epigraph
-                      ? "gradient-based: max-type metrics in epigraph form, one constraint per "
-                        "sample and joint (or leg); smooth metrics as they are"
-                      : "derivative-free: the metrics themselves"},
-                 {"algorithm", cfg.resolved["study"]["algorithm"]},
-                 {"partial", !partial.empty()}};
-  if (sig) result["interrupted_by"] = signal_name(sig);
-  result.update(store_json(sv));
-  result["reference"] = point_json(cfg, spec, r.reference);
-  result["best"] = r.found ? point_json(cfg, spec, r.best) : json(nullptr);
-  if (r.best_of_failed) {
-    result["best_of_failed_starts"] = point_json(cfg, spec, *r.best_of_failed);
-    result["best_of_failed_starts"]["start"] = r.best_of_failed_start;
-  }
-  if (r.found) {
-    result["best"]["start"] = r.best_start;
-    result["best"]["evaluation"] = r.best_eval;
-    if (r.reference.feasible && r.reference.objective != 0)
-      result["improvement_relative"] = (oc.maximize ? r.best.objective - r.reference.objective
-                                                    : r.reference.objective - r.best.objective) /
-                                       std::abs(r.reference.objective);
-  }
+json starts_json(const StudyConfig& cfg, const optim::OptimizeResult& r) {
   json starts = json::array();
   for (const auto& s : r.starts) {
     if (s.interrupted) {
@@ -279,15 +186,136 @@ int run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, StudyStor
     if (!s.error.empty()) js["error"] = s.error;
     starts.push_back(js);
   }
-  result["starts"] = starts;
+  return starts;
+}
+
+/// result.json.
+json result_json(const StudyConfig& cfg, const optim::ProblemSpec& spec,
+                 const optim::OptimizeResult& r, const StoreView& sv, int sig,
+                 std::size_t failed_starts) {
+  const OptimizeConfig& oc = *cfg.optimize;
+  json result = {{"tool", tool_json()},
+                 {"seed", oc.seed},
+                 {"threads", r.threads},
+                 {"wall_time_s", r.seconds},
+                 {"evaluations", r.evaluations},
+                 {"gradient_evaluations", r.gradient_evaluations},
+                 {"formulation", to_string(r.formulation)},
+                 {"formulation_note",
+                  r.formulation == optim::Formulation::Epigraph
+                      ? "gradient-based: max-type metrics in epigraph form, one constraint per "
+                        "sample and joint (or leg); smooth metrics as they are"
+                      : "derivative-free: the metrics themselves"},
+                 {"algorithm", cfg.resolved["study"]["algorithm"]},
+                 {"partial", !sv.partial.empty()}};
+  if (sig) result["interrupted_by"] = signal_name(sig);
+  result.update(store_json(sv));
+  result["reference"] = point_json(cfg, spec, r.reference);
+  result["best"] = r.found ? point_json(cfg, spec, r.best) : json(nullptr);
+  if (r.best_of_failed) {
+    result["best_of_failed_starts"] = point_json(cfg, spec, *r.best_of_failed);
+    result["best_of_failed_starts"]["start"] = r.best_of_failed_start;
+  }
+  if (r.found) {
+    result["best"]["start"] = r.best_start;
+    result["best"]["evaluation"] = r.best_eval;
+    if (r.reference.feasible && r.reference.objective != 0)
+      result["improvement_relative"] = (oc.maximize ? r.best.objective - r.reference.objective
+                                                    : r.reference.objective - r.best.objective) /
+                                       std::abs(r.reference.objective);
+  }
+  result["starts"] = starts_json(cfg, r);
+  result["failed_starts"] = failed_starts;
+  result["warnings"] = warnings_json(cfg);
+  result["config"] = cfg.resolved;
+  return result;
+}
+
+/// The terminal's account: evaluations, failed starts (the first few), the design block's and
+/// the best objective.
+void print_summary(std::ostream& log, const StudyConfig& cfg, const optim::ProblemSpec& spec,
+                   const optim::OptimizeResult& r, const json& result, std::size_t failed_starts,
+                   std::size_t faults) {
+  const OptimizeConfig& oc = *cfg.optimize;
+  log << "  " << plural(r.evaluations, "evaluation") << " in " << fmtg(r.seconds, 4) << " s on "
+      << plural(static_cast<std::size_t>(r.threads), "thread") << " (" << to_string(r.formulation)
+      << " formulation); " << plural(r.starts.size(), "start") << ", " << failed_starts
+      << " failed";
+  if (faults) log << "; " << faults << " of the evaluations are faults";
+  log << "\n";
+  // Each failed start and why (the first few; result.json has them all).
+  std::size_t shown = 0;
+  for (const auto& s : r.starts) {
+    if (!s.failed || s.interrupted) continue;
+    if (++shown > 5) {
+      log << "    ... " << failed_starts - 5 << " more in result.json\n";
+      break;
+    }
+    log << "    start " << s.index << " FAILED (" << s.solve.status << "): " << s.error << "\n";
+  }
+  log << "  design block: " << oc.objective << " = "
+      << (r.reference.design_feasible ? fmtg(r.reference.objective, 8) : std::string("infeasible"))
+      << (r.reference.feasible ? "" : " (violates the constraints)") << "\n";
+  if (!r.found && r.best_of_failed)
+    log << "  WARNING: only starts whose solver failed found feasible designs; the best of them "
+           "is in result.json as best_of_failed_starts, not as the best\n";
+  if (r.found) {
+    log << "  best (start " << r.best_start << "): " << oc.objective << " = "
+        << fmtg(r.best.objective, 8);
+    if (result.contains("improvement_relative"))
+      log << " (" << fmtg(100 * result["improvement_relative"].get<double>(), 4) << "% better)";
+    log << "\n   ";
+    for (std::size_t j = 0; j < r.best.x.size(); ++j)
+      log << " " << spec.variables[j].key << " = " << fmtg(r.best.x[j], 8);
+    log << "\n";
+  } else {
+    log << "  no feasible design found\n";
+  }
+}
+
+}  // namespace
+
+int run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore& store,
+                       std::ostream& log) {
+  const OptimizeConfig& oc = *cfg.optimize;
+  optim::ProblemSpec spec = make_problem(cfg);
+  optim::RunContext run = optim::RunContext::recording_to(store);
+  const int threads = opts.threads >= 0 ? opts.threads : cfg.threads;
+  optim::Progress progress;
+  optim::MultiStartOptions ms;
+  ms.starts = oc.starts;
+  ms.seed = oc.seed;
+  ms.threads = threads;
+  run.progress = &progress;
+  if (!opts.quiet)
+    log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (optimize "
+        << (oc.maximize ? "max " : "min ") << oc.objective << ", " << oc.solver.algorithm << ", "
+        << plural(static_cast<std::size_t>(oc.starts), "start") << " of at most "
+        << plural(static_cast<std::size_t>(oc.solver.max_evals), "evaluation") << ")\n";
+  const optim::PointEval ref = optim::evaluate_point(spec, spec.start());
+  const double scale = ref.design_feasible && std::isfinite(ref.objective) && ref.objective != 0
+                           ? std::abs(ref.objective)
+                           : 1.0;
+  optim::OptimizeResult r;
+  {
+    ProgressDisplay display(log, progress, oc.starts, oc.maximize, scale, opts.quiet);
+    r = optim::optimize(spec, oc.solver, ms, run);
+  }
+  StudyEnd end;
+  end.signal = r.interrupted ? stop_signal() : 0;
+  std::size_t finished = 0;
+  for (const auto& s : r.starts) finished += s.interrupted ? 0 : 1;
+  if (end.signal)
+    end.partial = stopped_by(end.signal) + ": " + std::to_string(finished) + " of " +
+                  std::to_string(r.starts.size()) +
+                  " starts finished; the best design and the tables cover those only.";
+  const StoreView sv = store_view(store, end.partial);
   std::size_t faults = 0, failed_starts = 0;
   for (const auto& s : r.starts) {
     failed_starts += s.failed && !s.interrupted ? 1 : 0;
     for (const auto& p : s.history) faults += p.fault.empty() ? 0 : 1;
   }
-  result["failed_starts"] = failed_starts;
-  result["warnings"] = warnings_json(cfg);
-  result["config"] = cfg.resolved;
+  const json result = result_json(cfg, spec, r, sv, end.signal, failed_starts);
   // The best design beside the design block's, for the report.
   const EvaluateResult ref_eval = evaluate_design(cfg, cfg.design, false);
   DesignParams best_design = cfg.design;
@@ -295,56 +323,15 @@ int run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, StudyStor
     for (std::size_t j = 0; j < r.best.x.size(); ++j)
       set_design_key(best_design, spec.variables[j].key, r.best.x[j]);
   const EvaluateResult best_eval = evaluate_design(cfg, best_design, false);
-  const std::string csv = history_csv(cfg, spec, r), js = result.dump(2) + "\n",
-                    html = optimize_report(cfg, spec, r, ref_eval, best_eval, sv);
-  write_file_atomic((out / "history.csv").string(), csv);
-  write_file_atomic((out / "result.json").string(), js);
-  write_file_atomic((out / "report.html").string(), html);
-  store.close_run(sig ? std::string("interrupted by ") + signal_name(sig) : "complete");
-  if (!opts.quiet) {
-    if (store.resumed())
-      log << "  resumed: " << store.reused() << " evaluations and " << store.replayed()
-          << " solver steps taken from the store, " << r.resumed_starts
-          << " finished starts skipped\n";
-    if (sig) log << "  PARTIAL: " << partial << "\n";
-    log << "  " << plural(r.evaluations, "evaluation") << " in " << fmtg(r.seconds, 4) << " s on "
-        << plural(static_cast<std::size_t>(r.threads), "thread") << " (" << to_string(r.formulation)
-        << " formulation); " << plural(r.starts.size(), "start") << ", " << failed_starts
-        << " failed";
-    if (faults) log << "; " << faults << " of the evaluations are faults";
-    log << "\n";
-    // Each failed start and why (the first few; result.json has them all).
-    std::size_t shown = 0;
-    for (const auto& s : r.starts) {
-      if (!s.failed || s.interrupted) continue;
-      if (++shown > 5) {
-        log << "    ... " << failed_starts - 5 << " more in result.json\n";
-        break;
-      }
-      log << "    start " << s.index << " FAILED (" << s.solve.status << "): " << s.error << "\n";
-    }
-    log << "  design block: " << oc.objective << " = "
-        << (r.reference.design_feasible ? fmtg(r.reference.objective, 8)
-                                        : std::string("infeasible"))
-        << (r.reference.feasible ? "" : " (violates the constraints)") << "\n";
-    if (!r.found && r.best_of_failed)
-      log << "  WARNING: only starts whose solver failed found feasible designs; the best of them "
-             "is in result.json as best_of_failed_starts, not as the best\n";
-    if (r.found) {
-      log << "  best (start " << r.best_start << "): " << oc.objective << " = "
-          << fmtg(r.best.objective, 8);
-      if (result.contains("improvement_relative"))
-        log << " (" << fmtg(100 * result["improvement_relative"].get<double>(), 4) << "% better)";
-      log << "\n   ";
-      for (std::size_t j = 0; j < r.best.x.size(); ++j)
-        log << " " << spec.variables[j].key << " = " << fmtg(r.best.x[j], 8);
-      log << "\n";
-    } else {
-      log << "  no feasible design found\n";
-    }
-    log << "  report: " << (out / "report.html").string() << "\n";
-  }
-  return sig ? 128 + sig : 0;
+  end.files = {{"history.csv", history_csv(spec, r)},
+               {"result.json", result.dump(2) + "\n"},
+               {"report.html", optimize_report(cfg, spec, r, ref_eval, best_eval, sv)}};
+  end.resumed_line = true;
+  end.resumed_more = ", " + std::to_string(r.resumed_starts) + " finished starts skipped";
+  end.summary = [&](std::ostream& os) {
+    print_summary(os, cfg, spec, r, result, failed_starts, faults);
+  };
+  return finish_study(store, opts, end, log);
 }
 
 }  // namespace spm::studies

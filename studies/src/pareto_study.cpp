@@ -2,26 +2,33 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <filesystem>
-#include <map>
+#include <limits>
 #include <mutex>
 #include <ostream>
 
 #include "spm/optim/design_pareto.hpp"
 #include "spm/optim/pareto.hpp"
 #include "spm/optim/pareto_methods.hpp"
+#include "spm/studies/csv_writers.hpp"
+#include "spm/studies/finish.hpp"
 #include "spm/studies/optimize_study.hpp"
 #include "spm/studies/output.hpp"
-#include "spm/studies/plot.hpp"
 #include "spm/studies/report.hpp"
 #include "spm/studies/signals.hpp"
+#include "spm/studies/study_json.hpp"
 
 namespace spm::studies {
 
 using json = nlohmann::json;
-namespace fs = std::filesystem;
+optim::ObjectiveVector natural_units(const std::vector<optim::ObjectiveSpec>& objectives,
+                                     const optim::ObjectiveVector& f) {
+  optim::ObjectiveVector v = f;
+  for (std::size_t i = 0; i < objectives.size(); ++i) v[i] = objectives[i].maximize ? -f[i] : f[i];
+  return v;
+}
 
 namespace {
 
@@ -60,107 +67,89 @@ struct FrontPoint {
   optim::PointEval eval;
 };
 
-std::string join_modes(const json& a) {
-  std::string s;
-  for (std::size_t i = 0; i < a.size(); ++i) s += (i ? " " : "") + a[i].dump();
-  return s;
+/// Runs one method of the config (its tasks under "method <index> <name>/"); false when the
+/// study was stopped during it.
+bool run_method(const ParetoConfig& pc, const ParetoMethodConfig& mc, std::size_t index,
+                const optim::ProblemSpec& spec, optim::Journal& journal, int threads,
+                const RunOptions& opts, std::ostream& log, MethodOutcome& o) {
+  o.name = mc.name == "nsga2" ? mc.name : mc.name + " (" + mc.algorithm.solver.algorithm + ")";
+  const auto tm = std::chrono::steady_clock::now();
+  const optim::RunContext run = optim::RunContext::recording_to(journal).nested(
+      "method " + std::to_string(index) + " " + mc.name + "/");
+  try {
+    optim::DesignMultiObjective problem(spec, pc.objectives, mc.algorithm.solver, threads, run);
+    optim::ParetoOptions po;
+    po.method = mc.name;
+    po.points = mc.points;
+    po.starts_per_point = mc.starts_per_point;
+    po.seed = mc.seed;
+    po.threads = threads;
+    po.generations = mc.generations;
+    const bool tty = ::isatty(STDOUT_FILENO) != 0;
+    std::mutex print;
+    if (!opts.quiet)
+      po.progress = [&](int d, int total) {
+        std::lock_guard<std::mutex> l(print);
+        if (tty)
+          log << "\r  " << mc.name << ": subproblems " << d << "/" << total << std::flush;
+        else if (d == total || d % 10 == 0)
+          log << "  " << mc.name << ": subproblems " << d << "/" << total << "\n" << std::flush;
+      };
+    if (mc.anchor_starts) po.anchor_starts = *mc.anchor_starts;
+    o.run = optim::run_pareto(problem, po);
+    o.error = o.run.error;
+    o.solver_runs = problem.solver_runs();
+    o.failed_runs = problem.failed_runs();
+    if (!opts.quiet && tty) log << "\r";
+  } catch (const optim::Interrupted&) {
+    return false;
+  } catch (const optim::JournalError&) {
+    throw;  // the store failed: fatal, not a method's error
+  } catch (const std::exception& e) {
+    o.error = e.what();
+  }
+  if (o.run.seconds == 0)
+    o.run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - tm).count();
+  const std::size_t m = pc.objectives.size();
+  std::vector<optim::ObjectiveVector> f;
+  for (const auto& c : o.run.candidates)
+    f.push_back(c.feasible ? c.f
+                           : optim::ObjectiveVector(m, std::numeric_limits<double>::quiet_NaN()));
+  o.front = optim::non_dominated(f);
+  for (const auto& c : o.run.candidates) o.faults += c.fault ? 1 : 0;
+  o.warning = method_warning(o);
+  return true;
 }
 
-}  // namespace
+void print_method(std::ostream& log, const MethodOutcome& r) {
+  log << "  " << r.name << ": " << r.run.candidates.size() << " evaluations ("
+      << plural(r.faults, "fault") << "), " << r.front.size() << " points on its front, "
+      << fmtg(r.run.seconds, 4) << " s";
+  if (r.solver_runs > 0)
+    log << ", " << r.failed_runs << " of " << plural(r.solver_runs, "solver run") << " failed";
+  log << (r.error.empty() ? "" : " (" + r.error + ")") << "\n";
+  if (!r.warning.empty())
+    log << "  WARNING: " << r.name << ": " << r.warning
+        << "; its front is not a result and its hypervolume share is not shown\n";
+}
 
-int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore& store,
-                     std::ostream& log) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const ParetoConfig& pc = *cfg.pareto;
-  optim::ProblemSpec spec = problem_base(cfg, pc.variables, pc.constraints, pc.constraint_tol);
-  spec.objective = pc.objectives.front().metric;
-  const std::shared_ptr<optim::Journal> journal(&store, [](optim::Journal*) {});
-  const int threads = opts.threads >= 0 ? opts.threads : cfg.threads;
+/// The merged front and what is measured against it.
+struct MergedFront {
+  std::vector<FrontPoint> front;  ///< re-evaluated, sorted by objectives
+  optim::ObjectiveVector ref;     ///< reference point, minimized coordinates (empty: none)
+  double hv_merged = 0;
+  optim::PointEval base;  ///< the design block's design
+  optim::ObjectiveVector base_f;
+  std::vector<std::size_t> dominating;  ///< front indices that dominate the design block
+  long knee = -1;
+};
+
+/// Every feasible evaluation of every method, non-dominated, duplicates once; each method's
+/// hypervolume and spacing against the same reference point.
+MergedFront merge_fronts(const ParetoConfig& pc, const optim::ProblemSpec& spec,
+                         std::vector<MethodOutcome>& outs) {
   const std::size_t m = pc.objectives.size();
-  auto natural = [&](const optim::ObjectiveVector& f) {
-    optim::ObjectiveVector v = f;
-    for (std::size_t i = 0; i < m; ++i) v[i] = pc.objectives[i].maximize ? -f[i] : f[i];
-    return v;
-  };
-  if (!opts.quiet)
-    log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (pareto, " << pc.methods.size()
-        << " method(s))\n";
-  std::vector<MethodOutcome> outs;
-  int sig = 0;
-  std::size_t interrupted_method = pc.methods.size();
-  for (const ParetoMethodConfig& mc : pc.methods) {
-    MethodOutcome o;
-    o.name = mc.name == "nsga2" ? mc.name : mc.name + " (" + mc.algorithm.solver.algorithm + ")";
-    const auto tm = std::chrono::steady_clock::now();
-    optim::ProblemSpec mspec = spec;
-    mspec.journal = journal;
-    mspec.task_prefix = "method " + std::to_string(outs.size()) + " " + mc.name + "/";
-    try {
-      optim::DesignMultiObjective problem(mspec, pc.objectives, mc.algorithm.solver, threads);
-      optim::ParetoOptions po;
-      po.method = mc.name;
-      po.points = mc.points;
-      po.starts_per_point = mc.starts_per_point;
-      po.seed = mc.seed;
-      po.threads = threads;
-      po.generations = mc.generations;
-      const bool tty = ::isatty(STDOUT_FILENO) != 0;
-      std::mutex print;
-      if (!opts.quiet)
-        po.progress = [&](int d, int total) {
-          std::lock_guard<std::mutex> l(print);
-          if (tty)
-            log << "\r  " << mc.name << ": subproblems " << d << "/" << total << std::flush;
-          else if (d == total || d % 10 == 0)
-            log << "  " << mc.name << ": subproblems " << d << "/" << total << "\n" << std::flush;
-        };
-      if (mc.anchor_starts) po.anchor_starts = *mc.anchor_starts;
-      o.run = optim::run_pareto(problem, po);
-      o.error = o.run.error;
-      o.solver_runs = problem.solver_runs();
-      o.failed_runs = problem.failed_runs();
-      if (!opts.quiet && tty) log << "\r";
-    } catch (const optim::Interrupted&) {
-      sig = stop_signal();
-      interrupted_method = outs.size();
-      if (!opts.quiet) log << "\n  " << o.name << ": interrupted by " << signal_name(sig) << "\n";
-      break;
-    } catch (const optim::JournalError&) {
-      throw;  // the store failed: fatal, not a method's error
-    } catch (const std::exception& e) {
-      o.error = e.what();
-    }
-    if (o.run.seconds == 0)
-      o.run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - tm).count();
-    std::vector<optim::ObjectiveVector> f;
-    for (const auto& c : o.run.candidates)
-      f.push_back(c.feasible ? c.f
-                             : optim::ObjectiveVector(m, std::numeric_limits<double>::quiet_NaN()));
-    o.front = optim::non_dominated(f);
-    for (const auto& c : o.run.candidates) o.faults += c.fault ? 1 : 0;
-    o.warning = method_warning(o);
-    outs.push_back(std::move(o));
-    if (!opts.quiet) {
-      const auto& r = outs.back();
-      log << "  " << r.name << ": " << r.run.candidates.size() << " evaluations ("
-          << plural(r.faults, "fault") << "), " << r.front.size() << " points on its front, "
-          << fmtg(r.run.seconds, 4) << " s";
-      if (r.solver_runs > 0)
-        log << ", " << r.failed_runs << " of " << plural(r.solver_runs, "solver run") << " failed";
-      log << (r.error.empty() ? "" : " (" + r.error + ")") << "\n";
-      if (!r.warning.empty())
-        log << "  WARNING: " << r.name << ": " << r.warning
-            << "; its front is not a result and its hypervolume share is not shown\n";
-    }
-  }
-  std::string partial;
-  if (sig) {
-    partial = std::string("The study was stopped by ") + signal_name(sig) + " during method " +
-              std::to_string(interrupted_method) + " (" + pc.methods[interrupted_method].name +
-              "): " + std::to_string(outs.size()) + " of " + std::to_string(pc.methods.size()) +
-              " methods finished; the front and the tables cover those only.";
-  }
-  // The merged front: every feasible evaluation of every method, non-dominated, duplicates once.
+  MergedFront mf;
   std::vector<optim::ObjectiveVector> all;
   std::vector<std::pair<std::size_t, std::size_t>> where;
   for (std::size_t k = 0; k < outs.size(); ++k)
@@ -172,93 +161,61 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
   std::vector<optim::ObjectiveVector> merged_f;
   for (std::size_t i : merged) merged_f.push_back(all[i]);
   // Reference point (minimized coordinates): the config's, or the merged front's nadir + 10%.
-  optim::ObjectiveVector ref;
   if (pc.reference_point) {
-    ref = *pc.reference_point;
+    mf.ref = *pc.reference_point;
     for (std::size_t i = 0; i < m; ++i)
-      if (pc.objectives[i].maximize) ref[i] = -ref[i];
+      if (pc.objectives[i].maximize) mf.ref[i] = -mf.ref[i];
   } else if (!merged_f.empty()) {
-    ref = optim::padded_nadir(merged_f, 0.1);
+    mf.ref = optim::padded_nadir(merged_f, 0.1);
   }
-  double hv_merged = 0;
-  if (!ref.empty()) {
-    hv_merged = optim::hypervolume(merged_f, ref);
+  if (!mf.ref.empty()) {
+    mf.hv_merged = optim::hypervolume(merged_f, mf.ref);
     for (auto& o : outs) {
       std::vector<optim::ObjectiveVector> fr;
       for (std::size_t i : o.front) fr.push_back(o.run.candidates[i].f);
-      o.hypervolume = optim::hypervolume(fr, ref);
+      o.hypervolume = optim::hypervolume(fr, mf.ref);
       o.spacing = optim::spacing(fr);
     }
   }
   // Front designs, re-evaluated for every metric; the baseline (the design block) and the knee.
-  std::vector<FrontPoint> front;
   for (std::size_t i : merged) {
     const auto [k, c] = where[i];
-    front.push_back({k, c, optim::evaluate_point(spec, outs[k].run.candidates[c].x)});
+    mf.front.push_back({k, c, optim::evaluate_point(spec, outs[k].run.candidates[c].x)});
   }
-  std::sort(front.begin(), front.end(), [&](const FrontPoint& a, const FrontPoint& b) {
+  std::sort(mf.front.begin(), mf.front.end(), [&](const FrontPoint& a, const FrontPoint& b) {
     return outs[a.method].run.candidates[a.cand].f < outs[b.method].run.candidates[b.cand].f;
   });
-  const optim::PointEval base = optim::evaluate_point(spec, spec.start());
+  mf.base = optim::evaluate_point(spec, spec.start());
   optim::DesignMultiObjective view(spec, pc.objectives, optim::SolverOptions{}, 1);
-  const optim::ObjectiveVector base_f = view.objective_vector(base);
-  std::vector<std::size_t> dominating;
+  mf.base_f = view.objective_vector(mf.base);
   std::vector<optim::ObjectiveVector> sorted_f;
-  for (std::size_t k = 0; k < front.size(); ++k) {
-    sorted_f.push_back(outs[front[k].method].run.candidates[front[k].cand].f);
-    if (base.design_feasible && optim::dominates(sorted_f.back(), base_f)) dominating.push_back(k);
+  for (std::size_t k = 0; k < mf.front.size(); ++k) {
+    sorted_f.push_back(outs[mf.front[k].method].run.candidates[mf.front[k].cand].f);
+    if (mf.base.design_feasible && optim::dominates(sorted_f.back(), mf.base_f))
+      mf.dominating.push_back(k);
   }
-  const long knee =
+  mf.knee =
       sorted_f.size() >= 2 ? static_cast<long>(optim::knee(sorted_f)) : (sorted_f.empty() ? -1 : 0);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const StoreView sv = store_view(store, partial);
+  return mf;
+}
 
-  // ---- files
-  const auto& block = cfg.resolved["design"];
-  std::string fcsv;
-  for (auto it = block.begin(); it != block.end(); ++it) fcsv += it.key() + ",";
-  for (const MetricDef* mi : optim::optimizable_metrics())
-    if (!mi->needs_workspace || spec.orientations) fcsv += std::string(mi->name) + ",";
-  fcsv += "method,subproblem\n";
-  json jfront = json::array();
-  for (std::size_t k = 0; k < front.size(); ++k) {
-    const FrontPoint& p = front[k];
-    json d = block;  // fixed keys from the design block, the free ones from x
+const optim::Candidate& candidate(const std::vector<MethodOutcome>& outs, const FrontPoint& p) {
+  return outs[p.method].run.candidates[p.cand];
+}
+
+/// Each front design as a design block: the fixed keys from the config's, the free ones from x.
+std::vector<json> front_designs(const StudyConfig& cfg, const optim::ProblemSpec& spec,
+                                const MergedFront& mf) {
+  std::vector<json> designs;
+  for (const FrontPoint& p : mf.front) {
+    json d = cfg.resolved["design"];
     for (std::size_t j = 0; j < spec.variables.size(); ++j) d[spec.variables[j].key] = p.eval.x[j];
-    std::string row;
-    for (auto it = d.begin(); it != d.end(); ++it)
-      row +=
-          (it.value().is_array() ? join_modes(it.value()) : fmt17(it.value().get<double>())) + ",";
-    for (const MetricDef* mi : optim::optimizable_metrics())
-      if (!mi->needs_workspace || spec.orientations)
-        row += fmt17(metric_value(mi->name, p.eval.metrics, p.eval.workspace)) + ",";
-    const auto& cand = outs[p.method].run.candidates[p.cand];
-    row += outs[p.method].name + "," +
-           (cand.subproblem >= 0 ? std::to_string(cand.subproblem) : std::string()) + "\n";
-    fcsv += row;
-    jfront.push_back({{"design", d},
-                      {"objectives", natural(cand.f)},
-                      {"metrics", metrics_json(p.eval.metrics, p.eval.workspace)},
-                      {"method", outs[p.method].name},
-                      {"subproblem", cand.subproblem >= 0 ? json(cand.subproblem) : json(nullptr)},
-                      {"dominates_baseline",
-                       std::find(dominating.begin(), dominating.end(), k) != dominating.end()},
-                      {"knee", static_cast<long>(k) == knee}});
+    designs.push_back(d);
   }
-  std::string acsv = "method,subproblem";
-  for (const auto& v : spec.variables) acsv += "," + v.key;
-  for (const auto& o : pc.objectives) acsv += "," + o.metric;
-  acsv += ",feasible\n";
-  for (const auto& o : outs)
-    for (const auto& c : o.run.candidates) {
-      std::string row =
-          o.name + "," + (c.subproblem >= 0 ? std::to_string(c.subproblem) : std::string());
-      for (double v : c.x) row += "," + fmt17(v);
-      const auto nat = natural(c.f);
-      for (double v : nat) row += "," + fmt17(v);
-      acsv += row + "," + (c.feasible ? "true" : "false") + "\n";
-    }
+  return designs;
+}
+
+json methods_json(const std::vector<MethodOutcome>& outs, double hv_merged) {
   json jmethods = json::array();
   for (const auto& o : outs)
     jmethods.push_back(
@@ -277,87 +234,154 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
          {"spacing", o.spacing},
          {"seconds", o.run.seconds},
          {"error", o.error.empty() ? json(nullptr) : json(o.error)}});
-  json jf = {{"tool", {{"name", "spmopt"}, {"version", SPM_VERSION}}},
+  return jmethods;
+}
+
+/// front.json.
+json front_json(const StudyConfig& cfg, const std::vector<MethodOutcome>& outs,
+                const MergedFront& mf, const std::vector<json>& designs, const StoreView& sv,
+                double seconds, int sig) {
+  const ParetoConfig& pc = *cfg.pareto;
+  auto natural = [&](const optim::ObjectiveVector& f) { return natural_units(pc.objectives, f); };
+  json jfront = json::array();
+  for (std::size_t k = 0; k < mf.front.size(); ++k) {
+    const FrontPoint& p = mf.front[k];
+    const auto& cand = candidate(outs, p);
+    jfront.push_back({{"design", designs[k]},
+                      {"objectives", natural(cand.f)},
+                      {"metrics", metrics_json(p.eval.metrics, p.eval.workspace)},
+                      {"method", outs[p.method].name},
+                      {"subproblem", cand.subproblem >= 0 ? json(cand.subproblem) : json(nullptr)},
+                      {"dominates_baseline", std::find(mf.dominating.begin(), mf.dominating.end(),
+                                                       k) != mf.dominating.end()},
+                      {"knee", static_cast<long>(k) == mf.knee}});
+  }
+  json jf = {{"tool", tool_json()},
              {"objectives", cfg.resolved["study"]["objectives"]},
-             {"reference_point", ref.empty() ? json(nullptr) : json(natural(ref))},
+             {"reference_point", mf.ref.empty() ? json(nullptr) : json(natural(mf.ref))},
              {"reference_point_source",
               pc.reference_point ? "config" : "nadir of the merged front padded by 10%"},
-             {"hypervolume_merged", hv_merged},
-             {"methods", jmethods},
+             {"hypervolume_merged", mf.hv_merged},
+             {"methods", methods_json(outs, mf.hv_merged)},
              {"front", jfront},
              {"baseline",
               {{"design", cfg.resolved["design"]},
-               {"objectives", base.design_feasible ? json(natural(base_f)) : json(nullptr)},
-               {"dominated_by", dominating}}},
-             {"knee", knee},
+               {"objectives", mf.base.design_feasible ? json(natural(mf.base_f)) : json(nullptr)},
+               {"dominated_by", mf.dominating}}},
+             {"knee", mf.knee},
              {"wall_time_s", seconds},
-             {"partial", !partial.empty()},
+             {"partial", !sv.partial.empty()},
              {"warnings", warnings_json(cfg)},
              {"config", cfg.resolved}};
   if (sig) jf["interrupted_by"] = signal_name(sig);
   jf.update(store_json(sv));
-  // ---- report
-  std::string html = pareto_report(
-      cfg, spec, outs.size(),
-      [&](std::size_t k) {
-        ParetoMethodView v;
-        v.name = outs[k].name;
-        v.error = outs[k].error;
-        v.evaluations = outs[k].run.candidates.size();
-        v.hypervolume = outs[k].hypervolume;
-        v.ratio = hv_merged > 0 ? outs[k].hypervolume / hv_merged : 0.0;
-        v.faults = outs[k].faults;
-        v.solver_runs = outs[k].solver_runs;
-        v.failed_runs = outs[k].failed_runs;
-        v.warning = outs[k].warning;
-        v.spacing = outs[k].spacing;
-        v.seconds = outs[k].run.seconds;
-        for (std::size_t i : outs[k].front) v.front.push_back(natural(outs[k].run.candidates[i].f));
-        return v;
-      },
-      [&] {
-        ParetoFrontView fv;
-        for (std::size_t k = 0; k < front.size(); ++k) {
-          const auto& cand = outs[front[k].method].run.candidates[front[k].cand];
-          fv.points.push_back(natural(cand.f));
-          fv.x.push_back(front[k].eval.x);
-          fv.method.push_back(outs[front[k].method].name);
-        }
-        fv.baseline = base.design_feasible ? natural(base_f) : optim::ObjectiveVector{};
-        fv.dominating = dominating;
-        fv.knee = knee;
-        fv.reference = ref.empty() ? optim::ObjectiveVector{} : natural(ref);
-        fv.hv_merged = hv_merged;
-        return fv;
-      }(),
-      sv);
-  const fs::path out(opts.out_dir);
-  const std::string js = jf.dump(2) + "\n";
-  write_file_atomic((out / "front.csv").string(), fcsv);
-  write_file_atomic((out / "all_evaluations.csv").string(), acsv);
-  write_file_atomic((out / "front.json").string(), js);
-  write_file_atomic((out / "report.html").string(), html);
-  store.close_run(sig ? std::string("interrupted by ") + signal_name(sig) : "complete");
-  if (!opts.quiet) {
-    if (store.resumed())
-      log << "  resumed: " << store.reused() << " evaluations and " << store.replayed()
-          << " solver steps taken from the store\n";
-    if (sig) log << "  PARTIAL: " << partial << "\n";
-    log << "  merged front: " << front.size() << " designs, hypervolume " << fmtg(hv_merged, 8)
-        << " (reference " << (pc.reference_point ? "from the config" : "nadir + 10%") << "), "
-        << dominating.size() << " dominate the design block; " << fmtg(seconds, 4) << " s\n";
-    for (const auto& o : outs) {
-      log << "    " << o.name << ": hypervolume " << fmtg(o.hypervolume, 8);
-      if (o.warning.empty())
-        log << " = " << fmtg(hv_merged > 0 ? 100 * o.hypervolume / hv_merged : 0, 5)
-            << "% of the merged front's";
-      else
-        log << " (share not shown: " << o.warning << ")";
-      log << ", " << plural(o.run.candidates.size(), "evaluation") << "\n";
-    }
-    log << "  report: " << (out / "report.html").string() << "\n";
+  return jf;
+}
+
+ParetoMethodView method_view(const ParetoConfig& pc, const MethodOutcome& o, double hv_merged) {
+  ParetoMethodView v;
+  v.name = o.name;
+  v.error = o.error;
+  v.evaluations = o.run.candidates.size();
+  v.hypervolume = o.hypervolume;
+  v.ratio = hv_merged > 0 ? o.hypervolume / hv_merged : 0.0;
+  v.faults = o.faults;
+  v.solver_runs = o.solver_runs;
+  v.failed_runs = o.failed_runs;
+  v.warning = o.warning;
+  v.spacing = o.spacing;
+  v.seconds = o.run.seconds;
+  for (std::size_t i : o.front)
+    v.front.push_back(natural_units(pc.objectives, o.run.candidates[i].f));
+  return v;
+}
+
+ParetoFrontView front_view(const ParetoConfig& pc, const std::vector<MethodOutcome>& outs,
+                           const MergedFront& mf) {
+  auto natural = [&](const optim::ObjectiveVector& f) { return natural_units(pc.objectives, f); };
+  ParetoFrontView fv;
+  for (const FrontPoint& p : mf.front) {
+    fv.points.push_back(natural(candidate(outs, p).f));
+    fv.x.push_back(p.eval.x);
+    fv.method.push_back(outs[p.method].name);
   }
-  return sig ? 128 + sig : 0;
+  fv.baseline = mf.base.design_feasible ? natural(mf.base_f) : optim::ObjectiveVector{};
+  fv.dominating = mf.dominating;
+  fv.knee = mf.knee;
+  fv.reference = mf.ref.empty() ? optim::ObjectiveVector{} : natural(mf.ref);
+  fv.hv_merged = mf.hv_merged;
+  return fv;
+}
+
+void print_summary(std::ostream& log, const ParetoConfig& pc,
+                   const std::vector<MethodOutcome>& outs, const MergedFront& mf, double seconds) {
+  log << "  merged front: " << mf.front.size() << " designs, hypervolume " << fmtg(mf.hv_merged, 8)
+      << " (reference " << (pc.reference_point ? "from the config" : "nadir + 10%") << "), "
+      << mf.dominating.size() << " dominate the design block; " << fmtg(seconds, 4) << " s\n";
+  for (const auto& o : outs) {
+    log << "    " << o.name << ": hypervolume " << fmtg(o.hypervolume, 8);
+    if (o.warning.empty())
+      log << " = " << fmtg(mf.hv_merged > 0 ? 100 * o.hypervolume / mf.hv_merged : 0, 5)
+          << "% of the merged front's";
+    else
+      log << " (share not shown: " << o.warning << ")";
+    log << ", " << plural(o.run.candidates.size(), "evaluation") << "\n";
+  }
+}
+
+}  // namespace
+
+int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore& store,
+                     std::ostream& log) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const ParetoConfig& pc = *cfg.pareto;
+  optim::ProblemSpec spec = problem_base(cfg, pc.variables, pc.constraints, pc.constraint_tol);
+  spec.objective = pc.objectives.front().metric;
+  const int threads = opts.threads >= 0 ? opts.threads : cfg.threads;
+  if (!opts.quiet)
+    log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (pareto, " << pc.methods.size()
+        << " method(s))\n";
+  std::vector<MethodOutcome> outs;
+  StudyEnd end;
+  for (const ParetoMethodConfig& mc : pc.methods) {
+    MethodOutcome o;
+    if (!run_method(pc, mc, outs.size(), spec, store, threads, opts, log, o)) {
+      end.signal = stop_signal();
+      if (!opts.quiet)
+        log << "\n  " << o.name << ": interrupted by " << signal_name(end.signal) << "\n";
+      break;
+    }
+    outs.push_back(std::move(o));
+    if (!opts.quiet) print_method(log, outs.back());
+  }
+  if (end.signal)
+    end.partial = stopped_by(end.signal) + " during method " + std::to_string(outs.size()) + " (" +
+                  pc.methods[outs.size()].name + "): " + std::to_string(outs.size()) + " of " +
+                  std::to_string(pc.methods.size()) +
+                  " methods finished; the front and the tables cover those only.";
+  const MergedFront mf = merge_fronts(pc, spec, outs);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const StoreView sv = store_view(store, end.partial);
+  const std::vector<json> designs = front_designs(cfg, spec, mf);
+  std::vector<FrontCsvRow> front_rows;
+  for (std::size_t k = 0; k < mf.front.size(); ++k)
+    front_rows.push_back({designs[k], &mf.front[k].eval, outs[mf.front[k].method].name,
+                          candidate(outs, mf.front[k]).subproblem});
+  std::vector<MethodCandidates> evaluations;
+  for (const auto& o : outs) evaluations.push_back({o.name, &o.run.candidates});
+  const json jf = front_json(cfg, outs, mf, designs, sv, seconds, end.signal);
+  const std::string html = pareto_report(
+      cfg, spec, outs.size(), [&](std::size_t k) { return method_view(pc, outs[k], mf.hv_merged); },
+      front_view(pc, outs, mf), sv);
+  end.files = {
+      {"front.csv", front_csv(cfg.resolved["design"], spec, front_rows)},
+      {"all_evaluations.csv", all_evaluations_csv(spec.variables, pc.objectives, evaluations)},
+      {"front.json", jf.dump(2) + "\n"},
+      {"report.html", html}};
+  end.resumed_line = true;
+  end.summary = [&](std::ostream& os) { print_summary(os, pc, outs, mf, seconds); };
+  return finish_study(store, opts, end, log);
 }
 
 }  // namespace spm::studies

@@ -2,11 +2,14 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+
+#include "spm/studies/output.hpp"
 
 namespace spm::studies {
 
@@ -88,6 +91,39 @@ std::string Gnuplot::svg(const std::string& script, int width, int height, bool 
   replace_all(svg, "href=\"#", "href=\"#" + pre);
   replace_all(svg, "url(#", "url(#" + pre);
   return svg;
+}
+
+std::string gp_num(double v) { return std::isfinite(v) ? fmt17(v) : std::string("NaN"); }
+
+std::string series_data(const TimeSeries& s) {
+  std::string d = "# t thetadot1..3 tau1..3 acc1..3 vel1..3 grav1..3 cond\n";
+  for (std::size_t k = 0; k < s.t.size(); ++k) {
+    d += gp_num(s.t[k]);
+    for (const auto* v : {&s.thetadot[k], &s.tau[k], &s.tau_acc[k], &s.tau_vel[k], &s.tau_grav[k]})
+      for (int i = 0; i < 3; ++i) d += ' ' + gp_num((*v)[i]);
+    d += ' ' + gp_num(s.cond[k]) + '\n';
+  }
+  return d;
+}
+
+const char* const kJointColors[3] = {"#1f77b4", "#d62728", "#2ca02c"};
+
+std::string line_plot(Gnuplot& gp, const std::string& file, const std::string& title,
+                      const std::string& ylabel, int first_col, const std::string& name,
+                      int dashed_first_col, const std::string& dashed_name) {
+  std::string s = "set title " + gp_quote(title) + "\nset xlabel 'time t (s)'\nset ylabel " +
+                  gp_quote(ylabel) + "\nset grid\nset key outside right top\nplot ";
+  for (int i = 0; i < 3; ++i) {
+    s += (i ? ", " : "") + gp_quote(file) + " using 1:" + std::to_string(first_col + i) +
+         " with lines lw 2 lc rgb '" + kJointColors[i] + "' title " +
+         gp_quote(name + std::to_string(i + 1));
+  }
+  if (dashed_first_col)
+    for (int i = 0; i < 3; ++i)
+      s += ", " + gp_quote(file) + " using 1:" + std::to_string(dashed_first_col + i) +
+           " with lines lw 2 dt 2 lc rgb '" + kJointColors[i] + "' title " +
+           gp_quote(dashed_name + std::to_string(i + 1));
+  return gp.svg(s);
 }
 
 }  // namespace spm::studies

@@ -1,5 +1,5 @@
 // Inverse dynamics: virtual power against the AD Lagrange formulation, power balance, statics,
-// symmetry and invariance (SPEC.md section 5).
+// symmetry and invariance (docs/CONVENTIONS.md section 5).
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>

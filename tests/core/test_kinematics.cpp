@@ -1,4 +1,4 @@
-// Inverse kinematics, Jacobian, conditioning and passive rates (SPEC.md section 3).
+// Inverse kinematics, Jacobian, conditioning and passive rates (docs/CONVENTIONS.md section 3).
 #include <gtest/gtest.h>
 
 #include <Eigen/SVD>

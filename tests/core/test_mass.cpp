@@ -1,4 +1,4 @@
-// The closed-form mass model (SPEC.md section 4) against numerical integration.
+// The closed-form mass model (docs/CONVENTIONS.md section 4) against numerical integration.
 #include <gtest/gtest.h>
 
 #include "../test_util.hpp"

@@ -9,9 +9,9 @@
 namespace spm {
 namespace {
 
-bool mentions(const std::vector<std::string>& errors, const std::string& what) {
+bool mentions(const std::vector<FieldIssue>& errors, const std::string& what) {
   for (const auto& e : errors)
-    if (e.find(what) != std::string::npos) return true;
+    if (e.str().find(what) != std::string::npos) return true;
   return false;
 }
 

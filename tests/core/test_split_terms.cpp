@@ -1,5 +1,5 @@
-// The paper's torque split (SPEC.md section 5, eq. 15): tau_acc, tau_vel and tau_grav each
-// have their own formula in dynamics_split (none is what is left of tau), so their sum against
+// The paper's torque split (docs/CONVENTIONS.md section 5, eq. 15): tau_acc, tau_vel and tau_grav
+// each have their own formula in dynamics_split (none is what is left of tau), so their sum against
 // inverse_dynamics' total is a real check, here on random designs, poses and rates, at rest,
 // without acceleration, and with the design duals of the gradient code.
 #include <gtest/gtest.h>

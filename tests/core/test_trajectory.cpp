@@ -129,8 +129,10 @@ TEST(Trajectory, TimeGridCountsThePaperSamples) {
   EXPECT_FALSE((TimeGrid{0, 1e9, 1e-3}).validate().empty());
   // A step larger than the span (one sample) and fewer than 3 samples are not a path.
   EXPECT_FALSE((TimeGrid{2.0, 2.0, 0.1}).validate().empty());
-  EXPECT_NE((TimeGrid{0, 2, 5}).validate().at(0).find("larger than the span"), std::string::npos);
-  EXPECT_NE((TimeGrid{0, 0.015, 0.01}).validate().at(0).find("gives 2 samples"), std::string::npos);
+  EXPECT_NE((TimeGrid{0, 2, 5}).validate().at(0).message.find("larger than the span"),
+            std::string::npos);
+  EXPECT_NE((TimeGrid{0, 0.015, 0.01}).validate().at(0).message.find("gives 2 samples"),
+            std::string::npos);
   EXPECT_TRUE((TimeGrid{0, 0.02, 0.01}).validate().empty());  // 3 samples
   EXPECT_THROW(sample(HarmonicTrajectory::paper(), TimeGrid{0, 2, 5}), std::invalid_argument);
   // A spline's domain is its samples' span.

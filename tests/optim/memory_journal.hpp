@@ -1,5 +1,7 @@
 // A journal in memory for the optimizer tests: what the optimizers record, and the lookups a
-// resume needs (stored evaluations by exact x, finished tasks, kept solver steps).
+// resume needs (stored evaluations by exact x, finished tasks, kept solver steps). It keeps the
+// journal's contract as the study store does: tests/studies/test_journal_contract.cpp runs the
+// same checks on both.
 #pragma once
 
 #include <atomic>
@@ -45,6 +47,9 @@ class MemoryJournal : public Journal {
   void finish(const std::string& task, const TaskRecord& r) override {
     std::lock_guard<std::mutex> l(m);
     done[task] = r;
+    // As the store: rows an earlier, interrupted run left beyond the task's own are removed.
+    auto& t = rows[task];
+    t.erase(t.lower_bound(r.evaluations), t.end());
   }
   bool stop_requested() const override { return stop; }
   bool replay(const std::string& task, const char* what, const double* z, int n,

@@ -129,7 +129,7 @@ TEST(DesignProblem, ValidationNamesEveryProblem) {
   const auto e = s.validate();
   const std::string all = [&] {
     std::string a;
-    for (const auto& m : e) a += m + "\n";
+    for (const auto& m : e) a += m.str() + "\n";
     return a;
   }();
   for (const char* what :

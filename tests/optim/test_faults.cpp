@@ -31,26 +31,27 @@ ProblemSpec spec_for(const Trajectory& traj = HarmonicTrajectory::paper()) {
 
 using test::MemoryJournal;
 
-OptimizeResult run(const ProblemSpec& s, const std::string& algo, int max_evals, int starts) {
+OptimizeResult run(const ProblemSpec& s, const std::string& algo, int max_evals, int starts,
+                   const RunContext& ctx = {}) {
   SolverOptions o;
   o.algorithm = algo;
   o.max_evals = max_evals;
   MultiStartOptions ms;
   ms.starts = starts;
   ms.threads = 2;
-  return optimize(s, o, ms);
+  return optimize(s, o, ms, ctx);
 }
 
 TEST(Faults, AnEvaluationThatThrowsIsRecordedWithItsReasonAndTheStudyGoesOn) {
   ProblemSpec s = spec_for();
-  s.fault_injection = [](const std::vector<double>& x) {
-    if (x[0] > 100) throw std::runtime_error("injected failure");
-  };
   for (const char* algo : {"nlopt:LN_COBYLA", "ipopt", "nlopt:LD_SLSQP"}) {
     SCOPED_TRACE(algo);
     auto journal = std::make_shared<MemoryJournal>();
-    s.journal = journal;
-    const OptimizeResult r = run(s, algo, 200, 4);
+    RunContext ctx = RunContext::recording_to(*journal);
+    ctx.before_evaluation = [](const std::vector<double>& x) {
+      if (x[0] > 100) throw std::runtime_error("injected failure");
+    };
+    const OptimizeResult r = run(s, algo, 200, 4, ctx);
     std::size_t faults = 0;
     for (const auto& st : r.starts) {
       EXPECT_FALSE(st.interrupted);
@@ -130,7 +131,8 @@ TEST(Faults, AStartWhoseSolverFailsIsMarkedFailedAndNeverGivesTheBest) {
   // (ROUNDOFF_LIMITED).
   ProblemSpec s = spec_for();
   const auto starts = start_points(s, 2, 1);
-  s.fault_injection = [starts](const std::vector<double>& x) {
+  RunContext ctx;
+  ctx.before_evaluation = [starts](const std::vector<double>& x) {
     for (const auto& p : starts) {
       bool same = true;
       for (std::size_t j = 0; j < x.size(); ++j) same = same && std::abs(x[j] - p[j]) < 1e-9;
@@ -138,7 +140,7 @@ TEST(Faults, AStartWhoseSolverFailsIsMarkedFailedAndNeverGivesTheBest) {
     }
     throw std::runtime_error("no step possible");
   };
-  const OptimizeResult r = run(s, "nlopt:LD_SLSQP", 300, 2);
+  const OptimizeResult r = run(s, "nlopt:LD_SLSQP", 300, 2, ctx);
   bool any_feasible = false;
   for (const auto& st : r.starts) {
     SCOPED_TRACE("start " + std::to_string(st.index) + ": " + st.solve.status);
@@ -156,9 +158,9 @@ TEST(Faults, AStartWhoseSolverFailsIsMarkedFailedAndNeverGivesTheBest) {
 TEST(Faults, AStopRequestInterruptsEveryTaskWithoutMarkingItFinishedOrFailed) {
   ProblemSpec s = spec_for();
   auto journal = std::make_shared<MemoryJournal>();
-  s.journal = journal;
+  RunContext ctx = RunContext::recording_to(*journal);
   std::atomic<int> calls{0};
-  s.fault_injection = [&](const std::vector<double>&) {
+  ctx.before_evaluation = [&](const std::vector<double>&) {
     if (++calls == 40) journal->stop = true;  // after a few evaluations
   };
   SolverOptions o;
@@ -167,7 +169,7 @@ TEST(Faults, AStopRequestInterruptsEveryTaskWithoutMarkingItFinishedOrFailed) {
   MultiStartOptions ms;
   ms.starts = 3;
   ms.threads = 1;
-  const OptimizeResult r = optimize(s, o, ms);
+  const OptimizeResult r = optimize(s, o, ms, ctx);
   EXPECT_TRUE(r.interrupted);
   std::size_t interrupted = 0;
   for (const auto& st : r.starts) {
@@ -179,7 +181,7 @@ TEST(Faults, AStopRequestInterruptsEveryTaskWithoutMarkingItFinishedOrFailed) {
   EXPECT_EQ(interrupted, 3u);  // one thread: the first start stops, the others never begin
   // A Pareto method stops the same way: run_pareto throws Interrupted.
   journal->stop = true;
-  DesignMultiObjective mo(s, {{"rms_torque_Nm", false}, {"mean_inverse_cond", true}}, o, 1);
+  DesignMultiObjective mo(s, {{"rms_torque_Nm", false}, {"mean_inverse_cond", true}}, o, 1, ctx);
   ParetoOptions po;
   po.points = 3;
   EXPECT_THROW(run_pareto(mo, po), Interrupted);

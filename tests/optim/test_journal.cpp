@@ -36,25 +36,26 @@ TEST(Journal, AStoppedMultiStartResumesWithoutComputingAnythingAgain) {
     ms.threads = 1;
     ms.seed = 5;
     int computed = 0;
-    s.fault_injection = [&](const std::vector<double>&) { ++computed; };
     // Uninterrupted.
-    s.journal = std::make_shared<MemoryJournal>();
-    const OptimizeResult full = optimize(s, o, ms);
+    MemoryJournal first;
+    RunContext ctx = RunContext::recording_to(first);
+    ctx.before_evaluation = [&](const std::vector<double>&) { ++computed; };
+    const OptimizeResult full = optimize(s, o, ms, ctx);
     const int c_full = computed;
     // Stopped after 50 model computations (the reference point's first), then resumed.
     auto journal = std::make_shared<MemoryJournal>();
-    s.journal = journal;
+    ctx = RunContext::recording_to(*journal);
     computed = 0;
-    s.fault_injection = [&](const std::vector<double>&) {
+    ctx.before_evaluation = [&](const std::vector<double>&) {
       if (++computed == 50) journal->stop = true;
     };
-    const OptimizeResult stopped = optimize(s, o, ms);
+    const OptimizeResult stopped = optimize(s, o, ms, ctx);
     ASSERT_TRUE(stopped.interrupted);
     const int c_stopped = computed;
     journal->stop = false;
     computed = 0;
-    s.fault_injection = [&](const std::vector<double>&) { ++computed; };
-    const OptimizeResult resumed = optimize(s, o, ms);
+    ctx.before_evaluation = [&](const std::vector<double>&) { ++computed; };
+    const OptimizeResult resumed = optimize(s, o, ms, ctx);
     EXPECT_FALSE(resumed.interrupted);
     // Every point computed before (all but the reference, evaluated outside the journal each
     // time) is taken from the journal.

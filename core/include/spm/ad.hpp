@@ -1,6 +1,6 @@
 // Forward-mode automatic differentiation: a dual number with N directional derivatives,
 // nestable (Dual<Dual<double, N>, N> gives exact second derivatives). Used by the
-// Euler-Lagrange check formulation (SPEC.md section 5) and for design gradients.
+// Euler-Lagrange check formulation (docs/CONVENTIONS.md section 5) and for design gradients.
 #pragma once
 
 #include <Eigen/Core>

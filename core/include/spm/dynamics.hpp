@@ -1,4 +1,4 @@
-// Inverse dynamics by virtual power in angular velocities (SPEC.md section 5):
+// Inverse dynamics by virtual power in angular velocities (docs/CONVENTIONS.md section 5):
 //   J^T tau = sum_k S_k^T (I_k omegadot_k + omega_k x I_k omega_k - c_k x m_k g),
 // and the paper's split of eq. (15) into acceleration, velocity and gravity terms.
 #pragma once

@@ -1,5 +1,5 @@
 // ZXZ Euler angles x = (psi, phi, delta): Rp = Rz(psi) Rx(phi) Rz(delta) and the rate map
-// omega = G_T(psi, phi) xdot (SPEC.md section 2, paper eq. 1).
+// omega = G_T(psi, phi) xdot (docs/CONVENTIONS.md section 2, paper eq. 1).
 #pragma once
 
 #include <Eigen/Core>

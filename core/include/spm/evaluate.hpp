@@ -1,5 +1,6 @@
 // Per-sample and whole-trajectory evaluation: torques, split, conditioning, and the metrics
-// of SPEC.md section 7, with an infeasibility status (reason, time, leg) instead of NaN.
+// of docs/CONVENTIONS.md section 7, with an infeasibility status (reason, time, leg) instead of
+// NaN.
 #pragma once
 
 #include <Eigen/Core>
@@ -74,8 +75,8 @@ struct SampleStatus {
 };
 
 /// Whether the paper's split is computed at this sample: asked for, and |sin(phi)| at least
-/// split_sin_phi_tol and not 0 (SPEC.md section 5: undefined at sin(phi) = 0). The value path
-/// and the gradient path both ask this, so they leave out the same samples.
+/// split_sin_phi_tol and not 0 (docs/CONVENTIONS.md section 5: undefined at sin(phi) = 0). The
+/// value path and the gradient path both ask this, so they leave out the same samples.
 inline bool split_defined_at(const PoseSample& s, const EvalOptions& opts) {
   return opts.compute_split && std::abs(s.sin_phi) >= opts.split_sin_phi_tol && s.sin_phi != 0;
 }

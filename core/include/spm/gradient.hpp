@@ -1,5 +1,5 @@
-// Exact design gradients of the trajectory metrics (SPEC.md section 7) by forward-mode AD
-// through the same kinematics and dynamics as the fast path (spm/ad.hpp duals over the design
+// Exact design gradients of the trajectory metrics (docs/CONVENTIONS.md section 7) by forward-mode
+// AD through the same kinematics and dynamics as the fast path (spm/ad.hpp duals over the design
 // parameters), with the per-sample quantities that max-type metrics need in epigraph form.
 #pragma once
 

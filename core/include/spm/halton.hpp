@@ -1,5 +1,5 @@
 // The radical-inverse (Halton) sequence: reproducible quasi-random points, used for workspace
-// orientations (SPEC.md section 7) and for multi-start points.
+// orientations (docs/CONVENTIONS.md section 7) and for multi-start points.
 #pragma once
 
 #include <cstddef>

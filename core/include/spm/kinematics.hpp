@@ -1,5 +1,5 @@
 // Inverse kinematics, Jacobian J = B^-1 A, conditioning and passive joint rates of the
-// spherical 3-RRR (SPEC.md section 3; paper eqs. 2-4).
+// spherical 3-RRR (docs/CONVENTIONS.md section 3; paper eqs. 2-4).
 #pragma once
 
 #include <Eigen/Core>
@@ -148,10 +148,10 @@ void platform_axes(const ModelTpl<S>& model, DataTpl<S>& data,
 }
 
 /// Inverse kinematics of one leg for orientation Rp: the root of working mode `mode`.
-/// Closure A cos(theta) + B sin(theta) + C = 0 (SPEC.md section 3); with s = sqrt(A^2+B^2-C^2)
-/// the root of mode m has cos = (-A C + m B s)/(A^2+B^2), sin = (-B C - m A s)/(A^2+B^2)
-/// and (u x w) . v = m s. Returns NoIkRoot when A^2 + B^2 < C^2, SerialSingularity when the
-/// two roots coincide (s = 0, the mode is not defined).
+/// Closure A cos(theta) + B sin(theta) + C = 0 (docs/CONVENTIONS.md section 3); with s =
+/// sqrt(A^2+B^2-C^2) the root of mode m has cos = (-A C + m B s)/(A^2+B^2), sin = (-B C - m A
+/// s)/(A^2+B^2) and (u x w) . v = m s. Returns NoIkRoot when A^2 + B^2 < C^2, SerialSingularity
+/// when the two roots coincide (s = 0, the mode is not defined).
 template <class S>
 KinStatus leg_ik(const ModelTpl<S>& model, int i,
                  const std::type_identity_t<Eigen::Matrix<S, 3, 1>>& v, int mode, S& cos_theta,

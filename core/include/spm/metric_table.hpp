@@ -1,5 +1,5 @@
-// The metrics of SPEC.md section 7, one row each: the only list of them. Result files, the
-// terminal, CSV and HTML tables, the store's codec, the optimizer's metric lookup and its
+// The metrics of docs/CONVENTIONS.md section 7, one row each: the only list of them. Result files,
+// the terminal, CSV and HTML tables, the store's codec, the optimizer's metric lookup and its
 // gradients all read this table; adding a metric is a row here, its computation in
 // evaluate_trajectory (and trajectory_gradient), and its tests.
 #pragma once

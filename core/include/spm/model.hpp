@@ -1,5 +1,5 @@
 // Design parameters and the immutable, validated model of the spherical 3-RRR
-// (SPEC.md sections 1, 2 and 4; paper eqs. 6-9 for the mass model).
+// (docs/CONVENTIONS.md sections 1, 2 and 4; paper eqs. 6-9 for the mass model).
 #pragma once
 
 #include <Eigen/Core>
@@ -10,6 +10,8 @@
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "spm/validation.hpp"
 
 namespace spm {
 
@@ -49,20 +51,39 @@ struct DesignParamsTpl {
 };
 using DesignParams = DesignParamsTpl<double>;
 
-/// Every problem with `p`, one message each, naming the parameter; empty when valid.
-std::vector<std::string> validate(const DesignParams& p);
+/// A scalar design parameter: its name (as validate() names the field), member, range and
+/// unit (SI).
+struct DesignField {
+  const char* name;  ///< "alpha1", ..., "rhoP"
+  double DesignParams::*member;
+  ValueRange range;
+  const char* unit;
+};
+/// alpha1, alpha2, beta, gamma, radius, rho1, rho2, rhoP, in that order.
+const std::vector<DesignField>& design_fields();
+/// The field of `member`, or nullptr.
+const DesignField* find_design_field(double DesignParams::*member);
 
-/// Thrown by `Model`'s constructor; `errors()` holds every message of `validate()`.
+/// Every problem with `p`, one issue per field: the scalars out of their design_fields() range
+/// (the issue carries the range), "gravity[k]" and "theta_reference[i]" not finite, "mode[i]"
+/// neither 1 nor -1. Empty when valid.
+std::vector<FieldIssue> validate(const DesignParams& p);
+
+/// Thrown by `Model`'s constructor: validate()'s issues (issues(); errors() are their str()),
+/// or derived constants that overflow (errors() only, issues() empty).
 class DesignError : public std::invalid_argument {
  public:
   explicit DesignError(std::vector<std::string> errors);
+  explicit DesignError(std::vector<FieldIssue> issues);
   const std::vector<std::string>& errors() const { return errors_; }
+  const std::vector<FieldIssue>& issues() const { return issues_; }
 
  private:
+  std::vector<FieldIssue> issues_;
   std::vector<std::string> errors_;
 };
 
-/// Constants of a thin circular arc (SPEC.md section 4): mass rho R a; centre of mass
+/// Constants of a thin circular arc (docs/CONVENTIONS.md section 4): mass rho R a; centre of mass
 /// com_e e + com_n n; inertia about O  k (a I - s_ee e e^T - s_nn n n^T - s_en (e n^T + n e^T)).
 template <class S>
 struct ArcTpl {
@@ -103,7 +124,7 @@ struct ArcTpl {
 };
 
 /// The immutable model: parameters plus the derived constants (axes, arcs, platform).
-/// Frames (SPEC.md section 2): eta_i = 2 pi (i-1)/3,
+/// Frames (docs/CONVENTIONS.md section 2): eta_i = 2 pi (i-1)/3,
 ///   u_i  = (sin b cos eta_i, sin b sin eta_i, -cos b),
 ///   x_i0 = (cos b cos eta_i, cos b sin eta_i, sin b)  (normal to u_i, in the plane of u_i and z),
 ///   y_i0 = u_i x x_i0 = (sin eta_i, -cos eta_i, 0),

@@ -1,5 +1,5 @@
-// The seed paper's example (SPEC.md section 6): its design and time grid; its trajectory is
-// HarmonicTrajectory::paper() (trajectory.hpp).
+// The seed paper's example (docs/CONVENTIONS.md section 6): its design and time grid; its
+// trajectory is HarmonicTrajectory::paper() (trajectory.hpp).
 #pragma once
 
 #include "spm/model.hpp"

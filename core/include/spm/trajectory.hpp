@@ -1,7 +1,7 @@
 // Orientation trajectories with exact first and second derivatives: ZXZ Euler angles (the
 // paper's harmonic form, section 4, and sampled angles through a not-a-knot cubic spline) and
 // sampled unit quaternions interpolated on the unit sphere; uniform time grids and the
-// design-independent pose samples (SPEC.md sections 2, 6, 7).
+// design-independent pose samples (docs/CONVENTIONS.md sections 2, 6, 7).
 #pragma once
 
 #include <Eigen/Core>
@@ -10,6 +10,8 @@
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "spm/validation.hpp"
 
 namespace spm {
 
@@ -176,10 +178,15 @@ class QuaternionTrajectory final : public Trajectory {
 /// Uniform sampling t_k = t_start + k dt, k = 0 .. size()-1, last sample <= t_end (to 1e-9 dt).
 struct TimeGrid {
   double t_start = 0, t_end = 0, dt = 0.01;
-  static constexpr std::size_t kMaxSamples = 100'000'000;
+  /// The most samples a grid may have, (t_end - t_start) / dt + 1.
+  static constexpr std::size_t kMaxSamples = 10'000'000;
   /// Peaks, RMS values and the rate checks between samples need a path, not a pose.
   static constexpr std::size_t kMinSamples = 3;
-  std::vector<std::string> validate() const;
+  /// Every problem (fields t_start, t_end, dt): finite times, dt > 0, t_end > t_start, at most
+  /// kMaxSamples and at least kMinSamples samples (dt not larger than the span). The relations
+  /// are checked only when the three numbers are valid, and at most one of them is reported;
+  /// messages name the other fields by their member names (see rename_fields).
+  std::vector<FieldIssue> validate() const;
   std::size_t size() const;
   double time(std::size_t k) const { return t_start + static_cast<double>(k) * dt; }
 };

@@ -1,15 +1,17 @@
-// Workspace measures over a set of orientations (SPEC.md section 7): the global conditioning
-// index GCI = mean of 1/kappa over orientations sampled uniformly (Haar measure) in a
+// Workspace measures over a set of orientations (docs/CONVENTIONS.md section 7): the global
+// conditioning index GCI = mean of 1/kappa over orientations sampled uniformly (Haar measure) in a
 // tilt-and-torsion region.
 #pragma once
 
 #include <Eigen/Core>
 #include <cstddef>
+#include <numbers>
 #include <string>
 #include <vector>
 
 #include "spm/evaluate.hpp"
 #include "spm/model.hpp"
+#include "spm/validation.hpp"
 
 namespace spm {
 
@@ -20,7 +22,13 @@ struct WorkspaceRegion {
   double torsion_lo = 0.0;  ///< rad
   double torsion_hi = 0.0;  ///< rad, >= torsion_lo
   std::size_t samples = 1000;
-  std::vector<std::string> validate() const;
+  static constexpr std::size_t kMinSamples = 1, kMaxSamples = 10'000'000;
+  /// The range of tilt_max, rad.
+  static constexpr ValueRange kTiltRange{0, std::numbers::pi, false, false, "[0, pi]"};
+  /// Every problem (fields tilt_max, torsion_lo, torsion_hi, samples): tilt_max in kTiltRange,
+  /// finite torsions with torsion_hi >= torsion_lo (the issue of torsion_hi carries the range
+  /// [torsion_lo, inf)), samples in [kMinSamples, kMaxSamples].
+  std::vector<FieldIssue> validate() const;
 };
 
 /// `region.samples` orientations, uniform in the Haar measure restricted to the region

@@ -9,6 +9,7 @@
 #include "spm/optim/multistart.hpp"
 #include "spm/optim/pareto_methods.hpp"
 #include "spm/optim/problem.hpp"
+#include "spm/optim/run_context.hpp"
 
 namespace spm::optim {
 
@@ -20,8 +21,10 @@ struct ObjectiveSpec {
 class DesignMultiObjective : public MultiObjectiveProblem {
  public:
   /// `base`: variables, bounds, constraints, trajectory; its objective fields are ignored.
+  /// `run`: where its tasks (subproblem labels + "/", "nsga2", under run's prefix) are
+  /// recorded, and its stop signal.
   DesignMultiObjective(ProblemSpec base, std::vector<ObjectiveSpec> objectives,
-                       SolverOptions solver, int threads);
+                       SolverOptions solver, int threads, RunContext run = {});
   int objectives() const override { return static_cast<int>(objectives_.size()); }
   std::vector<double> lower() const override;
   std::vector<double> upper() const override;
@@ -44,6 +47,7 @@ class DesignMultiObjective : public MultiObjectiveProblem {
  private:
   Candidate candidate(const PointEval& p) const;
   ProblemSpec base_;
+  RunContext run_;
   std::vector<ObjectiveSpec> objectives_;
   SolverOptions solver_;
   int threads_;

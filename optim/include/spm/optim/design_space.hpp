@@ -1,5 +1,5 @@
 // The numeric design keys (config names with units) that sweeps and optimizers vary, their
-// ranges and their map onto DesignParams (SPEC.md section 1).
+// ranges and their map onto DesignParams (docs/CONVENTIONS.md section 1).
 #pragma once
 
 #include <string>

@@ -42,23 +42,28 @@ struct TaskRecord {
   std::size_t evaluations = 0;
 };
 
-class Journal {
+/// Model evaluations by design, and each task's evaluations by sequence number.
+class EvaluationCache {
  public:
-  virtual ~Journal() = default;
+  virtual ~EvaluationCache() = default;
   /// The stored model evaluation of exactly `x` (bitwise), if any: fills the model's part of
   /// `out` (x, design_feasible, infeasibility, fault, metrics, workspace, seconds); the
   /// problem-dependent fields are left for finish_point().
   virtual bool find(const std::vector<double>& x, PointEval& out) = 0;
   /// Records evaluation number `seq` of task `task` (replacing an earlier run's record of it).
   virtual void record(const std::string& task, std::size_t seq, const PointEval& p) = 0;
-  /// The record of a finished task, or nothing.
-  virtual std::optional<TaskRecord> finished(const std::string& task) = 0;
   /// A task's evaluations in order (model part, as find() fills them).
   virtual std::vector<PointEval> evaluations(const std::string& task) = 0;
+};
+
+/// Which tasks are finished, and what a gradient-based solver asked in an unfinished one.
+class TaskLog {
+ public:
+  virtual ~TaskLog() = default;
+  /// The record of a finished task, or nothing.
+  virtual std::optional<TaskRecord> finished(const std::string& task) = 0;
   /// Marks `task` finished (durably, with every evaluation recorded before).
   virtual void finish(const std::string& task, const TaskRecord& r) = 0;
-  /// True once the study must stop.
-  virtual bool stop_requested() const = 0;
   /// A gradient-based solver's view of an unfinished task, so that its resume asks the model
   /// nothing it asked before: `what` ("values": the NLP's f and g; "gradient": grad f and the
   /// Jacobian) at the exact point z, as kept by an earlier run. Kept until the task finishes.
@@ -72,5 +77,16 @@ class Journal {
     (void)task, (void)what, (void)z, (void)n, (void)values;
   }
 };
+
+/// Whether the run must stop (SIGINT, SIGTERM, a test).
+class StopSignal {
+ public:
+  virtual ~StopSignal() = default;
+  /// True once the run must stop.
+  virtual bool stop_requested() const = 0;
+};
+
+/// The three together, as a study's store provides them.
+class Journal : public EvaluationCache, public TaskLog, public StopSignal {};
 
 }  // namespace spm::optim

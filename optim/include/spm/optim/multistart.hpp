@@ -12,14 +12,9 @@
 
 #include "spm/optim/nlp.hpp"
 #include "spm/optim/problem.hpp"
+#include "spm/optim/run_context.hpp"
 
 namespace spm::optim {
-
-/// Live counters for a progress display (read by another thread).
-struct Progress {
-  std::atomic<std::size_t> evaluations{0}, starts_done{0};
-  std::atomic<double> best_scaled{std::numeric_limits<double>::infinity()};  ///< minimized, scaled
-};
 
 struct StartResult {
   int index = 0;
@@ -61,7 +56,6 @@ struct MultiStartOptions {
   int starts = 1;
   std::uint64_t seed = 1;
   int threads = 0;  ///< 0: all cores
-  Progress* progress = nullptr;
 };
 
 /// SplitMix64 of (seed, index): the seed of task `index`.
@@ -73,6 +67,6 @@ std::vector<std::vector<double>> start_points(const ProblemSpec& spec, int start
 
 /// Throws std::invalid_argument when the algorithm cannot take the problem.
 OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
-                        const MultiStartOptions& ms);
+                        const MultiStartOptions& ms, const RunContext& ctx = {});
 
 }  // namespace spm::optim

@@ -1,5 +1,5 @@
 // The design optimization problem: free design keys within bounds, one metric to minimize or
-// maximize, bounds on others (SPEC.md section 7 metrics), turned into an NlpProblem.
+// maximize, bounds on others (docs/CONVENTIONS.md section 7 metrics), turned into an NlpProblem.
 //
 // Formulations. Derivative-free algorithms get the metrics themselves ("direct"). Gradient-based
 // ones get an epigraph form for the max-type metrics, which are not smooth: minimizing
@@ -9,6 +9,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -20,6 +21,7 @@
 #include "spm/model.hpp"
 #include "spm/optim/journal.hpp"
 #include "spm/optim/nlp.hpp"
+#include "spm/optim/run_context.hpp"
 #include "spm/trajectory.hpp"
 #include "spm/workspace.hpp"
 
@@ -30,6 +32,9 @@ namespace spm::optim {
 const std::vector<const MetricDef*>& optimizable_metrics();
 /// The optimizable metric named `name`, or null.
 const MetricDef* find_optimizable(const std::string& name);
+
+/// The scale of a bound B for relative violations: |B|, or 1 for B = 0.
+inline double bound_scale(double b) { return b != 0 ? std::abs(b) : 1.0; }
 
 struct Variable {
   std::string key;  ///< a numeric design key, config units
@@ -67,15 +72,10 @@ struct ProblemSpec {
   std::vector<std::string> lin_metrics;
   std::optional<LinearForm> lin_objective;
   std::vector<LinearForm> lin_constraints;
-  /// Where evaluations are recorded and finished tasks found (null: nowhere). Tasks are named
-  /// task_prefix + "start <s>".
-  std::shared_ptr<Journal> journal;
-  std::string task_prefix;
-  /// Tests only: called before each model evaluation; what it throws becomes that
-  /// evaluation's fault.
-  std::function<void(const std::vector<double>&)> fault_injection;
-  /// Every problem: unknown keys or metrics, empty or inverted bounds, a start outside its bounds.
-  std::vector<std::string> validate() const;
+  /// Every problem, each with its field ("variables/alpha1_deg", "objective/metric",
+  /// "constraints/2", "samples"): unknown keys or metrics, empty or inverted bounds, a start
+  /// outside its bounds, too many free keys. optimize() refuses an invalid spec.
+  std::vector<FieldIssue> validate() const;
   std::vector<double> start() const;  ///< the base design's values of the free variables
 };
 
@@ -104,21 +104,23 @@ struct PointEval {
 /// that follows the trajectory, whether or not it meets the bounds).
 std::string failure_reason(const PointEval& p);
 
-/// Evaluates the model at x. `series` receives the per-sample values when given. Never throws
-/// for a design: a model that throws becomes a fault.
+/// Evaluates the model at x. `series` receives the per-sample values when given; `ctx`'s test
+/// hook, if any, is called first. Never throws for a design: a model that throws becomes a
+/// fault.
 PointEval evaluate_point(const ProblemSpec& spec, const std::vector<double>& x,
-                         TimeSeries* series = nullptr);
+                         TimeSeries* series = nullptr, const RunContext* ctx = nullptr);
 /// The model's part of evaluate_point (x, design_feasible, infeasibility, metrics, workspace,
-/// fault, seconds).
+/// fault, seconds). `ctx`: its test hook, if any, is called first.
 PointEval model_point(const ProblemSpec& spec, const std::vector<double>& x,
-                      TimeSeries* series = nullptr);
+                      TimeSeries* series = nullptr, const RunContext* ctx = nullptr);
 /// The problem's part: objective, constraints, scalarization values, violation, feasible.
 void finish_point(const ProblemSpec& spec, PointEval& p);
-/// evaluate_point through the journal: throws Interrupted once a stop is requested; takes a
+/// evaluate_point in a run: throws Interrupted once a stop is requested; takes the journal's
 /// stored evaluation of x when there is one (then `series`, not stored, is left as it was and
 /// *series_filled is false); records the result as evaluation `seq` of `task`.
-PointEval evaluate_recorded(const ProblemSpec& spec, const std::vector<double>& x,
-                            TimeSeries* series, const std::string& task, std::size_t seq,
+PointEval evaluate_recorded(const ProblemSpec& spec, const RunContext& ctx,
+                            const std::vector<double>& x, TimeSeries* series,
+                            const std::string& task, std::size_t seq,
                             bool* series_filled = nullptr);
 
 enum class Formulation { Direct, Epigraph };
@@ -158,6 +160,7 @@ class DesignProblem : public NlpProblem {
   std::vector<PointEval> history;
   std::function<void(const PointEval&)> on_eval;  ///< called after each model evaluation
   std::string task;  ///< the journal's name for this solve's evaluations
+  RunContext run;    ///< where its evaluations and solver steps are recorded, its stop signal
   /// Hard cap on the model evaluations in `history` (the start point and any redrawn starts
   /// included): once reached, eval() at a new design returns false and capped() is true.
   std::size_t max_evaluations = static_cast<std::size_t>(-1);

@@ -3,6 +3,8 @@
 
 #include <string>
 
+#include "spm/evaluate.hpp"
+
 namespace spm::studies {
 
 class Gnuplot {
@@ -30,5 +32,18 @@ class Gnuplot {
 
 /// Quotes a path for a gnuplot script ('...').
 std::string gp_quote(const std::string& path);
+
+/// A number in a gnuplot data file: 17 significant digits, NaN where undefined.
+std::string gp_num(double v);
+/// A time series as gnuplot data, one sample a line: t (column 1), thetadot1..3 (2-4), tau1..3
+/// (5-7), tau_acc1..3 (8-10), tau_vel1..3 (11-13), tau_grav1..3 (14-16), cond (17).
+std::string series_data(const TimeSeries& s);
+/// The colour of each joint's line.
+extern const char* const kJointColors[3];
+/// The three joints' columns first_col.. of `file` against time, solid; with dashed_first_col,
+/// three more columns dashed.
+std::string line_plot(Gnuplot& gp, const std::string& file, const std::string& title,
+                      const std::string& ylabel, int first_col, const std::string& name,
+                      int dashed_first_col = 0, const std::string& dashed_name = "");
 
 }  // namespace spm::studies

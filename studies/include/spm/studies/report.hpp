@@ -1,4 +1,5 @@
-// The files of a study's output folder: CSV tables and the self-contained HTML report.
+// The self-contained HTML report of each study kind (report_<kind>.cpp), and what every report
+// says of the study store (report.cpp). The CSV files are csv_writers.hpp's.
 #pragma once
 
 #include <functional>
@@ -7,16 +8,13 @@
 
 #include "spm/optim/multistart.hpp"
 #include "spm/studies/config.hpp"
+#include "spm/studies/csv_writers.hpp"
+#include "spm/studies/evaluate_study.hpp"
 #include "spm/studies/run.hpp"
 #include "spm/studies/store.hpp"
+#include "spm/studies/sweep_study.hpp"
 
 namespace spm::studies {
-
-/// Header of timeseries.csv (a fixed contract).
-extern const char* const kTimeseriesHeader;
-
-std::string timeseries_csv(const TimeSeries& s);
-std::string sweep_csv(const StudyConfig& cfg, const SweepResult& r);
 
 /// report.html of an evaluate study (plots by gnuplot; without gnuplot, a note instead).
 std::string evaluate_report(const StudyConfig& cfg, const Model& model,
@@ -41,6 +39,9 @@ std::string partial_banner(const StoreView& sv);
 std::string store_section(const StoreView& sv);
 /// The same as JSON (for result.json, front.json, summary.json).
 nlohmann::json store_json(const StoreView& sv);
+
+/// report.html of a stopped sweep: the partial banner and the store sections only.
+std::string sweep_partial_report(const StudyConfig& cfg, const StoreView& sv);
 
 /// report.html of an optimize study: convergence of every start, the best design beside the
 /// design block's (parameters, metrics, torques), the constraints and which are active.

@@ -1,0 +1,152 @@
+#include "spm/studies/csv_writers.hpp"
+
+#include "spm/studies/output.hpp"
+#include "spm/studies/pareto_study.hpp"
+
+namespace spm::studies {
+
+using json = nlohmann::json;
+
+const char* const kTimeseriesHeader =
+    "t_s,psi_rad,phi_rad,delta_rad,theta1_rad,theta2_rad,theta3_rad,thetadot1_rad_per_s,"
+    "thetadot2_rad_per_s,thetadot3_rad_per_s,tau1_Nm,tau2_Nm,tau3_Nm,tau_acc1_Nm,tau_acc2_Nm,"
+    "tau_acc3_Nm,tau_vel1_Nm,tau_vel2_Nm,tau_vel3_Nm,tau_grav1_Nm,tau_grav2_Nm,tau_grav3_Nm,cond_J";
+
+namespace {
+
+void put3(std::string& row, const Eigen::Vector3d& v, bool defined = true) {
+  for (int i = 0; i < 3; ++i) {
+    row += ',';
+    if (defined) row += fmt17(v[i]);
+  }
+}
+
+/// The working modes as front.csv writes them: "1 -1 1".
+std::string join_modes(const json& a) {
+  std::string s;
+  for (std::size_t i = 0; i < a.size(); ++i) s += (i ? " " : "") + a[i].dump();
+  return s;
+}
+
+std::string subproblem_cell(int subproblem) {
+  return subproblem >= 0 ? std::to_string(subproblem) : std::string();
+}
+
+}  // namespace
+
+std::string timeseries_csv(const TimeSeries& s) {
+  std::string out = std::string(kTimeseriesHeader) + "\n";
+  out.reserve(s.t.size() * 420);
+  for (std::size_t k = 0; k < s.t.size(); ++k) {
+    std::string row = fmt17(s.t[k]);
+    put3(row, s.x[k]);
+    put3(row, s.theta[k]);
+    put3(row, s.thetadot[k]);
+    put3(row, s.tau[k]);
+    const bool def = s.split_defined[k] != 0;
+    put3(row, s.tau_acc[k], def);
+    put3(row, s.tau_vel[k], def);
+    put3(row, s.tau_grav[k], def);
+    row += ',' + fmt17(s.cond[k]) + '\n';
+    out += row;
+  }
+  return out;
+}
+
+std::string sweep_csv(const StudyConfig& cfg, const SweepResult& r) {
+  std::string out;
+  for (const auto& ax : cfg.sweep) out += ax.key + ",";
+  out += "feasible";
+  std::vector<const MetricDef*> cols;
+  for (const MetricDef& d : metric_table()) {
+    if (d.needs_workspace && !cfg.workspace) continue;
+    cols.push_back(&d);
+    for (int i = 0; i < components(d); ++i) out += "," + component_name(d, i);
+  }
+  out += ",infeasible_reason,infeasible_t_s,infeasible_leg\n";
+  for (const auto& p : r.points) {
+    std::string row;
+    for (double v : p.values) row += fmt17(v) + ",";
+    const bool f = p.ev.feasible;
+    row += f ? "true" : "false";
+    const WorkspaceResult* w = p.workspace ? &*p.workspace : nullptr;
+    // Empty where undefined: a trajectory metric of an infeasible design, a split without samples.
+    for (const MetricDef* d : cols) {
+      const bool defined = (f || d->design_only) && metric_defined(*d, p.ev.metrics, w);
+      for (int i = 0; i < components(*d); ++i)
+        row += "," + (defined ? fmt17(metric_component(*d, p.ev.metrics, w, i)) : std::string());
+    }
+    if (f) {
+      row += ",,,";
+    } else {
+      row += std::string(",") + to_string(p.ev.infeasibility.reason) + "," +
+             fmt17(p.ev.infeasibility.t) + "," +
+             (p.ev.infeasibility.leg >= 0 ? std::to_string(p.ev.infeasibility.leg + 1)
+                                          : std::string());
+    }
+    out += row + "\n";
+  }
+  return out;
+}
+
+std::string history_csv(const optim::ProblemSpec& spec, const optim::OptimizeResult& r) {
+  std::string out = "start,index";
+  for (const auto& v : spec.variables) out += "," + v.key;
+  out += ",objective_" + spec.objective;
+  for (std::size_t c = 0; c < spec.constraints.size(); ++c)
+    out += ",c" + std::to_string(c) + "_" + spec.constraints[c].metric;
+  out += ",feasible,follows_trajectory,infeasible_reason\n";
+  for (const auto& s : r.starts)
+    for (std::size_t k = 0; k < s.history.size(); ++k) {
+      const optim::PointEval& p = s.history[k];
+      std::string row = std::to_string(s.index) + "," + std::to_string(k);
+      for (double v : p.x) row += "," + fmt17(v);
+      row += "," + fmt17(p.objective);
+      for (double v : p.constraints) row += "," + fmt17(v);
+      row += std::string(",") + (p.feasible ? "true" : "false") + "," +
+             (p.design_feasible ? "true" : "false") + "," +
+             (p.design_feasible ? "" : to_string(p.infeasibility.reason));
+      out += row + "\n";
+    }
+  return out;
+}
+
+std::string front_csv(const json& design_block, const optim::ProblemSpec& spec,
+                      const std::vector<FrontCsvRow>& rows) {
+  std::string out;
+  for (auto it = design_block.begin(); it != design_block.end(); ++it) out += it.key() + ",";
+  for (const MetricDef* mi : optim::optimizable_metrics())
+    if (!mi->needs_workspace || spec.orientations) out += std::string(mi->name) + ",";
+  out += "method,subproblem\n";
+  for (const FrontCsvRow& p : rows) {
+    std::string row;
+    for (auto it = p.design.begin(); it != p.design.end(); ++it)
+      row +=
+          (it.value().is_array() ? join_modes(it.value()) : fmt17(it.value().get<double>())) + ",";
+    for (const MetricDef* mi : optim::optimizable_metrics())
+      if (!mi->needs_workspace || spec.orientations)
+        row += fmt17(metric_value(mi->name, p.eval->metrics, p.eval->workspace)) + ",";
+    row += p.method + "," + subproblem_cell(p.subproblem) + "\n";
+    out += row;
+  }
+  return out;
+}
+
+std::string all_evaluations_csv(const std::vector<optim::Variable>& variables,
+                                const std::vector<optim::ObjectiveSpec>& objectives,
+                                const std::vector<MethodCandidates>& methods) {
+  std::string out = "method,subproblem";
+  for (const auto& v : variables) out += "," + v.key;
+  for (const auto& o : objectives) out += "," + o.metric;
+  out += ",feasible\n";
+  for (const auto& m : methods)
+    for (const auto& c : *m.candidates) {
+      std::string row = m.method + "," + subproblem_cell(c.subproblem);
+      for (double v : c.x) row += "," + fmt17(v);
+      for (double v : natural_units(objectives, c.f)) row += "," + fmt17(v);
+      out += row + "," + (c.feasible ? "true" : "false") + "\n";
+    }
+  return out;
+}
+
+}  // namespace spm::studies

@@ -1,0 +1,224 @@
+#include <algorithm>
+#include <utility>
+
+#include "spm/studies/html.hpp"
+#include "spm/studies/output.hpp"
+#include "spm/studies/plot.hpp"
+#include "spm/studies/report.hpp"
+
+// report.html of a Pareto study.
+
+namespace spm::studies {
+
+namespace {
+
+/// The objectives, variables and constraints; how many designs the front has.
+std::string problem_paragraph(const ParetoConfig& pc, const optim::ProblemSpec& spec,
+                              const ParetoFrontView& fv) {
+  const std::size_t m = pc.objectives.size();
+  std::string h = "<p>Objectives: ";
+  for (std::size_t i = 0; i < m; ++i)
+    h += (i ? ", " : "") + std::string(pc.objectives[i].maximize ? "maximize " : "minimize ") +
+         "<b>" + pc.objectives[i].metric + "</b>";
+  h += ". Variables: ";
+  for (std::size_t j = 0; j < spec.variables.size(); ++j)
+    h += (j ? ", " : "") + spec.variables[j].key + " in [" + fmtg(spec.variables[j].lo) + ", " +
+         fmtg(spec.variables[j].hi) + "]";
+  h += ". Constraints: ";
+  if (spec.constraints.empty()) h += "none";
+  for (std::size_t c = 0; c < spec.constraints.size(); ++c)
+    h += (c ? ", " : "") + spec.constraints[c].metric +
+         (spec.constraints[c].min ? " &gt;= " + fmtg(*spec.constraints[c].min) : "") +
+         (spec.constraints[c].max ? " &lt;= " + fmtg(*spec.constraints[c].max) : "");
+  h += ". The front is the non-dominated set of every feasible design evaluated by every method, "
+       "duplicates "
+       "removed: " +
+       std::to_string(fv.points.size()) + " designs; " + std::to_string(fv.dominating.size()) +
+       " of them dominate the design block's design.</p>\n";
+  return h;
+}
+
+/// Each method's evaluations, faults, front and hypervolume; the untrusted ones.
+std::string methods_section(const std::vector<ParetoMethodView>& views) {
+  std::string h =
+      "<h2>Methods</h2>\n<table><tr><th class=\"l\">method</th><th>evaluations</th>"
+      "<th>faults</th><th>failed solver runs</th><th>front points</th>"
+      "<th>hypervolume</th><th>of the merged front</th><th>spacing</th><th>time (s)</th></tr>\n";
+  std::string warnings;
+  for (const auto& v : views) {
+    h += "<tr><td class=\"l\">" + v.name +
+         (v.error.empty() ? "" : " <span class=\"bad\">" + html::escape(v.error) + "</span>") +
+         "</td><td>" + std::to_string(v.evaluations) + "</td><td" +
+         (2 * v.faults > v.evaluations ? " class=\"bad\"" : "") + ">" + std::to_string(v.faults) +
+         "</td><td>" +
+         (v.solver_runs ? std::to_string(v.failed_runs) + " of " + std::to_string(v.solver_runs)
+                        : std::string("-")) +
+         "</td><td>" + std::to_string(v.front.size()) + "</td><td>" + fmtg(v.hypervolume, 8) +
+         "</td><td>" +
+         (v.warning.empty() ? fmtg(100 * v.ratio, 5) + "%"
+                            : std::string("<span class=\"bad\">not shown</span>")) +
+         "</td><td>" + fmtg(v.spacing, 4) + "</td><td>" + fmtg(v.seconds, 4) + "</td></tr>\n";
+    if (!v.warning.empty())
+      warnings += "<li><b>" + html::escape(v.name) + "</b>: " + html::escape(v.warning) + "</li>";
+  }
+  h += "</table>\n";
+  if (!warnings.empty())
+    h += "<p class=\"bad\"><b>Warning:</b> these methods' fronts are not results, and their "
+         "share of the merged front's hypervolume is not shown:</p><ul>" +
+         warnings + "</ul>\n";
+  return h;
+}
+
+/// The reference point and the merged front's hypervolume; what each method is.
+std::string hypervolume_paragraph(const ParetoFrontView& fv) {
+  std::string h;
+  if (fv.reference.empty()) {
+    h += "<p>No hypervolume: no method found a feasible design, so there is no reference point. "
+         "nnc:";
+  } else {
+    h += "<p>Hypervolume against the reference point (";
+    for (std::size_t i = 0; i < fv.reference.size(); ++i)
+      h += (i ? ", " : "") + fmtg(fv.reference[i], 8);
+    h += "), the same for every method; merged front: " + fmtg(fv.hv_merged, 8) + ". nnc:";
+  }
+  h += " normalized normal constraint (Messac 2003); epsilon_constraint: the first objective "
+       "minimized "
+       "with the others bounded on an even grid; weighted_sum: cannot reach non-convex parts of a "
+       "front; nsga2: "
+       "pagmo's NSGA-II, constraints by a death penalty (an infeasible design scores 1e10 in every "
+       "objective).</p>\n";
+  return h;
+}
+
+/// The front in objectives a and b: each method's points, the merged front, the design block,
+/// the designs that dominate it and the knee.
+std::string front_figure(Gnuplot& gp, const ParetoConfig& pc,
+                         const std::vector<ParetoMethodView>& views, const ParetoFrontView& fv,
+                         std::size_t a, std::size_t b) {
+  const char* colors[6] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"};
+  std::string s =
+      "set title " +
+      gp_quote("Front: " + pc.objectives[a].metric + " against " + pc.objectives[b].metric) +
+      "\nset xlabel " + gp_quote(pc.objectives[a].metric) + "\nset ylabel " +
+      gp_quote(pc.objectives[b].metric) + "\nset grid\nset key outside right top\nplot ";
+  bool first = true;
+  for (std::size_t k = 0; k < views.size(); ++k) {
+    std::string d;
+    for (const auto& p : views[k].front) d += fmt17(p[a]) + " " + fmt17(p[b]) + "\n";
+    if (d.empty()) continue;
+    const std::string f = gp.data("m" + std::to_string(k) + ".dat", d);
+    s += std::string(first ? "" : ", ") + gp_quote(f) +
+         " using 1:2 with points pt 7 ps 0.7 lc rgb '" + colors[k % 6] + "' title " +
+         gp_quote(views[k].name);
+    first = false;
+  }
+  std::string dm, dd, dk;
+  for (std::size_t k = 0; k < fv.points.size(); ++k)
+    dm += fmt17(fv.points[k][a]) + " " + fmt17(fv.points[k][b]) + "\n";
+  for (std::size_t k : fv.dominating)
+    dd += fmt17(fv.points[k][a]) + " " + fmt17(fv.points[k][b]) + "\n";
+  if (fv.knee >= 0)
+    dk = fmt17(fv.points[static_cast<std::size_t>(fv.knee)][a]) + " " +
+         fmt17(fv.points[static_cast<std::size_t>(fv.knee)][b]) + "\n";
+  s += ", " + gp_quote(gp.data("merged.dat", dm)) +
+       " using 1:2 with lines lw 1 lc rgb '#888888' title 'merged front'";
+  if (!dd.empty())
+    s += ", " + gp_quote(gp.data("dom.dat", dd)) +
+         " using 1:2 with points pt 6 ps 1.6 lc rgb '#000000' title 'dominate the design block'";
+  if (!dk.empty())
+    s += ", " + gp_quote(gp.data("knee.dat", dk)) +
+         " using 1:2 with points pt 13 ps 2.2 lc rgb '#ff7f0e' title 'knee'";
+  if (!fv.baseline.empty())
+    s += ", " +
+         gp_quote(gp.data("base.dat", fmt17(fv.baseline[a]) + " " + fmt17(fv.baseline[b]) + "\n")) +
+         " using 1:2 with points pt 3 ps 2.5 lc rgb '#000000' title 'design block'";
+  return html::figure(gp.svg(s, 800, 480),
+                      "Each method's non-dominated designs, the merged front, the design block's "
+                      "design the front designs that dominate it, and the knee.");
+}
+
+/// The torques of the design block, the knee and the best design of each objective.
+std::string torque_figures(Gnuplot& gp, const StudyConfig& cfg, const optim::ProblemSpec& spec,
+                           const ParetoFrontView& fv) {
+  const ParetoConfig& pc = *cfg.pareto;
+  const std::size_t m = pc.objectives.size();
+  std::vector<std::pair<std::string, std::vector<double>>> picks;
+  picks.push_back({"design block", spec.start()});
+  if (fv.knee >= 0) picks.push_back({"knee", fv.x[static_cast<std::size_t>(fv.knee)]});
+  for (std::size_t i = 0; i < m; ++i) {
+    std::size_t b = 0;
+    for (std::size_t k = 1; k < fv.points.size(); ++k) {
+      const bool better = pc.objectives[i].maximize ? fv.points[k][i] > fv.points[b][i]
+                                                    : fv.points[k][i] < fv.points[b][i];
+      if (better) b = k;
+    }
+    picks.push_back({"best " + pc.objectives[i].metric, fv.x[b]});
+  }
+  std::string h = "<h2>Torques of the design block, the knee and the extremes</h2>\n";
+  for (std::size_t k = 0; k < picks.size(); ++k) {
+    DesignParams d = cfg.design;
+    for (std::size_t j = 0; j < spec.variables.size(); ++j)
+      set_design_key(d, spec.variables[j].key, picks[k].second[j]);
+    const EvaluateResult r = evaluate_design(cfg, d, false);
+    if (r.series.t.empty()) continue;
+    const std::string f = gp.data("t" + std::to_string(k) + ".dat", series_data(r.series));
+    std::string params;
+    for (std::size_t j = 0; j < spec.variables.size(); ++j)
+      params += (j ? ", " : "") + spec.variables[j].key + " = " + fmtg(picks[k].second[j], 6);
+    h += html::figure(
+        line_plot(gp, f, "Actuator torques and gravity terms: " + picks[k].first, "torque (N m)", 5,
+                  "tau", 14, "tau_grav"),
+        html::escape(picks[k].first + ": " + params) +
+            (r.ev.feasible ? ""
+                           : " (infeasible: " + html::escape(r.ev.infeasibility.message()) + ")"));
+  }
+  return h;
+}
+
+/// Every design of the front: objectives, variables, method, whether knee or dominating.
+std::string front_table(const ParetoConfig& pc, const optim::ProblemSpec& spec,
+                        const ParetoFrontView& fv) {
+  std::string h = "<h2>The front</h2>\n<table><tr><th>#</th>";
+  for (const auto& o : pc.objectives) h += "<th>" + o.metric + "</th>";
+  for (const auto& v : spec.variables) h += "<th>" + v.key + "</th>";
+  h += "<th class=\"l\">method</th><th class=\"l\">note</th></tr>\n";
+  for (std::size_t k = 0; k < fv.points.size(); ++k) {
+    h += "<tr><td>" + std::to_string(k) + "</td>";
+    for (double v : fv.points[k]) h += "<td>" + fmtg(v, 8) + "</td>";
+    for (double v : fv.x[k]) h += "<td>" + fmtg(v, 6) + "</td>";
+    std::string note = static_cast<long>(k) == fv.knee ? "knee" : "";
+    if (std::find(fv.dominating.begin(), fv.dominating.end(), k) != fv.dominating.end())
+      note += std::string(note.empty() ? "" : ", ") + "dominates the design block";
+    h += "<td class=\"l\">" + fv.method[k] + "</td><td class=\"l\">" + note + "</td></tr>\n";
+  }
+  return h + "</table>\n";
+}
+
+}  // namespace
+
+std::string pareto_report(const StudyConfig& cfg, const optim::ProblemSpec& spec,
+                          std::size_t methods,
+                          const std::function<ParetoMethodView(std::size_t)>& method,
+                          const ParetoFrontView& fv, const StoreView& sv) {
+  const ParetoConfig& pc = *cfg.pareto;
+  const std::size_t m = pc.objectives.size();
+  std::vector<ParetoMethodView> views;
+  for (std::size_t k = 0; k < methods; ++k) views.push_back(method(k));
+  std::string h =
+      html::head("spmopt report: " + cfg.name + (sv.partial.empty() ? "" : " (partial)"));
+  h += "<h1>" + html::escape(cfg.name) + ": Pareto front</h1>\n" + partial_banner(sv);
+  h += problem_paragraph(pc, spec, fv);
+  h += methods_section(views);
+  h += hypervolume_paragraph(fv);
+  if (Gnuplot::available() && !fv.points.empty()) {
+    Gnuplot gp;
+    std::vector<std::pair<std::size_t, std::size_t>> pairs = {{0, 1}};
+    if (m == 3) pairs = {{0, 1}, {0, 2}, {1, 2}};
+    for (const auto& [a, b] : pairs) h += front_figure(gp, pc, views, fv, a, b);
+    h += torque_figures(gp, cfg, spec, fv);
+  }
+  h += front_table(pc, spec, fv) + store_section(sv);
+  return h + html::footer(cfg);
+}
+
+}  // namespace spm::studies

@@ -1,0 +1,270 @@
+// Config errors in process: parse_config_text on a config built from configs/, each refusal
+// naming its JSON pointer with the message of the library's own rule (TimeGrid, WorkspaceRegion,
+// spm::validate(DesignParams), EvalOptions validate()), mapped to the config's keys and units.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "spm/gradient.hpp"
+#include "spm/studies/config.hpp"
+
+namespace spm::studies {
+namespace {
+
+using json = nlohmann::json;
+
+const std::string kConfigs = SPM_CONFIGS_DIR;
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+json read_config(const std::string& name) {
+  std::ifstream in(kConfigs + "/" + name);
+  std::stringstream s;
+  s << in.rdbuf();
+  return json::parse(s.str());
+}
+
+/// The issues parse_config_text reports for `text` (none: it was accepted).
+std::vector<ConfigIssue> issues_of_text(const std::string& text) {
+  try {
+    parse_config_text(text, "in_process.json", kConfigs);
+  } catch (const ConfigError& e) {
+    EXPECT_FALSE(e.issues().empty());
+    EXPECT_NE(std::string(e.what()).find("in_process.json: "), std::string::npos) << e.what();
+    return e.issues();
+  }
+  return {};
+}
+std::vector<ConfigIssue> config_issues(const json& cfg) { return issues_of_text(cfg.dump()); }
+
+/// The only issue, which must be at `path`.
+std::string only_message_at(const std::vector<ConfigIssue>& issues, const std::string& path) {
+  EXPECT_EQ(issues.size(), 1u);
+  for (const auto& i : issues) {
+    EXPECT_EQ(i.path, path) << i.str();
+    if (i.path == path) return i.message;
+  }
+  return "";
+}
+
+/// The library's one issue with `field`.
+FieldIssue library_issue(const std::vector<FieldIssue>& issues, const std::string& field) {
+  const auto mine = spm::issues_of(issues, field);
+  EXPECT_EQ(mine.size(), 1u) << field;
+  return mine.empty() ? FieldIssue{} : mine.front();
+}
+
+TEST(ConfigErrors, TheBaseConfigsAreValid) {
+  EXPECT_TRUE(config_issues(read_config("paper_baseline.json")).empty());
+  EXPECT_TRUE(config_issues(read_config("optimize_rms_torque.json")).empty());
+}
+
+// ---- the time grid: TimeGrid::validate ---------------------------------------------------
+
+TEST(ConfigErrors, GridStepLargerThanItsSpanIsTimeGridsRuleAtDtS) {
+  json cfg = read_config("paper_baseline.json");
+  cfg["trajectory"]["t_start_s"] = 0;
+  cfg["trajectory"]["t_end_s"] = 2;
+  cfg["trajectory"]["dt_s"] = 5;
+  const std::string m = only_message_at(config_issues(cfg), "/trajectory/dt_s");
+  EXPECT_EQ(m, library_issue(TimeGrid{0, 2, 5}.validate(), "dt").message);
+  EXPECT_EQ(m, "5 s is larger than the span [0, 2] s: the trajectory would be one sample");
+}
+
+TEST(ConfigErrors, GridEndBeforeStartNamesTheConfigsKeys) {
+  json cfg = read_config("paper_baseline.json");
+  cfg["trajectory"]["t_end_s"] = -1;
+  const std::string m = only_message_at(config_issues(cfg), "/trajectory/t_end_s");
+  // The library names its members; the config its keys.
+  EXPECT_EQ(library_issue(TimeGrid{0, -1, 0.01}.validate(), "t_end").message,
+            "-1 must be greater than t_start = 0");
+  EXPECT_EQ(m, "-1 must be greater than t_start_s = 0");
+  // t_end_s = t_start_s is the same rule (no span), not "dt larger than the span".
+  cfg["trajectory"]["t_end_s"] = 0;
+  EXPECT_EQ(only_message_at(config_issues(cfg), "/trajectory/t_end_s"),
+            "0 must be greater than t_start_s = 0");
+}
+
+TEST(ConfigErrors, GridSampleLimitIsTimeGridsOne) {
+  json cfg = read_config("paper_baseline.json");
+  cfg["trajectory"]["t_end_s"] = static_cast<double>(TimeGrid::kMaxSamples);  // dt 0.01
+  const std::string m = only_message_at(config_issues(cfg), "/trajectory/dt_s");
+  EXPECT_NE(m.find("samples over [t_start_s, t_end_s]; the limit is " +
+                   std::to_string(TimeGrid::kMaxSamples)),
+            std::string::npos)
+      << m;
+  EXPECT_EQ(TimeGrid::kMaxSamples, 10'000'000u);
+  // The largest grid within the limit is accepted.
+  cfg["trajectory"]["dt_s"] = 1;
+  cfg["trajectory"]["t_end_s"] = static_cast<double>(TimeGrid::kMaxSamples - 1);
+  EXPECT_TRUE(config_issues(cfg).empty());
+}
+
+TEST(ConfigErrors, GridTooFewSamplesAndNonPositiveStep) {
+  json cfg = read_config("paper_baseline.json");
+  cfg["trajectory"]["t_end_s"] = 0.015;
+  EXPECT_EQ(only_message_at(config_issues(cfg), "/trajectory/dt_s"),
+            library_issue(TimeGrid{0, 0.015, 0.01}.validate(), "dt").message);
+  cfg["trajectory"]["t_end_s"] = 6.5;
+  cfg["trajectory"]["dt_s"] = 0;
+  const FieldIssue lib = library_issue(TimeGrid{0, 6.5, 0}.validate(), "dt");
+  ASSERT_TRUE(lib.range.has_value());
+  EXPECT_EQ(only_message_at(config_issues(cfg), "/trajectory/dt_s"), lib.message);
+  EXPECT_EQ(lib.message, "0 is out of range: expected a finite number > 0 s");
+}
+
+// ---- the workspace: WorkspaceRegion::validate, in degrees --------------------------------
+
+TEST(ConfigErrors, WorkspaceTiltOutOfRangeIsTheRegionsRangeInDegrees) {
+  json cfg = read_config("paper_baseline.json");
+  cfg["workspace"]["tilt_max_deg"] = 200;
+  const std::string m = only_message_at(config_issues(cfg), "/workspace/tilt_max_deg");
+  WorkspaceRegion r;
+  r.tilt_max = 200 * kDeg;
+  const FieldIssue lib = library_issue(r.validate(), "tilt_max");
+  ASSERT_TRUE(lib.range.has_value());
+  EXPECT_EQ(lib.range->hi, WorkspaceRegion::kTiltRange.hi);
+  EXPECT_EQ(m, out_of_range_message("200", lib.range->in_unit(kDeg), "deg"));
+  EXPECT_EQ(m, "200 is out of range: expected a finite number [0, 180] deg");
+  cfg["workspace"]["tilt_max_deg"] = 180;  // the closed end
+  EXPECT_TRUE(config_issues(cfg).empty());
+}
+
+TEST(ConfigErrors, WorkspaceTorsionAndSamples) {
+  json cfg = read_config("paper_baseline.json");
+  cfg["workspace"]["torsion_deg"] = {10, -10};
+  EXPECT_EQ(only_message_at(config_issues(cfg), "/workspace/torsion_deg"),
+            "[10, -10] must have lo <= hi");
+  WorkspaceRegion r;
+  r.torsion_lo = 10 * kDeg;
+  r.torsion_hi = -10 * kDeg;
+  const FieldIssue lib = library_issue(r.validate(), "torsion_hi");
+  ASSERT_TRUE(lib.range.has_value());
+  EXPECT_EQ(lib.range->lo, r.torsion_lo);
+  cfg["workspace"]["torsion_deg"] = {-10, 10};
+  cfg["workspace"]["samples"] = WorkspaceRegion::kMaxSamples + 1;
+  r = WorkspaceRegion{};
+  r.samples = WorkspaceRegion::kMaxSamples + 1;
+  EXPECT_EQ(only_message_at(config_issues(cfg), "/workspace/samples"),
+            library_issue(r.validate(), "samples").message);
+}
+
+// ---- the design: spm::validate(DesignParams) ----------------------------------------------
+
+TEST(ConfigErrors, DesignAngleOutOfRangeIsTheModelsRangeInDegrees) {
+  json cfg = read_config("paper_baseline.json");
+  cfg["design"]["gamma_deg"] = 95;
+  const std::string m = only_message_at(config_issues(cfg), "/design/gamma_deg");
+  DesignParams p;
+  p.gamma = 95 * kDeg;
+  const FieldIssue lib = library_issue(validate(p), "gamma");
+  ASSERT_TRUE(lib.range.has_value());
+  EXPECT_EQ(m, out_of_range_message("95", lib.range->in_unit(kDeg), "deg"));
+  EXPECT_EQ(m, "95 is out of range: expected a finite number (0, 90) deg");
+}
+
+TEST(ConfigErrors, DesignKeyInTheModelsUnitsHasTheModelsMessage) {
+  json cfg = read_config("paper_baseline.json");
+  cfg["design"]["proximal_density_kg_per_m"] = -1;
+  const std::string m = only_message_at(config_issues(cfg), "/design/proximal_density_kg_per_m");
+  DesignParams p;
+  p.rho1 = -1;
+  EXPECT_EQ(m, library_issue(validate(p), "rho1").message);
+  EXPECT_EQ(m, "-1 is out of range: expected a finite number > 0 kg/m");
+}
+
+TEST(ConfigErrors, DesignValueRefusedOnlyInRadiansSaysSo) {
+  // 5e-324 deg is in (0, 180) but 0 rad: the model's message, after the value as written.
+  json cfg = read_config("paper_baseline.json");
+  cfg["design"]["alpha1_deg"] = 5e-324;
+  const std::string m = only_message_at(config_issues(cfg), "/design/alpha1_deg");
+  DesignParams p;
+  p.alpha1 = 0;
+  EXPECT_EQ(m, "5e-324 deg in SI units: " + library_issue(validate(p), "alpha1").message);
+}
+
+TEST(ConfigErrors, WorkingModeIsTheModelsRule) {
+  json cfg = read_config("paper_baseline.json");
+  cfg["design"]["working_mode"] = {1, 0, 1};
+  DesignParams p;
+  p.mode = {1, 0, 1};
+  EXPECT_EQ(only_message_at(config_issues(cfg), "/design/working_mode/1"),
+            library_issue(validate(p), "mode[1]").message);
+  // Not an int at all (2^64 - 1 is not -1).
+  cfg["design"]["working_mode"] = {1, 1, 18446744073709551615ull};
+  EXPECT_EQ(only_message_at(config_issues(cfg), "/design/working_mode/2"),
+            "expected 1 or -1, got 18446744073709551615");
+}
+
+TEST(ConfigErrors, EveryDesignProblemInTheBlocksOrder) {
+  json cfg = read_config("paper_baseline.json");
+  cfg["design"]["alpha1_deg"] = 200;
+  cfg["design"]["alpha2_deg"] = "90";
+  cfg["design"]["radius_m"] = 0;
+  cfg["design"]["bogus"] = 1;
+  const auto issues = config_issues(cfg);
+  std::vector<std::string> paths;
+  for (const auto& i : issues) paths.push_back(i.path);
+  EXPECT_EQ(paths, (std::vector<std::string>{"/design/alpha1_deg", "/design/alpha2_deg",
+                                             "/design/radius_m", "/design/bogus"}));
+}
+
+// ---- the evaluation options: EvalOptions::validate ---------------------------------------
+
+TEST(ConfigErrors, EvaluationToleranceIsEvalOptionsRule) {
+  json cfg = read_config("paper_baseline.json");
+  cfg["evaluation"] = {{"branch_jump_tol", 3}};
+  EvalOptions o;
+  o.branch_jump_tol_rad = 3;
+  EXPECT_EQ(only_message_at(config_issues(cfg), "/evaluation/branch_jump_tol"),
+            library_issue(o.validate(), "branch_jump_tol_rad").message);
+}
+
+// ---- free design keys: at most kMaxDesignDirections -------------------------------------
+
+TEST(ConfigErrors, NineFreeVariablesCannotBeWritten) {
+  // Only kMaxDesignDirections numeric design keys exist, so a ninth free variable is either
+  // not a design key or a key given twice; all eight free are accepted.
+  ASSERT_EQ(numeric_design_keys().size(), static_cast<std::size_t>(kMaxDesignDirections));
+  json cfg = read_config("optimize_rms_torque.json");
+  json vars = json::object();
+  for (const auto& k : numeric_design_keys()) {
+    const double x = get_design_key(DesignParams{}, k);
+    vars[k] = {x * 0.5, x * 1.5};
+  }
+  cfg["study"]["variables"] = vars;
+  for (const auto& k : numeric_design_keys()) cfg["design"][k] = get_design_key(DesignParams{}, k);
+  EXPECT_TRUE(config_issues(cfg).empty());
+
+  cfg["study"]["variables"]["alpha3_deg"] = {10, 20};
+  EXPECT_EQ(only_message_at(config_issues(cfg), "/study/variables/alpha3_deg"),
+            "\"alpha3_deg\" is not a numeric design key (did you mean \"alpha1_deg\"?)");
+
+  std::string text = cfg.dump();
+  const std::string ninth = "\"alpha3_deg\":[10,20]";
+  ASSERT_NE(text.find(ninth), std::string::npos);
+  text.replace(text.find(ninth), ninth.size(), "\"alpha1_deg\":[10,20]");
+  EXPECT_EQ(only_message_at(issues_of_text(text), "/study/variables/alpha1_deg"),
+            "the key appears twice in this object");
+}
+
+// ---- the JSON layer ----------------------------------------------------------------------
+
+TEST(ConfigErrors, JsonLayerProblems) {
+  EXPECT_EQ(only_message_at(issues_of_text("{\"study\": 1,"), "").rfind("invalid JSON: ", 0), 0u);
+  json cfg = read_config("paper_baseline.json");
+  cfg["design"]["alpha1_degg"] = 90;
+  EXPECT_EQ(only_message_at(config_issues(cfg), "/design/alpha1_degg"),
+            "unknown key (did you mean \"alpha1_deg\"?)");
+  cfg = read_config("paper_baseline.json");
+  cfg["workspace"]["samples"] = 2.5;
+  EXPECT_EQ(only_message_at(config_issues(cfg), "/workspace/samples"),
+            "expected an integer, got a number 2.5");
+}
+
+}  // namespace
+}  // namespace spm::studies
