@@ -8,17 +8,35 @@ namespace spm::optim {
 
 const std::vector<DesignKey>& design_keys() {
   constexpr double deg = std::numbers::pi / 180.0;
-  constexpr double inf = std::numeric_limits<double>::infinity();
-  static const std::vector<DesignKey> keys = {
-      {"alpha1_deg", 0, 180, true, "deg", deg, &DesignParams::alpha1, 0},
-      {"alpha2_deg", 0, 180, true, "deg", deg, &DesignParams::alpha2, 1},
-      {"beta_deg", 0, 180, true, "deg", deg, &DesignParams::beta, 2},
-      {"gamma_deg", 0, 90, true, "deg", deg, &DesignParams::gamma, 3},
-      {"radius_m", 0, inf, false, "m", 1.0, &DesignParams::radius, 4},
-      {"proximal_density_kg_per_m", 0, inf, false, "kg/m", 1.0, &DesignParams::rho1, 5},
-      {"distal_density_kg_per_m", 0, inf, false, "kg/m", 1.0, &DesignParams::rho2, 6},
-      {"platform_density_kg_per_m3", 0, inf, false, "kg/m^3", 1.0, &DesignParams::rhoP, 7},
+  // The config's names and units of core's design fields; the ranges are core's (design_fields),
+  // in config units.
+  struct Name {
+    const char* key;
+    const char* unit;
+    double scale;
+    double DesignParams::*member;
   };
+  static const Name names[] = {
+      {"alpha1_deg", "deg", deg, &DesignParams::alpha1},
+      {"alpha2_deg", "deg", deg, &DesignParams::alpha2},
+      {"beta_deg", "deg", deg, &DesignParams::beta},
+      {"gamma_deg", "deg", deg, &DesignParams::gamma},
+      {"radius_m", "m", 1.0, &DesignParams::radius},
+      {"proximal_density_kg_per_m", "kg/m", 1.0, &DesignParams::rho1},
+      {"distal_density_kg_per_m", "kg/m", 1.0, &DesignParams::rho2},
+      {"platform_density_kg_per_m3", "kg/m^3", 1.0, &DesignParams::rhoP},
+  };
+  static const std::vector<DesignKey> keys = [] {
+    std::vector<DesignKey> k;
+    int index = 0;
+    for (const Name& n : names) {
+      const DesignField* f = find_design_field(n.member);
+      if (!f || !f->range.open_lo) throw std::logic_error("design key without its core field");
+      const ValueRange r = f->range.in_unit(n.scale);
+      k.push_back({n.key, r.lo, r.hi, r.open_hi, n.unit, n.scale, n.member, index++});
+    }
+    return k;
+  }();
   return keys;
 }
 
