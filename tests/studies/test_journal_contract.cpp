@@ -102,16 +102,19 @@ TYPED_TEST(JournalContract, AFinishedTaskKeepsItsRecordAndOnlyItsOwnEvaluations)
   r.f = 0.25;
   r.x_end = {91.0, 80.0};
   j.finish("start 0", r);
-  for (optim::Journal* k : {&j, &this->f.reopen()}) {
-    const auto rec = k->finished("start 0");
+  // In this run, then after a reopen (a resume; the store's first object is gone by then).
+  auto check = [&](optim::Journal& k) {
+    const auto rec = k.finished("start 0");
     ASSERT_TRUE(rec.has_value());
     EXPECT_EQ(rec->status, "XTOL_REACHED");
     EXPECT_TRUE(rec->success);
     EXPECT_EQ(rec->f, 0.25);
     EXPECT_EQ(rec->x_end, r.x_end);
-    ASSERT_EQ(k->evaluations("start 0").size(), 3u);
-    EXPECT_FALSE(k->finished("start 1").has_value());
-  }
+    ASSERT_EQ(k.evaluations("start 0").size(), 3u);
+    EXPECT_FALSE(k.finished("start 1").has_value());
+  };
+  check(j);
+  check(this->f.reopen());
 }
 
 TYPED_TEST(JournalContract, ARecordReplacesTheSameTaskAndSequenceNumber) {
