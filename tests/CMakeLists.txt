@@ -46,6 +46,7 @@ spm_test(test_core spm::core
   core/test_trajectory.cpp
   core/test_evaluate.cpp
   core/test_metric_table.cpp
+  core/test_design_fields.cpp
   core/test_split_terms.cpp)
 
 spm_test(test_studies spm::studies

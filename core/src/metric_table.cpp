@@ -30,6 +30,16 @@ constexpr std::size_t metric_doubles() {
 // without one fails here.
 static_assert(sizeof(Metrics) == 2 * sizeof(std::size_t) + metric_doubles() * sizeof(double),
               "every field of spm::Metrics needs its row in kMetricTable");
+
+const WorkspaceResult kNoWorkspace{};
+
+/// metric_slot's two overloads: D is double or const double.
+template <class D, class M, class W>
+D& slot(const MetricDef& d, M& m, W& ws, int i) {
+  if (d.vec) return (m.*d.vec)[i];
+  if (d.ws_field) return ws.*d.ws_field;
+  return m.*d.field;
+}
 }  // namespace
 
 const char* to_string(MetricKind k) {
@@ -111,12 +121,19 @@ bool metric_defined(const MetricDef& d, const Metrics& m, const WorkspaceResult*
   return true;
 }
 
+double& metric_slot(const MetricDef& d, Metrics& m, WorkspaceResult& ws, int i) {
+  return slot<double>(d, m, ws, i);
+}
+
+double metric_slot(const MetricDef& d, const Metrics& m, const WorkspaceResult& ws, int i) {
+  return slot<const double>(d, m, ws, i);
+}
+
 double metric_component(const MetricDef& d, const Metrics& m, const WorkspaceResult* ws, int i) {
   if (!metric_defined(d, m, ws)) return kNaN;
-  if (d.vec) return (m.*d.vec)[i];
-  if (i != 0) return kNaN;
-  if (d.ws_field) return ws->*d.ws_field;
-  return m.*d.field;
+  if (!d.vector() && i != 0) return kNaN;
+  // Without a workspace no row that reads one is defined: kNoWorkspace is never read.
+  return metric_slot(d, m, ws ? *ws : kNoWorkspace, i);
 }
 
 double metric_value(const MetricDef& d, const Metrics& m, const WorkspaceResult* ws) {
@@ -138,8 +155,9 @@ std::string component_name(const MetricDef& d, int i) {
 
 bool all_finite(const Metrics& m) {
   for (const MetricDef& d : kMetricTable) {
-    if (d.field && !std::isfinite(m.*d.field)) return false;
-    if (d.vec && !(m.*d.vec).allFinite()) return false;
+    if (d.ws_field) continue;  // not part of Metrics
+    for (int i = 0; i < components(d); ++i)
+      if (!std::isfinite(metric_slot(d, m, kNoWorkspace, i))) return false;
   }
   return true;
 }

@@ -9,15 +9,17 @@ const std::vector<DesignField>& design_fields() {
   constexpr double inf = std::numeric_limits<double>::infinity();
   constexpr ValueRange arc{0, pi, true, true, "(0, pi)"};
   constexpr ValueRange positive{0, inf, true, false};
+  // The members in kDesignMembers' order (design_member(p, k) is field k's member).
+  constexpr const auto& m = kDesignMembers<double>;
   static const std::vector<DesignField> fields = {
-      {"alpha1", &DesignParams::alpha1, arc, "rad"},
-      {"alpha2", &DesignParams::alpha2, arc, "rad"},
-      {"beta", &DesignParams::beta, arc, "rad"},
-      {"gamma", &DesignParams::gamma, ValueRange{0, pi / 2, true, true, "(0, pi/2)"}, "rad"},
-      {"radius", &DesignParams::radius, positive, "m"},
-      {"rho1", &DesignParams::rho1, positive, "kg/m"},
-      {"rho2", &DesignParams::rho2, positive, "kg/m"},
-      {"rhoP", &DesignParams::rhoP, positive, "kg/m^3"},
+      {"alpha1", m[0], arc, "rad"},
+      {"alpha2", m[1], arc, "rad"},
+      {"beta", m[2], arc, "rad"},
+      {"gamma", m[3], ValueRange{0, pi / 2, true, true, "(0, pi/2)"}, "rad"},
+      {"radius", m[4], positive, "m"},
+      {"rho1", m[5], positive, "kg/m"},
+      {"rho2", m[6], positive, "kg/m"},
+      {"rhoP", m[7], positive, "kg/m^3"},
   };
   return fields;
 }

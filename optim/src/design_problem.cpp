@@ -26,28 +26,6 @@ struct ParallelForEach {
     par::for_each(n, f, 16, /*isolate=*/true);
   }
 };
-
-/// The dual parameter of design key `index` (DesignKey::index, the AD direction).
-DesignDual& member_of(DesignParamsTpl<DesignDual>& pd, int index) {
-  switch (index) {
-    case 0:
-      return pd.alpha1;
-    case 1:
-      return pd.alpha2;
-    case 2:
-      return pd.beta;
-    case 3:
-      return pd.gamma;
-    case 4:
-      return pd.radius;
-    case 5:
-      return pd.rho1;
-    case 6:
-      return pd.rho2;
-    default:
-      return pd.rhoP;
-  }
-}
 }  // namespace
 
 DesignProblem::DesignProblem(const ProblemSpec& spec, Formulation form, double f_scale,
@@ -344,7 +322,8 @@ bool DesignProblem::derivatives(const double* z, double* grad_f, double* jac) {
   const std::vector<double> x = x_of(z);
   for (std::size_t j = 0; j < nv; ++j) {
     const DesignKey* k = find_design_key(spec_.variables[j].key);
-    DesignDual& member = member_of(pd, k->index);
+    // DesignKey::index is the key's design field (its position in design_fields()).
+    DesignDual& member = design_member(pd, k->index);
     member = DesignDual(x[j] * k->scale);
     member.d[j] = (spec_.variables[j].hi - spec_.variables[j].lo) * k->scale;
   }

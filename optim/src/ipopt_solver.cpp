@@ -177,19 +177,15 @@ std::optional<std::string> check_ipopt_option(const std::string& name, const Opt
 }
 
 SolveResult solve_ipopt(NlpProblem& p, const std::vector<double>& z0, const SolverOptions& opts) {
-  if (opts.hessian_approximation != "limited-memory")
-    throw std::invalid_argument(
-        "Ipopt hessian_approximation \"" + opts.hessian_approximation +
-        "\": only \"limited-memory\" is available (no exact Hessian is computed)");
   const std::lock_guard<std::mutex> lock(ipopt_mutex());  // never two Ipopt solves at once
   const auto t0 = std::chrono::steady_clock::now();
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   auto o = app->Options();
   o->SetStringValue("sb", "yes");
-  o->SetIntegerValue("print_level", opts.print_level);
-  o->SetNumericValue("tol", opts.tol);
-  o->SetIntegerValue("max_iter", opts.max_iter);
-  o->SetStringValue("hessian_approximation", opts.hessian_approximation);
+  o->SetIntegerValue("print_level", opts.ipopt.print_level);
+  o->SetNumericValue("tol", opts.ipopt.tol);
+  o->SetIntegerValue("max_iter", opts.ipopt.max_iter);
+  o->SetStringValue("hessian_approximation", opts.ipopt.hessian_approximation);
   if (opts.maxtime > 0) o->SetNumericValue("max_cpu_time", opts.maxtime);
   for (const auto& [name, v] : opts.extra) {
     bool ok = false;

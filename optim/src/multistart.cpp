@@ -158,7 +158,7 @@ class MultiStart {
     const int redraws = evaluate_start_point(s, r.x_start, problem, z0);
     r.x_start = problem.history.back().x;
     SolverOptions so = solver_;
-    so.seed = r.seed;
+    so.nlopt.seed = r.seed;
     so.max_evals = solver_.max_evals - redraws;
     try {
       if (so.max_evals <= 1) {  // the start point is the whole budget
@@ -315,12 +315,26 @@ void add_totals(OptimizeResult& out) {
 }
 }  // namespace
 
+std::vector<FieldIssue> MultiStartOptions::validate() const {
+  std::vector<FieldIssue> e;
+  if (starts < 1 || starts > kMaxStarts)
+    e.push_back({"starts", std::to_string(starts) +
+                               " is out of range: expected an integer in [1, " +
+                               std::to_string(kMaxStarts) + "]"});
+  if (threads < 0)
+    e.push_back(
+        {"threads", std::to_string(threads) + " is out of range: expected an integer >= 0"});
+  return e;
+}
+
 OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
                         const MultiStartOptions& ms, const RunContext& ctx) {
   const auto t0 = std::chrono::steady_clock::now();
+  // The rules the tests cover, enforced at the entry point.
+  throw_if_invalid(spec.validate(), "ProblemSpec");
+  throw_if_invalid(solver.validate(), "solver options");
+  throw_if_invalid(ms.validate(), "multi-start options");
   const AlgorithmInfo* algo = find_algorithm(solver.algorithm);
-  if (!algo) throw std::invalid_argument("unknown algorithm " + solver.algorithm);
-  throw_if_invalid(spec.validate(), "ProblemSpec");  // the rules the tests cover, enforced
   OptimizeResult out;
   if (const auto why = choose_formulation(spec, *algo, out.formulation))
     throw std::invalid_argument(*why);

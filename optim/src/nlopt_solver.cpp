@@ -95,17 +95,16 @@ void configure(nlopt_opt o, const SolverOptions& opts, const std::vector<double>
                const std::vector<double>& hi, bool extra) {
   check(nlopt_set_lower_bounds(o, lo.data()), "the lower bounds");
   check(nlopt_set_upper_bounds(o, hi.data()), "the upper bounds");
-  check(nlopt_set_xtol_rel(o, opts.xtol_rel), "xtol_rel");
-  if (opts.ftol_rel > 0) check(nlopt_set_ftol_rel(o, opts.ftol_rel), "ftol_rel");
+  check(nlopt_set_xtol_rel(o, opts.nlopt.xtol_rel), "xtol_rel");
+  if (opts.nlopt.ftol_rel > 0) check(nlopt_set_ftol_rel(o, opts.nlopt.ftol_rel), "ftol_rel");
   check(nlopt_set_maxeval(o, opts.max_evals), "maxeval");
   if (opts.maxtime > 0) check(nlopt_set_maxtime(o, opts.maxtime), "maxtime");
-  if (opts.population > 0)
-    check(nlopt_set_population(o, static_cast<unsigned>(opts.population)), "population");
+  if (opts.nlopt.population > 0)
+    check(nlopt_set_population(o, static_cast<unsigned>(opts.nlopt.population)), "population");
   if (extra)
     for (const auto& [name, v] : opts.extra) {
       const double* d = std::get_if<double>(&v);
       const long long* i = std::get_if<long long>(&v);
-      if (!d && !i) throw std::invalid_argument("NLopt parameter " + name + " must be a number");
       check(nlopt_set_param(o, name.c_str(), d ? *d : static_cast<double>(*i)),
             "parameter " + name);
     }
@@ -157,7 +156,7 @@ SolveResult solve_nlopt(NlpProblem& p, const std::vector<double>& z0, const Solv
           "equality constraints for " + name);
   }
   // NLopt's random numbers are per thread: seed here, in the thread that solves.
-  nlopt_srand(static_cast<unsigned long>(opts.seed));
+  nlopt_srand(static_cast<unsigned long>(opts.nlopt.seed));
   std::vector<double> z = z0;
   for (unsigned j = 0; j < n; ++j) z[j] = std::min(std::max(z[j], lo[j]), hi[j]);
   double f = 0;

@@ -46,27 +46,29 @@ std::vector<FieldIssue> ProblemSpec::validate() const {
     for (std::size_t i = 0; i < j; ++i)
       if (variables[i].key == v.key) e.push_back({at, "appears twice"});
     const std::string range = "[" + num(v.lo) + ", " + num(v.hi) + "]";
-    if (!(std::isfinite(v.lo) && std::isfinite(v.hi)) || !(v.hi > v.lo)) {
-      e.push_back({at, "bounds " + range + " must be finite with lo < hi"});
+    if (!(std::isfinite(v.lo) && std::isfinite(v.hi))) {
+      e.push_back({at, range + " must be finite"});
+    } else if (!(v.hi > v.lo)) {
+      e.push_back({at, range + " is " + (v.hi == v.lo ? "empty" : "inverted") +
+                           ": expected [lo, hi] with lo < hi"});
     } else if (!(v.lo > k->lo) || (k->open_hi ? !(v.hi < k->hi) : !(v.hi <= k->hi))) {
-      e.push_back({at, "bounds " + range + " leave the key's range (" + num(k->lo) + ", " +
-                           num(k->hi) + ") " + k->unit});
+      e.push_back({at, range + " leaves the key's range (" + num(k->lo) + ", " + num(k->hi) +
+                           (k->open_hi ? ")" : "]") + " " + k->unit});
     } else {
       // In config units through the SI design: 15 deg reads back as 14.999999999999998.
       const double x0 = get_design_key(base, v.key);
       const double slack = 1e-12 * std::max({1.0, std::abs(v.lo), std::abs(v.hi)});
       if (!(x0 >= v.lo - slack && x0 <= v.hi + slack))
-        e.push_back(
-            {at, "the start " + num(x0) + " (the design block's value) is outside " + range});
+        e.push_back({at, "the start " + num(x0) + " (base/" + v.key + ") is outside " + range});
     }
   }
   if (variables.size() > static_cast<std::size_t>(kMaxDesignDirections))
-    e.push_back({"variables", "at most " + std::to_string(kMaxDesignDirections) + " design keys"});
+    e.push_back({"variables",
+                 "at most " + std::to_string(kMaxDesignDirections) + " design keys can be free"});
   auto check_metric = [&](const std::string& at, const std::string& name) {
     const MetricDef* mi = find_optimizable(name);
     if (!mi) e.push_back({at, "unknown metric \"" + name + "\""});
-    if (mi && mi->needs_workspace && !orientations)
-      e.push_back({at, name + " needs a workspace block"});
+    if (mi && mi->needs_workspace && !orientations) e.push_back({at, name + " needs orientations"});
   };
   check_metric("objective/metric", objective);
   for (std::size_t c = 0; c < constraints.size(); ++c) {
@@ -77,6 +79,9 @@ std::vector<FieldIssue> ProblemSpec::validate() const {
     if (b.min && b.max && !(*b.max >= *b.min))
       e.push_back({at, "min " + num(*b.min) + " is above max " + num(*b.max)});
   }
+  if (!(constraint_tol >= 0 && constraint_tol <= 1))
+    e.push_back(
+        {"constraint_tol", out_of_range_message(num(constraint_tol), {0, 1}), ValueRange{0, 1}});
   if (!samples || samples->empty()) e.push_back({"samples", "the trajectory has no samples"});
   return e;
 }

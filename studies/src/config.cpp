@@ -282,8 +282,9 @@ std::optional<std::string> metric_choice(Ctx& ctx, Obj& o) {
   return m;
 }
 
-/// algorithm.options: solver options by name (NLopt numbers; Ipopt numbers or strings, each
-/// checked by Ipopt's option table). Returns them as resolved.
+/// algorithm.options: solver options by name, as JSON types (NLopt numbers; Ipopt numbers or
+/// strings). SolverOptions::validate() checks them (Ipopt's by its option table). Returns them as
+/// read.
 json parse_solver_options(Ctx& ctx, const Obj& al, const json* extra, bool ipopt,
                           optim::SolverOptions& so) {
   json jextra = json::object();
@@ -307,9 +308,6 @@ json parse_solver_options(Ctx& ctx, const Obj& al, const json* extra, bool ipopt
                                                        ", got " + type_name(v) + " " + show(v));
       continue;
     }
-    if (ipopt)
-      if (const auto why = optim::check_ipopt_option(so.extra.back().first, so.extra.back().second))
-        ctx.error(al.at("options") + "/" + it.key(), *why);
     jextra[it.key()] = v;
   }
   return jextra;
@@ -323,19 +321,29 @@ json algorithm_json(const OptimizeConfig& oc, bool ipopt, const json& jextra) {
       {"seed", oc.seed},      {"constraint_tol", oc.constraint_tol}, {"maxtime", so.maxtime},
       {"options", jextra}};
   if (ipopt) {
-    jal["tol"] = so.tol;
-    jal["max_iter"] = so.max_iter;
-    jal["hessian_approximation"] = so.hessian_approximation;
-    jal["print_level"] = so.print_level;
+    jal["tol"] = so.ipopt.tol;
+    jal["max_iter"] = so.ipopt.max_iter;
+    jal["hessian_approximation"] = so.ipopt.hessian_approximation;
+    jal["print_level"] = so.ipopt.print_level;
   } else {
-    jal["xtol_rel"] = so.xtol_rel;
-    jal["ftol_rel"] = so.ftol_rel;
-    jal["population"] = so.population;
+    jal["xtol_rel"] = so.nlopt.xtol_rel;
+    jal["ftol_rel"] = so.nlopt.ftol_rel;
+    jal["population"] = so.nlopt.population;
   }
   return jal;
 }
 
-/// An "algorithm" block (optimize studies, and each Pareto method's subproblems).
+/// An int-sized integer (its range is the struct's validate()'s).
+std::optional<int> int_key(Obj& o, const std::string& key, int def) {
+  const auto v =
+      o.integer(key, false, def, std::numeric_limits<int>::min(), std::numeric_limits<int>::max());
+  if (!v) return std::nullopt;
+  return static_cast<int>(*v);
+}
+
+/// An "algorithm" block (optimize studies, and each Pareto method's subproblems): the JSON's
+/// types here; the ranges are SolverOptions', MultiStartOptions' and ProblemSpec's validate()'s,
+/// mapped to the block's keys.
 json parse_algorithm(Ctx& ctx, const json* block, const std::string& path, OptimizeConfig& oc) {
   Obj al(ctx, block, path);
   if (!al.ok()) return json::object();
@@ -346,55 +354,63 @@ json parse_algorithm(Ctx& ctx, const json* block, const std::string& path, Optim
   const bool ipopt = name && *name == "ipopt";
   if (al.has("max_evals") && al.has("maxeval"))
     ctx.error(al.at("maxeval"), "give max_evals or its NLopt name maxeval, not both");
-  const auto max_evals = al.has("maxeval")
-                             ? al.integer("maxeval", false, so.max_evals, 1, 100000000)
-                             : al.integer("max_evals", false, so.max_evals, 1, 100000000);
-  if (!al.has("maxeval"))
-    al.get("maxeval", false);
-  else
-    al.get("max_evals", false);
-  const auto starts = al.integer("starts", false, 1, 1, 1000);
+  const std::string evals_key = al.has("maxeval") ? "maxeval" : "max_evals";
+  const auto max_evals = int_key(al, evals_key, so.max_evals);
+  al.get(evals_key == "maxeval" ? "max_evals" : "maxeval", false);
+  const auto starts = int_key(al, "starts", 1);
   const auto seed = al.integer("seed", false, 1, 0, std::numeric_limits<long long>::max());
-  const auto ctol = al.number("constraint_tol", false, oc.constraint_tol, 0, 1, false, false, "");
-  const auto maxtime = al.number("maxtime", false, 0.0, 0, kInf, false, false, "s");
+  const auto ctol = al.finite("constraint_tol", false, oc.constraint_tol, "");
+  const auto maxtime = al.finite("maxtime", false, 0.0, "s");
   // NLopt-only and Ipopt-only keys: an error when given for the other solver.
   auto only = [&](const char* key, bool for_ipopt) {
     if (name && al.has(key) && for_ipopt != ipopt)
       ctx.error(al.at(key), std::string("applies to ") +
                                 (for_ipopt ? "ipopt" : "NLopt algorithms") + " only, not " + *name);
   };
-  only("xtol_rel", false);
-  only("ftol_rel", false);
-  only("population", false);
-  only("tol", true);
-  only("max_iter", true);
-  only("hessian_approximation", true);
-  only("print_level", true);
-  const auto xtol = al.number("xtol_rel", false, so.xtol_rel, 0, 1, false, false, "");
-  const auto ftol = al.number("ftol_rel", false, so.ftol_rel, 0, 1, false, false, "");
-  const auto pop = al.integer("population", false, 0, 0, 1000000);
-  const auto tol = al.number("tol", false, so.tol, 0, 1, true, false, "");
-  const auto max_iter = al.integer("max_iter", false, so.max_iter, 0, 100000000);
-  const auto hess =
-      al.choice("hessian_approximation", false, {"limited-memory"}, so.hessian_approximation);
-  const auto pl = al.integer("print_level", false, so.print_level, 0,
-                             5);  // Ipopt 3.11 crashes above 5 in restoration output
+  for (const char* k : {"xtol_rel", "ftol_rel", "population"}) only(k, false);
+  for (const char* k : {"tol", "max_iter", "hessian_approximation", "print_level"}) only(k, true);
+  const auto xtol = al.finite("xtol_rel", false, so.nlopt.xtol_rel, "");
+  const auto ftol = al.finite("ftol_rel", false, so.nlopt.ftol_rel, "");
+  const auto pop = int_key(al, "population", so.nlopt.population);
+  const auto tol = al.finite("tol", false, so.ipopt.tol, "");
+  const auto max_iter = int_key(al, "max_iter", so.ipopt.max_iter);
+  const auto hess = al.string("hessian_approximation", false, so.ipopt.hessian_approximation);
+  const auto pl = int_key(al, "print_level", so.ipopt.print_level);
   const json* extra = al.get("options", false);
   al.finish();
-  if (name) so.algorithm = *name;
-  if (max_evals) so.max_evals = static_cast<int>(*max_evals);
-  if (starts) oc.starts = static_cast<int>(*starts);
+  if (!name) return json::object();
+  so.algorithm = *name;
+  if (max_evals) so.max_evals = *max_evals;
+  if (starts) oc.starts = *starts;
   if (seed) oc.seed = static_cast<std::uint64_t>(*seed);
   if (ctol) oc.constraint_tol = *ctol;
   if (maxtime) so.maxtime = *maxtime;
-  if (xtol) so.xtol_rel = *xtol;
-  if (ftol) so.ftol_rel = *ftol;
-  if (pop) so.population = static_cast<int>(*pop);
-  if (tol) so.tol = *tol;
-  if (max_iter) so.max_iter = static_cast<int>(*max_iter);
-  if (hess) so.hessian_approximation = *hess;
-  if (pl) so.print_level = static_cast<int>(*pl);
+  if (xtol) so.nlopt.xtol_rel = *xtol;
+  if (ftol) so.nlopt.ftol_rel = *ftol;
+  if (pop) so.nlopt.population = *pop;
+  if (tol) so.ipopt.tol = *tol;
+  if (max_iter) so.ipopt.max_iter = *max_iter;
+  if (hess) so.ipopt.hessian_approximation = *hess;
+  if (pl) so.ipopt.print_level = *pl;
   const json jextra = parse_solver_options(ctx, al, extra, ipopt, so);
+  std::vector<FieldKey> keys = {{"algorithm", "name"},
+                                {"max_evals", evals_key},
+                                {"maxtime", "maxtime", 1, "s"},
+                                {"nlopt.xtol_rel", "xtol_rel"},
+                                {"nlopt.ftol_rel", "ftol_rel"},
+                                {"nlopt.population", "population"},
+                                {"ipopt.tol", "tol"},
+                                {"ipopt.max_iter", "max_iter"},
+                                {"ipopt.hessian_approximation", "hessian_approximation"},
+                                {"ipopt.print_level", "print_level"}};
+  for (const auto& [key, v] : so.extra) keys.push_back({"extra/" + key, "options/" + key});
+  report_issues(ctx, al, so.validate(), keys);
+  optim::MultiStartOptions ms;
+  ms.starts = oc.starts;
+  report_issues(ctx, al, ms.validate(), {});
+  optim::ProblemSpec tol_only;
+  tol_only.constraint_tol = oc.constraint_tol;
+  report_issues(ctx, al, issues_of(tol_only.validate(), "constraint_tol"), {});
   return algorithm_json(oc, ipopt, jextra);
 }
 
@@ -413,19 +429,8 @@ void parse_variables(Ctx& ctx, Obj& study, json& jstudy, std::vector<optim::Vari
       if (!dk) continue;
       const auto b = number_array<2>(ctx, &it.value(), kpath, dk->unit);
       if (!b) continue;
+      // Their order and the key's range: ProblemSpec::validate (check_problem).
       const double lo = (*b)[0], hi = (*b)[1];
-      if (!(hi > lo)) {
-        ctx.error(kpath, "[" + num(lo) + ", " + num(hi) + "] is " +
-                             (hi == lo ? "empty" : "inverted") +
-                             ": expected [lo, hi] with lo < hi");
-        continue;
-      }
-      if (!(lo > dk->lo) || (dk->open_hi ? !(hi < dk->hi) : !(hi <= dk->hi))) {
-        ctx.error(kpath, "[" + num(lo) + ", " + num(hi) + "] leaves the key's range (" +
-                             num(dk->lo) + ", " + num(dk->hi) + (dk->open_hi ? ")" : "]") + " " +
-                             dk->unit);
-        continue;
-      }
       variables.push_back({it.key(), lo, hi});
       jvars[it.key()] = {lo, hi};
     }
@@ -449,15 +454,8 @@ void parse_constraints(Ctx& ctx, Obj& study, json& jstudy, std::vector<optim::Bo
       const auto mn = co.finite("min", false, std::nullopt, "");
       const auto mx = co.finite("max", false, std::nullopt, "");
       co.finish();
-      if (!co.has("min") && !co.has("max")) {
-        ctx.error(co.path(), "needs \"min\", \"max\" or both");
-        continue;
-      }
-      if (mn && mx && !(*mx >= *mn)) {
-        ctx.error(co.path(), "min " + num(*mn) + " is above max " + num(*mx));
-        continue;
-      }
-      if (!m) continue;
+      // A bound given and its order: ProblemSpec::validate (check_problem).
+      if (!m || (co.has("min") && !mn) || (co.has("max") && !mx)) continue;
       constraints.push_back({*m, mn, mx});
       json jc = {{"metric", *m}};
       if (mn) jc["min"] = *mn;
@@ -488,37 +486,53 @@ OptimizeConfig parse_optimize(Ctx& ctx, Obj& study, json& jstudy) {
   return oc;
 }
 
-/// What optimize and Pareto studies share that needs the design and the workspace: each free
-/// key's start (the design block's value) inside its bounds, gci bounded only with a workspace,
-/// at most kMaxDesignDirections free keys.
+/// ProblemSpec::validate()'s field of an optimize or Pareto study as its JSON pointer, or empty
+/// for a field the study block does not hold (the trajectory's samples).
+std::string problem_path(const std::string& field, const std::string& objective_path) {
+  if (field == "objective/metric") return objective_path;
+  if (field.rfind("variables", 0) == 0 || field.rfind("constraints", 0) == 0)
+    return "/study/" + field;
+  return "";
+}
+
+/// What optimize and Pareto studies share: ProblemSpec::validate() on the study's problem (its
+/// design, free keys, constraints and whether it has a workspace), with each objective in turn,
+/// its fields mapped to the study's keys. An issue under a path already reported (a key the
+/// parse refused) is not restated.
 void check_problem(Ctx& ctx, const StudyConfig& cfg, const std::vector<optim::Variable>& variables,
-                   const std::vector<optim::Bound>& constraints) {
-  for (const auto& v : variables) {
-    const double x0 = get_design_key(cfg.design, v.key);
-    if (!(x0 >= v.lo && x0 <= v.hi))
-      ctx.error("/study/variables/" + v.key, "the start " + num(x0) + " (/design/" + v.key +
-                                                 ") is outside [" + num(v.lo) + ", " + num(v.hi) +
-                                                 "]");
+                   const std::vector<optim::Bound>& constraints,
+                   const std::vector<std::pair<std::string, std::string>>& objectives) {
+  optim::ProblemSpec spec;
+  spec.base = cfg.design;
+  spec.variables = variables;
+  spec.constraints = constraints;
+  if (cfg.workspace) spec.orientations = std::make_shared<const std::vector<Eigen::Matrix3d>>();
+  const std::vector<std::pair<std::string, std::string>> names = {
+      {"base", "/design"}, {"orientations", "a \"workspace\" block"}};
+  auto reported = [&](const std::string& path) {
+    for (const ConfigIssue& i : ctx.issues)
+      if (path == i.path || path.rfind(i.path + "/", 0) == 0) return true;
+    return false;
+  };
+  const std::size_t runs = std::max<std::size_t>(1, objectives.size());
+  for (std::size_t k = 0; k < runs; ++k) {
+    spec.objective = k < objectives.size() ? objectives[k].first : "";
+    for (const FieldIssue& i : spec.validate()) {
+      const bool objective = i.field == "objective/metric";
+      if (objective ? k >= objectives.size() : k > 0) continue;  // each issue once
+      const std::string path = problem_path(i.field, objective ? objectives[k].second : "");
+      if (path.empty() || reported(path)) continue;
+      ctx.error(path, rename_fields(i.message, names));
+    }
   }
-  for (std::size_t c = 0; c < constraints.size(); ++c) {
-    const MetricDef* mi = optim::find_optimizable(constraints[c].metric);
-    if (mi && mi->needs_workspace && !cfg.workspace)
-      ctx.error("/study/constraints/" + std::to_string(c) + "/metric",
-                std::string(mi->name) + " needs a \"workspace\" block");
-  }
-  // The design gradients' directions (each free key one).
-  if (variables.size() > static_cast<std::size_t>(kMaxDesignDirections))
-    ctx.error("/study/variables",
-              "at most " + std::to_string(kMaxDesignDirections) + " design keys can be free");
 }
 
 /// Checks that need the design and the workspace: starts inside bounds, gci, the algorithm.
 void check_optimize(Ctx& ctx, const StudyConfig& cfg) {
   const OptimizeConfig& oc = *cfg.optimize;
-  check_problem(ctx, cfg, oc.variables, oc.constraints);
+  check_problem(ctx, cfg, oc.variables, oc.constraints,
+                {{oc.objective, "/study/objective/metric"}});
   const MetricDef* obj = optim::find_optimizable(oc.objective);
-  if (obj && obj->needs_workspace && !cfg.workspace)
-    ctx.error("/study/objective/metric", std::string(obj->name) + " needs a \"workspace\" block");
   const optim::AlgorithmInfo* a = optim::find_algorithm(oc.solver.algorithm);
   if (a && obj) {
     optim::ProblemSpec spec;
@@ -712,13 +726,11 @@ ParetoConfig parse_pareto(Ctx& ctx, Obj& study, json& jstudy) {
 
 void check_pareto(Ctx& ctx, const StudyConfig& cfg) {
   const ParetoConfig& pc = *cfg.pareto;
-  check_problem(ctx, cfg, pc.variables, pc.constraints);
-  for (std::size_t i = 0; i < pc.objectives.size(); ++i) {
-    const MetricDef* mi = optim::find_optimizable(pc.objectives[i].metric);
-    if (mi && mi->needs_workspace && !cfg.workspace)
-      ctx.error("/study/objectives/" + std::to_string(i) + "/metric",
-                std::string(mi->name) + " needs a \"workspace\" block");
-  }
+  std::vector<std::pair<std::string, std::string>> objectives;
+  for (std::size_t i = 0; i < pc.objectives.size(); ++i)
+    objectives.push_back(
+        {pc.objectives[i].metric, "/study/objectives/" + std::to_string(i) + "/metric"});
+  check_problem(ctx, cfg, pc.variables, pc.constraints, objectives);
   optim::ProblemSpec base;
   base.constraints = pc.constraints;
   for (std::size_t k = 0; k < pc.methods.size(); ++k) {

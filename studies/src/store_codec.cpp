@@ -3,6 +3,8 @@
 #include <cmath>
 #include <limits>
 
+#include "spm/metric_table.hpp"
+
 namespace spm::studies::codec {
 
 namespace {
@@ -72,6 +74,7 @@ Layout::Layout(const std::vector<std::string>& columns, const std::vector<std::s
 std::vector<double> encode(const optim::PointEval& p) {
   const Metrics& m = p.metrics;
   const WorkspaceResult* w = p.workspace ? &*p.workspace : nullptr;
+  const WorkspaceResult none{};  // without a workspace its rows are 0, as WorkspaceResult{}'s
   std::vector<double> b = {p.design_feasible ? 1.0 : 0.0,
                            static_cast<double>(static_cast<int>(p.infeasibility.reason)),
                            p.infeasibility.t,
@@ -82,8 +85,7 @@ std::vector<double> encode(const optim::PointEval& p) {
                            static_cast<double>(m.split_samples)};
   // Every value as it is, defined or not (a split metric without split samples is 0 there).
   for (const MetricDef& d : metric_table())
-    for (int i = 0; i < components(d); ++i)
-      b.push_back(d.vec ? (m.*d.vec)[i] : d.field ? m.*d.field : w ? w->*d.ws_field : 0.0);
+    for (int i = 0; i < components(d); ++i) b.push_back(metric_slot(d, m, w ? *w : none, i));
   for (int i = 0; i < 3; ++i) b.push_back(p.infeasibility.x[i]);
   return b;
 }
@@ -106,15 +108,7 @@ bool Layout::decode(const std::vector<double>& b, optim::PointEval& p) const {
   w.samples = static_cast<std::size_t>(get(5));
   std::size_t col = kHeadSize;
   for (const MetricDef& d : metric_table())
-    for (int i = 0; i < components(d); ++i) {
-      const double v = get(col++);
-      if (d.vec)
-        (m.*d.vec)[i] = v;
-      else if (d.field)
-        m.*d.field = v;
-      else
-        w.*d.ws_field = v;
-    }
+    for (int i = 0; i < components(d); ++i) metric_slot(d, m, w, i) = get(col++);
   if (get(4) != 0) p.workspace = w;
   for (int i = 0; i < 3; ++i) p.infeasibility.x[i] = get(col++);
   return true;

@@ -335,17 +335,14 @@ TEST(Evaluate, SingularityMeasuresAreNormalizedToOne) {
   // |B_ii| <= sin a1 sin a2 and |det A| <= sin(a2)^3 (Hadamard), with equality at orthogonal axes.
   std::mt19937_64 rng(42);
   for (int n = 0; n < 200; ++n) {
-    DesignParams p;
-    Eigen::Vector3d x;
-    test::random_design_and_pose(rng, p, x);
-    const Model model(p);
-    Data d(model);
-    ASSERT_EQ(inverse_kinematics(model, d, rotation_zxz(x[0], x[1], x[2])), KinStatus::Ok);
-    jacobian(model, d);
-    EXPECT_LE(d.serial_measure.maxCoeff(), 1 + 1e-12);
-    EXPECT_LE(d.parallel_measure, 1 + 1e-12);
-    EXPECT_NEAR(d.serial_measure[0],
-                std::abs(model.u[0].cross(d.w[0]).dot(d.v[0])) / (model.s_a1 * model.s_a2), 1e-14);
+    const test::RegularCase c = test::random_regular_case(rng);
+    ASSERT_EQ(c.ik, KinStatus::Ok);  // the case ran jacobian at the pose
+    EXPECT_LE(c.d.serial_measure.maxCoeff(), 1 + 1e-12);
+    EXPECT_LE(c.d.parallel_measure, 1 + 1e-12);
+    EXPECT_NEAR(
+        c.d.serial_measure[0],
+        std::abs(c.model.u[0].cross(c.d.w[0]).dot(c.d.v[0])) / (c.model.s_a1 * c.model.s_a2),
+        1e-14);
   }
   DesignParams agile;
   agile.beta = agile.gamma = std::acos(1 / std::sqrt(3.0));

@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <set>
 #include <string>
+#include <utility>
 
 #include "spm/evaluate.hpp"
 #include "spm/metric_table.hpp"
@@ -23,15 +25,7 @@ void fill(Metrics& m, WorkspaceResult& w) {
   double r = 0;
   for (const MetricDef& d : metric_table()) {
     r += 100;
-    for (int i = 0; i < components(d); ++i) {
-      const double v = r + i + 1;
-      if (d.vec)
-        (m.*d.vec)[i] = v;
-      else if (d.field)
-        m.*d.field = v;
-      else
-        w.*d.ws_field = v;
-    }
+    for (int i = 0; i < components(d); ++i) metric_slot(d, m, w, i) = r + i + 1;
   }
 }
 
@@ -56,6 +50,53 @@ TEST(MetricTable, NamesAreUniqueAndEachRowReadsItsOwnValue) {
   EXPECT_TRUE(std::isnan(metric_value("no_such_metric", m, std::nullopt)));
 }
 
+TEST(MetricTable, MetricSlotIsTheStorageMetricValueReads) {
+  Metrics m;
+  WorkspaceResult w;
+  m.split_samples = 5;  // every row defined
+  auto inside = [](const double* p, const void* object, std::size_t size) {
+    const auto c = reinterpret_cast<std::uintptr_t>(p);
+    const auto b = reinterpret_cast<std::uintptr_t>(object);
+    return c >= b && c + sizeof(double) <= b + size;
+  };
+  std::set<const double*> slots;
+  std::size_t in_metrics = 0;
+  double v = 0;
+  for (const MetricDef& d : metric_table())
+    for (int i = 0; i < components(d); ++i) {
+      v += 1.5;
+      double& s = metric_slot(d, m, w, i);
+      // Its own double, of Metrics or (workspace rows only) of WorkspaceResult.
+      EXPECT_TRUE(slots.insert(&s).second) << d.name << " " << i;
+      if (d.needs_workspace) {
+        EXPECT_TRUE(inside(&s, &w, sizeof w)) << d.name;
+      } else {
+        EXPECT_TRUE(inside(&s, &m, sizeof m)) << d.name << " " << i;
+        ++in_metrics;
+      }
+      s = v;
+      EXPECT_EQ(metric_component(d, m, &w, i), v) << d.name << " " << i;
+      EXPECT_EQ(metric_slot(d, std::as_const(m), std::as_const(w), i), v) << d.name << " " << i;
+      if (!d.vector()) {
+        EXPECT_EQ(metric_value(d, m, &w), v) << d.name;
+        EXPECT_EQ(metric_value(d.name, m, w), v) << d.name;
+      }
+    }
+  // Every double of Metrics besides its two counts is one metric's slot.
+  EXPECT_EQ(in_metrics, (sizeof(Metrics) - 2 * sizeof(std::size_t)) / sizeof(double));
+  // No write went to another row's storage; an undefined value is still there as it is.
+  m.split_samples = 0;
+  v = 0;
+  for (const MetricDef& d : metric_table())
+    for (int i = 0; i < components(d); ++i) {
+      v += 1.5;
+      EXPECT_EQ(metric_slot(d, std::as_const(m), std::as_const(w), i), v) << d.name << " " << i;
+      if (d.needs_split) {
+        EXPECT_TRUE(std::isnan(metric_component(d, m, &w, i))) << d.name;
+      }
+    }
+}
+
 TEST(MetricTable, AllFiniteChecksEveryRow) {
   Metrics m;
   WorkspaceResult w;
@@ -65,10 +106,7 @@ TEST(MetricTable, AllFiniteChecksEveryRow) {
     if (d.ws_field) continue;  // a workspace result is not part of Metrics
     for (int i = 0; i < components(d); ++i) {
       Metrics bad = m;
-      if (d.vec)
-        (bad.*d.vec)[i] = kNaN;
-      else
-        bad.*d.field = std::numeric_limits<double>::infinity();
+      metric_slot(d, bad, w, i) = d.vector() ? kNaN : std::numeric_limits<double>::infinity();
       EXPECT_FALSE(all_finite(bad)) << d.name << " " << i;
     }
   }

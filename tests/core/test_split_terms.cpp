@@ -55,10 +55,9 @@ TEST(SplitTerms, SumToTheTotalTorqueOnRandomDesignsPosesAndRates) {
   std::mt19937_64 rng(71);
   double worst = 0;
   for (int n = 0; n < 200; ++n) {
-    DesignParams p;
-    Eigen::Vector3d x;
-    test::random_design_and_pose(rng, p, x);
-    const Model model(p);
+    const test::RegularCase c = test::random_regular_case(rng);
+    const Eigen::Vector3d& x = c.x;
+    const Model& model = c.model;
     // Rates from slow to fast, so that each term in turn dominates.
     const double v = std::pow(10.0, test::uniform(rng, -2, 1.5));
     const double a = std::pow(10.0, test::uniform(rng, -2, 2));
@@ -80,10 +79,9 @@ TEST(SplitTerms, RestingPoseHasNoVelocityTerm) {
   // rates' share of omegadot are exact zeros and tau_vel is 0 to the bit.
   std::mt19937_64 rng(72);
   for (int n = 0; n < 50; ++n) {
-    DesignParams p;
-    Eigen::Vector3d x;
-    test::random_design_and_pose(rng, p, x);
-    const Model model(p);
+    const test::RegularCase c = test::random_regular_case(rng);
+    const Eigen::Vector3d& x = c.x;
+    const Model& model = c.model;
     const Eigen::Vector3d xdd = Eigen::Vector3d::Random() * 5;
     Eval f(model);
     ASSERT_TRUE(eval(model, f, x, Eigen::Vector3d::Zero(), xdd));
@@ -104,10 +102,9 @@ TEST(SplitTerms, MotionWithoutAccelerationHasNoAccelerationTerm) {
   std::mt19937_64 rng(73);
   double worst = 0;
   for (int n = 0; n < 50; ++n) {
-    DesignParams p;
-    Eigen::Vector3d x;
-    test::random_design_and_pose(rng, p, x);
-    const Model model(p);
+    const test::RegularCase c = test::random_regular_case(rng);
+    const Eigen::Vector3d& x = c.x;
+    const Model& model = c.model;
     const Eigen::Vector3d xd = Eigen::Vector3d::Random() * 3;
     Eval f(model);
     ASSERT_TRUE(eval(model, f, x, xd, Eigen::Vector3d::Zero()));
@@ -126,10 +123,9 @@ TEST(SplitTerms, EachTermHasItsOwnDependenceOnTheRates) {
   // bit; tau_vel(2 xdot) = 4 tau_vel(xdot) to rounding.
   std::mt19937_64 rng(74);
   for (int n = 0; n < 50; ++n) {
-    DesignParams p;
-    Eigen::Vector3d x;
-    test::random_design_and_pose(rng, p, x);
-    const Model model(p);
+    const test::RegularCase c = test::random_regular_case(rng);
+    const Eigen::Vector3d& x = c.x;
+    const Model& model = c.model;
     const Eigen::Vector3d xd = Eigen::Vector3d::Random() * 2, xdd = Eigen::Vector3d::Random() * 5;
     Eval f(model), g(model);
     ASSERT_TRUE(eval(model, f, x, xd, xdd));
@@ -156,10 +152,10 @@ TEST(SplitTerms, DesignDualsGiveTheSameValuesAndASummingDerivative) {
   std::mt19937_64 rng(75);
   double worst = 0, worst_value = 0;
   for (int n = 0; n < 30; ++n) {
-    DesignParams p;
-    Eigen::Vector3d x;
-    test::random_design_and_pose(rng, p, x);
-    const Model model(p);
+    const test::RegularCase c = test::random_regular_case(rng);
+    const DesignParams& p = c.p;
+    const Eigen::Vector3d& x = c.x;
+    const Model& model = c.model;
     const Eigen::Vector3d xd = Eigen::Vector3d::Random() * 2, xdd = Eigen::Vector3d::Random() * 5;
     for (const bool rest : {false, true}) {
       const Eigen::Vector3d xdn = rest ? Eigen::Vector3d::Zero() : xd;

@@ -3,6 +3,7 @@
 
 #include "../test_util.hpp"
 #include "fd_check.hpp"
+#include "spm/optim/design_space.hpp"
 #include "spm/optim/multistart.hpp"
 #include "spm/optim/problem.hpp"
 #include "spm/paper.hpp"
@@ -126,6 +127,7 @@ TEST(DesignProblem, ValidationNamesEveryProblem) {
   s.constraints = {{"max_cond", 9.0, 8.0},
                    {"gci", 0.1, std::nullopt},
                    {"rms_torque_Nm", std::nullopt, std::nullopt}};
+  s.constraint_tol = 2;
   const auto e = s.validate();
   const std::string all = [&] {
     std::string a;
@@ -134,10 +136,23 @@ TEST(DesignProblem, ValidationNamesEveryProblem) {
   }();
   for (const char* what :
        {"alpha1_deg: the start 90", "alpha1_deg: appears twice", "alpha3_deg: not a numeric",
-        "beta_deg: bounds [50, 40]", "gamma_deg: bounds [10, 95] leave",
-        "unknown metric \"torque\"", "min 9 is above max 8", "gci needs a workspace",
-        "needs \"min\", \"max\""})
+        "beta_deg: [50, 40] is inverted", "gamma_deg: [10, 95] leaves the key's range (0, 90)",
+        "unknown metric \"torque\"", "min 9 is above max 8", "gci needs orientations",
+        "needs \"min\", \"max\"", "constraint_tol: 2 is out of range"})
     EXPECT_NE(all.find(what), std::string::npos) << what << "\n" << all;
+}
+
+TEST(DesignProblem, EachKeysDirectionIsItsCoreFieldsIndex) {
+  // The gradients seed direction `index` through design_member: it must be this key's member.
+  ASSERT_EQ(design_keys().size(), design_fields().size());
+  for (const DesignKey& k : design_keys()) {
+    ASSERT_GE(k.index, 0);
+    ASSERT_LT(k.index, static_cast<int>(design_fields().size()));
+    EXPECT_EQ(design_fields()[static_cast<std::size_t>(k.index)].member, k.member) << k.key;
+    DesignParams p;
+    design_member(p, k.index) = 0.5;
+    EXPECT_EQ(p.*k.member, 0.5) << k.key;
+  }
 }
 
 TEST(DesignProblem, StartPointsAreReproducibleInsideTheBounds) {

@@ -27,7 +27,7 @@ OptimizeResult run(const ProblemSpec& s, const std::string& algo, int max_evals,
   SolverOptions o;
   o.algorithm = algo;
   o.max_evals = max_evals;
-  o.xtol_rel = 1e-8;
+  o.nlopt.xtol_rel = 1e-8;
   MultiStartOptions ms;
   ms.starts = starts;
   ms.threads = threads;

@@ -68,7 +68,7 @@ class Zdt : public MultiObjectiveProblem {
     SolverOptions o;
     o.algorithm = "nlopt:LN_COBYLA";
     o.max_evals = 800;
-    o.xtol_rel = 1e-9;
+    o.nlopt.xtol_rel = 1e-9;
     std::mt19937_64 rng(seed);
     std::uniform_real_distribution<double> u(0, 1);
     solve_one(nlp, start, o);

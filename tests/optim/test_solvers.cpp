@@ -3,6 +3,8 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "spm/optim/nlp.hpp"
 
@@ -79,8 +81,8 @@ TEST(Solvers, RosenbrockThroughBothBackEnds) {
     SolverOptions o;
     o.algorithm = algo;
     o.max_evals = 20000;
-    o.xtol_rel = 1e-10;
-    o.tol = 1e-12;
+    o.nlopt.xtol_rel = 1e-10;
+    o.ipopt.tol = 1e-12;
     const SolveResult r = solve(p, {-1.2, 1.0}, o);
     EXPECT_TRUE(r.success) << algo << " " << r.status;
     // Tolerance: the solvers stop on their own criteria; 1e-4 in x is well inside them all.
@@ -99,8 +101,8 @@ TEST(Solvers, HS071ThroughBothBackEnds) {
     SolverOptions o;
     o.algorithm = algo;
     o.max_evals = 20000;
-    o.xtol_rel = 1e-10;
-    o.tol = 1e-10;
+    o.nlopt.xtol_rel = 1e-10;
+    o.ipopt.tol = 1e-10;
     const SolveResult r = solve(p, {1, 5, 5, 1}, o);
     EXPECT_TRUE(r.success) << algo << " " << r.status;
     // Constraint tolerances differ (NLopt 1e-8 absolute, AUGLAG's penalty): 1e-4 relative.
@@ -119,7 +121,7 @@ TEST(Solvers, GlobalAlgorithmsFindTheRosenbrockValley) {
     SolverOptions o;
     o.algorithm = algo;
     o.max_evals = 20000;
-    o.seed = 7;
+    o.nlopt.seed = 7;
     const SolveResult r = solve(p, {-1.2, 1.0}, o);
     EXPECT_LT(r.f, 1e-2) << algo << " " << r.status;
     EXPECT_LE(r.evals, 20000);
@@ -185,11 +187,53 @@ TEST(Solvers, UnknownAlgorithmAndBadOptionsAreErrors) {
   o.algorithm = "nlopt:LN_FOO";
   EXPECT_THROW(solve(p, {0, 0}, o), std::invalid_argument);
   o.algorithm = "ipopt";
-  o.hessian_approximation = "exact";
+  o.ipopt.hessian_approximation = "exact";
   EXPECT_THROW(solve(p, {0, 0}, o), std::invalid_argument);
-  o.hessian_approximation = "limited-memory";
+  o.ipopt.hessian_approximation = "limited-memory";
   o.extra = {{"no_such_option", 1.0}};
   EXPECT_THROW(solve(p, {0, 0}, o), std::invalid_argument);
+}
+
+/// The fields of every issue validate() finds.
+std::vector<std::string> issue_fields(const SolverOptions& o) {
+  std::vector<std::string> f;
+  for (const FieldIssue& i : o.validate()) f.push_back(i.field);
+  return f;
+}
+
+TEST(Solvers, OptionsValidateEachSolversOwnSettingsAndNameTheField) {
+  SolverOptions o;
+  EXPECT_TRUE(o.validate().empty());
+  o.max_evals = 0;
+  o.maxtime = -1;
+  o.nlopt.xtol_rel = 2;
+  o.nlopt.ftol_rel = std::nan("");
+  o.nlopt.population = -1;
+  o.ipopt.tol = 0;  // not read for an NLopt algorithm
+  o.extra = {{"inner_maxeval", std::string("ten")}};
+  EXPECT_EQ(issue_fields(o),
+            (std::vector<std::string>{"max_evals", "maxtime", "nlopt.xtol_rel", "nlopt.ftol_rel",
+                                      "nlopt.population", "extra/inner_maxeval"}));
+  // A range issue carries its range, for a caller that states it in its own units.
+  const auto issues = o.validate();
+  ASSERT_TRUE(issues[2].range.has_value());
+  EXPECT_EQ(issues[2].range->hi, 1.0);
+  Rosenbrock p;
+  EXPECT_THROW(solve(p, {0, 0}, o), std::invalid_argument);
+
+  SolverOptions i;
+  i.algorithm = "ipopt";
+  i.nlopt.xtol_rel = 5;  // not read for Ipopt
+  i.ipopt.tol = 0;
+  i.ipopt.max_iter = -1;
+  i.ipopt.hessian_approximation = "exact";
+  i.ipopt.print_level = IpoptSettings::kMaxPrintLevel + 1;
+  i.extra = {{"mu_strategy", std::string("adaptive")}, {"no_such_option", 1.0}};
+  EXPECT_EQ(issue_fields(i),
+            (std::vector<std::string>{"ipopt.tol", "ipopt.max_iter", "ipopt.hessian_approximation",
+                                      "ipopt.print_level", "extra/no_such_option"}));
+  i.algorithm = "nlopt:LN_FOO";
+  EXPECT_EQ(issue_fields(i).front(), "algorithm");
 }
 
 /// Rosenbrock whose value (or gradient, or first constraint) turns NaN or infinite once the

@@ -51,6 +51,11 @@ std::string only_message_at(const std::vector<ConfigIssue>& issues, const std::s
   return "";
 }
 
+/// Parses `cfg` in process: it must be refused with one issue, at `path`; that issue's message.
+std::string message_at(const json& cfg, const std::string& path) {
+  return only_message_at(config_issues(cfg), path);
+}
+
 /// The library's one issue with `field`.
 FieldIssue library_issue(const std::vector<FieldIssue>& issues, const std::string& field) {
   const auto mine = spm::issues_of(issues, field);
@@ -70,7 +75,7 @@ TEST(ConfigErrors, GridStepLargerThanItsSpanIsTimeGridsRuleAtDtS) {
   cfg["trajectory"]["t_start_s"] = 0;
   cfg["trajectory"]["t_end_s"] = 2;
   cfg["trajectory"]["dt_s"] = 5;
-  const std::string m = only_message_at(config_issues(cfg), "/trajectory/dt_s");
+  const std::string m = message_at(cfg, "/trajectory/dt_s");
   EXPECT_EQ(m, library_issue(TimeGrid{0, 2, 5}.validate(), "dt").message);
   EXPECT_EQ(m, "5 s is larger than the span [0, 2] s: the trajectory would be one sample");
 }
@@ -78,21 +83,20 @@ TEST(ConfigErrors, GridStepLargerThanItsSpanIsTimeGridsRuleAtDtS) {
 TEST(ConfigErrors, GridEndBeforeStartNamesTheConfigsKeys) {
   json cfg = read_config("paper_baseline.json");
   cfg["trajectory"]["t_end_s"] = -1;
-  const std::string m = only_message_at(config_issues(cfg), "/trajectory/t_end_s");
+  const std::string m = message_at(cfg, "/trajectory/t_end_s");
   // The library names its members; the config its keys.
   EXPECT_EQ(library_issue(TimeGrid{0, -1, 0.01}.validate(), "t_end").message,
             "-1 must be greater than t_start = 0");
   EXPECT_EQ(m, "-1 must be greater than t_start_s = 0");
   // t_end_s = t_start_s is the same rule (no span), not "dt larger than the span".
   cfg["trajectory"]["t_end_s"] = 0;
-  EXPECT_EQ(only_message_at(config_issues(cfg), "/trajectory/t_end_s"),
-            "0 must be greater than t_start_s = 0");
+  EXPECT_EQ(message_at(cfg, "/trajectory/t_end_s"), "0 must be greater than t_start_s = 0");
 }
 
 TEST(ConfigErrors, GridSampleLimitIsTimeGridsOne) {
   json cfg = read_config("paper_baseline.json");
   cfg["trajectory"]["t_end_s"] = static_cast<double>(TimeGrid::kMaxSamples);  // dt 0.01
-  const std::string m = only_message_at(config_issues(cfg), "/trajectory/dt_s");
+  const std::string m = message_at(cfg, "/trajectory/dt_s");
   EXPECT_NE(m.find("samples over [t_start_s, t_end_s]; the limit is " +
                    std::to_string(TimeGrid::kMaxSamples)),
             std::string::npos)
@@ -107,13 +111,13 @@ TEST(ConfigErrors, GridSampleLimitIsTimeGridsOne) {
 TEST(ConfigErrors, GridTooFewSamplesAndNonPositiveStep) {
   json cfg = read_config("paper_baseline.json");
   cfg["trajectory"]["t_end_s"] = 0.015;
-  EXPECT_EQ(only_message_at(config_issues(cfg), "/trajectory/dt_s"),
+  EXPECT_EQ(message_at(cfg, "/trajectory/dt_s"),
             library_issue(TimeGrid{0, 0.015, 0.01}.validate(), "dt").message);
   cfg["trajectory"]["t_end_s"] = 6.5;
   cfg["trajectory"]["dt_s"] = 0;
   const FieldIssue lib = library_issue(TimeGrid{0, 6.5, 0}.validate(), "dt");
   ASSERT_TRUE(lib.range.has_value());
-  EXPECT_EQ(only_message_at(config_issues(cfg), "/trajectory/dt_s"), lib.message);
+  EXPECT_EQ(message_at(cfg, "/trajectory/dt_s"), lib.message);
   EXPECT_EQ(lib.message, "0 is out of range: expected a finite number > 0 s");
 }
 
@@ -122,7 +126,7 @@ TEST(ConfigErrors, GridTooFewSamplesAndNonPositiveStep) {
 TEST(ConfigErrors, WorkspaceTiltOutOfRangeIsTheRegionsRangeInDegrees) {
   json cfg = read_config("paper_baseline.json");
   cfg["workspace"]["tilt_max_deg"] = 200;
-  const std::string m = only_message_at(config_issues(cfg), "/workspace/tilt_max_deg");
+  const std::string m = message_at(cfg, "/workspace/tilt_max_deg");
   WorkspaceRegion r;
   r.tilt_max = 200 * kDeg;
   const FieldIssue lib = library_issue(r.validate(), "tilt_max");
@@ -137,8 +141,7 @@ TEST(ConfigErrors, WorkspaceTiltOutOfRangeIsTheRegionsRangeInDegrees) {
 TEST(ConfigErrors, WorkspaceTorsionAndSamples) {
   json cfg = read_config("paper_baseline.json");
   cfg["workspace"]["torsion_deg"] = {10, -10};
-  EXPECT_EQ(only_message_at(config_issues(cfg), "/workspace/torsion_deg"),
-            "[10, -10] must have lo <= hi");
+  EXPECT_EQ(message_at(cfg, "/workspace/torsion_deg"), "[10, -10] must have lo <= hi");
   WorkspaceRegion r;
   r.torsion_lo = 10 * kDeg;
   r.torsion_hi = -10 * kDeg;
@@ -149,8 +152,7 @@ TEST(ConfigErrors, WorkspaceTorsionAndSamples) {
   cfg["workspace"]["samples"] = WorkspaceRegion::kMaxSamples + 1;
   r = WorkspaceRegion{};
   r.samples = WorkspaceRegion::kMaxSamples + 1;
-  EXPECT_EQ(only_message_at(config_issues(cfg), "/workspace/samples"),
-            library_issue(r.validate(), "samples").message);
+  EXPECT_EQ(message_at(cfg, "/workspace/samples"), library_issue(r.validate(), "samples").message);
 }
 
 // ---- the design: spm::validate(DesignParams) ----------------------------------------------
@@ -158,7 +160,7 @@ TEST(ConfigErrors, WorkspaceTorsionAndSamples) {
 TEST(ConfigErrors, DesignAngleOutOfRangeIsTheModelsRangeInDegrees) {
   json cfg = read_config("paper_baseline.json");
   cfg["design"]["gamma_deg"] = 95;
-  const std::string m = only_message_at(config_issues(cfg), "/design/gamma_deg");
+  const std::string m = message_at(cfg, "/design/gamma_deg");
   DesignParams p;
   p.gamma = 95 * kDeg;
   const FieldIssue lib = library_issue(validate(p), "gamma");
@@ -170,7 +172,7 @@ TEST(ConfigErrors, DesignAngleOutOfRangeIsTheModelsRangeInDegrees) {
 TEST(ConfigErrors, DesignKeyInTheModelsUnitsHasTheModelsMessage) {
   json cfg = read_config("paper_baseline.json");
   cfg["design"]["proximal_density_kg_per_m"] = -1;
-  const std::string m = only_message_at(config_issues(cfg), "/design/proximal_density_kg_per_m");
+  const std::string m = message_at(cfg, "/design/proximal_density_kg_per_m");
   DesignParams p;
   p.rho1 = -1;
   EXPECT_EQ(m, library_issue(validate(p), "rho1").message);
@@ -181,7 +183,7 @@ TEST(ConfigErrors, DesignValueRefusedOnlyInRadiansSaysSo) {
   // 5e-324 deg is in (0, 180) but 0 rad: the model's message, after the value as written.
   json cfg = read_config("paper_baseline.json");
   cfg["design"]["alpha1_deg"] = 5e-324;
-  const std::string m = only_message_at(config_issues(cfg), "/design/alpha1_deg");
+  const std::string m = message_at(cfg, "/design/alpha1_deg");
   DesignParams p;
   p.alpha1 = 0;
   EXPECT_EQ(m, "5e-324 deg in SI units: " + library_issue(validate(p), "alpha1").message);
@@ -192,11 +194,11 @@ TEST(ConfigErrors, WorkingModeIsTheModelsRule) {
   cfg["design"]["working_mode"] = {1, 0, 1};
   DesignParams p;
   p.mode = {1, 0, 1};
-  EXPECT_EQ(only_message_at(config_issues(cfg), "/design/working_mode/1"),
+  EXPECT_EQ(message_at(cfg, "/design/working_mode/1"),
             library_issue(validate(p), "mode[1]").message);
   // Not an int at all (2^64 - 1 is not -1).
   cfg["design"]["working_mode"] = {1, 1, 18446744073709551615ull};
-  EXPECT_EQ(only_message_at(config_issues(cfg), "/design/working_mode/2"),
+  EXPECT_EQ(message_at(cfg, "/design/working_mode/2"),
             "expected 1 or -1, got 18446744073709551615");
 }
 
@@ -220,7 +222,7 @@ TEST(ConfigErrors, EvaluationToleranceIsEvalOptionsRule) {
   cfg["evaluation"] = {{"branch_jump_tol", 3}};
   EvalOptions o;
   o.branch_jump_tol_rad = 3;
-  EXPECT_EQ(only_message_at(config_issues(cfg), "/evaluation/branch_jump_tol"),
+  EXPECT_EQ(message_at(cfg, "/evaluation/branch_jump_tol"),
             library_issue(o.validate(), "branch_jump_tol_rad").message);
 }
 
@@ -241,7 +243,7 @@ TEST(ConfigErrors, NineFreeVariablesCannotBeWritten) {
   EXPECT_TRUE(config_issues(cfg).empty());
 
   cfg["study"]["variables"]["alpha3_deg"] = {10, 20};
-  EXPECT_EQ(only_message_at(config_issues(cfg), "/study/variables/alpha3_deg"),
+  EXPECT_EQ(message_at(cfg, "/study/variables/alpha3_deg"),
             "\"alpha3_deg\" is not a numeric design key (did you mean \"alpha1_deg\"?)");
 
   std::string text = cfg.dump();
@@ -258,12 +260,10 @@ TEST(ConfigErrors, JsonLayerProblems) {
   EXPECT_EQ(only_message_at(issues_of_text("{\"study\": 1,"), "").rfind("invalid JSON: ", 0), 0u);
   json cfg = read_config("paper_baseline.json");
   cfg["design"]["alpha1_degg"] = 90;
-  EXPECT_EQ(only_message_at(config_issues(cfg), "/design/alpha1_degg"),
-            "unknown key (did you mean \"alpha1_deg\"?)");
+  EXPECT_EQ(message_at(cfg, "/design/alpha1_degg"), "unknown key (did you mean \"alpha1_deg\"?)");
   cfg = read_config("paper_baseline.json");
   cfg["workspace"]["samples"] = 2.5;
-  EXPECT_EQ(only_message_at(config_issues(cfg), "/workspace/samples"),
-            "expected an integer, got a number 2.5");
+  EXPECT_EQ(message_at(cfg, "/workspace/samples"), "expected an integer, got a number 2.5");
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "cli_util.hpp"
+#include "spm/metric_table.hpp"
 #include "spm/studies/config.hpp"
 #include "spm/studies/store.hpp"
 #include "spm/studies/store_codec.hpp"
@@ -27,13 +28,9 @@ optim::PointEval sample_point() {
   p.metrics.samples = 17;
   p.metrics.split_samples = 11;
   double v = 1;
+  WorkspaceResult scratch;  // the workspace rows' values are the workspace's below
   for (const MetricDef& d : metric_table())
-    for (int i = 0; i < components(d); ++i, v += 1) {
-      if (d.vec)
-        (p.metrics.*d.vec)[i] = v;
-      else if (d.field)
-        p.metrics.*d.field = v;
-    }
+    for (int i = 0; i < components(d); ++i, v += 1) metric_slot(d, p.metrics, scratch, i) = v;
   p.metrics.rms_tau_vel_Nm = std::numeric_limits<double>::quiet_NaN();
   p.metrics.max_cond = std::numeric_limits<double>::infinity();
   p.workspace = WorkspaceResult{0.375, 0.8125, 123};
@@ -54,17 +51,14 @@ void expect_same_model(const optim::PointEval& a, const optim::PointEval& b) {
     EXPECT_EQ(a.workspace->reachable_share, b.workspace->reachable_share);
     EXPECT_EQ(a.workspace->samples, b.workspace->samples);
   }
+  const WorkspaceResult none{};  // not read: the workspace rows are skipped without one
+  const WorkspaceResult& wa = a.workspace ? *a.workspace : none;
+  const WorkspaceResult& wb = b.workspace ? *b.workspace : none;
   for (const MetricDef& d : metric_table())
     for (int i = 0; i < components(d); ++i) {
-      const WorkspaceResult* wa = a.workspace ? &*a.workspace : nullptr;
-      const WorkspaceResult* wb = b.workspace ? &*b.workspace : nullptr;
-      if (d.ws_field && !wa) continue;
-      const double x = d.vec     ? (a.metrics.*d.vec)[i]
-                       : d.field ? a.metrics.*d.field
-                                 : wa->*d.ws_field;
-      const double y = d.vec     ? (b.metrics.*d.vec)[i]
-                       : d.field ? b.metrics.*d.field
-                                 : wb->*d.ws_field;
+      if (d.needs_workspace && !a.workspace) continue;
+      const double x = metric_slot(d, a.metrics, wa, i);
+      const double y = metric_slot(d, b.metrics, wb, i);
       EXPECT_TRUE(x == y || (std::isnan(x) && std::isnan(y))) << d.name << " " << i;
     }
 }

@@ -152,6 +152,13 @@ double metric_value(std::string_view name, const Metrics& m,
                     const std::optional<WorkspaceResult>& ws);
 /// Component i of a metric: the scalar for i = 0, or the joint's value of a vector metric.
 double metric_component(const MetricDef& d, const Metrics& m, const WorkspaceResult* ws, int i);
+/// Where component i of a metric is stored (i = 0 for a scalar, the joint 0..2 of a vector
+/// metric): its `field` of `m`, entry i of its `vec` of `m`, or its `ws_field` of `ws`. Code that
+/// reads or writes every metric's values through the table (metric_component, all_finite, the
+/// store's codec) goes through it instead of testing field, vec and ws_field itself. The value
+/// as it is stored, defined or not (metric_component is NaN where it is not defined).
+double& metric_slot(const MetricDef& d, Metrics& m, WorkspaceResult& ws, int i);
+double metric_slot(const MetricDef& d, const Metrics& m, const WorkspaceResult& ws, int i);
 /// The CSV header of component i: the name, or with the joint number before its unit suffix
 /// ("peak_torque_per_joint_Nm" -> "peak_torque_per_joint2_Nm").
 std::string component_name(const MetricDef& d, int i);

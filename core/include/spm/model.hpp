@@ -64,6 +64,27 @@ const std::vector<DesignField>& design_fields();
 /// The field of `member`, or nullptr.
 const DesignField* find_design_field(double DesignParams::*member);
 
+/// The scalar design parameters of a design of any scalar type S (double, or the dual numbers
+/// of the design gradients) in design_fields() order: field k's member is kDesignMembers<S>[k].
+/// The one list of that order: design_fields() takes its members from it.
+template <class S>
+inline constexpr std::array<S DesignParamsTpl<S>::*, 8> kDesignMembers{
+    &DesignParamsTpl<S>::alpha1, &DesignParamsTpl<S>::alpha2, &DesignParamsTpl<S>::beta,
+    &DesignParamsTpl<S>::gamma,  &DesignParamsTpl<S>::radius, &DesignParamsTpl<S>::rho1,
+    &DesignParamsTpl<S>::rho2,   &DesignParamsTpl<S>::rhoP};
+
+/// The member of design field `index` (its position in design_fields(), 0 alpha1 ... 7 rhoP) of
+/// a design of any scalar type: e.g. the dual parameter a design gradient seeds. Throws
+/// std::out_of_range for an index outside 0..7.
+template <class S>
+S& design_member(DesignParamsTpl<S>& p, int index) {
+  return p.*kDesignMembers<S>.at(static_cast<std::size_t>(index));
+}
+template <class S>
+const S& design_member(const DesignParamsTpl<S>& p, int index) {
+  return p.*kDesignMembers<S>.at(static_cast<std::size_t>(index));
+}
+
 /// Every problem with `p`, one issue per field: the scalars out of their design_fields() range
 /// (the issue carries the range), "gravity[k]" and "theta_reference[i]" not finite, "mode[i]"
 /// neither 1 nor -1. Empty when valid.

@@ -53,9 +53,12 @@ struct OptimizeResult {
 };
 
 struct MultiStartOptions {
-  int starts = 1;
+  static constexpr int kMaxStarts = 1000;
+  int starts = 1;  ///< in [1, kMaxStarts]
   std::uint64_t seed = 1;
-  int threads = 0;  ///< 0: all cores
+  int threads = 0;  ///< >= 0 (0: all cores)
+  /// Every problem, each with its field ("starts", "threads"); optimize() throws on any.
+  std::vector<FieldIssue> validate() const;
 };
 
 /// SplitMix64 of (seed, index): the seed of task `index`.
@@ -65,7 +68,8 @@ std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t index);
 std::vector<std::vector<double>> start_points(const ProblemSpec& spec, int starts,
                                               std::uint64_t seed);
 
-/// Throws std::invalid_argument when the algorithm cannot take the problem.
+/// Throws std::invalid_argument when the spec, the solver options or `ms` are invalid (their
+/// validate()), or the algorithm cannot take the problem.
 OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
                         const MultiStartOptions& ms, const RunContext& ctx = {});
 

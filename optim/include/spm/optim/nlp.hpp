@@ -13,6 +13,8 @@
 #include <variant>
 #include <vector>
 
+#include "spm/validation.hpp"
+
 namespace spm::optim {
 
 /// A value or derivative that is NaN or infinite where the problem said the point could be
@@ -47,21 +49,41 @@ class NlpProblem {
 
 using OptionValue = std::variant<double, long long, std::string>;
 
-/// What the solver was asked (each field maps to a solver option; see docs/CONFIG.md).
+/// NLopt's own settings (docs/CONFIG.md, "algorithm"): used when the algorithm is "nlopt:*".
+struct NloptSettings {
+  double xtol_rel = 1e-6;  ///< nlopt_set_xtol_rel, in [0, 1]
+  double ftol_rel = 0;     ///< nlopt_set_ftol_rel, in [0, 1] (0: off)
+  int population = 0;      ///< nlopt_set_population, >= 0 (0: NLopt's default)
+  std::uint64_t seed = 1;  ///< nlopt_srand (set in the thread that solves)
+};
+
+/// Ipopt's own settings (docs/CONFIG.md, "algorithm"): used when the algorithm is "ipopt".
+struct IpoptSettings {
+  static constexpr int kMaxPrintLevel = 5;  ///< Ipopt 3.11 crashes above 5 in restoration output
+  double tol = 1e-8;                        ///< Ipopt tol, in (0, 1]
+  int max_iter = 3000;                      ///< Ipopt max_iter, >= 0
+  /// Ipopt hessian_approximation: only "limited-memory" (the problems give no Hessian).
+  std::string hessian_approximation = "limited-memory";
+  int print_level = 0;  ///< Ipopt print_level, in [0, kMaxPrintLevel]
+};
+
+/// What the solver was asked: the options every solver takes, and each solver's own settings
+/// in a struct of its own (the other solver's are not read).
 struct SolverOptions {
-  std::string algorithm = "nlopt:LN_COBYLA";  ///< "nlopt:<NAME>" or "ipopt"
-  int max_evals = 1000;    ///< hard cap on objective evaluations (NLopt maxeval; Ipopt stops too)
-  double xtol_rel = 1e-6;  ///< NLopt xtol_rel
-  double ftol_rel = 0;     ///< NLopt ftol_rel (0: off)
-  double maxtime = 0;      ///< s, NLopt maxtime / Ipopt max_cpu_time (0: off)
-  int population = 0;      ///< NLopt population (0: its default)
-  std::uint64_t seed = 1;  ///< NLopt's random seed (set in the thread that solves)
-  double tol = 1e-8;       ///< Ipopt tol
-  int max_iter = 3000;     ///< Ipopt max_iter
-  std::string hessian_approximation = "limited-memory";  ///< Ipopt
-  int print_level = 0;                                   ///< Ipopt print_level
-  /// Passed through by name: NLopt algorithm parameters (nlopt_set_param) or Ipopt options.
+  static constexpr int kMaxEvals = 100000000;
+  std::string algorithm = "nlopt:LN_COBYLA";  ///< "nlopt:<NAME>" or "ipopt" (see algorithms())
+  int max_evals = 1000;  ///< hard cap on objective evaluations (NLopt maxeval; Ipopt stops too)
+  double maxtime = 0;    ///< s, NLopt maxtime / Ipopt max_cpu_time (0: off)
+  NloptSettings nlopt;
+  IpoptSettings ipopt;
+  /// Passed through by name: NLopt algorithm parameters (nlopt_set_param) or Ipopt options
+  /// (each checked by Ipopt's option table).
   std::vector<std::pair<std::string, OptionValue>> extra;
+
+  bool is_ipopt() const { return algorithm == "ipopt"; }
+  /// Every problem, each with its field ("algorithm", "max_evals", "nlopt.xtol_rel",
+  /// "ipopt.tol", "extra/<name>", ...). solve() calls it and throws on any.
+  std::vector<FieldIssue> validate() const;
 };
 
 struct AlgorithmInfo {
@@ -87,8 +109,8 @@ struct SolveResult {
 /// Whether Ipopt takes option `name` with value `v` (checked on a fresh, silent application).
 std::optional<std::string> check_ipopt_option(const std::string& name, const OptionValue& v);
 
-/// Solves `p` from z0 with `opts.algorithm`. Throws std::invalid_argument for an unknown
-/// algorithm or option; rethrows whatever an evaluation threw.
+/// Solves `p` from z0 with `opts.algorithm`. Throws std::invalid_argument when
+/// `opts.validate()` finds a problem; rethrows whatever an evaluation threw.
 SolveResult solve(NlpProblem& p, const std::vector<double>& z0, const SolverOptions& opts);
 
 }  // namespace spm::optim
