@@ -350,8 +350,30 @@ std::vector<ObjectiveVector> simplex_lattice(int m, int points) {
   return out;
 }
 
+std::vector<FieldIssue> ParetoOptions::validate() const {
+  std::vector<FieldIssue> e;
+  auto integer = [&](const char* field, long long v, long long lo, long long hi) {
+    if (v < lo || v > hi)
+      e.push_back({field, std::to_string(v) + " is out of range: expected an integer in [" +
+                              std::to_string(lo) + ", " + std::to_string(hi) + "]"});
+  };
+  const bool nsga = method == "nsga2";
+  if (!nsga && method != "nnc" && method != "epsilon_constraint" && method != "weighted_sum")
+    e.push_back({"method", "unknown Pareto method \"" + method +
+                               "\": expected nnc, epsilon_constraint, weighted_sum or nsga2"});
+  integer("points", points, nsga ? kMinPopulation : 2, kMaxPoints);
+  integer("starts_per_point", starts_per_point, 1, kMaxStarts);
+  if (anchor_starts) integer("anchor_starts", *anchor_starts, 1, kMaxStarts);
+  integer("generations", generations, 1, kMaxGenerations);
+  if (threads < 0)
+    e.push_back(
+        {"threads", std::to_string(threads) + " is out of range: expected an integer >= 0"});
+  return e;
+}
+
 ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
   const auto t0 = std::chrono::steady_clock::now();
+  throw_if_invalid(opts.validate(), "Pareto options");
   const int m = p.objectives();
   if (m < 2 || m > 3) throw std::invalid_argument("a Pareto study has two or three objectives");
   ParetoRun run;
@@ -362,9 +384,7 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
     run.seconds = seconds_since(t0);
     return run;
   }
-  if (opts.method != "nnc" && opts.method != "epsilon_constraint" && opts.method != "weighted_sum")
-    throw std::invalid_argument("unknown Pareto method " + opts.method);
-  const int anchor_starts = opts.anchor_starts > 0 ? opts.anchor_starts : opts.starts_per_point + 3;
+  const int anchor_starts = opts.anchor_starts.value_or(opts.starts_per_point + 3);
   run.anchor_starts = anchor_starts;
   // 1. Anchors, lexicographic: each objective minimized alone (raw objectives), then the sum of
   // the others with it held at its minimum -- a plain minimum can be weakly dominated (ZDT's f1 = 0

@@ -603,21 +603,21 @@ ParetoMethodConfig parse_method(Ctx& ctx, const json* block, const std::string& 
   const auto name = mo.choice("name", true, {"nnc", "epsilon_constraint", "weighted_sum", "nsga2"});
   if (name) mc.name = *name;
   const bool nsga = name && *name == "nsga2";
-  const auto points =
-      mo.integer(nsga ? "population" : "points", false, nsga ? 40 : 21, nsga ? 8 : 2, 10000);
+  const std::string points_key = nsga ? "population" : "points";
+  const auto points = int_key(mo, points_key, nsga ? 40 : 21);
   mo.get(nsga ? "points" : "population", false);
   if (mo.has(nsga ? "points" : "population"))
     ctx.error(mo.at(nsga ? "points" : "population"),
               nsga ? "nsga2 takes \"population\", not \"points\""
                    : "\"population\" is for nsga2; this method takes \"points\"");
-  const auto spp = mo.integer("starts_per_point", false, 1, 1, 100);
-  const auto anchor = mo.integer("anchor_starts", false, std::nullopt, 1, 100);
+  const auto spp = int_key(mo, "starts_per_point", 1);
+  const auto anchor = mo.has("anchor_starts") ? int_key(mo, "anchor_starts", 0) : std::nullopt;
   if (nsga && mo.has("anchor_starts"))
     ctx.error(mo.at("anchor_starts"),
               "nsga2 has no anchors: \"anchor_starts\" is for nnc, "
               "epsilon_constraint and weighted_sum");
   const auto seed = mo.integer("seed", false, 1, 0, std::numeric_limits<long long>::max());
-  const auto gens = mo.integer("generations", false, 50, 1, 100000);
+  const auto gens = int_key(mo, "generations", 50);
   if (!nsga && mo.has("generations"))
     ctx.error(mo.at("generations"), "\"generations\" is for nsga2 only");
   json jal;
@@ -634,6 +634,15 @@ ParetoMethodConfig parse_method(Ctx& ctx, const json* block, const std::string& 
   if (anchor) mc.anchor_starts = static_cast<int>(*anchor);
   if (seed) mc.seed = static_cast<std::uint64_t>(*seed);
   if (gens) mc.generations = static_cast<int>(*gens);
+  if (name) {  // the ranges: ParetoOptions::validate(), at this block's keys
+    optim::ParetoOptions po;
+    po.method = mc.name;
+    po.points = mc.points;
+    po.starts_per_point = mc.starts_per_point;
+    po.anchor_starts = mc.anchor_starts;
+    po.generations = mc.generations;
+    report_issues(ctx, mo, po.validate(), {{"points", points_key}});
+  }
   mc.resolved = {{"name", mc.name}, {"seed", mc.seed}};
   if (nsga) {
     mc.resolved["population"] = mc.points;

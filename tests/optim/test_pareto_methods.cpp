@@ -177,6 +177,28 @@ TEST(ParetoMethods, WeightedSumMissesTheNonConvexPart) {
   for (const auto& p : subproblem_optima(b, o)) EXPECT_TRUE(p[0] < 0.02 || p[0] > 0.98) << p[0];
 }
 
+TEST(ParetoMethods, OptionsValidateNamesEachFieldAndRunParetoEnforcesIt) {
+  ParetoOptions o;
+  EXPECT_TRUE(o.validate().empty());
+  o.method = "nsga2";
+  o.points = ParetoOptions::kMinPopulation - 1;  // a population too small for NSGA-II ...
+  EXPECT_EQ(o.validate().size(), 1u);
+  o.method = "nnc";  // ... is enough subproblems for nnc
+  EXPECT_TRUE(o.validate().empty());
+  o.method = "simplex";
+  o.points = 1;
+  o.starts_per_point = 0;
+  o.anchor_starts = ParetoOptions::kMaxStarts + 1;
+  o.generations = 0;
+  o.threads = -1;
+  std::vector<std::string> fields;
+  for (const FieldIssue& i : o.validate()) fields.push_back(i.field);
+  EXPECT_EQ(fields, (std::vector<std::string>{"method", "points", "starts_per_point",
+                                              "anchor_starts", "generations", "threads"}));
+  Zdt z(true);
+  EXPECT_THROW(run_pareto(z, o), std::invalid_argument);
+}
+
 TEST(ParetoMethods, Nsga2ApproachesTheTrueHypervolume) {
   Zdt z(true);
   ParetoOptions o;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "spm/optim/pareto.hpp"
+#include "spm/validation.hpp"
 
 namespace spm::optim {
 
@@ -56,17 +57,24 @@ class MultiObjectiveProblem {
 };
 
 struct ParetoOptions {
+  static constexpr int kMaxPoints = 10000, kMaxStarts = 100, kMaxGenerations = 100000;
+  static constexpr int kMinPopulation = 8;  ///< NSGA-II's smallest population
   std::string method = "nnc";  ///< "nnc", "epsilon_constraint", "weighted_sum", "nsga2"
-  int points = 21;             ///< subproblems (scalarizations), or NSGA-II's population
-  int starts_per_point = 1;
-  /// Starts of each anchor's first solve (each objective minimized alone); 0: starts_per_point
-  /// + 3 (an anchor fixes the normalization of every subproblem, so it gets more starts).
-  int anchor_starts = 0;
+  /// Subproblems (scalarizations), in [2, kMaxPoints]; or NSGA-II's population, in
+  /// [kMinPopulation, kMaxPoints].
+  int points = 21;
+  int starts_per_point = 1;  ///< in [1, kMaxStarts]
+  /// Starts of each anchor's first solve (each objective minimized alone), in [1, kMaxStarts];
+  /// none: starts_per_point + 3 (an anchor fixes the normalization of every subproblem, so it
+  /// gets more starts).
+  std::optional<int> anchor_starts;
   std::uint64_t seed = 1;
-  int threads = 0;
-  int generations = 100;  ///< NSGA-II
+  int threads = 0;        ///< >= 0 (0: all cores)
+  int generations = 100;  ///< NSGA-II, in [1, kMaxGenerations]
   /// Called after each subproblem (done, total); from worker threads, possibly concurrently.
   std::function<void(int, int)> progress;
+  /// Every problem, each with its field ("method", "points", ...); run_pareto() throws on any.
+  std::vector<FieldIssue> validate() const;
 };
 
 struct ParetoRun {
