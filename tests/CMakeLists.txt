@@ -47,7 +47,9 @@ spm_test(test_core spm::core
   core/test_evaluate.cpp
   core/test_metric_table.cpp
   core/test_design_fields.cpp
-  core/test_split_terms.cpp)
+  core/test_split_terms.cpp
+  core/test_payload.cpp
+  core/test_clearance.cpp)
 
 spm_test(test_studies spm::studies
   studies/test_config_errors.cpp

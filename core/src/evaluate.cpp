@@ -143,6 +143,7 @@ void TimeSeries::clear() {
   cond.clear();
   parallel.clear();
   serial.clear();
+  link_clearance_deg.clear();
   x.clear();
   theta.clear();
   thetadot.clear();
@@ -159,6 +160,7 @@ void TimeSeries::reserve(std::size_t n) {
   cond.reserve(n);
   parallel.reserve(n);
   serial.reserve(n);
+  link_clearance_deg.reserve(n);
   x.reserve(n);
   theta.reserve(n);
   thetadot.reserve(n);
@@ -179,6 +181,7 @@ class TrajectoryAccumulator {
     m_.serial_margin = std::numeric_limits<double>::infinity();
     m_.parallel_margin = std::numeric_limits<double>::infinity();
     m_.min_cond = std::numeric_limits<double>::infinity();
+    m_.link_clearance_deg = std::numeric_limits<double>::infinity();
   }
 
   /// Sample k against the previous one: a leg that left its branch or det A changing sign
@@ -202,8 +205,13 @@ class TrajectoryAccumulator {
 
   /// Adds feasible sample k to the metrics and the sums; it becomes the previous sample.
   void add(const Data& data, const PoseSample& s, std::size_t k, bool split_defined,
-           const std::array<Eigen::Vector3d, 3>& wdot) {
+           const std::array<Eigen::Vector3d, 3>& wdot, const LinkClearance& clearance,
+           double clearance_deg) {
     ++m_.samples;
+    if (clearance_deg < m_.link_clearance_deg) {
+      m_.link_clearance_deg = clearance_deg;
+      m_.link_clearance_at = {s.t, clearance.link_a, clearance.link_b};
+    }
     for (int i = 0; i < 3; ++i) {
       const double a = std::abs(data.tau[i]);
       m_.peak_torque_per_joint_Nm[i] = std::max(m_.peak_torque_per_joint_Nm[i], a);
@@ -240,7 +248,7 @@ class TrajectoryAccumulator {
       m_.rms_torque_Nm = std::sqrt(sum_sq_.sum() / (3.0 * n));
       m_.mean_inverse_cond = sum_inv_cond_ / n;
     } else {
-      m_.serial_margin = m_.parallel_margin = m_.min_cond = 0;
+      m_.serial_margin = m_.parallel_margin = m_.min_cond = m_.link_clearance_deg = 0;
     }
     if (m_.split_samples > 0) {
       const double n3 = 3.0 * static_cast<double>(m_.split_samples);
@@ -265,7 +273,8 @@ class TrajectoryAccumulator {
 };
 
 /// Appends a feasible sample to the time series (NaN split terms where the split is undefined).
-void push_sample(TimeSeries& series, const PoseSample& s, const Data& data, bool split_defined) {
+void push_sample(TimeSeries& series, const PoseSample& s, const Data& data, bool split_defined,
+                 double clearance_deg) {
   series.t.push_back(s.t);
   series.x.push_back(s.x);
   series.theta.push_back(data.theta);
@@ -275,6 +284,7 @@ void push_sample(TimeSeries& series, const PoseSample& s, const Data& data, bool
   series.cond.push_back(data.cond);
   series.parallel.push_back(data.parallel_measure);
   series.serial.push_back(data.serial_measure);
+  series.link_clearance_deg.push_back(clearance_deg);
   series.split_defined.push_back(split_defined ? 1 : 0);
   const Eigen::Vector3d undefined =
       Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
@@ -306,8 +316,11 @@ Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const P
       ev.infeasibility = {st.reason, s.t, st.leg, s.x};
       break;
     }
-    acc.add(data, s, k, st.split_defined, wdot);
-    if (series) push_sample(*series, s, data, st.split_defined);
+    // The link clearance (section 9) of the feasible sample: its axes are those of the IK.
+    const LinkClearance clearance = link_clearance(model, data);
+    const double clearance_deg = clearance.degrees();
+    acc.add(data, s, k, st.split_defined, wdot, clearance, clearance_deg);
+    if (series) push_sample(*series, s, data, st.split_defined, clearance_deg);
   }
   ev.feasible = ev.infeasibility.reason == Reason::None;
   acc.finish();

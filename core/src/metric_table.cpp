@@ -26,9 +26,10 @@ constexpr std::size_t metric_doubles() {
   for (const MetricDef& d : kMetricTable) n += d.field ? 1 : d.vec ? 3 : 0;
   return n;
 }
-// Every double of Metrics (besides its two counts) has its row: a field added to Metrics
-// without one fails here.
-static_assert(sizeof(Metrics) == 2 * sizeof(std::size_t) + metric_doubles() * sizeof(double),
+// Every double of Metrics (besides its two counts and where the link clearance is smallest, which
+// is not a metric) has its row: a field added to Metrics without one fails here.
+static_assert(sizeof(Metrics) == 2 * sizeof(std::size_t) + metric_doubles() * sizeof(double) +
+                                     sizeof(LinkClearanceAt),
               "every field of spm::Metrics needs its row in kMetricTable");
 
 const WorkspaceResult kNoWorkspace{};
@@ -66,6 +67,8 @@ const char* row_name(SampleQuantity q) {
       return "the serial-margin row";
     case SampleQuantity::Parallel:
       return "the parallel-margin row";
+    case SampleQuantity::Clearance:
+      return "the link-clearance row";
     case SampleQuantity::None:
       break;
   }
@@ -86,6 +89,8 @@ double sample_value(SampleQuantity q, const TimeSeries& s, std::size_t k, int i)
       return s.serial[k][i];
     case SampleQuantity::Parallel:
       return s.parallel[k];
+    case SampleQuantity::Clearance:
+      return s.link_clearance_deg[k];
     case SampleQuantity::None:
       break;
   }
@@ -102,6 +107,8 @@ const DesignDual& sample_dual(SampleQuantity q, const TrajectoryGradient& g, std
       return g.cond[k];
     case SampleQuantity::Serial:
       return g.serial[k][i];
+    case SampleQuantity::Clearance:
+      return g.link_clearance_deg[k];
     case SampleQuantity::Parallel:
     case SampleQuantity::None:
       break;

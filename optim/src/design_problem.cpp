@@ -322,10 +322,11 @@ bool DesignProblem::derivatives(const double* z, double* grad_f, double* jac) {
   const std::vector<double> x = x_of(z);
   for (std::size_t j = 0; j < nv; ++j) {
     const DesignKey* k = find_design_key(spec_.variables[j].key);
-    // DesignKey::index is the key's design field (its position in design_fields()).
-    DesignDual& member = design_member(pd, k->index);
-    member = DesignDual(x[j] * k->scale);
-    member.d[j] = (spec_.variables[j].hi - spec_.variables[j].lo) * k->scale;
+    // DesignKey::index is the key's design field (its position in design_fields()); an array
+    // field (actuator_inertia) gets the same seed in every entry.
+    DesignDual seed(x[j] * k->scale);
+    seed.d[j] = (spec_.variables[j].hi - spec_.variables[j].lo) * k->scale;
+    set_design_value(pd, k->index, seed);
   }
   TrajectoryGradient tg;
   trajectory_gradient(pd, *spec_.samples, spec_.eval, tg, ParallelForEach{});

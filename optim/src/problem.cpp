@@ -51,9 +51,11 @@ std::vector<FieldIssue> ProblemSpec::validate() const {
     } else if (!(v.hi > v.lo)) {
       e.push_back({at, range + " is " + (v.hi == v.lo ? "empty" : "inverted") +
                            ": expected [lo, hi] with lo < hi"});
-    } else if (!(v.lo > k->lo) || (k->open_hi ? !(v.hi < k->hi) : !(v.hi <= k->hi))) {
-      e.push_back({at, range + " leaves the key's range (" + num(k->lo) + ", " + num(k->hi) +
-                           (k->open_hi ? ")" : "]") + " " + k->unit});
+    } else if ((k->open_lo ? !(v.lo > k->lo) : !(v.lo >= k->lo)) ||
+               (k->open_hi ? !(v.hi < k->hi) : !(v.hi <= k->hi))) {
+      e.push_back({at, range + " leaves the key's range " + (k->open_lo ? "(" : "[") + num(k->lo) +
+                           ", " + num(k->hi) + (k->open_hi || std::isinf(k->hi) ? ")" : "]") + " " +
+                           k->unit});
     } else {
       // In config units through the SI design: 15 deg reads back as 14.999999999999998.
       const double x0 = get_design_key(base, v.key);

@@ -39,13 +39,20 @@ using optim::design_keys;
 using optim::DesignKey;
 using optim::find_design_key;
 
+/// The design keys the design block gives as scalars of its own (the others are under
+/// "payload" and "actuator_inertia_kg_m2", or are optional).
+bool design_block_scalar(const std::string& key) {
+  return key != "payload_mass_kg" && key != "actuator_inertia_kg_m2";
+}
+
 /// The design block's keys of DesignParams' fields (spm::validate's field names).
 const std::vector<FieldKey>& design_field_keys() {
   static const std::vector<FieldKey> keys = [] {
     std::vector<FieldKey> k;
     for (const auto& d : design_keys())
-      if (const DesignField* f = find_design_field(d.member))
-        k.push_back({f->name, d.key, d.scale, d.unit});
+      if (design_block_scalar(d.key))
+        k.push_back(
+            {design_fields()[static_cast<std::size_t>(d.index)].name, d.key, d.scale, d.unit});
     for (int i = 0; i < 3; ++i) {
       const std::string n = std::to_string(i);
       k.push_back({"mode[" + n + "]", "working_mode/" + n});
@@ -83,17 +90,93 @@ void parse_working_mode(Ctx& ctx, Obj& design, DesignParams& p) {
   }
 }
 
+/// The design block's keys of the payload's and the actuators' fields.
+const std::vector<FieldKey>& payload_field_keys() {
+  static const std::vector<FieldKey> keys = [] {
+    std::vector<FieldKey> k = {{"payload_mass", "payload/mass_kg", 1, "kg"},
+                               {"payload_inertia", "payload/inertia_kg_m2"}};
+    for (int r = 0; r < 3; ++r) {
+      const std::string n = std::to_string(r);
+      k.push_back({"payload_com[" + n + "]", "payload/com_m/" + n, 1, "m"});
+      k.push_back({"actuator_inertia[" + n + "]", "actuator_inertia_kg_m2/" + n, 1, "kg m^2"});
+      for (int c = 0; c < 3; ++c)
+        k.push_back({"payload_inertia[" + n + "][" + std::to_string(c) + "]",
+                     "payload/inertia_kg_m2/" + n + "/" + std::to_string(c), 1, "kg m^2"});
+    }
+    return k;
+  }();
+  return keys;
+}
+
+/// The issues of spm::validate(p) whose field starts with `prefix`.
+std::vector<FieldIssue> issues_from(const DesignParams& p, const std::string& prefix) {
+  std::vector<FieldIssue> out;
+  for (const FieldIssue& i : validate(p))
+    if (i.field.rfind(prefix, 0) == 0) out.push_back(i);
+  return out;
+}
+
+/// design.payload {mass_kg, com_m, inertia_kg_m2} (optional: none) and
+/// design.actuator_inertia_kg_m2 [I1, I2, I3] (optional: zeros); their rules are spm::validate's.
+void parse_payload(Ctx& ctx, Obj& design, DesignParams& p, json& resolved) {
+  if (design.has("payload")) {
+    Obj pl(ctx, design.get("payload", false), design.at("payload"));
+    if (pl.ok()) {
+      const auto m = pl.finite("mass_kg", true, std::nullopt, "kg");
+      const auto c = number_array<3>(ctx, pl.get("com_m", false), pl.at("com_m"), "m");
+      const json* I = pl.get("inertia_kg_m2", false);
+      bool inertia_ok = true;
+      if (I && (!I->is_array() || I->size() != 3)) {
+        ctx.error(pl.at("inertia_kg_m2"),
+                  "expected a 3 x 3 matrix (an array of 3 rows of 3 numbers, kg m^2), got " +
+                      type_name(*I) + " " + show(*I));
+        inertia_ok = false;
+      } else if (I) {
+        for (std::size_t r = 0; r < 3; ++r)
+          if (const auto row = number_array<3>(
+                  ctx, &(*I)[r], pl.at("inertia_kg_m2") + "/" + std::to_string(r), "kg m^2"))
+            for (std::size_t k = 0; k < 3; ++k)
+              p.payload_inertia(static_cast<int>(r), static_cast<int>(k)) = (*row)[k];
+          else
+            inertia_ok = false;
+      }
+      pl.finish();
+      if (m) p.payload_mass = *m;
+      if (c) p.payload_com = Eigen::Vector3d((*c)[0], (*c)[1], (*c)[2]);
+      if (m && (c || !pl.has("com_m")) && inertia_ok)
+        report_issues(ctx, design, issues_from(p, "payload"), payload_field_keys());
+    }
+  }
+  if (const auto a = number_array<3>(ctx, design.get("actuator_inertia_kg_m2", false),
+                                     design.at("actuator_inertia_kg_m2"), "kg m^2")) {
+    for (std::size_t i = 0; i < 3; ++i) p.actuator_inertia[i] = (*a)[i];
+    report_issues(ctx, design, issues_from(p, "actuator_inertia"), payload_field_keys());
+  }
+  json rows = json::array();
+  for (int r = 0; r < 3; ++r)
+    rows.push_back({p.payload_inertia(r, 0), p.payload_inertia(r, 1), p.payload_inertia(r, 2)});
+  resolved["payload"] = {{"mass_kg", p.payload_mass},
+                         {"com_m", {p.payload_com[0], p.payload_com[1], p.payload_com[2]}},
+                         {"inertia_kg_m2", rows}};
+  resolved["actuator_inertia_kg_m2"] = {p.actuator_inertia[0], p.actuator_inertia[1],
+                                        p.actuator_inertia[2]};
+  const auto layers = design.choice("link_layers", false, {"single", "nested"}, "single");
+  if (layers) p.link_layers = *layers == "nested" ? LinkLayers::Nested : LinkLayers::Single;
+  resolved["link_layers"] = to_string(p.link_layers);
+}
+
 /// Fills `p` (SI) and `resolved` (config units, as written, with the defaults). Each number is
 /// checked as it is read, by spm::validate (its issues with that field).
 void parse_design(Ctx& ctx, Obj& design, DesignParams& p, json& resolved) {
   resolved = json::object();
   for (const auto& k : design_keys()) {
+    if (!design_block_scalar(k.key)) continue;
     const auto v = design.finite(k.key, true, std::nullopt, k.unit);
-    const DesignField* f = find_design_field(k.member);
-    if (!v || !f) continue;
-    p.*k.member = *v * k.scale;
+    if (!v) continue;
+    set_design_key(p, k.key, *v);
     resolved[k.key] = *v;
-    report_issues(ctx, design, issues_of(validate(p), f->name), design_field_keys());
+    report_issues(ctx, design, issues_of(validate(p), design_fields()[k.index].name),
+                  design_field_keys());
   }
   parse_working_mode(ctx, design, p);
   if (const auto xi = number_array<3>(ctx, design.get("theta_reference_deg", false),
@@ -104,6 +187,7 @@ void parse_design(Ctx& ctx, Obj& design, DesignParams& p, json& resolved) {
   const json* xi_raw =
       design.has("theta_reference_deg") ? design.get("theta_reference_deg", false) : nullptr;
   resolved["theta_reference_deg"] = xi_raw && xi_raw->is_array() ? *xi_raw : json{0.0, 0.0, 0.0};
+  parse_payload(ctx, design, p, resolved);
   design.finish();
 }
 
@@ -793,9 +877,9 @@ void parse_sweep(Ctx& ctx, Obj& study, StudyConfig& cfg, json& jstudy) {
     Obj ax(ctx, &it.value(), kpath);
     if (!ax.ok()) continue;
     const auto from =
-        ax.number("from", true, std::nullopt, dk->lo, dk->hi, true, dk->open_hi, dk->unit);
+        ax.number("from", true, std::nullopt, dk->lo, dk->hi, dk->open_lo, dk->open_hi, dk->unit);
     const auto to =
-        ax.number("to", true, std::nullopt, dk->lo, dk->hi, true, dk->open_hi, dk->unit);
+        ax.number("to", true, std::nullopt, dk->lo, dk->hi, dk->open_lo, dk->open_hi, dk->unit);
     const auto steps = ax.integer("steps", true, std::nullopt, 1, 100000);
     ax.finish();
     if (!from || !to || !steps) continue;
@@ -939,7 +1023,8 @@ bool is_paper_study(const StudyConfig& cfg) {
   return paper_geometry && paper_trajectory;
 }
 
-/// The report block (optional): paper_findings, by default on for the paper's study.
+/// The report block (optional): paper_findings, by default on for the paper's study;
+/// clearance_width_deg, the link width a Pareto report checks the front's clearance against.
 void parse_report(Ctx& ctx, Obj& root, StudyConfig& cfg, json& resolved) {
   cfg.paper_findings = is_paper_study(cfg);
   if (root.has("report")) {
@@ -953,10 +1038,14 @@ void parse_report(Ctx& ctx, Obj& root, StudyConfig& cfg, json& resolved) {
                       show(*pf));
       else if (pf)
         cfg.paper_findings = pf->get<bool>();
+      if (const auto w = rep.number("clearance_width_deg", false, cfg.clearance_width_deg, 0, 90,
+                                    false, false, "deg"))
+        cfg.clearance_width_deg = *w;
       rep.finish();
     }
   }
-  resolved["report"] = {{"paper_findings", cfg.paper_findings}};
+  resolved["report"] = {{"paper_findings", cfg.paper_findings},
+                        {"clearance_width_deg", cfg.clearance_width_deg}};
 }
 
 }  // namespace
@@ -970,12 +1059,31 @@ ConfigError::ConfigError(std::string file, std::vector<ConfigIssue> issues)
       file_(std::move(file)),
       issues_(std::move(issues)) {}
 
+void set_design_block_key(json& design, const std::string& key, double value) {
+  if (key == "payload_mass_kg")
+    design["payload"]["mass_kg"] = value;
+  else if (key == "actuator_inertia_kg_m2")
+    design["actuator_inertia_kg_m2"] = {value, value, value};
+  else
+    design[key] = value;
+}
+
 json design_to_json(const DesignParams& p) {
   json d = json::object();
-  for (const auto& k : design_keys()) d[k.key] = p.*k.member / k.scale;
+  for (const auto& k : design_keys())
+    if (design_block_scalar(k.key)) d[k.key] = get_design_key(p, k.key);
   d["working_mode"] = {p.mode[0], p.mode[1], p.mode[2]};
   d["theta_reference_deg"] = {p.theta_reference[0] / kDeg, p.theta_reference[1] / kDeg,
                               p.theta_reference[2] / kDeg};
+  json rows = json::array();
+  for (int r = 0; r < 3; ++r)
+    rows.push_back({p.payload_inertia(r, 0), p.payload_inertia(r, 1), p.payload_inertia(r, 2)});
+  d["payload"] = {{"mass_kg", p.payload_mass},
+                  {"com_m", {p.payload_com[0], p.payload_com[1], p.payload_com[2]}},
+                  {"inertia_kg_m2", rows}};
+  d["actuator_inertia_kg_m2"] = {p.actuator_inertia[0], p.actuator_inertia[1],
+                                 p.actuator_inertia[2]};
+  d["link_layers"] = to_string(p.link_layers);
   return d;
 }
 

@@ -10,7 +10,8 @@ using json = nlohmann::json;
 const char* const kTimeseriesHeader =
     "t_s,psi_rad,phi_rad,delta_rad,theta1_rad,theta2_rad,theta3_rad,thetadot1_rad_per_s,"
     "thetadot2_rad_per_s,thetadot3_rad_per_s,tau1_Nm,tau2_Nm,tau3_Nm,tau_acc1_Nm,tau_acc2_Nm,"
-    "tau_acc3_Nm,tau_vel1_Nm,tau_vel2_Nm,tau_vel3_Nm,tau_grav1_Nm,tau_grav2_Nm,tau_grav3_Nm,cond_J";
+    "tau_acc3_Nm,tau_vel1_Nm,tau_vel2_Nm,tau_vel3_Nm,tau_grav1_Nm,tau_grav2_Nm,tau_grav3_Nm,cond_J,"
+    "link_clearance_deg";
 
 namespace {
 
@@ -36,7 +37,7 @@ std::string subproblem_cell(int subproblem) {
 
 std::string timeseries_csv(const TimeSeries& s) {
   std::string out = std::string(kTimeseriesHeader) + "\n";
-  out.reserve(s.t.size() * 420);
+  out.reserve(s.t.size() * 440);
   for (std::size_t k = 0; k < s.t.size(); ++k) {
     std::string row = fmt17(s.t[k]);
     put3(row, s.x[k]);
@@ -47,7 +48,7 @@ std::string timeseries_csv(const TimeSeries& s) {
     put3(row, s.tau_acc[k], def);
     put3(row, s.tau_vel[k], def);
     put3(row, s.tau_grav[k], def);
-    row += ',' + fmt17(s.cond[k]) + '\n';
+    row += ',' + fmt17(s.cond[k]) + ',' + fmt17(s.link_clearance_deg[k]) + '\n';
     out += row;
   }
   return out;
@@ -111,18 +112,41 @@ std::string history_csv(const optim::ProblemSpec& spec, const optim::OptimizeRes
   return out;
 }
 
+/// A design block's cells, flattened: a number as itself, an array as its entries joined by
+/// spaces (a matrix's rows by "; "), a string as is, an object's members under "key.member".
+static void design_cells(const json& block, const std::string& prefix,
+                         std::vector<std::pair<std::string, std::string>>& out) {
+  for (auto it = block.begin(); it != block.end(); ++it) {
+    const json& v = it.value();
+    const std::string key = prefix + it.key();
+    if (v.is_object()) {
+      design_cells(v, key + ".", out);
+    } else if (v.is_array()) {
+      std::string cell;
+      for (std::size_t i = 0; i < v.size(); ++i)
+        cell += (i ? (v[i].is_array() ? "; " : " ") : "") +
+                (v[i].is_array() ? join_modes(v[i]) : v[i].dump());
+      out.emplace_back(key, cell);
+    } else {
+      out.emplace_back(key, v.is_string() ? v.get<std::string>() : fmt17(v.get<double>()));
+    }
+  }
+}
+
 std::string front_csv(const json& design_block, const optim::ProblemSpec& spec,
                       const std::vector<FrontCsvRow>& rows) {
   std::string out;
-  for (auto it = design_block.begin(); it != design_block.end(); ++it) out += it.key() + ",";
+  std::vector<std::pair<std::string, std::string>> header;
+  design_cells(design_block, "", header);
+  for (const auto& [key, cell] : header) out += key + ",";
   for (const MetricDef* mi : optim::optimizable_metrics())
     if (!mi->needs_workspace || spec.orientations) out += std::string(mi->name) + ",";
   out += "method,subproblem\n";
   for (const FrontCsvRow& p : rows) {
     std::string row;
-    for (auto it = p.design.begin(); it != p.design.end(); ++it)
-      row +=
-          (it.value().is_array() ? join_modes(it.value()) : fmt17(it.value().get<double>())) + ",";
+    std::vector<std::pair<std::string, std::string>> cells;
+    design_cells(p.design, "", cells);
+    for (const auto& [key, cell] : cells) row += cell + ",";
     for (const MetricDef* mi : optim::optimizable_metrics())
       if (!mi->needs_workspace || spec.orientations)
         row += fmt17(metric_value(mi->name, p.eval->metrics, p.eval->workspace)) + ",";

@@ -1,5 +1,7 @@
 #include "spm/studies/evaluate_study.hpp"
 
+#include "spm/clearance.hpp"
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -91,9 +93,13 @@ void add_results(json& summary, const StudyConfig& cfg, const Model& model,
     summary["metrics"] = nullptr;
     summary["metrics_before_infeasible"] = metrics_json(r.ev.metrics, r.workspace);
   }
+  if (const LinkClearanceAt& at = r.ev.metrics.link_clearance_at; at.link_a >= 0)
+    summary["link_clearance_at"] = {
+        {"t_s", at.t_s}, {"link_a", link_name(at.link_a)}, {"link_b", link_name(at.link_b)}};
   summary["masses_kg"] = {{"proximal_link", model.proximal.mass},
                           {"distal_link", model.distal.mass},
                           {"platform", model.platform_mass},
+                          {"payload", model.params().payload_mass},
                           {"moving_total", model.moving_mass}};
   if (cfg.paper_findings) summary["paper_findings"] = paper_findings_json(r);
   summary["wall_time_s"] = r.wall_s;

@@ -84,10 +84,29 @@ std::string design_table(const Model& model) {
           std::to_string(p.mode[0]) + ", " + std::to_string(p.mode[1]) + ", " +
               std::to_string(p.mode[2]),
           "sign((u x w) . v)");
+  if (p.payload_mass > 0 || !p.payload_inertia.isZero()) {
+    const auto& c = p.payload_com;
+    const auto& I = p.payload_inertia;
+    h += tr("payload mass", fmtg(p.payload_mass, 10), "kg");
+    h += tr("payload centre of mass (platform frame)",
+            fmtg(c[0]) + ", " + fmtg(c[1]) + ", " + fmtg(c[2]), "m");
+    h += tr("payload inertia about its centre (xx, yy, zz; xy, xz, yz)",
+            fmtg(I(0, 0)) + ", " + fmtg(I(1, 1)) + ", " + fmtg(I(2, 2)) + "; " + fmtg(I(0, 1)) +
+                ", " + fmtg(I(0, 2)) + ", " + fmtg(I(1, 2)),
+            "kg m^2");
+  } else {
+    h += tr("payload", "none", "");
+  }
+  const auto& Ia = p.actuator_inertia;
+  h += tr("actuator inertia at the joints", fmtg(Ia[0]) + ", " + fmtg(Ia[1]) + ", " + fmtg(Ia[2]),
+          "kg m^2");
+  h += tr("link layers", to_string(p.link_layers),
+          p.link_layers == LinkLayers::Single ? "all links on one sphere"
+                                              : "distal links on a larger sphere");
   h += tr("mass of one proximal link", fmtg(model.proximal.mass, 8), "kg");
   h += tr("mass of one distal link", fmtg(model.distal.mass, 8), "kg");
   h += tr("platform mass", fmtg(model.platform_mass, 8), "kg");
-  h += tr("moving mass (3 legs + platform)", fmtg(model.moving_mass, 8), "kg");
+  h += tr("moving mass (3 legs + platform + payload)", fmtg(model.moving_mass, 8), "kg");
   h += tr("platform inertia about O (I11 = I22, I33)",
           fmtg(model.platform_inertia[0], 8) + ", " + fmtg(model.platform_inertia[2], 8), "kg m^2");
   return h + "</table>\n";

@@ -50,7 +50,8 @@ optim::ProblemSpec make_problem(const StudyConfig& cfg) {
 
 json design_block(const StudyConfig& cfg, const std::vector<double>& x) {
   json d = cfg.resolved["design"];
-  for (std::size_t j = 0; j < x.size(); ++j) d[cfg.optimize->variables[j].key] = x[j];
+  for (std::size_t j = 0; j < x.size(); ++j)
+    set_design_block_key(d, cfg.optimize->variables[j].key, x[j]);
   return d;
 }
 

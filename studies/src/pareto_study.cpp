@@ -209,7 +209,8 @@ std::vector<json> front_designs(const StudyConfig& cfg, const optim::ProblemSpec
   std::vector<json> designs;
   for (const FrontPoint& p : mf.front) {
     json d = cfg.resolved["design"];
-    for (std::size_t j = 0; j < spec.variables.size(); ++j) d[spec.variables[j].key] = p.eval.x[j];
+    for (std::size_t j = 0; j < spec.variables.size(); ++j)
+      set_design_block_key(d, spec.variables[j].key, p.eval.x[j]);
     designs.push_back(d);
   }
   return designs;
@@ -304,6 +305,7 @@ ParetoFrontView front_view(const ParetoConfig& pc, const std::vector<MethodOutco
     fv.points.push_back(natural(candidate(outs, p).f));
     fv.x.push_back(p.eval.x);
     fv.method.push_back(outs[p.method].name);
+    fv.clearance_deg.push_back(p.eval.metrics.link_clearance_deg);
   }
   fv.baseline = mf.base.design_feasible ? natural(mf.base_f) : optim::ObjectiveVector{};
   fv.dominating = mf.dominating;

@@ -96,12 +96,13 @@ std::string Gnuplot::svg(const std::string& script, int width, int height, bool 
 std::string gp_num(double v) { return std::isfinite(v) ? fmt17(v) : std::string("NaN"); }
 
 std::string series_data(const TimeSeries& s) {
-  std::string d = "# t thetadot1..3 tau1..3 acc1..3 vel1..3 grav1..3 cond\n";
+  std::string d = "# t thetadot1..3 tau1..3 acc1..3 vel1..3 grav1..3 cond clearance_deg\n";
   for (std::size_t k = 0; k < s.t.size(); ++k) {
     d += gp_num(s.t[k]);
     for (const auto* v : {&s.thetadot[k], &s.tau[k], &s.tau_acc[k], &s.tau_vel[k], &s.tau_grav[k]})
       for (int i = 0; i < 3; ++i) d += ' ' + gp_num((*v)[i]);
-    d += ' ' + gp_num(s.cond[k]) + '\n';
+    d += ' ' + gp_num(s.cond[k]);
+    d += ' ' + gp_num(k < s.link_clearance_deg.size() ? s.link_clearance_deg[k] : NAN) + '\n';
   }
   return d;
 }

@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "spm/clearance.hpp"
 #include "spm/kinematics.hpp"
 #include "spm/studies/html.hpp"
 #include "spm/studies/output.hpp"
@@ -23,10 +24,23 @@ std::string pt(const Eigen::Vector3d& p) {
   return fmt17(p[0]) + ' ' + fmt17(p[1]) + ' ' + fmt17(p[2]) + '\n';
 }
 
-std::string mechanism_plot(Gnuplot& gp, const Model& model, const PoseSample& s0) {
+/// The mechanism at pose s0; the links `link_a` and `link_b` (spm/clearance.hpp's indices, -1:
+/// none) drawn over in black, and the payload's centre of mass as a point.
+std::string mechanism_plot(Gnuplot& gp, const Model& model, const PoseSample& s0, int link_a = -1,
+                           int link_b = -1) {
   Data d(model);
   if (inverse_kinematics(model, d, s0.Rp) != KinStatus::Ok) return "";
   const double R = model.params().radius;
+  std::string closest, payload;
+  for (int l : {link_a, link_b}) {
+    if (l < 0 || l >= kLinks) continue;
+    const int i = link_leg(l);
+    const Eigen::Vector3d a = is_distal(l) ? d.w[i] : model.u[i];
+    const Eigen::Vector3d b = is_distal(l) ? d.v[i] : d.w[i];
+    for (int k = 0; k <= 40; ++k) closest += pt(R * slerp(a, b, k / 40.0));
+    closest += "\n\n";
+  }
+  if (model.params().payload_mass > 0) payload = pt(s0.Rp * model.params().payload_com) + "\n";
   std::string axes_u, axes_w, axes_v, prox, dist, plat, base, labels;
   for (int i = 0; i < 3; ++i) {
     axes_u += pt(Eigen::Vector3d::Zero()) + pt(1.3 * R * model.u[i]) + "\n\n";
@@ -69,6 +83,12 @@ std::string mechanism_plot(Gnuplot& gp, const Model& model, const PoseSample& s0
       " with lines lw 4 lc rgb '#d62728' title 'distal links (alpha_2)', " + gp_quote(fpl) +
       " with lines lw 2 lc rgb '#2ca02c' title 'platform pyramid', " + gp_quote(fb) +
       " with lines lw 1 lc rgb '#888888' title 'base pyramid'";
+  if (!closest.empty())
+    s += ", " + gp_quote(gp.data("mech_closest.dat", closest)) +
+         " with lines lw 6 lc rgb '#000000' title 'closest pair of links'";
+  if (!payload.empty())
+    s += ", " + gp_quote(gp.data("mech_payload.dat", payload)) +
+         " with points pt 7 ps 2 lc rgb '#ff7f0e' title 'payload centre of mass'";
   return gp.svg(s, 760, 560, true);
 }
 
@@ -82,13 +102,30 @@ std::string plots_section(const Model& model, const std::vector<PoseSample>& sam
   } else if (!r.series.t.empty()) {
     Gnuplot gp;
     const std::string file = gp.data("series.dat", series_data(r.series));
+    // Drawn where the links come closest (the first sample otherwise).
+    const LinkClearanceAt& at = r.ev.metrics.link_clearance_at;
+    std::size_t k0 = 0;
+    if (at.link_a >= 0)
+      for (std::size_t k = 0; k < samples.size(); ++k)
+        if (samples[k].t == at.t_s) k0 = k;
+    const std::string closest =
+        at.link_a >= 0
+            ? ", the closest pair of links (" + std::string(link_name(at.link_a)) + " and " +
+                  link_name(at.link_b) + ", " + fmtg(r.ev.metrics.link_clearance_deg, 6) +
+                  " deg apart, " + to_string(model.params().link_layers) + " layers) in black"
+            : std::string();
     h += "<h2>Mechanism</h2>\n" +
-         html::figure(mechanism_plot(gp, model, samples.front()),
-                      "The mechanism at t = " + fmtg(samples.front().t) +
-                          " s, projected: the nine axes through O, base axes "
-                          "u_i (dashed grey), intermediate axes w_i, "
-                          "platform axes v_i, proximal arcs (blue) from u_i to "
-                          "w_i and distal arcs (red) from w_i to v_i.");
+         html::figure(
+             mechanism_plot(gp, model, samples[k0], at.link_a, at.link_b),
+             "The mechanism at t = " + fmtg(samples[k0].t) +
+                 " s, projected: the nine axes through O, base axes "
+                 "u_i (dashed grey), intermediate axes w_i, "
+                 "platform axes v_i, proximal arcs (blue) from u_i to "
+                 "w_i and distal arcs (red) from w_i to v_i" +
+                 closest +
+                 (model.params().payload_mass > 0 ? ", the payload's centre of mass (orange)"
+                                                  : std::string()) +
+                 ".");
     h += "<h2>Rates, torques and conditioning (as the paper's Figs. 4-7)</h2>\n";
     h += html::figure(line_plot(gp, file, "Actuated joint rates (paper Fig. 4)", "thetadot (rad/s)",
                                 2, "thetadot"),
@@ -109,6 +146,13 @@ std::string plots_section(const Model& model, const std::vector<PoseSample>& sam
                "set grid\nunset key\nplot " +
                gp_quote(file) + " using 1:17 with lines lw 2 lc rgb '#444444'"),
         "2-norm condition number of the Jacobian over time (1 is isotropic).");
+    h += html::figure(
+        gp.svg("set title 'Link clearance (" + std::string(to_string(model.params().link_layers)) +
+               " layers)'\nset xlabel 'time t (s)'\nset ylabel 'clearance (deg)'\nset grid\n"
+               "unset key\nplot " +
+               gp_quote(file) + " using 1:18 with lines lw 2 lc rgb '#000000'"),
+        "The smallest geodesic distance between two links of different legs over time "
+        "(docs/CONVENTIONS.md section 9; 0 where links pass through each other).");
   }
   return h;
 }

@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <cmath>
 #include <utility>
 
 #include "spm/studies/html.hpp"
@@ -176,17 +177,60 @@ std::string torque_figures(Gnuplot& gp, const StudyConfig& cfg, const optim::Pro
 }
 
 /// Every design of the front: objectives, variables, method, whether knee or dominating.
-std::string front_table(const ParetoConfig& pc, const optim::ProblemSpec& spec,
+/// Whether the study bounds link_clearance_deg from below (then every front design meets it).
+bool bounds_clearance(const ParetoConfig& pc) {
+  for (const auto& c : pc.constraints)
+    if (c.metric == "link_clearance_deg" && c.min) return true;
+  return false;
+}
+
+/// The front designs whose links come closer than the report's link width, when the study does
+/// not bound the clearance: a paragraph that says how many and which.
+std::string clearance_paragraph(const StudyConfig& cfg, const ParetoFrontView& fv) {
+  const ParetoConfig& pc = *cfg.pareto;
+  if (bounds_clearance(pc) || fv.points.empty()) return "";
+  std::size_t below = 0, crossing = 0;
+  for (double c : fv.clearance_deg) {
+    below += c < cfg.clearance_width_deg ? 1 : 0;
+    crossing += c == 0 ? 1 : 0;
+  }
+  const std::string layers = to_string(cfg.design.link_layers);
+  if (below == 0)
+    return "<p>Every front design keeps its links at least " + fmtg(cfg.clearance_width_deg) +
+           " deg apart (report.clearance_width_deg; " + layers + " link layers) all along the " +
+           "trajectory.</p>\n";
+  return "<p class=\"bad\">" + std::to_string(below) + " of the " +
+         std::to_string(fv.points.size()) + " front designs bring two links closer than " +
+         fmtg(cfg.clearance_width_deg) + " deg (report.clearance_width_deg; " + layers +
+         " link layers)" +
+         (crossing ? ", " + std::to_string(crossing) +
+                         " of them with links passing through each "
+                         "other"
+                   : std::string()) +
+         ": links of that width would collide. They are marked in the table; bound "
+         "link_clearance_deg in the study's constraints to keep them out.</p>\n";
+}
+
+std::string front_table(const StudyConfig& cfg, const optim::ProblemSpec& spec,
                         const ParetoFrontView& fv) {
-  std::string h = "<h2>The front</h2>\n<table><tr><th>#</th>";
+  const ParetoConfig& pc = *cfg.pareto;
+  const bool mark = !bounds_clearance(pc);
+  std::string h = "<h2>The front</h2>\n" + clearance_paragraph(cfg, fv) + "<table><tr><th>#</th>";
   for (const auto& o : pc.objectives) h += "<th>" + o.metric + "</th>";
   for (const auto& v : spec.variables) h += "<th>" + v.key + "</th>";
-  h += "<th class=\"l\">method</th><th class=\"l\">note</th></tr>\n";
+  h += "<th>link_clearance_deg</th><th class=\"l\">method</th><th class=\"l\">note</th></tr>\n";
   for (std::size_t k = 0; k < fv.points.size(); ++k) {
-    h += "<tr><td>" + std::to_string(k) + "</td>";
+    const double c = k < fv.clearance_deg.size() ? fv.clearance_deg[k] : NAN;
+    const bool collides = mark && c < cfg.clearance_width_deg;
+    h += collides ? "<tr class=\"bad\"><td>" : "<tr><td>";
+    h += std::to_string(k) + "</td>";
     for (double v : fv.points[k]) h += "<td>" + fmtg(v, 8) + "</td>";
     for (double v : fv.x[k]) h += "<td>" + fmtg(v, 6) + "</td>";
+    h += "<td>" + fmtg(c, 6) + "</td>";
     std::string note = static_cast<long>(k) == fv.knee ? "knee" : "";
+    if (collides)
+      note += std::string(note.empty() ? "" : ", ") +
+              (c == 0 ? "links pass through each other" : "links closer than the width");
     if (std::find(fv.dominating.begin(), fv.dominating.end(), k) != fv.dominating.end())
       note += std::string(note.empty() ? "" : ", ") + "dominates the design block";
     h += "<td class=\"l\">" + fv.method[k] + "</td><td class=\"l\">" + note + "</td></tr>\n";
@@ -217,7 +261,7 @@ std::string pareto_report(const StudyConfig& cfg, const optim::ProblemSpec& spec
     for (const auto& [a, b] : pairs) h += front_figure(gp, pc, views, fv, a, b);
     h += torque_figures(gp, cfg, spec, fv);
   }
-  h += front_table(pc, spec, fv) + store_section(sv);
+  h += front_table(cfg, spec, fv) + store_section(sv);
   return h + html::footer(cfg);
 }
 

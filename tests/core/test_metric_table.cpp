@@ -82,8 +82,10 @@ TEST(MetricTable, MetricSlotIsTheStorageMetricValueReads) {
         EXPECT_EQ(metric_value(d.name, m, w), v) << d.name;
       }
     }
-  // Every double of Metrics besides its two counts is one metric's slot.
-  EXPECT_EQ(in_metrics, (sizeof(Metrics) - 2 * sizeof(std::size_t)) / sizeof(double));
+  // Every double of Metrics besides its two counts and where the link clearance is smallest
+  // (link_clearance_at, not a metric) is one metric's slot.
+  EXPECT_EQ(in_metrics,
+            (sizeof(Metrics) - 2 * sizeof(std::size_t) - sizeof(LinkClearanceAt)) / sizeof(double));
   // No write went to another row's storage; an undefined value is still there as it is.
   m.split_samples = 0;
   v = 0;

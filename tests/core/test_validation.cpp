@@ -131,7 +131,7 @@ TEST(Validation, DesignParamsNamesEachFieldWithItsRange) {
   EXPECT_FALSE(e[2].range.has_value());
   EXPECT_EQ(e[3].field, "theta_reference[2]");
   // The fields' table is validate()'s: one entry per scalar, found by member.
-  ASSERT_EQ(design_fields().size(), 8u);
+  ASSERT_EQ(design_fields().size(), static_cast<std::size_t>(kDesignFieldCount));
   EXPECT_STREQ(find_design_field(&DesignParams::rhoP)->name, "rhoP");
   // Model refuses with the same issues.
   try {

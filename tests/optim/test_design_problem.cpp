@@ -1,8 +1,12 @@
 // The design problem: exact gradients against central differences, formulations, starts.
 #include <gtest/gtest.h>
 
+#include <limits>
+#include <utility>
+
 #include "../test_util.hpp"
 #include "fd_check.hpp"
+#include "spm/gradient.hpp"
 #include "spm/optim/design_space.hpp"
 #include "spm/optim/multistart.hpp"
 #include "spm/optim/problem.hpp"
@@ -143,15 +147,155 @@ TEST(DesignProblem, ValidationNamesEveryProblem) {
 }
 
 TEST(DesignProblem, EachKeysDirectionIsItsCoreFieldsIndex) {
-  // The gradients seed direction `index` through design_member: it must be this key's member.
+  // The gradients seed the key's field `index` through set_design_value, as set_design_key sets
+  // it: key k is core field k, and the key's range is the field's in config units.
   ASSERT_EQ(design_keys().size(), design_fields().size());
-  for (const DesignKey& k : design_keys()) {
-    ASSERT_GE(k.index, 0);
-    ASSERT_LT(k.index, static_cast<int>(design_fields().size()));
-    EXPECT_EQ(design_fields()[static_cast<std::size_t>(k.index)].member, k.member) << k.key;
+  const std::pair<const char*, const char*> key_field[] = {
+      {"alpha1_deg", "alpha1"},
+      {"alpha2_deg", "alpha2"},
+      {"beta_deg", "beta"},
+      {"gamma_deg", "gamma"},
+      {"radius_m", "radius"},
+      {"proximal_density_kg_per_m", "rho1"},
+      {"distal_density_kg_per_m", "rho2"},
+      {"platform_density_kg_per_m3", "rhoP"},
+      {"payload_mass_kg", "payload_mass"},
+      {"actuator_inertia_kg_m2", "actuator_inertia"}};
+  ASSERT_EQ(design_keys().size(), std::size(key_field));
+  for (std::size_t n = 0; n < design_keys().size(); ++n) {
+    const DesignKey& k = design_keys()[n];
+    EXPECT_STREQ(k.key, key_field[n].first);
+    ASSERT_EQ(k.index, static_cast<int>(n));
+    const DesignField& f = design_fields()[static_cast<std::size_t>(k.index)];
+    EXPECT_STREQ(f.name, key_field[n].second) << k.key;
+    EXPECT_EQ(k.open_lo, f.range.open_lo) << k.key;
+    EXPECT_EQ(k.open_hi, f.range.open_hi) << k.key;
+    EXPECT_EQ(k.lo, f.range.lo / k.scale) << k.key;
     DesignParams p;
-    design_member(p, k.index) = 0.5;
-    EXPECT_EQ(p.*k.member, 0.5) << k.key;
+    set_design_key(p, k.key, 0.5);
+    EXPECT_EQ(design_value(p, k.index), 0.5 * k.scale) << k.key;
+    EXPECT_EQ(get_design_key(p, k.key), 0.5) << k.key;
+    // The dual seed of a gradient goes to the same parameters.
+    DesignParamsTpl<DesignDual> pd = DesignParams{}.cast<DesignDual>();
+    set_design_value(pd, k.index, DesignDual::variable(0.5 * k.scale, 0));
+    EXPECT_EQ(design_value(pd, k.index).v, 0.5 * k.scale) << k.key;
+  }
+  // The new keys: 0 allowed, and the actuator key sets the three joints alike.
+  for (const char* key : {"payload_mass_kg", "actuator_inertia_kg_m2"}) {
+    const DesignKey* k = find_design_key(key);
+    ASSERT_NE(k, nullptr);
+    EXPECT_EQ(k->lo, 0);
+    EXPECT_FALSE(k->open_lo);
+    EXPECT_EQ(k->hi, std::numeric_limits<double>::infinity());
+    EXPECT_TRUE(k->range().contains(0));
+  }
+  EXPECT_STREQ(find_design_key("payload_mass_kg")->unit, "kg");
+  EXPECT_STREQ(find_design_key("actuator_inertia_kg_m2")->unit, "kg m^2");
+  DesignParams p;
+  set_design_key(p, "actuator_inertia_kg_m2", 2e-3);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(p.actuator_inertia[i], 2e-3);
+  p.actuator_inertia[1] = 5e-3;
+  EXPECT_EQ(get_design_key(p, "actuator_inertia_kg_m2"), 2e-3);
+  set_design_key(p, "payload_mass_kg", 1.5);
+  EXPECT_EQ(p.payload_mass, 1.5);
+  DesignParamsTpl<DesignDual> pd = p.cast<DesignDual>();
+  set_design_value(pd, find_design_key("actuator_inertia_kg_m2")->index,
+                   DesignDual::variable(1e-3, 3));
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(pd.actuator_inertia[i].v, 1e-3);
+    EXPECT_EQ(pd.actuator_inertia[i].d[3], 1);
+  }
+}
+
+TEST(DesignProblem, ClosedLowerBoundsAdmitZero) {
+  // payload_mass_kg and actuator_inertia_kg_m2 may start at 0 (ProblemSpec::validate); below 0
+  // they leave the key's range, written with its closed end.
+  ProblemSpec s = paper_spec();
+  s.variables = {
+      {"alpha1_deg", 60, 120}, {"payload_mass_kg", 0, 2}, {"actuator_inertia_kg_m2", 0, 1e-3}};
+  EXPECT_TRUE(s.validate().empty());
+  s.variables[1].lo = -1;
+  const auto e = s.validate();
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_EQ(e[0].field, "variables/payload_mass_kg");
+  EXPECT_NE(e[0].message.find("leaves the key's range [0, inf) kg"), std::string::npos)
+      << e[0].message;
+  // An open lower end still excludes its end.
+  s.variables = {{"radius_m", 0, 1}};
+  ASSERT_EQ(s.validate().size(), 1u);
+  EXPECT_NE(s.validate()[0].message.find("(0, inf)"), std::string::npos);
+}
+
+TEST(DesignProblem, PayloadAndActuatorGradientsMatchCentralDifferences) {
+  // Exact gradients with respect to the payload mass and the (identical) actuator inertias,
+  // with a payload off O (so its mass moves the torques through the weight and the inertia)
+  // and a rotor inertia, against Richardson central differences (fd_check.hpp: 1e-6).
+  ProblemSpec s = paper_spec();
+  s.base.payload_mass = 0.4;
+  s.base.payload_com = Eigen::Vector3d(0.01, -0.02, 0.08);
+  s.base.payload_inertia << 4e-4, 1e-5, 0, 1e-5, 3e-4, -2e-5, 0, -2e-5, 2e-4;
+  s.base.actuator_inertia = {2e-4, 2e-4, 2e-4};
+  s.variables = {
+      {"payload_mass_kg", 0, 2}, {"actuator_inertia_kg_m2", 0, 1e-3}, {"gamma_deg", 15, 60}};
+  struct Case {
+    const char* objective;
+    std::vector<Bound> bounds;
+  };
+  const std::vector<Case> cases = {
+      {"rms_torque_Nm", {{"moving_mass_kg", std::nullopt, 3.0}, {"energy_J", std::nullopt, 50.0}}},
+      {"peak_torque_Nm", {{"gravity_rms_share", std::nullopt, 0.9999}}},
+  };
+  for (const Case& c : cases) {
+    s.objective = c.objective;
+    s.maximize = false;
+    s.constraints = c.bounds;
+    ASSERT_TRUE(s.validate().empty());
+    Formulation form;
+    ASSERT_FALSE(choose_formulation(s, *find_algorithm("ipopt"), form));
+    const PointEval p0 = evaluate_point(s, s.start());
+    ASSERT_TRUE(p0.design_feasible);
+    DesignProblem p(s, form, std::abs(p0.objective));
+    std::vector<double> x = s.start();
+    x[0] += 0.3;
+    x[1] += 1e-4;
+    x[2] += 1.5;
+    const PointEval px = evaluate_point(s, x);
+    ASSERT_TRUE(px.design_feasible);
+    expect_exact_gradients(p, p.z_of(x, px), c.objective);
+    // The payload's and the rotors' directions are not zero: they do move the metric.
+    std::vector<double> gf(p.n()), J(static_cast<std::size_t>(p.m()) * p.n());
+    ASSERT_TRUE(p.gradient(p.z_of(x, px).data(), gf.data(), J.data()));
+    if (form == Formulation::Direct) {
+      EXPECT_NE(gf[0], 0);
+      EXPECT_NE(gf[1], 0);
+    }
+  }
+  // At 0 (the closed lower end): the gradient there is the one-sided derivative, still exact.
+  s.objective = "rms_torque_Nm";
+  s.constraints = {};
+  s.base.payload_mass = 0;
+  s.base.actuator_inertia = {0, 0, 0};
+  Formulation form;
+  ASSERT_FALSE(choose_formulation(s, *find_algorithm("ipopt"), form));
+  const PointEval p0 = evaluate_point(s, s.start());
+  ASSERT_TRUE(p0.design_feasible);
+  DesignProblem p(s, form, std::abs(p0.objective));
+  std::vector<double> gf(p.n()), J(static_cast<std::size_t>(p.m()) * p.n());
+  const std::vector<double> z0 = p.z_of(s.start(), p0);
+  ASSERT_TRUE(p.gradient(z0.data(), gf.data(), J.data()));
+  // One-sided (forward) differences of the objective at z = 0, second order.
+  for (int j = 0; j < 2; ++j) {
+    auto f_at = [&](double h) {
+      std::vector<double> z = z0, g(static_cast<std::size_t>(p.m()));
+      z[static_cast<std::size_t>(j)] += h;
+      double f = 0;
+      EXPECT_TRUE(p.eval(z.data(), f, g.data()));
+      return f;
+    };
+    const double h = 1e-5;
+    const double fd = (-3 * f_at(0) + 4 * f_at(h) - f_at(2 * h)) / (2 * h);
+    EXPECT_NEAR(gf[static_cast<std::size_t>(j)], fd, 1e-6 * std::max(1.0, std::abs(fd))) << j;
+    EXPECT_NE(gf[static_cast<std::size_t>(j)], 0) << j;
   }
 }
 

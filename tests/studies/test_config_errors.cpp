@@ -228,28 +228,44 @@ TEST(ConfigErrors, EvaluationToleranceIsEvalOptionsRule) {
 
 // ---- free design keys: at most kMaxDesignDirections -------------------------------------
 
-TEST(ConfigErrors, NineFreeVariablesCannotBeWritten) {
-  // Only kMaxDesignDirections numeric design keys exist, so a ninth free variable is either
-  // not a design key or a key given twice; all eight free are accepted.
-  ASSERT_EQ(numeric_design_keys().size(), static_cast<std::size_t>(kMaxDesignDirections));
+TEST(ConfigErrors, AtMostEightDesignKeysAreFree) {
+  // kMaxDesignDirections (the design duals' slots) numeric design keys can be free at once; the
+  // design block's values are the start, inside the bounds.
+  const std::vector<std::string>& keys = numeric_design_keys();
+  ASSERT_GT(keys.size(), static_cast<std::size_t>(kMaxDesignDirections));
   json cfg = read_config("optimize_rms_torque.json");
+  const DesignParams start = [] {
+    DesignParams p;
+    p.payload_mass = 0.5;
+    p.actuator_inertia = {1e-4, 1e-4, 1e-4};
+    return p;
+  }();
   json vars = json::object();
-  for (const auto& k : numeric_design_keys()) {
-    const double x = get_design_key(DesignParams{}, k);
-    vars[k] = {x * 0.5, x * 1.5};
+  for (std::size_t j = 0; j < static_cast<std::size_t>(kMaxDesignDirections); ++j) {
+    const double x = get_design_key(start, keys[j]);
+    vars[keys[j]] = {x * 0.5, x * 1.5};
   }
   cfg["study"]["variables"] = vars;
-  for (const auto& k : numeric_design_keys()) cfg["design"][k] = get_design_key(DesignParams{}, k);
-  EXPECT_TRUE(config_issues(cfg).empty());
+  const json start_block = design_to_json(start);
+  for (auto it = start_block.begin(); it != start_block.end(); ++it)
+    cfg["design"][it.key()] = it.value();
+  EXPECT_TRUE(config_issues(cfg).empty()) << cfg["study"]["variables"].dump();
+
+  const std::string ninth = keys[static_cast<std::size_t>(kMaxDesignDirections)];
+  const double x = get_design_key(start, ninth);
+  cfg["study"]["variables"][ninth] = {x * 0.5, x * 1.5};
+  EXPECT_EQ(message_at(cfg, "/study/variables"),
+            "at most " + std::to_string(kMaxDesignDirections) + " design keys can be free");
+  cfg["study"]["variables"].erase(ninth);
 
   cfg["study"]["variables"]["alpha3_deg"] = {10, 20};
   EXPECT_EQ(message_at(cfg, "/study/variables/alpha3_deg"),
             "\"alpha3_deg\" is not a numeric design key (did you mean \"alpha1_deg\"?)");
 
   std::string text = cfg.dump();
-  const std::string ninth = "\"alpha3_deg\":[10,20]";
-  ASSERT_NE(text.find(ninth), std::string::npos);
-  text.replace(text.find(ninth), ninth.size(), "\"alpha1_deg\":[10,20]");
+  const std::string extra = "\"alpha3_deg\":[10,20]";
+  ASSERT_NE(text.find(extra), std::string::npos);
+  text.replace(text.find(extra), extra.size(), "\"alpha1_deg\":[10,20]");
   EXPECT_EQ(only_message_at(issues_of_text(text), "/study/variables/alpha1_deg"),
             "the key appears twice in this object");
 }

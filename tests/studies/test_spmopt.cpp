@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "cli_util.hpp"
+#include "spm/clearance.hpp"
 #include "spm/evaluate.hpp"
 #include "spm/optim/problem.hpp"
 #include "spm/studies/config.hpp"
@@ -61,13 +62,14 @@ TEST(Spmopt, PaperBaselineOutputsMatchTheLibrary) {
   TimeSeries s;
   const Evaluation ev = evaluate_trajectory(model, data, samples, cfg.eval, &s);
   ASSERT_TRUE(ev.feasible);
-  // timeseries.csv: exact header, 651 rows of 23 fields, values round-trip to the last bit.
+  // timeseries.csv: exact header, 651 rows of 24 fields, values round-trip to the last bit.
   std::string header;
   const auto rows = read_csv(out / "timeseries.csv", &header);
   EXPECT_EQ(header, kTimeseriesHeader);
   ASSERT_EQ(rows.size(), 651u);
   for (std::size_t k = 0; k < rows.size(); k += 50) {
-    ASSERT_EQ(rows[k].size(), 23u);
+    ASSERT_EQ(rows[k].size(), 24u);
+    EXPECT_EQ(std::stod(rows[k][23]), s.link_clearance_deg[k]);
     EXPECT_EQ(std::stod(rows[k][0]), s.t[k]);
     for (int i = 0; i < 3; ++i) {
       EXPECT_EQ(std::stod(rows[k][4 + i]), s.theta[k][i]);
@@ -104,7 +106,12 @@ TEST(Spmopt, PaperBaselineOutputsMatchTheLibrary) {
   std::size_t svgs = 0;
   for (std::size_t p = html.find("<svg"); p != std::string::npos; p = html.find("<svg", p + 1))
     ++svgs;
-  EXPECT_EQ(svgs, 6u);  // mechanism, Figs. 4-7, condition number
+  EXPECT_EQ(svgs, 7u);  // mechanism, Figs. 4-7, condition number, link clearance
+  // summary.json says where the links come closest; the drawing is at that instant.
+  EXPECT_EQ(sum["link_clearance_at"]["t_s"].get<double>(), ev.metrics.link_clearance_at.t_s);
+  EXPECT_EQ(sum["link_clearance_at"]["link_a"], link_name(ev.metrics.link_clearance_at.link_a));
+  EXPECT_EQ(sum["metrics"]["link_clearance_deg"].get<double>(), ev.metrics.link_clearance_deg);
+  EXPECT_NE(html.find("closest pair of links"), std::string::npos);
   for (const char* text :
        {"Paper findings", "Fig. 4", "Fig. 5", "Fig. 6", "Fig. 7", "Mechanism",
         "gives no link or platform densities", "paper_baseline", "smooth and singularity-free"})
@@ -529,7 +536,11 @@ TEST(Spmopt, ParetoFrontIsFeasibleNonDominatedAndReproducible) {
   std::string header;
   const auto rows = read_csv(d / "a" / "front.csv", &header);
   EXPECT_EQ(rows.size(), front.size());
-  EXPECT_EQ(header.rfind("alpha1_deg,alpha2_deg,beta_deg,distal_density_kg_per_m,gamma_deg,", 0),
+  // The design block flattened (its keys in order; the payload's members under "payload.").
+  EXPECT_EQ(header.rfind("actuator_inertia_kg_m2,alpha1_deg,alpha2_deg,beta_deg,distal_density_kg_"
+                         "per_m,gamma_deg,link_layers,payload.com_m,payload.inertia_kg_m2,payload."
+                         "mass_kg,platform_density_kg_per_m3,",
+                         0),
             0u)
       << header;
   EXPECT_NE(header.find(",peak_torque_Nm,"), std::string::npos);

@@ -1,6 +1,11 @@
 // Inverse dynamics by virtual power in angular velocities (docs/CONVENTIONS.md section 5):
 //   J^T tau = sum_k S_k^T (I_k omegadot_k + omega_k x I_k omega_k - c_k x m_k g),
-// and the paper's split of eq. (15) into acceleration, velocity and gravity terms.
+// and the paper's split of eq. (15) into acceleration, velocity and gravity terms. The platform
+// body carries the payload (section 8: ModelTpl::carried_inertia about O, its weight m_L g at
+// c_L), and actuator i's inertia I_a,i about u_i joins proximal link i (the projection p_i
+// gains I_a,i thetaddot_i: ModelTpl::proximal_axial_inertia). Without payload and actuator
+// inertia every added term is an exact zero: the torques are those of the bare mechanism to
+// the bit.
 #pragma once
 
 #include <Eigen/Core>
@@ -27,16 +32,19 @@ Eigen::Matrix<S, 3, 1> project(const DataTpl<S>& data, const Eigen::Matrix<S, 3,
   return tau;
 }
 
+/// I_C x in the base frame for the carried body (platform and payload), I_C = Rp
+/// carried_inertia Rp^T.
 template <class S>
-Eigen::Matrix<S, 3, 1> platform_inertia_times(const ModelTpl<S>& model, const DataTpl<S>& data,
-                                              const Eigen::Matrix<S, 3, 1>& x) {
-  return data.Rp * model.platform_inertia.cwiseProduct(data.Rp.transpose() * x);
+Eigen::Matrix<S, 3, 1> carried_inertia_times(const ModelTpl<S>& model, const DataTpl<S>& data,
+                                             const Eigen::Matrix<S, 3, 1>& x) {
+  return data.Rp * (model.carried_inertia * (data.Rp.transpose() * x));
 }
 
-/// The gravity moments -c_k x m_k g = m_k g x c_k after inverse_kinematics(): platform h_P,
-/// distal links h_d and the proximal links' projections p_i = u_i . (m_1 g x c_1i). The one
-/// place gravity enters: inverse_dynamics adds them to the inertial moments, dynamics_split
-/// projects them alone (tau_grav).
+/// The gravity moments -c_k x m_k g = m_k g x c_k after inverse_kinematics(): carried body h_P
+/// (the platform's m_P g x Rp c_P plus the payload's m_L g x Rp c_L, two terms so that a zero
+/// payload adds an exact zero), distal links h_d and the proximal links' projections p_i = u_i .
+/// (m_1 g x c_1i). The one place gravity enters: inverse_dynamics adds them to the inertial
+/// moments, dynamics_split projects them alone (tau_grav).
 template <class S>
 void gravity_moments(const ModelTpl<S>& model, const DataTpl<S>& data, Eigen::Matrix<S, 3, 1>& h_P,
                      std::array<Eigen::Matrix<S, 3, 1>, 3>& h_d, Eigen::Matrix<S, 3, 1>& p) {
@@ -44,20 +52,21 @@ void gravity_moments(const ModelTpl<S>& model, const DataTpl<S>& data, Eigen::Ma
   const Vec3 mg_P = model.platform_mass * model.gravity;
   const Vec3 mg_1 = model.proximal.mass * model.gravity;
   const Vec3 mg_2 = model.distal.mass * model.gravity;
-  h_P = mg_P.cross(data.Rp * model.platform_com);
+  const Vec3 mg_L = model.payload_mass * model.gravity;
+  h_P = mg_P.cross(data.Rp * model.platform_com) + mg_L.cross(data.Rp * model.payload_com);
   for (int i = 0; i < 3; ++i) {
     h_d[i] = mg_2.cross(model.distal.com(data.w[i], data.n_dist[i]));
     p[i] = model.u[i].dot(mg_1.cross(model.proximal.com(model.u[i], data.n_prox[i])));
   }
 }
 
-/// Platform gyroscopic moment Omega x I_P Omega in the platform frame (Omega = Rp^T omega),
-/// after rates().
+/// The carried body's gyroscopic moment Omega x I_C Omega in the platform frame (Omega = Rp^T
+/// omega, I_C = carried_inertia), after rates().
 template <class S>
 Eigen::Matrix<S, 3, 1> platform_gyroscopic(const ModelTpl<S>& model, const DataTpl<S>& data) {
   using Vec3 = Eigen::Matrix<S, 3, 1>;
   const Vec3 Omega = data.Rp.transpose() * data.omega;
-  const Vec3 IO = model.platform_inertia.cwiseProduct(Omega);
+  const Vec3 IO = model.carried_inertia * Omega;
   return Omega.cross(IO);
 }
 
@@ -83,12 +92,10 @@ const Eigen::Matrix<S, 3, 1>& inverse_dynamics(const ModelTpl<S>& model, DataTpl
   std::array<Vec3, 3> g_d;
   detail::gravity_moments(model, data, g_P, g_d, g_p);
   const Vec3 Omegadot = data.Rp.transpose() * data.omegadot;
-  const Vec3 h_P = data.Rp * (model.platform_inertia.cwiseProduct(Omegadot) +
-                              detail::platform_gyroscopic(model, data)) +
-                   g_P;
+  const Vec3 h_P =
+      data.Rp * (model.carried_inertia * Omegadot + detail::platform_gyroscopic(model, data)) + g_P;
   std::array<Vec3, 3> h_d;
   Vec3 p;
-  const S J_uu = model.proximal.inertia_ee();
   for (int i = 0; i < 3; ++i) {
     const Vec3& u = model.u[i];
     const Vec3& w = data.w[i];
@@ -97,7 +104,7 @@ const Eigen::Matrix<S, 3, 1>& inverse_dynamics(const ModelTpl<S>& model, DataTpl
         data.thetaddot[i] * u + data.phi2ddot[i] * w + detail::distal_transport(data, i);
     const Vec3 I_om2 = model.distal.inertia_times(w, data.n_dist[i], om2);
     h_d[i] = model.distal.inertia_times(w, data.n_dist[i], om2dot) + om2.cross(I_om2) + g_d[i];
-    p[i] = J_uu * data.thetaddot[i] + g_p[i];
+    p[i] = model.proximal_axial_inertia[i] * data.thetaddot[i] + g_p[i];
   }
   data.tau = detail::project(data, h_P, h_d, p);
   return data.tau;
@@ -126,21 +133,20 @@ void dynamics_split(const ModelTpl<S>& model, DataTpl<S>& data,
   detail::gravity_moments(model, data, h_P, h_d, p);
   data.tau_grav = detail::project(data, h_P, h_d, p);
   // Acceleration: M_omega applied to accel, through the same velocity maps S_k
-  const S J_uu = model.proximal.inertia_ee();
-  h_P = detail::platform_inertia_times(model, data, accel);
+  h_P = detail::carried_inertia_times(model, data, accel);
   for (int i = 0; i < 3; ++i) {
     const S invB = S(1) / data.Bdiag[i];
     const S th = data.A.row(i).dot(accel) * invB;
     const S ph2 = data.vxu[i].dot(accel) * invB;
     h_d[i] = model.distal.inertia_times(data.w[i], data.n_dist[i],
                                         Vec3(th * model.u[i] + ph2 * data.w[i]));
-    p[i] = J_uu * th;
+    p[i] = model.proximal_axial_inertia[i] * th;
   }
   data.tau_acc = detail::project(data, h_P, h_d, p);
   // Velocity: the inertia times the rates' share of omegadot, its joint accelerations from
   // rates()' closure with the velocity products, plus the gyroscopic moments.
   const Vec3 omegadot_vel = data.omegadot - accel;  // Gdot_T xdot
-  h_P = data.Rp * (model.platform_inertia.cwiseProduct(data.Rp.transpose() * omegadot_vel) +
+  h_P = data.Rp * (model.carried_inertia * (data.Rp.transpose() * omegadot_vel) +
                    detail::platform_gyroscopic(model, data));
   for (int i = 0; i < 3; ++i) {
     const S invB = S(1) / data.Bdiag[i];
@@ -154,30 +160,33 @@ void dynamics_split(const ModelTpl<S>& model, DataTpl<S>& data,
     const Vec3 om2dot = th * u + ph2 * w + detail::distal_transport(data, i);
     const Vec3 I_om2 = model.distal.inertia_times(w, data.n_dist[i], om2);
     h_d[i] = model.distal.inertia_times(w, data.n_dist[i], om2dot) + om2.cross(I_om2);
-    p[i] = J_uu * th;
+    p[i] = model.proximal_axial_inertia[i] * th;
   }
   data.tau_vel = detail::project(data, h_P, h_d, p);
 }
 
-/// Kinetic energy of all moving bodies after rates(), J.
+/// Kinetic energy of all moving bodies (the carried body, platform and payload; the links; the
+/// actuators' I_a,i thetadot_i^2 / 2) after rates(), J.
 template <class S>
 S kinetic_energy(const ModelTpl<S>& model, const DataTpl<S>& data) {
   using Vec3 = Eigen::Matrix<S, 3, 1>;
   const Vec3 Omega = data.Rp.transpose() * data.omega;
-  S T = Omega.dot(model.platform_inertia.cwiseProduct(Omega));
+  S T = Omega.dot(model.carried_inertia * Omega);
   for (int i = 0; i < 3; ++i) {
-    T += model.proximal.inertia_ee() * data.thetadot[i] * data.thetadot[i];
+    T += model.proximal_axial_inertia[i] * data.thetadot[i] * data.thetadot[i];
     const Vec3 om2 = data.thetadot[i] * model.u[i] + data.phi2dot[i] * data.w[i];
     T += om2.dot(model.distal.inertia_times(data.w[i], data.n_dist[i], om2));
   }
   return T / S(2);
 }
 
-/// Potential energy -sum m_k g . c_k after inverse_kinematics(), J (zero at O).
+/// Potential energy -sum m_k g . c_k (the payload's with the platform's) after
+/// inverse_kinematics(), J (zero at O).
 template <class S>
 S potential_energy(const ModelTpl<S>& model, const DataTpl<S>& data) {
   using Vec3 = Eigen::Matrix<S, 3, 1>;
-  Vec3 mc = model.platform_mass * (data.Rp * model.platform_com);
+  Vec3 mc = model.platform_mass * (data.Rp * model.platform_com) +
+            model.payload_mass * (data.Rp * model.payload_com);
   for (int i = 0; i < 3; ++i)
     mc += model.proximal.mass * model.proximal.com(model.u[i], data.n_prox[i]) +
           model.distal.mass * model.distal.com(data.w[i], data.n_dist[i]);

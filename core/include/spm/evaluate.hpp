@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "spm/clearance.hpp"
 #include "spm/dynamics.hpp"
 #include "spm/kinematics.hpp"
 #include "spm/model.hpp"
@@ -86,6 +87,14 @@ inline bool split_defined_at(const PoseSample& s, const EvalOptions& opts) {
 SampleStatus evaluate_sample(const Model& model, Data& data, const PoseSample& s,
                              const EvalOptions& opts);
 
+/// Where a trajectory's link clearance is smallest (docs/CONVENTIONS.md section 9): the first
+/// sample where it is attained and the pair of links there (link indices of spm/clearance.hpp,
+/// link_name() names them). Unknown (NaN, -1) before any sample.
+struct LinkClearanceAt {
+  double t_s = std::numeric_limits<double>::quiet_NaN();
+  int link_a = -1, link_b = -1;
+};
+
 struct Metrics {
   std::size_t samples = 0;        ///< samples evaluated
   std::size_t split_samples = 0;  ///< of which the split is defined
@@ -104,6 +113,12 @@ struct Metrics {
   /// rms_tau_grav_Nm / rms_tau_split_Nm: the share of the gravity term in the RMS torque.
   double gravity_rms_share = 0;
   double peak_thetadot_rad_per_s = 0;
+  /// min over samples and the pairs of links model.params().link_layers checks of the arcs'
+  /// geodesic distance, deg (section 9); 0 where links cross.
+  double link_clearance_deg = 0;
+  /// Where link_clearance_deg is attained. Not a metric (no row of the metric table, so not in
+  /// the table-driven outputs nor the store's columns).
+  LinkClearanceAt link_clearance_at;
 };
 
 /// True when every field is finite (every row of the metric table, spm/metric_table.hpp).
@@ -113,8 +128,9 @@ bool all_finite(const Metrics& m);
 /// (split_defined[k] == 0), so a writer must check the flag.
 struct TimeSeries {
   std::vector<double> t, cond;
-  std::vector<double> parallel;         ///< parallel measure per sample
-  std::vector<Eigen::Vector3d> serial;  ///< serial measures per sample
+  std::vector<double> parallel;            ///< parallel measure per sample
+  std::vector<Eigen::Vector3d> serial;     ///< serial measures per sample
+  std::vector<double> link_clearance_deg;  ///< link clearance per sample, deg (section 9)
   std::vector<Eigen::Vector3d> x, theta, thetadot, thetaddot, tau, tau_acc, tau_vel, tau_grav;
   std::vector<char> split_defined;
   void clear();
@@ -128,6 +144,8 @@ struct Evaluation {
 };
 
 /// Evaluates every sample, stopping at the first infeasible one. Fills `series` if given.
+/// Each feasible sample also gets its link clearance (spm/clearance.hpp, after the IK), for
+/// link_clearance_deg, link_clearance_at and the series' link_clearance_deg.
 /// Besides the per-sample checks: det A changing sign between two samples is a parallel
 /// singularity crossed (reported at the later sample); a metric that overflows is reported as
 /// non_finite at the last sample; no samples at all is empty_trajectory.

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "spm/ad.hpp"
+#include "spm/clearance.hpp"
 #include "spm/dynamics.hpp"
 #include "spm/evaluate.hpp"
 #include "spm/kinematics.hpp"
@@ -26,6 +27,9 @@ struct TrajectoryGradient {
   std::vector<Eigen::Matrix<DesignDual, 3, 1>> serial;    ///< serial measures per sample
   std::vector<Eigen::Matrix<DesignDual, 3, 1>> thetadot;  ///< joint rates per sample
   std::vector<DesignDual> cond, parallel;                 ///< per sample
+  /// Link clearance per sample, deg (docs/CONVENTIONS.md section 9): the active pair's distance
+  /// (the pair of the smallest one), 0 with derivative 0 where links cross.
+  std::vector<DesignDual> link_clearance_deg;
   DesignDual rms_torque, mean_inverse_cond, energy, moving_mass;
   /// Over the split samples.
   DesignDual rms_tau_acc, rms_tau_vel, rms_tau_grav, rms_tau_split, gravity_rms_share;
@@ -50,6 +54,7 @@ void trajectory_gradient(const DesignParamsTpl<DesignDual>& params,
   out.thetadot.assign(n, V3::Zero());
   out.cond.assign(n, S(0));
   out.parallel.assign(n, S(0));
+  out.link_clearance_deg.assign(n, S(0));
   std::vector<V3> acc(n, V3::Zero()), vel(n, V3::Zero()), grav(n, V3::Zero());
   std::vector<S> power(n, S(0));
   std::vector<char> split(n, 0);
@@ -57,6 +62,7 @@ void trajectory_gradient(const DesignParamsTpl<DesignDual>& params,
     const PoseSample& s = samples[k];
     DataTpl<S> d(model);
     inverse_kinematics_axes(model, d, s.Rp.template cast<S>());
+    out.link_clearance_deg[k] = link_clearance(model, d).degrees();
     jacobian(model, d);
     condition_number(model, d);
     rates(model, d, s.omega.template cast<S>(), s.omegadot.template cast<S>());

@@ -47,18 +47,30 @@ bool body_frames(const ModelTpl<S>& model, const Vec3T<S>& x, std::array<Mat3T<S
   return true;
 }
 
-/// Body-frame inertia about O, centre of mass and mass of body k (numbering of body_frames).
+/// Body-frame inertia about O, centre of mass and mass of body k (numbering of body_frames),
+/// with what the bodies carry and drive (docs/CONVENTIONS.md section 8): the platform body is
+/// the platform and the payload as one rigid body (their total mass, their common centre of
+/// mass, the platform's diagonal inertia plus the payload's moved to O by the parallel axis
+/// theorem); proximal link k carries actuator k's rotor, I_a,k e1 e1^T (e1 = u_k, the frame's
+/// first column).
 template <class S>
 void body_constants(const ModelTpl<S>& model, int k, Mat3T<S>& I0, Vec3T<S>& c0, S& m) {
+  const DesignParamsTpl<S>& p = model.params();
   if (k == 6) {
-    I0 = model.platform_inertia.asDiagonal();
-    c0 = model.platform_com;
-    m = model.platform_mass;
+    const S mP = model.platform_mass, mL = p.payload_mass;
+    const Vec3T<S> cP = model.platform_com, cL = p.payload_com;
+    const Mat3T<S> IL = (p.payload_inertia + p.payload_inertia.transpose()) / S(2);
+    m = mP + mL;
+    c0 = (mP * cP + mL * cL) / m;
+    Mat3T<S> shift = -cL * cL.transpose();
+    shift.diagonal().array() += cL.dot(cL);
+    I0 = Mat3T<S>(model.platform_inertia.asDiagonal()) + IL + mL * shift;
     return;
   }
   const ArcTpl<S>& arc = k < 3 ? model.proximal : model.distal;
   const Vec3T<S> e1(S(1), S(0), S(0)), e2(S(0), S(1), S(0));
   I0 = arc.inertia(e1, e2);
+  if (k < 3) I0(0, 0) += p.actuator_inertia[static_cast<std::size_t>(k)];
   c0 = arc.com(e1, e2);
   m = arc.mass;
 }

@@ -26,7 +26,7 @@ enum class MetricKind { Sum, Max, Min };
 const char* to_string(MetricKind k);  ///< "sum", "max", "min"
 
 /// The per-sample quantity a Max or Min metric is the extremum of.
-enum class SampleQuantity { None, Torque, Thetadot, Cond, Serial, Parallel };
+enum class SampleQuantity { None, Torque, Thetadot, Cond, Serial, Parallel, Clearance };
 /// Values per sample: 3 (one per joint or leg) or 1.
 constexpr int per_sample(SampleQuantity q) {
   return q == SampleQuantity::Torque || q == SampleQuantity::Thetadot || q == SampleQuantity::Serial
@@ -77,7 +77,7 @@ struct MetricDef {
 };
 
 // clang-format off
-inline constexpr std::array<MetricDef, 19> kMetricTable{{
+inline constexpr std::array<MetricDef, 20> kMetricTable{{
   {.name = "peak_torque_Nm", .unit = "N m", .label = "peak torque",
    .what = "max over samples and joints of |tau_i|",
    .kind = MetricKind::Max, .atlas = true, .field = &Metrics::peak_torque_Nm, .sample = SampleQuantity::Torque},
@@ -126,6 +126,9 @@ inline constexpr std::array<MetricDef, 19> kMetricTable{{
   {.name = "parallel_margin", .unit = "", .label = "parallel margin",
    .what = "min over samples of |det A| / sin(a2)^3",
    .kind = MetricKind::Min, .higher_is_better = true, .digits = 6, .field = &Metrics::parallel_margin, .sample = SampleQuantity::Parallel},
+  {.name = "link_clearance_deg", .unit = "deg", .label = "link clearance",
+   .what = "min over samples and checked link pairs of the arcs' geodesic distance (0: links cross)",
+   .kind = MetricKind::Min, .higher_is_better = true, .digits = 6, .field = &Metrics::link_clearance_deg, .sample = SampleQuantity::Clearance},
   {.name = "moving_mass_kg", .unit = "kg", .label = "moving mass",
    .what = "3 proximal + 3 distal links + platform",
    .design_only = true, .field = &Metrics::moving_mass_kg, .dual = &TrajectoryGradient::moving_mass},

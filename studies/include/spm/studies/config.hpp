@@ -115,6 +115,10 @@ struct StudyConfig {
   /// The report's "paper findings" section (an evaluate study): report.paper_findings, by
   /// default on for the paper's geometry (alpha1, alpha2, beta, gamma) on the paper's trajectory.
   bool paper_findings = false;
+  /// report.clearance_width_deg: a Pareto report marks the front designs whose
+  /// link_clearance_deg is below it (links of that angular width would collide), when the study
+  /// does not bound the clearance itself. Default 5 deg (a 9 mm link at R = 0.1 m).
+  double clearance_width_deg = 5;
   nlohmann::json resolved;  ///< the config with every default filled in, paths resolved
   /// Plausibility warnings (values that are almost always a unit mistake): shown on the
   /// terminal and recorded in the summary, never refused.
@@ -145,6 +149,9 @@ using optim::numeric_design_keys;
 using optim::set_design_key;
 /// The design as the config's "design" block (config units).
 nlohmann::json design_to_json(const DesignParams& p);
+/// Sets design key `key` (a numeric design key, config units) in a design block as the config
+/// writes it: payload_mass_kg is payload/mass_kg, actuator_inertia_kg_m2 all three joints.
+void set_design_block_key(nlohmann::json& design, const std::string& key, double value);
 
 /// Closest candidate to `word` within a small edit distance, or "".
 std::string did_you_mean(const std::string& word, const std::vector<std::string>& candidates);

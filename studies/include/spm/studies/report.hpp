@@ -62,6 +62,7 @@ struct ParetoMethodView {
 struct ParetoFrontView {
   std::vector<std::vector<double>> points, x;
   std::vector<std::string> method;
+  std::vector<double> clearance_deg;  ///< each front point's link_clearance_deg
   std::vector<double> baseline, reference;
   std::vector<std::size_t> dominating;
   long knee = -1;
