@@ -130,7 +130,7 @@ inline constexpr std::array<MetricDef, 20> kMetricTable{{
    .what = "min over samples and checked link pairs of the arcs' geodesic distance (0: links cross)",
    .kind = MetricKind::Min, .higher_is_better = true, .digits = 6, .field = &Metrics::link_clearance_deg, .sample = SampleQuantity::Clearance},
   {.name = "moving_mass_kg", .unit = "kg", .label = "moving mass",
-   .what = "3 proximal + 3 distal links + platform",
+   .what = "3 proximal + 3 distal links + platform + payload",
    .design_only = true, .field = &Metrics::moving_mass_kg, .dual = &TrajectoryGradient::moving_mass},
   {.name = "gci", .unit = "", .label = "GCI (workspace)",
    .what = "mean 1/kappa over the workspace region",
