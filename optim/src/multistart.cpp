@@ -317,13 +317,8 @@ void add_totals(OptimizeResult& out) {
 
 std::vector<FieldIssue> MultiStartOptions::validate() const {
   std::vector<FieldIssue> e;
-  if (starts < 1 || starts > kMaxStarts)
-    e.push_back({"starts", std::to_string(starts) +
-                               " is out of range: expected an integer in [1, " +
-                               std::to_string(kMaxStarts) + "]"});
-  if (threads < 0)
-    e.push_back(
-        {"threads", std::to_string(threads) + " is out of range: expected an integer >= 0"});
+  check_integer(e, "starts", starts, 1, kMaxStarts);
+  check_integer(e, "threads", threads, 0);
   return e;
 }
 

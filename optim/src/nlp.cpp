@@ -38,9 +38,7 @@ std::vector<FieldIssue> SolverOptions::validate() const {
     if (!r.contains(v)) e.push_back({field, out_of_range_message(format_number(v), r), r});
   };
   auto integer = [&](const char* field, long long v, long long lo, long long hi) {
-    if (v < lo || v > hi)
-      e.push_back({field, std::to_string(v) + " is out of range: expected an integer in [" +
-                              std::to_string(lo) + ", " + std::to_string(hi) + "]"});
+    check_integer(e, field, v, lo, hi);
   };
   if (!find_algorithm(algorithm))
     e.push_back({"algorithm", "unknown algorithm \"" + algorithm + "\""});

@@ -353,9 +353,7 @@ std::vector<ObjectiveVector> simplex_lattice(int m, int points) {
 std::vector<FieldIssue> ParetoOptions::validate() const {
   std::vector<FieldIssue> e;
   auto integer = [&](const char* field, long long v, long long lo, long long hi) {
-    if (v < lo || v > hi)
-      e.push_back({field, std::to_string(v) + " is out of range: expected an integer in [" +
-                              std::to_string(lo) + ", " + std::to_string(hi) + "]"});
+    check_integer(e, field, v, lo, hi);
   };
   const bool nsga = method == "nsga2";
   if (!nsga && method != "nnc" && method != "epsilon_constraint" && method != "weighted_sum")
@@ -365,9 +363,7 @@ std::vector<FieldIssue> ParetoOptions::validate() const {
   integer("starts_per_point", starts_per_point, 1, kMaxStarts);
   if (anchor_starts) integer("anchor_starts", *anchor_starts, 1, kMaxStarts);
   integer("generations", generations, 1, kMaxGenerations);
-  if (threads < 0)
-    e.push_back(
-        {"threads", std::to_string(threads) + " is out of range: expected an integer >= 0"});
+  check_integer(e, "threads", threads, 0);
   return e;
 }
 

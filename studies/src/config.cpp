@@ -116,6 +116,19 @@ std::vector<FieldIssue> issues_from(const DesignParams& p, const std::string& pr
   return out;
 }
 
+/// The design block's payload, actuator_inertia_kg_m2 and link_layers of `p`, into `d`.
+void carried_to_json(const DesignParams& p, json& d) {
+  json rows = json::array();
+  for (int r = 0; r < 3; ++r)
+    rows.push_back({p.payload_inertia(r, 0), p.payload_inertia(r, 1), p.payload_inertia(r, 2)});
+  d["payload"] = {{"mass_kg", p.payload_mass},
+                  {"com_m", {p.payload_com[0], p.payload_com[1], p.payload_com[2]}},
+                  {"inertia_kg_m2", rows}};
+  d["actuator_inertia_kg_m2"] = {p.actuator_inertia[0], p.actuator_inertia[1],
+                                 p.actuator_inertia[2]};
+  d["link_layers"] = to_string(p.link_layers);
+}
+
 /// design.payload {mass_kg, com_m, inertia_kg_m2} (optional: none) and
 /// design.actuator_inertia_kg_m2 [I1, I2, I3] (optional: zeros); their rules are spm::validate's.
 void parse_payload(Ctx& ctx, Obj& design, DesignParams& p, json& resolved) {
@@ -152,17 +165,9 @@ void parse_payload(Ctx& ctx, Obj& design, DesignParams& p, json& resolved) {
     for (std::size_t i = 0; i < 3; ++i) p.actuator_inertia[i] = (*a)[i];
     report_issues(ctx, design, issues_from(p, "actuator_inertia"), payload_field_keys());
   }
-  json rows = json::array();
-  for (int r = 0; r < 3; ++r)
-    rows.push_back({p.payload_inertia(r, 0), p.payload_inertia(r, 1), p.payload_inertia(r, 2)});
-  resolved["payload"] = {{"mass_kg", p.payload_mass},
-                         {"com_m", {p.payload_com[0], p.payload_com[1], p.payload_com[2]}},
-                         {"inertia_kg_m2", rows}};
-  resolved["actuator_inertia_kg_m2"] = {p.actuator_inertia[0], p.actuator_inertia[1],
-                                        p.actuator_inertia[2]};
   const auto layers = design.choice("link_layers", false, {"single", "nested"}, "single");
   if (layers) p.link_layers = *layers == "nested" ? LinkLayers::Nested : LinkLayers::Single;
-  resolved["link_layers"] = to_string(p.link_layers);
+  carried_to_json(p, resolved);
 }
 
 /// Fills `p` (SI) and `resolved` (config units, as written, with the defaults). Each number is
@@ -1075,15 +1080,7 @@ json design_to_json(const DesignParams& p) {
   d["working_mode"] = {p.mode[0], p.mode[1], p.mode[2]};
   d["theta_reference_deg"] = {p.theta_reference[0] / kDeg, p.theta_reference[1] / kDeg,
                               p.theta_reference[2] / kDeg};
-  json rows = json::array();
-  for (int r = 0; r < 3; ++r)
-    rows.push_back({p.payload_inertia(r, 0), p.payload_inertia(r, 1), p.payload_inertia(r, 2)});
-  d["payload"] = {{"mass_kg", p.payload_mass},
-                  {"com_m", {p.payload_com[0], p.payload_com[1], p.payload_com[2]}},
-                  {"inertia_kg_m2", rows}};
-  d["actuator_inertia_kg_m2"] = {p.actuator_inertia[0], p.actuator_inertia[1],
-                                 p.actuator_inertia[2]};
-  d["link_layers"] = to_string(p.link_layers);
+  carried_to_json(p, d);
   return d;
 }
 

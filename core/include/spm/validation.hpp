@@ -77,6 +77,19 @@ struct FieldIssue {
   std::string str() const { return field + ": " + message; }
 };
 
+/// Appends "V is out of range: expected an integer in [lo, hi]" (or ">= lo" when hi is the
+/// type's largest) for `field` to `issues` when v lies outside [lo, hi]: how every struct's
+/// validate() words an integer's range.
+inline void check_integer(std::vector<FieldIssue>& issues, const std::string& field, long long v,
+                          long long lo, long long hi = std::numeric_limits<long long>::max()) {
+  if (v >= lo && v <= hi) return;
+  issues.push_back(
+      {field, std::to_string(v) + " is out of range: expected an integer " +
+                  (hi == std::numeric_limits<long long>::max()
+                       ? ">= " + std::to_string(lo)
+                       : "in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]")});
+}
+
 /// The issues of `issues` with field `field`.
 inline std::vector<FieldIssue> issues_of(const std::vector<FieldIssue>& issues,
                                          const std::string& field) {
