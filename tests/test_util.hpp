@@ -3,10 +3,13 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
+#include <utility>
 #include <vector>
 
+#include "spm/dynamics.hpp"
 #include "spm/euler.hpp"
 #include "spm/evaluate.hpp"
 #include "spm/kinematics.hpp"
@@ -127,6 +130,55 @@ inline Eigen::Matrix3d expmap(const Eigen::Vector3d& r) {
 template <class A, class B>
 double rel_err(const A& a, const B& b, double floor = 1e-300) {
   return (a - b).cwiseAbs().maxCoeff() / std::max(b.cwiseAbs().maxCoeff(), floor);
+}
+
+/// One sample through the whole fast path: the pose at (t, x, xd, xdd), inverse kinematics,
+/// Jacobian, condition number, rates, inverse dynamics and the split. False without an IK root.
+struct FullSample {
+  Data d;
+  PoseSample s;
+  explicit FullSample(const Model& m) : d(m) {}
+};
+inline bool evaluate_full(const Model& model, FullSample& f, double t, const Eigen::Vector3d& x,
+                          const Eigen::Vector3d& xd, const Eigen::Vector3d& xdd) {
+  f.s = make_pose_sample(t, x, xd, xdd);
+  if (inverse_kinematics(model, f.d, f.s.Rp) != KinStatus::Ok) return false;
+  jacobian(model, f.d);
+  condition_number(model, f.d);
+  rates(model, f.d, f.s.omega, f.s.omegadot);
+  inverse_dynamics(model, f.d);
+  dynamics_split(model, f.d, f.s.accel);
+  return true;
+}
+
+/// The power balance along `traj`: at t = 0.2, 0.57, ... < 6.4 s, the actuators' power
+/// tau . thetadot and d(T + V)/dt by a fourth-order central difference (h = 1 ms), at the instants
+/// where both are finite and the serial and parallel margins are >= 0.3 (away from singularities,
+/// where the energy's higher derivatives stay moderate). Pairs (power, dE/dt).
+inline std::vector<std::pair<double, double>> power_balance(const Model& model,
+                                                            const Trajectory& traj) {
+  FullSample f(model);
+  auto energy = [&](double t, double* power) {
+    Eigen::Vector3d x, xd, xdd;
+    traj.evaluate(t, x, xd, xdd);
+    if (!evaluate_full(model, f, t, x, xd, xdd)) return std::numeric_limits<double>::quiet_NaN();
+    if (power) *power = f.d.tau.dot(f.d.thetadot);
+    return kinetic_energy(model, f.d) + potential_energy(model, f.d);
+  };
+  std::vector<std::pair<double, double>> out;
+  for (double t = 0.2; t < 6.4; t += 0.37) {
+    double P = 0;
+    const double E0 = energy(t, &P);
+    const double sm = f.d.serial_measure.minCoeff(), pm = f.d.parallel_measure;
+    const double h = 1e-3;
+    const double dE = (-energy(t + 2 * h, nullptr) + 8 * energy(t + h, nullptr) -
+                       8 * energy(t - h, nullptr) + energy(t - 2 * h, nullptr)) /
+                      (12 * h);
+    if (!std::isfinite(E0) || !std::isfinite(dE)) continue;
+    if (sm < 0.3 || pm < 0.3) continue;
+    out.emplace_back(P, dE);
+  }
+  return out;
 }
 
 }  // namespace spm::test

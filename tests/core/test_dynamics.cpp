@@ -12,24 +12,6 @@
 namespace spm {
 namespace {
 
-struct Fast {
-  Data d;
-  PoseSample s;
-  explicit Fast(const Model& m) : d(m) {}
-};
-
-bool fast_eval(const Model& model, Fast& f, double t, const Eigen::Vector3d& x,
-               const Eigen::Vector3d& xd, const Eigen::Vector3d& xdd) {
-  f.s = make_pose_sample(t, x, xd, xdd);
-  if (inverse_kinematics(model, f.d, f.s.Rp) != KinStatus::Ok) return false;
-  jacobian(model, f.d);
-  condition_number(model, f.d);
-  rates(model, f.d, f.s.omega, f.s.omegadot);
-  inverse_dynamics(model, f.d);
-  dynamics_split(model, f.d, f.s.accel);
-  return true;
-}
-
 // Both sides are exact to rounding; the Lagrange side solves with J_x = J G_T, whose
 // conditioning (|sin phi| >= 0.2, margins >= 0.1) costs a few digits: 1e-9 relative.
 constexpr double kAgree = 1e-9;
@@ -43,8 +25,8 @@ TEST(Dynamics, VirtualPowerEqualsLagrangeWithSplit) {
     const Eigen::Vector3d& x = c.x;
     const Model& model = c.model;
     const Eigen::Vector3d xd = Eigen::Vector3d::Random() * 2, xdd = Eigen::Vector3d::Random() * 5;
-    Fast f(model);
-    ASSERT_TRUE(fast_eval(model, f, 0, x, xd, xdd));
+    test::FullSample f(model);
+    ASSERT_TRUE(test::evaluate_full(model, f, 0, x, xd, xdd));
     const lagrange::Terms L = lagrange::terms(p, x, xd, xdd);
     ASSERT_TRUE(L.ok);
     const double e = test::rel_err(f.d.tau, L.tau);
@@ -88,26 +70,8 @@ TEST(Dynamics, PowerBalanceAlongTrajectory) {
   int checked = 0;
   for (int n = 0; n < 10; ++n) {
     const Model model(test::random_design(rng));
-    Fast f(model);
-    auto energy = [&](double t, double* power) {
-      Eigen::Vector3d x, xd, xdd;
-      traj.evaluate(t, x, xd, xdd);
-      if (!fast_eval(model, f, t, x, xd, xdd)) return std::numeric_limits<double>::quiet_NaN();
-      if (power) *power = f.d.tau.dot(f.d.thetadot);
-      return kinetic_energy(model, f.d) + potential_energy(model, f.d);
-    };
-    for (double t = 0.2; t < 6.4; t += 0.37) {
-      double P = 0;
-      const double E0 = energy(t, &P);
-      const double sm = f.d.serial_measure.minCoeff(), pm = f.d.parallel_measure;
-      const double h = 1e-3;
-      const double dE = (-energy(t + 2 * h, nullptr) + 8 * energy(t + h, nullptr) -
-                         8 * energy(t - h, nullptr) + energy(t - 2 * h, nullptr)) /
-                        (12 * h);
-      if (!std::isfinite(E0) || !std::isfinite(dE)) continue;
-      // Away from singularities, where the energy's higher derivatives stay moderate.
-      if (sm < 0.3 || pm < 0.3) continue;
-      EXPECT_NEAR(P, dE, 1e-8 * std::max(1.0, std::abs(P))) << "t = " << t;
+    for (const auto& [P, dE] : test::power_balance(model, traj)) {
+      EXPECT_NEAR(P, dE, 1e-8 * std::max(1.0, std::abs(P)));
       ++checked;
     }
   }
@@ -120,8 +84,9 @@ TEST(Dynamics, StaticsEqualsGravityTermAndVirtualWork) {
     const test::RegularCase c = test::random_regular_case(rng);
     const Model& model = c.model;
     const Eigen::Vector3d& x = c.x;
-    Fast f(model);
-    ASSERT_TRUE(fast_eval(model, f, 0, x, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
+    test::FullSample f(model);
+    ASSERT_TRUE(
+        test::evaluate_full(model, f, 0, x, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
     EXPECT_LT(test::rel_err(f.d.tau, f.d.tau_grav), 1e-14);
     EXPECT_LT(f.d.tau_acc.norm() + f.d.tau_vel.norm(), 1e-13 * f.d.tau.norm());
     // Virtual work: J^T tau = grad of V over small rotations exp(r) Rp (central differences).
@@ -161,16 +126,16 @@ TEST(Dynamics, RotatingTheTrajectoryBy120DegreesPermutesTheLegs) {
       q.theta_reference[(i + 1) % 3] = p.theta_reference[i];
     }
     const Model mp(p), mq(q);
-    Fast fp(mp), fq(mq);
+    test::FullSample fp(mp), fq(mq);
     const HarmonicTrajectory traj = HarmonicTrajectory::paper();
     int checked = 0;
     for (double t = 0; t <= 6.5; t += 0.5) {
       Eigen::Vector3d x, xd, xdd;
       traj.evaluate(t, x, xd, xdd);
-      if (!fast_eval(mp, fp, t, x, xd, xdd)) continue;
+      if (!test::evaluate_full(mp, fp, t, x, xd, xdd)) continue;
       // Rz(120) Rp Rz(-120) in ZXZ angles: psi + 120 deg, delta - 120 deg.
       const Eigen::Vector3d xr = x + Eigen::Vector3d(third, 0, -third);
-      ASSERT_TRUE(fast_eval(mq, fq, t, xr, xd, xdd));
+      ASSERT_TRUE(test::evaluate_full(mq, fq, t, xr, xd, xdd));
       for (int i = 0; i < 3; ++i) {
         const int j = (i + 1) % 3;
         EXPECT_NEAR(fq.d.tau[j], fp.d.tau[i], 1e-11 * std::max(1.0, fp.d.tau.norm()));
@@ -193,12 +158,12 @@ TEST(Dynamics, ReferenceVectorsDoNotChangeTorquesOrRates) {
     DesignParams q = p;
     for (auto& xi : q.theta_reference) xi = test::uniform(rng, -3, 3);
     const Model mp(p), mq(q);
-    Fast fp(mp), fq(mq);
+    test::FullSample fp(mp), fq(mq);
     for (double t = 0; t <= 6.5; t += 0.25) {
       Eigen::Vector3d x, xd, xdd;
       traj.evaluate(t, x, xd, xdd);
-      if (!fast_eval(mp, fp, t, x, xd, xdd)) continue;
-      ASSERT_TRUE(fast_eval(mq, fq, t, x, xd, xdd));
+      if (!test::evaluate_full(mp, fp, t, x, xd, xdd)) continue;
+      ASSERT_TRUE(test::evaluate_full(mq, fq, t, x, xd, xdd));
       const double scale = std::max(1.0, fp.d.tau.norm());
       EXPECT_LT((fq.d.tau - fp.d.tau).norm(), 1e-12 * scale);
       EXPECT_LT((fq.d.tau_acc - fp.d.tau_acc).norm(), 1e-12 * scale);

@@ -186,23 +186,6 @@ void add_random_actuators(std::mt19937_64& rng, DesignParams& p) {
     a = test::uniform(rng, 0.1, 3.0) * bare.proximal.inertia_ee();
 }
 
-struct Fast {
-  Data d;
-  PoseSample s;
-  explicit Fast(const Model& m) : d(m) {}
-};
-
-bool fast_eval(const Model& model, Fast& f, double t, const Eigen::Vector3d& x,
-               const Eigen::Vector3d& xd, const Eigen::Vector3d& xdd) {
-  f.s = make_pose_sample(t, x, xd, xdd);
-  if (inverse_kinematics(model, f.d, f.s.Rp) != KinStatus::Ok) return false;
-  jacobian(model, f.d);
-  rates(model, f.d, f.s.omega, f.s.omegadot);
-  inverse_dynamics(model, f.d);
-  dynamics_split(model, f.d, f.s.accel);
-  return true;
-}
-
 // As Dynamics.VirtualPowerEqualsLagrangeWithSplit: both sides are exact to rounding, the
 // Lagrange side solves with J_x = J G_T, whose conditioning (|sin phi| >= 0.2, margins >= 0.1)
 // costs a few digits; a payload up to twice the moving mass, off O by up to 0.8 R, changes the
@@ -222,8 +205,8 @@ TEST(Payload, VirtualPowerEqualsLagrange) {
     if (n % 4 == 2) p.actuator_inertia = {0, 0, 0};  // payload alone
     const Model model(p);
     const Eigen::Vector3d xd = Eigen::Vector3d::Random() * 2, xdd = Eigen::Vector3d::Random() * 5;
-    Fast f(model);
-    ASSERT_TRUE(fast_eval(model, f, 0, x, xd, xdd));
+    test::FullSample f(model);
+    ASSERT_TRUE(test::evaluate_full(model, f, 0, x, xd, xdd));
     const lagrange::Terms L = lagrange::terms(p, x, xd, xdd);
     ASSERT_TRUE(L.ok);
     const double e = test::rel_err(f.d.tau, L.tau);
@@ -247,8 +230,8 @@ TEST(Payload, VirtualPowerEqualsLagrange) {
       bare.payload_mass = 0;
       bare.payload_inertia.setZero();
       const Model mb(bare);
-      Fast fb(mb);
-      ASSERT_TRUE(fast_eval(mb, fb, 0, x, xd, xdd));
+      test::FullSample fb(mb);
+      ASSERT_TRUE(test::evaluate_full(mb, fb, 0, x, xd, xdd));
       EXPECT_GT((fb.d.tau - f.d.tau).norm(), 1e-2 * f.d.tau.norm());
     }
   }
@@ -287,8 +270,8 @@ TEST(Payload, NoPayloadReproducesTheBareMechanismBitForBit) {
       const Eigen::Vector3d xd =
           rest ? Eigen::Vector3d::Zero().eval() : Eigen::Vector3d(Eigen::Vector3d::Random() * 2);
       const Eigen::Vector3d xdd = Eigen::Vector3d::Random() * 5;
-      Fast f(model);
-      ASSERT_TRUE(fast_eval(model, f, 0, x, xd, xdd));
+      test::FullSample f(model);
+      ASSERT_TRUE(test::evaluate_full(model, f, 0, x, xd, xdd));
       Eigen::Vector3d acc, vel, grav;
       before::dynamics_split(model, f.d, f.s.accel, acc, vel, grav);
       EXPECT_TRUE(same_bits(f.d.tau, before::inverse_dynamics(model, f.d))) << n;
@@ -315,9 +298,9 @@ TEST(Payload, PointMassAtTheCentreChangesNoTorque) {
     const Model model(p);
     EXPECT_NEAR(model.moving_mass, bare.moving_mass + p.payload_mass, 1e-14 * model.moving_mass);
     const Eigen::Vector3d xd = Eigen::Vector3d::Random() * 2, xdd = Eigen::Vector3d::Random() * 5;
-    Fast f(model), fb(bare);
-    ASSERT_TRUE(fast_eval(model, f, 0, x, xd, xdd));
-    ASSERT_TRUE(fast_eval(bare, fb, 0, x, xd, xdd));
+    test::FullSample f(model), fb(bare);
+    ASSERT_TRUE(test::evaluate_full(model, f, 0, x, xd, xdd));
+    ASSERT_TRUE(test::evaluate_full(bare, fb, 0, x, xd, xdd));
     EXPECT_TRUE(same_bits(f.d.tau, fb.d.tau)) << n;
     EXPECT_TRUE(same_bits(f.d.tau_acc, fb.d.tau_acc)) << n;
     EXPECT_TRUE(same_bits(f.d.tau_vel, fb.d.tau_vel)) << n;
@@ -344,25 +327,8 @@ TEST(Payload, PowerBalanceAlongTrajectory) {
     add_random_payload(rng, p);
     add_random_actuators(rng, p);
     const Model model(p);
-    Fast f(model);
-    auto energy = [&](double t, double* power) {
-      Eigen::Vector3d x, xd, xdd;
-      traj.evaluate(t, x, xd, xdd);
-      if (!fast_eval(model, f, t, x, xd, xdd)) return std::numeric_limits<double>::quiet_NaN();
-      if (power) *power = f.d.tau.dot(f.d.thetadot);
-      return kinetic_energy(model, f.d) + potential_energy(model, f.d);
-    };
-    for (double t = 0.2; t < 6.4; t += 0.37) {
-      double P = 0;
-      const double E0 = energy(t, &P);
-      const double sm = f.d.serial_measure.minCoeff(), pm = f.d.parallel_measure;
-      const double h = 1e-3;
-      const double dE = (-energy(t + 2 * h, nullptr) + 8 * energy(t + h, nullptr) -
-                         8 * energy(t - h, nullptr) + energy(t - 2 * h, nullptr)) /
-                        (12 * h);
-      if (!std::isfinite(E0) || !std::isfinite(dE)) continue;
-      if (sm < 0.3 || pm < 0.3) continue;
-      EXPECT_NEAR(P, dE, 1e-8 * std::max(1.0, std::abs(P))) << "t = " << t;
+    for (const auto& [P, dE] : test::power_balance(model, traj)) {
+      EXPECT_NEAR(P, dE, 1e-8 * std::max(1.0, std::abs(P)));
       ++checked;
     }
   }
@@ -393,10 +359,10 @@ TEST(Payload, PayloadTorquesAreNewtonEulerAboutTheFixedPoint) {
           at_rest ? Eigen::Vector3d::Zero().eval() : Eigen::Vector3d(Eigen::Vector3d::Random() * 2);
       const Eigen::Vector3d xdd =
           at_rest ? Eigen::Vector3d::Zero().eval() : Eigen::Vector3d(Eigen::Vector3d::Random() * 5);
-      Fast fb(bare), fl(loaded), fr(rotors);
-      ASSERT_TRUE(fast_eval(bare, fb, 0, x, xd, xdd));
-      ASSERT_TRUE(fast_eval(loaded, fl, 0, x, xd, xdd));
-      ASSERT_TRUE(fast_eval(rotors, fr, 0, x, xd, xdd));
+      test::FullSample fb(bare), fl(loaded), fr(rotors);
+      ASSERT_TRUE(test::evaluate_full(bare, fb, 0, x, xd, xdd));
+      ASSERT_TRUE(test::evaluate_full(loaded, fl, 0, x, xd, xdd));
+      ASSERT_TRUE(test::evaluate_full(rotors, fr, 0, x, xd, xdd));
       const Eigen::Matrix3d& Rp = fb.d.Rp;
       const Eigen::Vector3d& c = p.payload_com;
       const Eigen::Matrix3d IO =
@@ -458,8 +424,8 @@ TEST(Payload, SplitTermsAddUpAndTheVelocityTermVanishesAtRest) {
       const Eigen::Vector3d xd =
           rest ? Eigen::Vector3d::Zero().eval() : Eigen::Vector3d(Eigen::Vector3d::Random() * 2);
       const Eigen::Vector3d xdd = Eigen::Vector3d::Random() * 5;
-      Fast f(model);
-      ASSERT_TRUE(fast_eval(model, f, 0, x, xd, xdd));
+      test::FullSample f(model);
+      ASSERT_TRUE(test::evaluate_full(model, f, 0, x, xd, xdd));
       const double scale =
           f.d.tau_acc.norm() + f.d.tau_vel.norm() + f.d.tau_grav.norm() + f.d.tau.norm();
       EXPECT_LT((f.d.tau_acc + f.d.tau_vel + f.d.tau_grav - f.d.tau).norm(), 1e-13 * scale);
@@ -502,8 +468,8 @@ TEST(Payload, DesignGradientsWithRespectToPayloadAndRotors) {
       DesignParams q = p;
       set_design_value(q, k == 0 ? 8 : kActuatorInertiaField, v);
       const Model m(q);
-      Fast f(m);
-      EXPECT_TRUE(fast_eval(m, f, 0, x, xd, xdd));
+      test::FullSample f(m);
+      EXPECT_TRUE(test::evaluate_full(m, f, 0, x, xd, xdd));
       return f.d.tau;
     };
     for (int k = 0; k < 2; ++k) {

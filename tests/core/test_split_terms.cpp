@@ -26,23 +26,6 @@ namespace {
 // O(1) of it).
 constexpr double kSumRel = 1e-12;
 
-struct Eval {
-  Data d;
-  PoseSample s;
-  explicit Eval(const Model& m) : d(m) {}
-};
-
-bool eval(const Model& model, Eval& f, const Eigen::Vector3d& x, const Eigen::Vector3d& xd,
-          const Eigen::Vector3d& xdd) {
-  f.s = make_pose_sample(0, x, xd, xdd);
-  if (inverse_kinematics(model, f.d, f.s.Rp) != KinStatus::Ok) return false;
-  jacobian(model, f.d);
-  rates(model, f.d, f.s.omega, f.s.omegadot);
-  inverse_dynamics(model, f.d);
-  dynamics_split(model, f.d, f.s.accel);
-  return true;
-}
-
 /// |tau_acc + tau_vel + tau_grav - tau|_inf relative to the terms' size.
 double sum_error(const Data& d) {
   const double scale = d.tau_acc.cwiseAbs().maxCoeff() + d.tau_vel.cwiseAbs().maxCoeff() +
@@ -62,8 +45,8 @@ TEST(SplitTerms, SumToTheTotalTorqueOnRandomDesignsPosesAndRates) {
     const double v = std::pow(10.0, test::uniform(rng, -2, 1.5));
     const double a = std::pow(10.0, test::uniform(rng, -2, 2));
     const Eigen::Vector3d xd = Eigen::Vector3d::Random() * v, xdd = Eigen::Vector3d::Random() * a;
-    Eval f(model);
-    ASSERT_TRUE(eval(model, f, x, xd, xdd));
+    test::FullSample f(model);
+    ASSERT_TRUE(test::evaluate_full(model, f, 0, x, xd, xdd));
     ASSERT_TRUE(f.d.tau.allFinite() && f.d.tau_vel.allFinite());
     const double e = sum_error(f.d);
     worst = std::max(worst, e);
@@ -83,13 +66,14 @@ TEST(SplitTerms, RestingPoseHasNoVelocityTerm) {
     const Eigen::Vector3d& x = c.x;
     const Model& model = c.model;
     const Eigen::Vector3d xdd = Eigen::Vector3d::Random() * 5;
-    Eval f(model);
-    ASSERT_TRUE(eval(model, f, x, Eigen::Vector3d::Zero(), xdd));
+    test::FullSample f(model);
+    ASSERT_TRUE(test::evaluate_full(model, f, 0, x, Eigen::Vector3d::Zero(), xdd));
     EXPECT_EQ(f.d.tau_vel, Eigen::Vector3d::Zero()) << f.d.tau_vel.transpose();
     EXPECT_LT(sum_error(f.d), kSumRel);
     // At rest without acceleration both the total and tau_grav project the gravity moments
     // alone, and the acceleration term is an exact zero.
-    ASSERT_TRUE(eval(model, f, x, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
+    ASSERT_TRUE(
+        test::evaluate_full(model, f, 0, x, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
     EXPECT_EQ(f.d.tau_acc, Eigen::Vector3d::Zero());
     EXPECT_EQ(f.d.tau_vel, Eigen::Vector3d::Zero());
     EXPECT_EQ(f.d.tau_grav, f.d.tau);
@@ -106,8 +90,8 @@ TEST(SplitTerms, MotionWithoutAccelerationHasNoAccelerationTerm) {
     const Eigen::Vector3d& x = c.x;
     const Model& model = c.model;
     const Eigen::Vector3d xd = Eigen::Vector3d::Random() * 3;
-    Eval f(model);
-    ASSERT_TRUE(eval(model, f, x, xd, Eigen::Vector3d::Zero()));
+    test::FullSample f(model);
+    ASSERT_TRUE(test::evaluate_full(model, f, 0, x, xd, Eigen::Vector3d::Zero()));
     EXPECT_EQ(f.d.tau_acc, Eigen::Vector3d::Zero());
     EXPECT_GT(f.d.tau_vel.norm(), 0);
     const double e = sum_error(f.d);
@@ -127,17 +111,17 @@ TEST(SplitTerms, EachTermHasItsOwnDependenceOnTheRates) {
     const Eigen::Vector3d& x = c.x;
     const Model& model = c.model;
     const Eigen::Vector3d xd = Eigen::Vector3d::Random() * 2, xdd = Eigen::Vector3d::Random() * 5;
-    Eval f(model), g(model);
-    ASSERT_TRUE(eval(model, f, x, xd, xdd));
+    test::FullSample f(model), g(model);
+    ASSERT_TRUE(test::evaluate_full(model, f, 0, x, xd, xdd));
     // tau_vel's rounding is on the scale of all terms: omegadot - accel, the rates' share of
     // omegadot, is rounded on the scale of accel.
     const double scale = f.d.tau_acc.cwiseAbs().maxCoeff() + f.d.tau_vel.cwiseAbs().maxCoeff() +
                          f.d.tau_grav.cwiseAbs().maxCoeff();
-    ASSERT_TRUE(eval(model, g, x, 2 * xd, xdd));
+    ASSERT_TRUE(test::evaluate_full(model, g, 0, x, 2 * xd, xdd));
     EXPECT_EQ(g.d.tau_acc, f.d.tau_acc);
     EXPECT_EQ(g.d.tau_grav, f.d.tau_grav);
     EXPECT_LT((g.d.tau_vel - 4 * f.d.tau_vel).cwiseAbs().maxCoeff(), kSumRel * 4 * scale);
-    ASSERT_TRUE(eval(model, g, x, xd, 2 * xdd));
+    ASSERT_TRUE(test::evaluate_full(model, g, 0, x, xd, 2 * xdd));
     EXPECT_EQ(g.d.tau_acc, Eigen::Vector3d(2 * f.d.tau_acc));
     EXPECT_EQ(g.d.tau_grav, f.d.tau_grav);
     EXPECT_LT((g.d.tau_vel - f.d.tau_vel).cwiseAbs().maxCoeff(), kSumRel * scale);
@@ -159,8 +143,8 @@ TEST(SplitTerms, DesignDualsGiveTheSameValuesAndASummingDerivative) {
     const Eigen::Vector3d xd = Eigen::Vector3d::Random() * 2, xdd = Eigen::Vector3d::Random() * 5;
     for (const bool rest : {false, true}) {
       const Eigen::Vector3d xdn = rest ? Eigen::Vector3d::Zero() : xd;
-      Eval f(model);
-      ASSERT_TRUE(eval(model, f, x, xdn, xdd));
+      test::FullSample f(model);
+      ASSERT_TRUE(test::evaluate_full(model, f, 0, x, xdn, xdd));
       DesignParamsTpl<D> q = p.cast<D>();
       q.alpha2 = D::variable(p.alpha2, 0);
       q.radius = D::variable(p.radius, 1);
