@@ -12,14 +12,15 @@ constexpr bool each_row_reads_one_place() {
   for (const MetricDef& d : kMetricTable) {
     const int places = (d.field ? 1 : 0) + (d.vec ? 1 : 0) + (d.ws_field ? 1 : 0);
     if (places != 1 || (d.needs_workspace != (d.ws_field != nullptr))) return false;
-    if ((d.kind == MetricKind::Sum) != (d.sample == SampleQuantity::None) && !d.vector())
+    if ((d.kind == MetricKind::Sum) != (d.sample == SampleQuantity::None) && !d.vector() &&
+        !d.needs_workspace)
       return false;
   }
   return true;
 }
 static_assert(each_row_reads_one_place(),
               "a metric row reads exactly one field, and only Max and Min rows have a sample "
-              "quantity");
+              "quantity (workspace rows: none)");
 
 constexpr std::size_t metric_doubles() {
   std::size_t n = 0;

@@ -1,11 +1,13 @@
 #include "spm/workspace.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
 #include <stdexcept>
 #include <string>
 
+#include "spm/clearance.hpp"
 #include "spm/halton.hpp"
 #include "spm/validation.hpp"
 
@@ -66,8 +68,10 @@ WorkspaceResult workspace_gci(const Model& model, Data& data,
   r.samples = orientations.size();
   double sum = 0;
   std::size_t reachable = 0;
+  double clearance_deg = std::numeric_limits<double>::infinity();
   for (const Eigen::Matrix3d& R : orientations) {
     if (inverse_kinematics_axes(model, data, R) != KinStatus::Ok) continue;
+    clearance_deg = std::min(clearance_deg, link_clearance(model, data).degrees());
     jacobian(model, data);
     ++reachable;
     if (data.serial_measure.minCoeff() < opts.serial_tol || data.serial_measure.minCoeff() == 0 ||
@@ -80,6 +84,7 @@ WorkspaceResult workspace_gci(const Model& model, Data& data,
     r.gci = sum / static_cast<double>(r.samples);
     r.reachable_share = static_cast<double>(reachable) / static_cast<double>(r.samples);
   }
+  r.link_clearance_deg = reachable > 0 ? clearance_deg : 0.0;
   return r;
 }
 

@@ -1,5 +1,8 @@
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <utility>
+#include <vector>
 
 #include "spm/clearance.hpp"
 #include "spm/kinematics.hpp"
@@ -11,6 +14,27 @@
 // report.html of an evaluate study.
 
 namespace spm::studies {
+
+std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> payload_box_edges(
+    const DesignParams& p, const Eigen::Matrix3d& Rp) {
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> edges;
+  if (!(p.payload_mass > 0) || p.payload_inertia.isZero(0)) return edges;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(p.payload_inertia);
+  const Eigen::Vector3d I = es.eigenvalues();
+  Eigen::Vector3d half;
+  for (int k = 0; k < 3; ++k)
+    half[k] = 0.5 * std::sqrt(std::max(0.0, 6 * (I.sum() - 2 * I[k]) / p.payload_mass));
+  auto corner = [&](int c) {
+    Eigen::Vector3d local = p.payload_com;
+    for (int k = 0; k < 3; ++k)
+      local += ((c >> k) & 1 ? half[k] : -half[k]) * es.eigenvectors().col(k);
+    return Eigen::Vector3d(Rp * local);
+  };
+  for (int c = 0; c < 8; ++c)
+    for (int k = 0; k < 3; ++k)
+      if (!((c >> k) & 1)) edges.push_back({corner(c), corner(c | (1 << k))});
+  return edges;
+}
 
 namespace {
 
@@ -25,7 +49,8 @@ std::string pt(const Eigen::Vector3d& p) {
 }
 
 /// The mechanism at pose s0; the links `link_a` and `link_b` (spm/clearance.hpp's indices, -1:
-/// none) drawn over in black, and the payload's centre of mass as a point.
+/// none) drawn over in black, and the payload as a body: its centre of mass and the box of its
+/// mass and inertia (payload_box_edges).
 std::string mechanism_plot(Gnuplot& gp, const Model& model, const PoseSample& s0, int link_a = -1,
                            int link_b = -1) {
   Data d(model);
@@ -40,7 +65,12 @@ std::string mechanism_plot(Gnuplot& gp, const Model& model, const PoseSample& s0
     for (int k = 0; k <= 40; ++k) closest += pt(R * slerp(a, b, k / 40.0));
     closest += "\n\n";
   }
-  if (model.params().payload_mass > 0) payload = pt(s0.Rp * model.params().payload_com) + "\n";
+  std::string payload_box;
+  if (model.params().payload_mass > 0) {
+    payload = pt(s0.Rp * model.params().payload_com) + "\n";
+    for (const auto& [p, q] : payload_box_edges(model.params(), s0.Rp))
+      payload_box += pt(p) + pt(q) + "\n\n";
+  }
   std::string axes_u, axes_w, axes_v, prox, dist, plat, base, labels;
   for (int i = 0; i < 3; ++i) {
     axes_u += pt(Eigen::Vector3d::Zero()) + pt(1.3 * R * model.u[i]) + "\n\n";
@@ -86,6 +116,9 @@ std::string mechanism_plot(Gnuplot& gp, const Model& model, const PoseSample& s0
   if (!closest.empty())
     s += ", " + gp_quote(gp.data("mech_closest.dat", closest)) +
          " with lines lw 6 lc rgb '#000000' title 'closest pair of links'";
+  if (!payload_box.empty())
+    s += ", " + gp_quote(gp.data("mech_payload_box.dat", payload_box)) +
+         " with lines lw 2 lc rgb '#ff7f0e' title 'payload (box of its mass and inertia)'";
   if (!payload.empty())
     s += ", " + gp_quote(gp.data("mech_payload.dat", payload)) +
          " with points pt 7 ps 2 lc rgb '#ff7f0e' title 'payload centre of mass'";

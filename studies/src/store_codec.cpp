@@ -13,6 +13,9 @@ const char* const kHead[] = {
     "follows_trajectory", "infeasible_reason", "infeasible_t_s", "infeasible_leg",
     "workspace",          "workspace_samples", "samples",        "split_samples"};
 const char* const kPose[] = {"infeasible_psi_rad", "infeasible_phi_rad", "infeasible_delta_rad"};
+/// Where link_clearance_deg is smallest (Metrics::link_clearance_at; links -1 when no pair).
+const char* const kClearanceAt[] = {"link_clearance_t_s", "link_clearance_link_a",
+                                    "link_clearance_link_b"};
 constexpr std::size_t kHeadSize = std::size(kHead);
 }  // namespace
 
@@ -22,6 +25,7 @@ const std::vector<std::string>& model_columns() {
     for (const MetricDef& d : metric_table())
       for (int i = 0; i < components(d); ++i) v.push_back(component_name(d, i));
     v.insert(v.end(), std::begin(kPose), std::end(kPose));
+    v.insert(v.end(), std::begin(kClearanceAt), std::end(kClearanceAt));
     return v;
   }();
   return c;
@@ -87,6 +91,9 @@ std::vector<double> encode(const optim::PointEval& p) {
   for (const MetricDef& d : metric_table())
     for (int i = 0; i < components(d); ++i) b.push_back(metric_slot(d, m, w ? *w : none, i));
   for (int i = 0; i < 3; ++i) b.push_back(p.infeasibility.x[i]);
+  b.push_back(m.link_clearance_at.t_s);
+  b.push_back(static_cast<double>(m.link_clearance_at.link_a));
+  b.push_back(static_cast<double>(m.link_clearance_at.link_b));
   return b;
 }
 
@@ -111,6 +118,9 @@ bool Layout::decode(const std::vector<double>& b, optim::PointEval& p) const {
     for (int i = 0; i < components(d); ++i) metric_slot(d, m, w, i) = get(col++);
   if (get(4) != 0) p.workspace = w;
   for (int i = 0; i < 3; ++i) p.infeasibility.x[i] = get(col++);
+  m.link_clearance_at.t_s = get(col++);
+  m.link_clearance_at.link_a = static_cast<int>(get(col++));
+  m.link_clearance_at.link_b = static_cast<int>(get(col++));
   return true;
 }
 

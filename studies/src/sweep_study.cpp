@@ -1,5 +1,6 @@
 #include "spm/studies/sweep_study.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <limits>
@@ -155,14 +156,16 @@ void print_summary(std::ostream& log, const StudyConfig& cfg, const SweepResult&
       << " points, " << feasible << " feasible, "
       << plural(static_cast<std::size_t>(r.threads), "thread") << ", " << fmtg(r.wall_s, 3)
       << " s)\n";
+  std::size_t width = 0;  // the names in one column, however long the longest
+  for (auto it = best.begin(); it != best.end(); ++it) width = std::max(width, it.key().size());
   for (auto it = best.begin(); it != best.end(); ++it) {
     std::string at;
     for (auto a = it.value()["at"].begin(); a != it.value()["at"].end(); ++a)
       at += (at.empty() ? "" : ", ") + a.key() + " = " + fmtg(a.value().get<double>(), 6);
-    char buf[200];
-    std::snprintf(buf, sizeof buf, "  best %-20s %14s at %s\n", it.key().c_str(),
-                  fmtg(it.value()["value"].get<double>(), 8).c_str(), at.c_str());
-    log << buf;
+    const std::string value = fmtg(it.value()["value"].get<double>(), 8);
+    log << "  best " << it.key() << std::string(width - it.key().size(), ' ')
+        << std::string(value.size() < 15 ? 15 - value.size() : 1, ' ') << value << " at " << at
+        << "\n";
   }
 }
 

@@ -23,6 +23,7 @@
 #include "spm/gradient.hpp"
 #include "spm/metric_table.hpp"
 #include "spm/paper.hpp"
+#include "spm/workspace.hpp"
 
 namespace spm {
 namespace {
@@ -444,6 +445,64 @@ TEST(Clearance, MetricIsTheSmallestPerSampleClearanceAndSaysWhere) {
   // The baseline's closest approach is between two distal links, which both modes check.
   EXPECT_EQ(metric[1], metric[0]);
   EXPECT_NEAR(metric[0], 5.76997821232, 1e-9);
+}
+
+TEST(Clearance, WorkspaceClearanceIsTheLeastOverReachableOrientations) {
+  // A design off the paper's, both layer modes, two tilt-and-torsion regions: one that reaches
+  // past the working modes (some orientations unreachable, links crossing somewhere) and a
+  // narrow one where the links keep apart. The workspace's clearance is the least clearance of
+  // a resting trajectory sample at each orientation the IK reaches, whether singular or not
+  // (evaluate_trajectory's single-sample pass, an independent route through the evaluation);
+  // unreachable orientations do not count.
+  DesignParams p = paper_design();
+  p.alpha1 = 1.1;
+  p.alpha2 = 1.5;
+  p.gamma = 0.9;
+  const auto region = [](double tilt_deg, double torsion) {
+    WorkspaceRegion r;
+    r.tilt_max = tilt_deg * kPi / 180;
+    r.torsion_lo = -torsion;
+    r.torsion_hi = torsion;
+    r.samples = 400;
+    return r;
+  };
+  EvalOptions anything;  // singular orientations count: no singularity ends the sample
+  anything.serial_tol = anything.parallel_tol = 0;
+  for (const LinkLayers layers : {LinkLayers::Single, LinkLayers::Nested}) {
+    const Model model = with_layers(p, layers);
+    Data data(model), d(model);
+    for (const WorkspaceRegion& r : {region(70, 0.6), region(20, 0.1)}) {
+      const auto orientations = workspace_orientations(r);
+      const WorkspaceResult w = workspace_gci(model, data, orientations, EvalOptions{});
+      double least = std::numeric_limits<double>::infinity();
+      std::size_t reached = 0;
+      for (const Eigen::Matrix3d& R : orientations) {
+        const PoseSample rest = pose_from_rotation(0, R, Vec3::Zero(), Vec3::Zero());
+        const Evaluation ev = evaluate_trajectory(model, d, std::span(&rest, 1), anything);
+        if (ev.infeasibility.reason == Reason::NoIkRoot) continue;
+        ASSERT_TRUE(ev.feasible) << ev.infeasibility.message();
+        ++reached;
+        least = std::min(least, ev.metrics.link_clearance_deg);
+      }
+      ASSERT_GT(reached, 0u);
+      EXPECT_EQ(w.reachable_share, static_cast<double>(reached) / 400.0);
+      EXPECT_EQ(w.link_clearance_deg, least) << to_string(layers);
+      EXPECT_EQ(metric_value("workspace_link_clearance_deg", Metrics{}, std::optional(w)), least);
+      std::cout << to_string(layers) << ", tilt <= " << r.tilt_max * kRadToDeg
+                << " deg: workspace_link_clearance_deg " << least << " over " << reached
+                << " reachable orientations\n";
+      if (r.tilt_max > 1) {
+        EXPECT_LT(reached, orientations.size());  // the region reaches past the working modes
+      } else {
+        EXPECT_EQ(reached, orientations.size());
+        EXPECT_GT(least, 0.0);
+      }
+    }
+  }
+  // Nothing reachable: 0 (as a trajectory without samples), not infinity.
+  const Model model(p);
+  Data data(model);
+  EXPECT_EQ(workspace_gci(model, data, {}, EvalOptions{}).link_clearance_deg, 0.0);
 }
 
 TEST(Clearance, MetricRowIsAMinimumInDegreesOfOneValuePerSample) {

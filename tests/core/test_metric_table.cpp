@@ -131,9 +131,10 @@ TEST(MetricTable, UndefinedValuesAreNaNAndComponentNamesCarryTheJoint) {
             "peak_torque_per_joint2_Nm");
   EXPECT_EQ(component_name(*find_metric("rms_torque_Nm"), 0), "rms_torque_Nm");
   // Max and Min rows name their per-sample quantity; smooth ones their gradient (gci: the
-  // workspace gradient), so every optimizable metric has a derivative.
+  // workspace gradient), so every optimizable metric has a derivative. Workspace rows are no
+  // pass over samples (workspace_link_clearance_deg is a minimum over orientations).
   for (const MetricDef& d : metric_table()) {
-    if (d.vector()) continue;
+    if (d.vector() || d.needs_workspace) continue;
     EXPECT_EQ(d.kind == MetricKind::Sum, d.sample == SampleQuantity::None) << d.name;
   }
 }

@@ -14,9 +14,11 @@
 #include "cli_util.hpp"
 #include "spm/clearance.hpp"
 #include "spm/evaluate.hpp"
+#include "spm/metric_table.hpp"
 #include "spm/optim/problem.hpp"
 #include "spm/studies/config.hpp"
 #include "spm/studies/report.hpp"
+#include "spm/workspace.hpp"
 
 namespace spm::studies {
 namespace {
@@ -144,6 +146,14 @@ TEST(Spmopt, RealisticPrototypeIsFeasibleAndScalesAsExpected) {
   fs::remove_all(out.parent_path());
 }
 
+/// The plots of a sweep report: one per atlas metric of the table (the workspace's only with a
+/// workspace region).
+std::size_t atlas_maps(bool workspace) {
+  std::size_t n = 0;
+  for (const MetricDef& d : metric_table()) n += d.atlas && (workspace || !d.needs_workspace);
+  return n;
+}
+
 TEST(Spmopt, AtlasSweepIsReproducibleAcrossThreadCountsAndMatchesDirectEvaluation) {
   const fs::path d = temp_dir();
   const Result r1 = spmopt("run " + kConfigs + "/atlas_alpha1_alpha2.json --threads 1 --out " +
@@ -197,6 +207,12 @@ TEST(Spmopt, AtlasSweepIsReproducibleAcrossThreadCountsAndMatchesDirectEvaluatio
       EXPECT_EQ(std::stod(row[col("peak_thetadot_rad_per_s")]), ev.metrics.peak_thetadot_rad_per_s);
       EXPECT_EQ(std::stod(row[col("peak_torque_per_joint2_Nm")]),
                 ev.metrics.peak_torque_per_joint_Nm[1]);
+      EXPECT_EQ(std::stod(row[col("link_clearance_deg")]), ev.metrics.link_clearance_deg);
+      // The workspace's clearance: that of the design's workspace, as workspace_gci gives it.
+      const WorkspaceResult w =
+          workspace_gci(model, data, workspace_orientations(*cfg.workspace), cfg.eval);
+      EXPECT_EQ(std::stod(row[col("workspace_link_clearance_deg")]), w.link_clearance_deg);
+      EXPECT_EQ(std::stod(row[col("gci")]), w.gci);
     }
   EXPECT_TRUE(found);
   // Infeasible rows: empty metrics and a reason.
@@ -209,7 +225,7 @@ TEST(Spmopt, AtlasSweepIsReproducibleAcrossThreadCountsAndMatchesDirectEvaluatio
   std::size_t svgs = 0;
   for (std::size_t p2 = html.find("<svg"); p2 != std::string::npos; p2 = html.find("<svg", p2 + 1))
     ++svgs;
-  EXPECT_EQ(svgs, 5u);  // peak, RMS, max cond, mean 1/kappa, GCI
+  EXPECT_EQ(svgs, atlas_maps(true));  // peak, RMS, max cond, mean 1/kappa, clearances, GCI
   EXPECT_NE(html.find("Best feasible designs"), std::string::npos);
   EXPECT_NE(html.find("no_ik_root"), std::string::npos);
   fs::remove_all(d);
@@ -238,7 +254,7 @@ TEST(Spmopt, OneParameterSweepAndCsvTrajectory) {
   std::size_t svgs = 0;
   for (std::size_t p = html.find("<svg"); p != std::string::npos; p = html.find("<svg", p + 1))
     ++svgs;
-  EXPECT_EQ(svgs, 4u);
+  EXPECT_EQ(svgs, atlas_maps(false));  // one line plot per atlas metric, no workspace
   fs::remove_all(d);
 }
 

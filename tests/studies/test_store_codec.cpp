@@ -34,6 +34,7 @@ optim::PointEval sample_point() {
   p.metrics.rms_tau_vel_Nm = std::numeric_limits<double>::quiet_NaN();
   p.metrics.max_cond = std::numeric_limits<double>::infinity();
   p.workspace = WorkspaceResult{0.375, 0.8125, 123};
+  p.metrics.link_clearance_at = {2.5, 4, 1};
   return p;
 }
 
@@ -45,6 +46,9 @@ void expect_same_model(const optim::PointEval& a, const optim::PointEval& b) {
   EXPECT_EQ(a.infeasibility.x, b.infeasibility.x);
   EXPECT_EQ(a.metrics.samples, b.metrics.samples);
   EXPECT_EQ(a.metrics.split_samples, b.metrics.split_samples);
+  EXPECT_EQ(a.metrics.link_clearance_at.t_s, b.metrics.link_clearance_at.t_s);
+  EXPECT_EQ(a.metrics.link_clearance_at.link_a, b.metrics.link_clearance_at.link_a);
+  EXPECT_EQ(a.metrics.link_clearance_at.link_b, b.metrics.link_clearance_at.link_b);
   ASSERT_EQ(a.workspace.has_value(), b.workspace.has_value());
   if (a.workspace) {
     EXPECT_EQ(a.workspace->gci, b.workspace->gci);

@@ -77,7 +77,7 @@ struct MetricDef {
 };
 
 // clang-format off
-inline constexpr std::array<MetricDef, 20> kMetricTable{{
+inline constexpr std::array<MetricDef, 21> kMetricTable{{
   {.name = "peak_torque_Nm", .unit = "N m", .label = "peak torque",
    .what = "max over samples and joints of |tau_i|",
    .kind = MetricKind::Max, .atlas = true, .field = &Metrics::peak_torque_Nm, .sample = SampleQuantity::Torque},
@@ -128,7 +128,7 @@ inline constexpr std::array<MetricDef, 20> kMetricTable{{
    .kind = MetricKind::Min, .higher_is_better = true, .digits = 6, .field = &Metrics::parallel_margin, .sample = SampleQuantity::Parallel},
   {.name = "link_clearance_deg", .unit = "deg", .label = "link clearance",
    .what = "min over samples and checked link pairs of the arcs' geodesic distance (0: links cross)",
-   .kind = MetricKind::Min, .higher_is_better = true, .digits = 6, .field = &Metrics::link_clearance_deg, .sample = SampleQuantity::Clearance},
+   .kind = MetricKind::Min, .higher_is_better = true, .atlas = true, .digits = 6, .field = &Metrics::link_clearance_deg, .sample = SampleQuantity::Clearance},
   {.name = "moving_mass_kg", .unit = "kg", .label = "moving mass",
    .what = "3 proximal + 3 distal links + platform + payload",
    .design_only = true, .field = &Metrics::moving_mass_kg, .dual = &TrajectoryGradient::moving_mass},
@@ -138,6 +138,9 @@ inline constexpr std::array<MetricDef, 20> kMetricTable{{
   {.name = "workspace_reachable_share", .unit = "", .label = "reachable share (workspace)",
    .what = "share of the workspace region reached regularly in the working modes",
    .higher_is_better = true, .needs_workspace = true, .design_only = true, .digits = 6, .ws_field = &WorkspaceResult::reachable_share},
+  {.name = "workspace_link_clearance_deg", .unit = "deg", .label = "link clearance (workspace)",
+   .what = "min over the reachable workspace orientations and checked link pairs of the arcs' geodesic distance",
+   .kind = MetricKind::Min, .higher_is_better = true, .needs_workspace = true, .design_only = true, .atlas = true, .digits = 6, .ws_field = &WorkspaceResult::link_clearance_deg},
 }};
 // clang-format on
 

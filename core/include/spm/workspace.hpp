@@ -40,9 +40,13 @@ struct WorkspaceResult {
   double gci = 0;              ///< mean of 1/kappa, unreachable or singular orientations count 0
   double reachable_share = 0;  ///< share of orientations with regular IK in the working modes
   std::size_t samples = 0;
+  /// min over the reachable orientations of link_clearance (SPEC.md section 9), deg; 0 when
+  /// none is reachable. Singular orientations count (the links are there all the same).
+  double link_clearance_deg = 0;
 };
 
-/// GCI of `model` over `orientations` (serial/parallel tolerances from `opts`).
+/// GCI, reachable share and link clearance of `model` over `orientations` (serial/parallel
+/// tolerances from `opts`).
 WorkspaceResult workspace_gci(const Model& model, Data& data,
                               const std::vector<Eigen::Matrix3d>& orientations,
                               const EvalOptions& opts);

@@ -2,8 +2,10 @@
 // says of the study store (report.cpp). The CSV files are csv_writers.hpp's.
 #pragma once
 
+#include <Eigen/Core>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "spm/optim/multistart.hpp"
@@ -21,6 +23,14 @@ std::string evaluate_report(const StudyConfig& cfg, const Model& model,
                             const std::vector<PoseSample>& samples, const EvaluateResult& r);
 /// report.html of a sweep study.
 std::string sweep_report(const StudyConfig& cfg, const SweepResult& r);
+
+/// The payload as the mechanism drawing shows it: the twelve edges, in the base frame at platform
+/// orientation Rp, of the uniform box with the payload's mass and its inertia about its centre
+/// (SPEC.md section 8). Along each principal axis e_k of the inertia (platform frame) a side of
+/// length sqrt(6 (I_i + I_j - I_k) / m), so that m (s_i^2 + s_j^2) / 12 = I_k. None without a
+/// payload mass or for a point mass (zero inertia).
+std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> payload_box_edges(
+    const DesignParams& p, const Eigen::Matrix3d& Rp);
 
 /// What a report says of the study store: whether the outputs are partial (and why), the faults
 /// and infeasible evaluations by reason, and the run (a resume, what it reused).
