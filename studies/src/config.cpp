@@ -745,6 +745,51 @@ ParetoMethodConfig parse_method(Ctx& ctx, const json* block, const std::string& 
   return mc;
 }
 
+/// study.compare_without: a non-empty list of the metrics of the study's constraints, each once.
+void parse_compare_without(Ctx& ctx, Obj& study, json& jstudy, ParetoConfig& pc) {
+  if (!study.has("compare_without")) {
+    study.get("compare_without", false);
+    return;
+  }
+  const json* c = study.get("compare_without", false);
+  const std::string at = study.at("compare_without");
+  std::string bounded;
+  for (const auto& b : pc.constraints)
+    if (bounded.find("\"" + b.metric + "\"") == std::string::npos)
+      bounded += (bounded.empty() ? "" : ", ") + ("\"" + b.metric + "\"");
+  if (!c->is_array() || c->empty()) {
+    ctx.error(at,
+              "expected a non-empty array of the metrics of /study/constraints whose bounds "
+              "a second run drops, got " +
+                  show(*c));
+    return;
+  }
+  for (std::size_t k = 0; k < c->size(); ++k) {
+    const std::string ak = at + "/" + std::to_string(k);
+    const json& e = (*c)[k];
+    if (!e.is_string()) {
+      ctx.error(ak, "expected a metric name (a string), got " + show(e));
+      continue;
+    }
+    const std::string m = e.get<std::string>();
+    const bool constrained = std::any_of(pc.constraints.begin(), pc.constraints.end(),
+                                         [&](const optim::Bound& b) { return b.metric == m; });
+    if (!constrained) {
+      ctx.error(ak, "\"" + m + "\" is not bounded by /study/constraints, so there is nothing to " +
+                        "drop: expected one of " +
+                        (bounded.empty() ? std::string("its metrics (it has none)") : bounded));
+      continue;
+    }
+    if (std::find(pc.compare_without.begin(), pc.compare_without.end(), m) !=
+        pc.compare_without.end()) {
+      ctx.error(ak, "\"" + m + "\" is already listed");
+      continue;
+    }
+    pc.compare_without.push_back(m);
+  }
+  jstudy["compare_without"] = pc.compare_without;
+}
+
 ParetoConfig parse_pareto(Ctx& ctx, Obj& study, json& jstudy) {
   ParetoConfig pc;
   parse_variables(ctx, study, jstudy, pc.variables);
@@ -769,6 +814,7 @@ ParetoConfig parse_pareto(Ctx& ctx, Obj& study, json& jstudy) {
   }
   jstudy["objectives"] = jobjs;
   parse_constraints(ctx, study, jstudy, pc.constraints);
+  parse_compare_without(ctx, study, jstudy, pc);
   const bool one = study.has("method"), many = study.has("methods");
   if (one == many)
     ctx.error(study.at("method"),

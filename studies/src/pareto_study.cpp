@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <mutex>
+#include <optional>
 #include <ostream>
 
 #include "spm/optim/design_pareto.hpp"
@@ -67,15 +68,16 @@ struct FrontPoint {
   optim::PointEval eval;
 };
 
-/// Runs one method of the config (its tasks under "method <index> <name>/"); false when the
-/// study was stopped during it.
+/// Runs one method of the config (its tasks under "<prefix>method <index> <name>/"); false when
+/// the study was stopped during it.
 bool run_method(const ParetoConfig& pc, const ParetoMethodConfig& mc, std::size_t index,
                 const optim::ProblemSpec& spec, optim::Journal& journal, int threads,
-                const RunOptions& opts, std::ostream& log, MethodOutcome& o) {
+                const RunOptions& opts, std::ostream& log, MethodOutcome& o,
+                const std::string& prefix = "") {
   o.name = mc.name == "nsga2" ? mc.name : mc.name + " (" + mc.algorithm.solver.algorithm + ")";
   const auto tm = std::chrono::steady_clock::now();
   const optim::RunContext run = optim::RunContext::recording_to(journal).nested(
-      "method " + std::to_string(index) + " " + mc.name + "/");
+      prefix + "method " + std::to_string(index) + " " + mc.name + "/");
   try {
     optim::DesignMultiObjective problem(spec, pc.objectives, mc.algorithm.solver, threads, run);
     optim::ParetoOptions po;
@@ -315,6 +317,188 @@ ParetoFrontView front_view(const ParetoConfig& pc, const std::vector<MethodOutco
   return fv;
 }
 
+/// study.compare_without: the same methods without the listed bounds, their merged front, and
+/// both fronts measured against one reference point.
+struct Comparison {
+  std::vector<std::string> dropped;  ///< "metric >= a" for each dropped bound
+  std::vector<MethodOutcome> outs;
+  MergedFront mf;
+  std::vector<bool> meets;     ///< each front design of mf meets the dropped bounds
+  optim::ObjectiveVector ref;  ///< minimized coordinates (empty: no feasible design anywhere)
+  double hv_with = 0, hv_without = 0;
+  std::vector<ParetoComparisonView::Level> levels;
+  optim::ObjectiveVector best_with, best_without;  ///< natural units
+  std::size_t evaluations = 0;
+  double seconds = 0;
+};
+
+std::string bound_text(const optim::Bound& b) {
+  std::string t;
+  if (b.min) t += b.metric + " >= " + fmtg(*b.min, 8);
+  if (b.max) t += (t.empty() ? b.metric : std::string(" and")) + " <= " + fmtg(*b.max, 8);
+  return t;
+}
+
+/// The study's problem with the bounds of `pc.compare_without` removed.
+optim::ProblemSpec without_dropped(const ParetoConfig& pc, const optim::ProblemSpec& spec,
+                                   std::vector<std::string>& dropped) {
+  optim::ProblemSpec s = spec;
+  s.constraints.clear();
+  for (const optim::Bound& b : spec.constraints) {
+    if (std::find(pc.compare_without.begin(), pc.compare_without.end(), b.metric) !=
+        pc.compare_without.end())
+      dropped.push_back(bound_text(b));
+    else
+      s.constraints.push_back(b);
+  }
+  return s;
+}
+
+std::vector<optim::ObjectiveVector> front_f(const std::vector<MethodOutcome>& outs,
+                                            const MergedFront& mf) {
+  std::vector<optim::ObjectiveVector> f;
+  for (const FrontPoint& p : mf.front) f.push_back(outs[p.method].run.candidates[p.cand].f);
+  return f;
+}
+
+/// Both fronts against one reference point (the config's, or the nadir of their union padded by
+/// 10%), which designs of the front without the bounds meet them (evaluated in the study's own
+/// problem), the best of each objective, and (two objectives) the first objective's best at
+/// five levels of the second over the constrained front's range.
+void compare_fronts(const ParetoConfig& pc, const optim::ProblemSpec& spec, const MergedFront& mf,
+                    const std::vector<MethodOutcome>& outs, Comparison& c) {
+  const std::size_t m = pc.objectives.size();
+  const auto fw = front_f(outs, mf), fo = front_f(c.outs, c.mf);
+  if (pc.reference_point) {
+    c.ref = mf.ref;
+  } else {
+    std::vector<optim::ObjectiveVector> both = fw;
+    both.insert(both.end(), fo.begin(), fo.end());
+    std::vector<optim::ObjectiveVector> nd;
+    for (std::size_t i : optim::non_dominated(both)) nd.push_back(both[i]);
+    if (!nd.empty()) c.ref = optim::padded_nadir(nd, 0.1);
+  }
+  if (!c.ref.empty()) {
+    c.hv_with = optim::hypervolume(fw, c.ref);
+    c.hv_without = optim::hypervolume(fo, c.ref);
+  }
+  for (const FrontPoint& p : c.mf.front)
+    c.meets.push_back(optim::evaluate_point(spec, p.eval.x).feasible);
+  auto natural = [&](const optim::ObjectiveVector& f) { return natural_units(pc.objectives, f); };
+  // Minimized coordinates throughout; natural units only for what is shown.
+  auto best = [&](const std::vector<optim::ObjectiveVector>& f, std::size_t i) {
+    double b = std::numeric_limits<double>::quiet_NaN();
+    for (const auto& v : f) b = std::isnan(b) ? v[i] : std::min(b, v[i]);
+    return b;
+  };
+  optim::ObjectiveVector bw(m), bo(m);
+  for (std::size_t i = 0; i < m; ++i) {
+    bw[i] = best(fw, i);
+    bo[i] = best(fo, i);
+  }
+  c.best_with = natural(bw);
+  c.best_without = natural(bo);
+  if (m != 2 || fw.empty()) return;
+  double lo = fw.front()[1], hi = lo;
+  for (const auto& v : fw) {
+    lo = std::min(lo, v[1]);
+    hi = std::max(hi, v[1]);
+  }
+  for (int j = 0; j < 5; ++j) {
+    // The level in minimized coordinates: designs with f[1] <= L qualify (from the loosest).
+    const double L = hi - (hi - lo) * j / 4.0;
+    auto at = [&](const std::vector<optim::ObjectiveVector>& f) {
+      double b = std::numeric_limits<double>::quiet_NaN();
+      for (const auto& v : f)
+        if (v[1] <= L) b = std::isnan(b) ? v[0] : std::min(b, v[0]);
+      return b;
+    };
+    const double a = at(fw), b = at(fo);
+    const auto sign = [&](std::size_t i, double v) { return pc.objectives[i].maximize ? -v : v; };
+    c.levels.push_back({sign(1, L), sign(0, a), sign(0, b)});
+  }
+}
+
+ParetoComparisonView comparison_view(const ParetoConfig& pc, const Comparison& c) {
+  ParetoComparisonView v;
+  v.dropped = c.dropped;
+  for (const FrontPoint& p : c.mf.front)
+    v.points.push_back(natural_units(pc.objectives, c.outs[p.method].run.candidates[p.cand].f));
+  v.meets = c.meets;
+  v.reference = c.ref.empty() ? std::vector<double>{} : natural_units(pc.objectives, c.ref);
+  v.reference_source = pc.reference_point ? "the config's reference point"
+                                          : "the nadir of both fronts together, padded by 10%";
+  v.hv_with = c.hv_with;
+  v.hv_without = c.hv_without;
+  v.evaluations = c.evaluations;
+  v.seconds = c.seconds;
+  v.levels = c.levels;
+  v.best_with = c.best_with;
+  v.best_without = c.best_without;
+  for (const auto& o : c.outs)
+    if (!o.warning.empty()) v.warnings.push_back(o.name + ": " + o.warning);
+  return v;
+}
+
+json comparison_json(const StudyConfig& cfg, const optim::ProblemSpec& spec_without,
+                     const Comparison& c) {
+  const ParetoConfig& pc = *cfg.pareto;
+  auto natural = [&](const optim::ObjectiveVector& f) { return natural_units(pc.objectives, f); };
+  auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  json front = json::array();
+  const std::vector<json> designs = front_designs(cfg, spec_without, c.mf);
+  std::size_t meeting = 0;
+  for (std::size_t k = 0; k < c.mf.front.size(); ++k) {
+    const FrontPoint& p = c.mf.front[k];
+    meeting += c.meets[k] ? 1 : 0;
+    front.push_back({{"design", designs[k]},
+                     {"objectives", natural(c.outs[p.method].run.candidates[p.cand].f)},
+                     {"meets_dropped_constraints", static_cast<bool>(c.meets[k])},
+                     {"metrics", metrics_json(p.eval.metrics, p.eval.workspace)},
+                     {"method", c.outs[p.method].name}});
+  }
+  json levels = json::array();
+  for (const auto& l : c.levels)
+    levels.push_back({{"level", l.level}, {"with", num(l.with)}, {"without", num(l.without)}});
+  json jc = {{"dropped", c.dropped},
+             {"front_points", c.mf.front.size()},
+             {"front_points_meeting_dropped", meeting},
+             {"reference_point", c.ref.empty() ? json(nullptr) : json(natural(c.ref))},
+             {"reference_point_source",
+              pc.reference_point ? "config" : "nadir of both fronts padded by 10%"},
+             {"hypervolume_with", c.hv_with},
+             {"hypervolume_without", c.hv_without},
+             {"hypervolume_ratio_with_to_without",
+              c.hv_without > 0 ? json(c.hv_with / c.hv_without) : json(nullptr)},
+             {"best_with", json::array()},
+             {"best_without", json::array()},
+             {"levels", levels},
+             {"evaluations", c.evaluations},
+             {"seconds", c.seconds},
+             {"methods", methods_json(c.outs, c.mf.hv_merged)},
+             {"front", front}};
+  for (std::size_t i = 0; i < c.best_with.size(); ++i) {
+    jc["best_with"].push_back(num(c.best_with[i]));
+    jc["best_without"].push_back(num(c.best_without[i]));
+  }
+  return jc;
+}
+
+void print_comparison(std::ostream& log, const ParetoConfig& pc, const Comparison& c) {
+  std::size_t meeting = 0;
+  for (bool b : c.meets) meeting += b ? 1 : 0;
+  std::string dropped;
+  for (const auto& d : c.dropped) dropped += (dropped.empty() ? "" : ", ") + d;
+  log << "  without " << dropped << ": " << c.mf.front.size() << " front designs, " << meeting
+      << " of them meeting it; hypervolume " << fmtg(c.hv_with, 6) << " with against "
+      << fmtg(c.hv_without, 6) << " without ("
+      << fmtg(c.hv_without > 0 ? 100 * c.hv_with / c.hv_without : 0, 4) << "%)\n";
+  for (const auto& l : c.levels)
+    log << "    at " << pc.objectives[1].metric << (pc.objectives[1].maximize ? " >= " : " <= ")
+        << fmtg(l.level, 6) << ": best " << pc.objectives[0].metric << " " << fmtg(l.with, 6)
+        << " with, " << fmtg(l.without, 6) << " without\n";
+}
+
 void print_summary(std::ostream& log, const ParetoConfig& pc,
                    const std::vector<MethodOutcome>& outs, const MergedFront& mf, double seconds) {
   log << "  merged front: " << mf.front.size() << " designs, hypervolume " << fmtg(mf.hv_merged, 8)
@@ -361,7 +545,46 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
                   pc.methods[outs.size()].name + "): " + std::to_string(outs.size()) + " of " +
                   std::to_string(pc.methods.size()) +
                   " methods finished; the front and the tables cover those only.";
+  // study.compare_without: the same methods again without those bounds (tasks under
+  // "without <metrics>/"), once the study's own methods are done.
+  std::optional<Comparison> cmp;
+  optim::ProblemSpec spec_without;
+  if (!end.signal && !pc.compare_without.empty()) {
+    Comparison c;
+    spec_without = without_dropped(pc, spec, c.dropped);
+    std::string prefix = "without ", dropped;
+    for (std::size_t i = 0; i < pc.compare_without.size(); ++i)
+      prefix += (i ? "+" : "") + pc.compare_without[i];
+    for (const auto& d : c.dropped) dropped += (dropped.empty() ? "" : ", ") + d;
+    if (!opts.quiet) log << "  the same methods without " << dropped << ":\n";
+    const auto tc = std::chrono::steady_clock::now();
+    for (const ParetoMethodConfig& mc : pc.methods) {
+      MethodOutcome o;
+      if (!run_method(pc, mc, c.outs.size(), spec_without, store, threads, opts, log, o,
+                      prefix + "/")) {
+        end.signal = stop_signal();
+        if (!opts.quiet)
+          log << "\n  " << o.name << ": interrupted by " << signal_name(end.signal) << "\n";
+        break;
+      }
+      c.evaluations += o.run.candidates.size();
+      c.outs.push_back(std::move(o));
+      if (!opts.quiet) print_method(log, c.outs.back());
+    }
+    c.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - tc).count();
+    if (end.signal) {
+      end.partial = stopped_by(end.signal) + " during the comparison without " + dropped + " (" +
+                    std::to_string(c.outs.size()) + " of " + std::to_string(pc.methods.size()) +
+                    " methods finished): the front is complete, the comparison is omitted.";
+    } else {
+      cmp = std::move(c);
+    }
+  }
   const MergedFront mf = merge_fronts(pc, spec, outs);
+  if (cmp) {
+    cmp->mf = merge_fronts(pc, spec_without, cmp->outs);
+    compare_fronts(pc, spec, mf, outs, *cmp);
+  }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const StoreView sv = store_view(store, end.partial);
@@ -372,17 +595,23 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
                           candidate(outs, mf.front[k]).subproblem});
   std::vector<MethodCandidates> evaluations;
   for (const auto& o : outs) evaluations.push_back({o.name, &o.run.candidates});
-  const json jf = front_json(cfg, outs, mf, designs, sv, seconds, end.signal);
+  json jf = front_json(cfg, outs, mf, designs, sv, seconds, end.signal);
+  if (cmp) jf["comparison"] = comparison_json(cfg, spec_without, *cmp);
+  ParetoFrontView fv = front_view(pc, outs, mf);
+  if (cmp) fv.comparison = comparison_view(pc, *cmp);
   const std::string html = pareto_report(
       cfg, spec, outs.size(), [&](std::size_t k) { return method_view(pc, outs[k], mf.hv_merged); },
-      front_view(pc, outs, mf), sv);
+      fv, sv);
   end.files = {
       {"front.csv", front_csv(cfg.resolved["design"], spec, front_rows)},
       {"all_evaluations.csv", all_evaluations_csv(spec.variables, pc.objectives, evaluations)},
       {"front.json", jf.dump(2) + "\n"},
       {"report.html", html}};
   end.resumed_line = true;
-  end.summary = [&](std::ostream& os) { print_summary(os, pc, outs, mf, seconds); };
+  end.summary = [&](std::ostream& os) {
+    print_summary(os, pc, outs, mf, seconds);
+    if (cmp) print_comparison(os, pc, *cmp);
+  };
   return finish_study(store, opts, end, log);
 }
 

@@ -91,11 +91,18 @@ std::string hypervolume_paragraph(const ParetoFrontView& fv) {
   return h;
 }
 
+/// Whether the study bounds link_clearance_deg from below (then every front design meets it).
+bool bounds_clearance(const ParetoConfig& pc) {
+  for (const auto& c : pc.constraints)
+    if (c.metric == "link_clearance_deg" && c.min) return true;
+  return false;
+}
+
 /// The front in objectives a and b: each method's points, the merged front, the design block,
 /// the designs that dominate it and the knee.
 std::string front_figure(Gnuplot& gp, const ParetoConfig& pc,
                          const std::vector<ParetoMethodView>& views, const ParetoFrontView& fv,
-                         std::size_t a, std::size_t b) {
+                         double width_deg, std::size_t a, std::size_t b) {
   const char* colors[6] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"};
   std::string s =
       "set title " +
@@ -133,9 +140,42 @@ std::string front_figure(Gnuplot& gp, const ParetoConfig& pc,
     s += ", " +
          gp_quote(gp.data("base.dat", fmt17(fv.baseline[a]) + " " + fmt17(fv.baseline[b]) + "\n")) +
          " using 1:2 with points pt 3 ps 2.5 lc rgb '#000000' title 'design block'";
-  return html::figure(gp.svg(s, 800, 480),
-                      "Each method's non-dominated designs, the merged front, the design block's "
-                      "design the front designs that dominate it, and the knee.");
+  // Front designs whose links come closer than the report's width (unconstrained clearance).
+  std::string dc;
+  if (!bounds_clearance(pc))
+    for (std::size_t k = 0; k < fv.points.size() && k < fv.clearance_deg.size(); ++k)
+      if (fv.clearance_deg[k] < width_deg)
+        dc += fmt17(fv.points[k][a]) + " " + fmt17(fv.points[k][b]) + "\n";
+  if (!dc.empty())
+    s += ", " + gp_quote(gp.data("collide.dat", dc)) +
+         " using 1:2 with points pt 2 ps 1.3 lw 2 lc rgb '#e00000' title " +
+         gp_quote("links closer than " + fmtg(width_deg) + " deg");
+  // The front without the compared constraints: the designs that break them, and those that
+  // meet them (which the constrained front must then match or dominate).
+  std::string caption =
+      "Each method's non-dominated designs, the merged front, the design block's design, the "
+      "front designs that dominate it, and the knee";
+  if (fv.comparison) {
+    const ParetoComparisonView& c = *fv.comparison;
+    std::string dv, dmeet;
+    for (std::size_t k = 0; k < c.points.size(); ++k)
+      (c.meets[k] ? dmeet : dv) += fmt17(c.points[k][a]) + " " + fmt17(c.points[k][b]) + "\n";
+    std::string dropped;
+    for (const auto& d : c.dropped) dropped += (dropped.empty() ? "" : ", ") + d;
+    if (!dv.empty())
+      s += ", " + gp_quote(gp.data("without_breaks.dat", dv)) +
+           " using 1:2 with points pt 6 ps 0.8 lc rgb '#aaaaaa' title " +
+           gp_quote("front without " + dropped + ": breaks it");
+    if (!dmeet.empty())
+      s += ", " + gp_quote(gp.data("without_meets.dat", dmeet)) +
+           " using 1:2 with points pt 8 ps 0.8 lc rgb '#555555' title " +
+           gp_quote("front without " + dropped + ": meets it");
+    caption += "; grey: the front of the same methods without " + html::escape(dropped);
+  }
+  if (!dc.empty())
+    caption += "; red crosses: front designs whose links come closer than " + fmtg(width_deg) +
+               " deg (report.clearance_width_deg)";
+  return html::figure(gp.svg(s, 800, 480), caption + ".");
 }
 
 /// The torques of the design block, the knee and the best design of each objective.
@@ -176,14 +216,6 @@ std::string torque_figures(Gnuplot& gp, const StudyConfig& cfg, const optim::Pro
   return h;
 }
 
-/// Every design of the front: objectives, variables, method, whether knee or dominating.
-/// Whether the study bounds link_clearance_deg from below (then every front design meets it).
-bool bounds_clearance(const ParetoConfig& pc) {
-  for (const auto& c : pc.constraints)
-    if (c.metric == "link_clearance_deg" && c.min) return true;
-  return false;
-}
-
 /// The front designs whose links come closer than the report's link width, when the study does
 /// not bound the clearance: a paragraph that says how many and which.
 std::string clearance_paragraph(const StudyConfig& cfg, const ParetoFrontView& fv) {
@@ -211,6 +243,7 @@ std::string clearance_paragraph(const StudyConfig& cfg, const ParetoFrontView& f
          "link_clearance_deg in the study's constraints to keep them out.</p>\n";
 }
 
+/// Every design of the front: objectives, variables, method, whether knee or dominating.
 std::string front_table(const StudyConfig& cfg, const optim::ProblemSpec& spec,
                         const ParetoFrontView& fv) {
   const ParetoConfig& pc = *cfg.pareto;
@@ -238,6 +271,77 @@ std::string front_table(const StudyConfig& cfg, const optim::ProblemSpec& spec,
   return h + "</table>\n";
 }
 
+/// study.compare_without: what the dropped constraints cost, in numbers.
+std::string comparison_section(const ParetoConfig& pc, const ParetoFrontView& fv) {
+  if (!fv.comparison) return "";
+  const ParetoComparisonView& c = *fv.comparison;
+  std::string dropped;
+  for (const auto& d : c.dropped) dropped += (dropped.empty() ? "" : ", ") + d;
+  std::size_t meeting = 0;
+  for (bool b : c.meets) meeting += b ? 1 : 0;
+  const std::size_t breaking = c.points.size() - meeting;
+  std::string h =
+      "<h2>Without " + html::escape(dropped) + "</h2>\n<p>The same methods, run again (" +
+      std::to_string(c.evaluations) + " evaluations, " + fmtg(c.seconds, 4) +
+      " s) with the problem's other constraints but without <b>" + html::escape(dropped) +
+      "</b>, find a front of " + std::to_string(c.points.size()) + " designs; " +
+      std::to_string(breaking) + " of them (" +
+      fmtg(c.points.empty()
+               ? 0.0
+               : 100.0 * static_cast<double>(breaking) / static_cast<double>(c.points.size()),
+           3) +
+      "%) break it, so a study without it would offer them as optima. ";
+  if (!c.reference.empty() && c.hv_without > 0) {
+    h += "Against one reference point (";
+    for (std::size_t i = 0; i < c.reference.size(); ++i)
+      h += (i ? ", " : "") + fmtg(c.reference[i], 6);
+    h += ", " + c.reference_source + ") the front with it has a hypervolume of " +
+         fmtg(c.hv_with, 6) + ", " + fmtg(100 * c.hv_with / c.hv_without, 4) + "% of the " +
+         fmtg(c.hv_without, 6) + " without it.";
+  }
+  h += "</p>\n";
+  if (!c.warnings.empty()) {
+    h += "<p class=\"bad\">Methods of the second run whose front is not to be trusted: ";
+    for (std::size_t k = 0; k < c.warnings.size(); ++k)
+      h += (k ? "; " : "") + html::escape(c.warnings[k]);
+    h += ".</p>\n";
+  }
+  h += "<table><tr><th class=\"l\">best of each objective</th><th>with</th><th>without</th>"
+       "<th>worse with it by</th></tr>\n";
+  for (std::size_t i = 0; i < pc.objectives.size() && i < c.best_with.size(); ++i) {
+    const double w = c.best_with[i], o = c.best_without[i];
+    h += "<tr><td class=\"l\">" + std::string(pc.objectives[i].maximize ? "max " : "min ") +
+         pc.objectives[i].metric + "</td><td>" + fmtg(w, 6) + "</td><td>" + fmtg(o, 6) +
+         "</td><td>" +
+         (o != 0 ? fmtg(100 * (pc.objectives[i].maximize ? o - w : w - o) / std::abs(o), 3) + "%"
+                 : std::string("-")) +
+         "</td></tr>\n";
+  }
+  h += "</table>\n";
+  if (!c.levels.empty()) {
+    const auto& a = pc.objectives[0];
+    const auto& b = pc.objectives[1];
+    h += "<p>Along the front: the best " + a.metric + " among the designs with " + b.metric +
+         (b.maximize ? " at least" : " at most") +
+         " each level (five levels over the constrained front's range).</p>\n"
+         "<table><tr><th>" +
+         b.metric + (b.maximize ? " &gt;=" : " &lt;=") + "</th><th>" + a.metric + " with</th><th>" +
+         a.metric + " without</th><th>worse with it by</th></tr>\n";
+    for (const auto& l : c.levels)
+      h += "<tr><td>" + fmtg(l.level, 6) + "</td><td>" + fmtg(l.with, 6) + "</td><td>" +
+           fmtg(l.without, 6) + "</td><td>" +
+           (std::isfinite(l.with) && std::isfinite(l.without) && l.without != 0
+                ? fmtg(100 * (a.maximize ? l.without - l.with : l.with - l.without) /
+                           std::abs(l.without),
+                       3) +
+                      "%"
+                : std::string("-")) +
+           "</td></tr>\n";
+    h += "</table>\n";
+  }
+  return h;
+}
+
 }  // namespace
 
 std::string pareto_report(const StudyConfig& cfg, const optim::ProblemSpec& spec,
@@ -258,9 +362,11 @@ std::string pareto_report(const StudyConfig& cfg, const optim::ProblemSpec& spec
     Gnuplot gp;
     std::vector<std::pair<std::size_t, std::size_t>> pairs = {{0, 1}};
     if (m == 3) pairs = {{0, 1}, {0, 2}, {1, 2}};
-    for (const auto& [a, b] : pairs) h += front_figure(gp, pc, views, fv, a, b);
+    for (const auto& [a, b] : pairs)
+      h += front_figure(gp, pc, views, fv, cfg.clearance_width_deg, a, b);
     h += torque_figures(gp, cfg, spec, fv);
   }
+  h += comparison_section(pc, fv);
   h += front_table(cfg, spec, fv) + store_section(sv);
   return h + html::footer(cfg);
 }

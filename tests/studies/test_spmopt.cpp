@@ -8,6 +8,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -15,6 +16,7 @@
 #include "spm/clearance.hpp"
 #include "spm/evaluate.hpp"
 #include "spm/metric_table.hpp"
+#include "spm/optim/pareto.hpp"
 #include "spm/optim/problem.hpp"
 #include "spm/studies/config.hpp"
 #include "spm/studies/report.hpp"
@@ -649,6 +651,96 @@ TEST(Spmopt, DefaultParetoStudyFrontIsFeasibleNonDominatedAndReproducesExactly) 
   for (const auto& m : f["methods"])
     best = std::max(best, m["hypervolume_ratio_to_merged"].get<double>());
   EXPECT_GT(best, 0.995);
+  fs::remove_all(d);
+}
+
+TEST(Spmopt, CompareWithoutIsTheSameStudyWithoutTheBoundAndItsNumbersAddUp) {
+  // A small Pareto study bounding the link clearance (8 deg, nested links), with
+  // compare_without: the comparison's front is exactly the front of the same config without
+  // that bound (same methods, seeds and evaluations), each of its designs is flagged by whether
+  // it meets the bound, and the hypervolumes and levels reported are those of the two fronts.
+  const fs::path d = temp_dir();
+  json cfg = small_pareto();
+  cfg["design"]["link_layers"] = "nested";
+  json without = cfg;
+  cfg["study"]["constraints"].push_back({{"metric", "link_clearance_deg"}, {"min", 8}});
+  cfg["study"]["compare_without"] = {"link_clearance_deg"};
+  std::ofstream(d / "with.json") << cfg.dump(1);
+  std::ofstream(d / "without.json") << without.dump(1);
+  const Result r =
+      spmopt("run " + (d / "with.json").string() + " --threads 2 --out " + (d / "a").string());
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("without link_clearance_deg >= 8:"), std::string::npos) << r.out;
+  const Result r2 =
+      spmopt("run " + (d / "without.json").string() + " --threads 1 --out " + (d / "b").string());
+  ASSERT_EQ(r2.rc, 0) << r2.err;
+  const json f = json::parse(slurp(d / "a" / "front.json"));
+  const json g = json::parse(slurp(d / "b" / "front.json"));
+  const json& c = f["comparison"];
+  EXPECT_EQ(c["dropped"], json::array({"link_clearance_deg >= 8"}));
+  // The study's own front meets the bound (to the relative constraint_tol, 1e-6).
+  for (const auto& p : f["front"])
+    EXPECT_GE(p["metrics"]["link_clearance_deg"].get<double>(), 8 * (1 - 1e-6));
+  // The comparison's front is the unconstrained study's, design for design.
+  ASSERT_EQ(c["front"].size(), g["front"].size());
+  ASSERT_GE(c["front"].size(), 5u);
+  std::size_t meeting = 0;
+  for (std::size_t k = 0; k < g["front"].size(); ++k) {
+    EXPECT_EQ(c["front"][k]["objectives"], g["front"][k]["objectives"]) << k;
+    EXPECT_EQ(c["front"][k]["design"], g["front"][k]["design"]) << k;
+    const double cl = c["front"][k]["metrics"]["link_clearance_deg"].get<double>();
+    const bool meets = c["front"][k]["meets_dropped_constraints"].get<bool>();
+    meeting += meets;
+    if (std::abs(cl - 8) > 1e-5) {
+      EXPECT_EQ(meets, cl > 8) << k << " " << cl;
+    }
+  }
+  EXPECT_EQ(c["front_points_meeting_dropped"].get<std::size_t>(), meeting);
+  EXPECT_LT(meeting, c["front"].size());  // the bound is active: some optima collide
+  // Hypervolumes of the two fronts against the reported reference point, recomputed here
+  // (objectives: min peak torque, max mean 1/kappa, so the second is negated). Only the order of
+  // the sums may differ: 1e-12 relative.
+  auto minimized = [](const json& front) {
+    std::vector<optim::ObjectiveVector> v;
+    for (const auto& p : front)
+      v.push_back({p["objectives"][0].get<double>(), -p["objectives"][1].get<double>()});
+    return v;
+  };
+  const optim::ObjectiveVector ref = {c["reference_point"][0].get<double>(),
+                                      -c["reference_point"][1].get<double>()};
+  const auto fw = minimized(f["front"]), fo = minimized(c["front"]);
+  const double hw = optim::hypervolume(fw, ref), ho = optim::hypervolume(fo, ref);
+  EXPECT_NEAR(c["hypervolume_with"].get<double>(), hw, 1e-12 * hw);
+  EXPECT_NEAR(c["hypervolume_without"].get<double>(), ho, 1e-12 * ho);
+  // The reference point is the nadir of both fronts together padded by 10%: every point of
+  // either front is inside it.
+  for (const auto* fr : {&fw, &fo})
+    for (const auto& p : *fr) EXPECT_TRUE(p[0] < ref[0] && p[1] < ref[1]);
+  // Levels: the best peak torque among designs with mean 1/kappa at least the level.
+  ASSERT_EQ(c["levels"].size(), 5u);
+  for (const auto& l : c["levels"]) {
+    const double level = l["level"].get<double>();
+    auto best = [&](const std::vector<optim::ObjectiveVector>& fr) {
+      double b = std::numeric_limits<double>::infinity();
+      for (const auto& p : fr)
+        if (-p[1] >= level) b = std::min(b, p[0]);
+      return b;
+    };
+    EXPECT_EQ(l["with"].get<double>(), best(fw));
+    if (l["without"].is_null()) {
+      EXPECT_TRUE(std::isinf(best(fo)));
+    } else {
+      EXPECT_EQ(l["without"].get<double>(), best(fo));
+    }
+  }
+  EXPECT_EQ(c["best_with"][0].get<double>(), c["levels"][0]["with"].get<double>());
+  const std::string html = slurp(d / "a" / "report.html");
+  EXPECT_NE(html.find("<h2>Without link_clearance_deg &gt;= 8</h2>"), std::string::npos);
+  EXPECT_NE(html.find("front without link_clearance_deg"), std::string::npos);  // in the plot
+  // Without the bound, the report marks the colliding designs in the plot and the table.
+  const std::string plain = slurp(d / "b" / "report.html");
+  EXPECT_NE(plain.find("links closer than 5 deg"), std::string::npos);
+  EXPECT_EQ(g.find("comparison"), g.end());
   fs::remove_all(d);
 }
 

@@ -79,6 +79,9 @@ struct ParetoConfig {
   std::vector<ParetoMethodConfig> methods;
   std::optional<std::vector<double>> reference_point;  ///< natural units, one per objective
   double constraint_tol = 1e-6;
+  /// study.compare_without: metrics of `constraints` whose bounds a second run of the same
+  /// methods drops, to report what they cost (empty: no comparison).
+  std::vector<std::string> compare_without;
 };
 
 struct TrajectoryConfig {

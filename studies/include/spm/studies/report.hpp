@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <functional>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -67,6 +68,27 @@ struct ParetoMethodView {
   std::string warning;  ///< why its front is not to be trusted; its share is then not shown
   std::vector<std::vector<double>> front;
 };
+/// study.compare_without: the same methods run again with the listed constraints dropped, and
+/// what the constraints cost, all in natural units against one reference point.
+struct ParetoComparisonView {
+  std::vector<std::string> dropped;         ///< each dropped bound, e.g. "link_clearance_deg >= 10"
+  std::vector<std::vector<double>> points;  ///< the front without them, sorted
+  std::vector<bool> meets;                  ///< each of its points meets the dropped bounds
+  std::vector<double> reference;            ///< shared by both fronts
+  std::string reference_source;
+  double hv_with = 0, hv_without = 0;
+  std::size_t evaluations = 0;
+  double seconds = 0;
+  /// Two objectives: at each level of the second objective (five, evenly over the constrained
+  /// front's range) the best first objective either front reaches there (NaN: none).
+  struct Level {
+    double level = 0, with = 0, without = 0;
+  };
+  std::vector<Level> levels;
+  std::vector<double> best_with, best_without;  ///< each objective's best on either front
+  std::vector<std::string> warnings;            ///< the second run's methods' warnings
+};
+
 /// The merged front (natural units), sorted; the design block's point, the designs that
 /// dominate it, the knee (index or -1), the reference point.
 struct ParetoFrontView {
@@ -77,6 +99,7 @@ struct ParetoFrontView {
   std::vector<std::size_t> dominating;
   long knee = -1;
   double hv_merged = 0;
+  std::optional<ParetoComparisonView> comparison;
 };
 std::string pareto_report(const StudyConfig& cfg, const optim::ProblemSpec& spec,
                           std::size_t methods,
