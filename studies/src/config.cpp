@@ -1,7 +1,9 @@
 #include "spm/studies/config.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -9,6 +11,7 @@
 #include <regex>
 #include <sstream>
 
+#include "input_file.hpp"
 #include "json_reader.hpp"
 #include "spm/gradient.hpp"
 #include "spm/paper.hpp"
@@ -313,6 +316,12 @@ void parse_trajectory(Ctx& ctx, Obj& tr, const std::string& base_dir, Trajectory
     fs::path p(*file);
     if (p.is_relative()) p = fs::path(base_dir) / p;
     out.csv_file = p.lexically_normal().string();
+    if (!input::valid_utf8(out.csv_file)) {  // written into the result files' JSON
+      ctx.error(tr.at("file"), "the trajectory file's path " + input::printable(out.csv_file) +
+                                   " is not valid UTF-8 (it is written into the result files): "
+                                   "rename the file or folder");
+      return;
+    }
     resolved["file"] = out.csv_file;
     try {
       const std::vector<double> t =
@@ -343,7 +352,7 @@ void parse_trajectory(Ctx& ctx, Obj& tr, const std::string& base_dir, Trajectory
 const DesignKey* design_key_or_error(Ctx& ctx, const std::string& key, const std::string& path) {
   const DesignKey* dk = find_design_key(key);
   if (dk) return dk;
-  std::string msg = "\"" + key + "\" is not a numeric design key";
+  std::string msg = "\"" + input::truncated(key) + "\" is not a numeric design key";
   const std::string hint = did_you_mean(key, numeric_design_keys());
   msg += hint.empty() ? "; one of " + join(numeric_design_keys())
                       : " (did you mean \"" + hint + "\"?)";
@@ -361,10 +370,12 @@ std::optional<std::string> metric_choice(Ctx& ctx, Obj& o) {
   const auto m = o.string("metric", true);
   if (!m) return m;
   if (!optim::find_optimizable(*m)) {
-    std::string msg = "\"" + *m + "\" is not a metric that can be optimized or bounded; one of " +
+    std::string msg = "\"" + input::truncated(*m) +
+                      "\" is not a metric that can be optimized or bounded; one of " +
                       join(metric_names());
     const std::string hint = did_you_mean(*m, metric_names());
-    if (!hint.empty()) msg = "\"" + *m + "\" is not a metric (did you mean \"" + hint + "\"?)";
+    if (!hint.empty())
+      msg = "\"" + input::truncated(*m) + "\" is not a metric (did you mean \"" + hint + "\"?)";
     ctx.error(o.at("metric"), msg);
     return std::nullopt;
   }
@@ -951,10 +962,11 @@ json parse_study(Ctx& ctx, Obj& root, StudyConfig& cfg) {
   Obj study(ctx, root.get("study", true), "/study");
   const auto kind = study.choice("kind", true, {"evaluate", "sweep", "optimize", "pareto"});
   const auto name = study.string("name", false, default_study_name(cfg.config_path));
-  if (name && (!std::regex_match(*name, std::regex("[A-Za-z0-9_.-]{1,100}")) ||
-               name->find_first_not_of('.') == std::string::npos))
+  if (name &&
+      (name->size() > 100 || !std::regex_match(*name, std::regex("[A-Za-z0-9_.-]{1,100}")) ||
+       name->find_first_not_of('.') == std::string::npos))
     ctx.error(study.at("name"),
-              "\"" + *name +
+              "\"" + input::truncated(*name) +
                   "\" must be 1-100 characters of letters, digits, '_', '.', '-', not only dots "
                   "(it names the output folder)");
   if (name) cfg.name = *name;
@@ -1180,13 +1192,24 @@ json warnings_json(const StudyConfig& cfg) {
 }
 
 StudyConfig load_config(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(path, {{"", "cannot open the config file"}});
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) throw ConfigError(path, {{"", "cannot read the config file"}});
-  const fs::path base = fs::absolute(fs::path(path)).parent_path();
-  return parse_config_text(text.str(), path, base.string());
+  // The path goes into the result files' JSON (as an absolute path: the working folder's name
+  // counts too), which must be UTF-8: refused here, before any work.
+  std::error_code ec;
+  const fs::path abs = fs::absolute(fs::path(path), ec);
+  if (!input::valid_utf8(path) || (!ec && !input::valid_utf8(abs.string())))
+    throw ConfigError(path, {{"", "the config path " + input::printable(ec ? path : abs.string()) +
+                                      " is not valid UTF-8 (its name is written into the "
+                                      "result files): rename the file or folder"}});
+  const input::RegularFile file(path, input::kMaxConfigBytes, "the config file");
+  if (!file.ok()) throw ConfigError(path, {{"", file.error()}});
+  std::string text;
+  if (!file.read_up_to(text, input::kMaxConfigBytes + 1))
+    throw ConfigError(path,
+                      {{"", std::string("cannot read the config file: ") + std::strerror(errno)}});
+  if (text.size() > input::kMaxConfigBytes)  // it grew since it was opened
+    throw ConfigError(path, {{"", "the config file is larger than the limit of " +
+                                      input::size_text(input::kMaxConfigBytes)}});
+  return parse_config_text(text, path, abs.parent_path().string());
 }
 
 std::unique_ptr<Trajectory> make_trajectory(const TrajectoryConfig& t) {

@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
+#include "input_file.hpp"
 #include "spm/studies/config.hpp"
 #include "spm/trajectory.hpp"
 #include "spm/validation.hpp"
@@ -58,16 +60,49 @@ std::string missing_file_message(const fs::path& p) {
          (hint.empty() ? std::string() : "; did you mean " + hint + "?");
 }
 
-/// Throws CsvError (line 0) unless `path` is a regular file that opens.
-std::ifstream open_csv(const std::string& path) {
-  std::error_code ec;
-  const fs::file_status st = fs::status(path, ec);
-  if (st.type() == fs::file_type::not_found) throw CsvError(path, 0, missing_file_message(path));
-  if (fs::exists(st) && !fs::is_regular_file(st)) throw CsvError(path, 0, "not a regular file");
-  std::ifstream in(path);
-  if (!in) throw CsvError(path, 0, "cannot open the file");
-  return in;
+/// A CSV file open for reading: throws CsvError (line 0) unless `path` is a regular file of at
+/// most input::kMaxCsvBytes that opens (a FIFO or a device is refused before any read).
+class CsvInput {
+ public:
+  explicit CsvInput(const std::string& path)
+      : file_(path, input::kMaxCsvBytes, "the CSV file"), buf_(file_.fd()), in_(&buf_) {
+    if (file_.ok()) return;
+    std::error_code ec;
+    if (fs::status(path, ec).type() == fs::file_type::not_found)
+      throw CsvError(path, 0, missing_file_message(path));
+    throw CsvError(path, 0, file_.error());
+  }
+  std::istream& stream() { return in_; }
+
+ private:
+  input::RegularFile file_;
+  input::FdStreambuf buf_;
+  std::istream in_;
+};
+
+/// Reads the next line of `in` into `line` (without its '\n'); false at the end. Reads at most
+/// kMaxCsvLineBytes + 1 bytes of a line (a longer one is a CsvError at `lineno`) and counts what
+/// it read into `total` (more than kMaxCsvBytes is a CsvError): an endless input stops there.
+bool next_line(std::istream& in, std::string& line, std::vector<char>& buf, std::uint64_t& total,
+               const std::string& path, std::size_t lineno) {
+  buf.resize(input::kMaxCsvLineBytes + 1);
+  in.getline(buf.data(), static_cast<std::streamsize>(buf.size()));
+  const auto n = static_cast<std::size_t>(in.gcount());
+  if (in.fail() && !in.eof() && n == input::kMaxCsvLineBytes)
+    throw CsvError(path, lineno,
+                   "the line is longer than " + std::to_string(input::kMaxCsvLineBytes) +
+                       " bytes, the limit for one line");
+  if (in.fail()) return false;  // the end (or a read error: what was read is checked as usual)
+  total += n;
+  if (total > input::kMaxCsvBytes)
+    throw CsvError(path, lineno,
+                   "the file is larger than the limit of " + input::size_text(input::kMaxCsvBytes));
+  line.assign(buf.data(), in.eof() ? n : n - 1);  // n counts the '\n' read, unless at the end
+  return true;
 }
+
+/// A cell as a message quotes it: at most 60 bytes.
+std::string quote_cell(const std::string& s) { return input::truncated(s, 60); }
 
 /// The named columns of a CSV file, names[0] being the time (strictly increasing).
 struct Table {
@@ -88,7 +123,9 @@ Table read_table(std::istream& in, const std::string& path, const std::vector<st
   Table out;
   out.cols.resize(nn);
   std::vector<double> v(nn);
-  while (std::getline(in, line)) {
+  std::vector<char> buf;
+  std::uint64_t total = 0;
+  while (next_line(in, line, buf, total, path, lineno + 1)) {
     ++lineno;
     if (lineno == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0)
       line.erase(0, 3);  // UTF-8 byte-order mark
@@ -100,7 +137,7 @@ Table read_table(std::istream& in, const std::string& path, const std::vector<st
         for (std::size_t k = 0; k < nn; ++k)
           if (cells[c] == names[k]) {
             if (col[k] >= 0)
-              throw CsvError(path, lineno, "column '" + cells[c] + "' appears twice");
+              throw CsvError(path, lineno, "column '" + quote_cell(cells[c]) + "' appears twice");
             col[k] = static_cast<int>(c);
           }
       std::string missing;
@@ -122,9 +159,9 @@ Table read_table(std::istream& in, const std::string& path, const std::vector<st
       const char* e = s.data() + s.size();
       auto [p, ec] = std::from_chars(b, e, v[k]);
       if (ec != std::errc() || p != e || s.empty())
-        throw CsvError(path, lineno, names[k] + " = '" + s + "' is not a number");
+        throw CsvError(path, lineno, names[k] + " = '" + quote_cell(s) + "' is not a number");
       if (!std::isfinite(v[k]))
-        throw CsvError(path, lineno, names[k] + " = " + s + " is not finite");
+        throw CsvError(path, lineno, names[k] + " = " + quote_cell(s) + " is not finite");
     }
     if (!out.cols[0].empty() && !(v[0] > out.cols[0].back()))
       throw CsvError(path, lineno,
@@ -144,8 +181,8 @@ Table read_table(std::istream& in, const std::string& path, const std::vector<st
 }  // namespace
 
 EulerSamples read_euler_csv(const std::string& path) {
-  std::ifstream in = open_csv(path);
-  return read_euler_csv(in, path);
+  CsvInput in(path);
+  return read_euler_csv(in.stream(), path);
 }
 
 EulerSamples read_euler_csv(std::istream& in, const std::string& path) {
@@ -157,8 +194,8 @@ EulerSamples read_euler_csv(std::istream& in, const std::string& path) {
 }
 
 QuaternionSamples read_quaternion_csv(const std::string& path) {
-  std::ifstream in = open_csv(path);
-  return read_quaternion_csv(in, path);
+  CsvInput in(path);
+  return read_quaternion_csv(in.stream(), path);
 }
 
 QuaternionSamples read_quaternion_csv(std::istream& in, const std::string& path) {

@@ -1,5 +1,7 @@
 #include "json_reader.hpp"
 
+#include "input_file.hpp"
+
 #include <algorithm>
 #include <set>
 #include <sstream>
@@ -27,14 +29,18 @@ std::size_t edit_distance(const std::string& a, const std::string& b) {
 std::string did_you_mean(const std::string& word, const std::vector<std::string>& candidates) {
   std::string best;
   std::size_t best_d = std::numeric_limits<std::size_t>::max();
+  const std::size_t limit = std::max<std::size_t>(2, word.size() / 3);
   for (const auto& c : candidates) {
+    // the distance is at least the difference in length: a long word costs nothing
+    const std::size_t gap =
+        word.size() > c.size() ? word.size() - c.size() : c.size() - word.size();
+    if (gap > limit) continue;
     const std::size_t d = edit_distance(word, c);
     if (d < best_d) {
       best_d = d;
       best = c;
     }
   }
-  const std::size_t limit = std::max<std::size_t>(2, word.size() / 3);
   return best_d <= limit ? best : "";
 }
 
@@ -57,9 +63,50 @@ std::string type_name(const json& j) {
   return "an object";
 }
 
+namespace {
+
+/// Appends `j` as dump() writes it, stopping once `out` holds more than `limit` bytes: a huge or
+/// deeply nested value costs no more than its first `limit` bytes (each level writes one).
+void dump_prefix(const json& j, std::string& out, std::size_t limit) {
+  if (out.size() > limit) return;
+  if (j.is_array()) {
+    out += '[';
+    bool first = true;
+    for (const json& e : j) {
+      if (out.size() > limit) return;
+      if (!first) out += ',';
+      first = false;
+      dump_prefix(e, out, limit);
+    }
+    out += ']';
+  } else if (j.is_object()) {
+    out += '{';
+    bool first = true;
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      if (out.size() > limit) return;
+      if (!first) out += ',';
+      first = false;
+      out += json(input::truncated(it.key(), limit)).dump();
+      out += ':';
+      dump_prefix(it.value(), out, limit);
+    }
+    out += '}';
+  } else if (j.is_string()) {
+    const auto& s = j.get_ref<const std::string&>();
+    out +=
+        json(input::truncated(s, limit + 1)).dump(-1, ' ', false, json::error_handler_t::replace);
+  } else {
+    out += j.dump();
+  }
+}
+
+}  // namespace
+
 std::string show(const json& j) {
-  std::string s = j.dump();
-  if (s.size() > 60) s = s.substr(0, 57) + "...";
+  constexpr std::size_t kShown = 60;
+  std::string s;
+  dump_prefix(j, s, kShown);
+  if (s.size() > kShown) s = input::truncated(s, kShown);
   return s;
 }
 
@@ -147,7 +194,7 @@ std::optional<std::string> Obj::choice(const std::string& key, bool required,
   const auto s = string(key, required, def);
   if (!s || !has(key)) return s;
   if (std::find(choices.begin(), choices.end(), *s) == choices.end()) {
-    std::string msg = "\"" + *s + "\" is not one of " + join(choices);
+    std::string msg = "\"" + input::truncated(*s) + "\" is not one of " + join(choices);
     const std::string hint = did_you_mean(*s, choices);
     if (!hint.empty()) msg += " (did you mean \"" + hint + "\"?)";
     ctx_.error(at(key), msg);
@@ -226,7 +273,42 @@ class DuplicateKeys {
 
 }  // namespace
 
+std::string nesting_error(std::string_view text) {
+  std::size_t depth = 0, line = 1, column = 0;
+  bool in_string = false, escaped = false;
+  for (const char c : text) {
+    if (c == '\n') {
+      ++line;
+      column = 0;
+    } else if ((static_cast<unsigned char>(c) & 0xC0u) != 0x80u) {
+      ++column;  // counts characters, not UTF-8 continuation bytes
+    }
+    if (in_string) {
+      if (escaped)
+        escaped = false;
+      else if (c == '\\')
+        escaped = true;
+      else if (c == '"')
+        in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxJsonDepth)
+        return "arrays and objects nested deeper than " + std::to_string(kMaxJsonDepth) +
+               " levels at line " + std::to_string(line) + ", column " + std::to_string(column) +
+               "; the limit is " + std::to_string(kMaxJsonDepth);
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      --depth;
+    }
+  }
+  return "";
+}
+
 json parse_document(const std::string& text, const std::string& path) {
+  // Before parsing: nlohmann's values are recursive (dump, destruction, comparison), so an
+  // unbounded nesting would overflow the stack later; no real config nests beyond a few levels.
+  if (const std::string deep = nesting_error(text); !deep.empty())
+    throw ConfigError(path, {{"", "invalid JSON: " + deep}});
   DuplicateKeys dup;
   const json::parser_callback_t cb = [&](int, json::parse_event_t ev, json& parsed) {
     return dup(ev, parsed);
@@ -238,10 +320,12 @@ json parse_document(const std::string& text, const std::string& path) {
   } catch (const json::parse_error& e) {
     std::string what = e.what();
     const auto p = what.find("parse error");
-    throw ConfigError(path,
-                      {{"", "invalid JSON: " + (p == std::string::npos ? what : what.substr(p))}});
+    // the message quotes the token last read, which may be long: cut it
+    throw ConfigError(
+        path, {{"", "invalid JSON: " +
+                        input::truncated(p == std::string::npos ? what : what.substr(p), 300)}});
   } catch (const json::exception& e) {
-    throw ConfigError(path, {{"", std::string("invalid JSON: ") + e.what()}});
+    throw ConfigError(path, {{"", "invalid JSON: " + input::truncated(e.what(), 300)}});
   }
 }
 

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "spm/studies/config.hpp"
@@ -26,7 +27,8 @@ inline constexpr double kInf = std::numeric_limits<double>::infinity();
 std::string num(double v);
 /// "an integer", "a number", "a string", ... for "expected X, got TYPE VALUE".
 std::string type_name(const json& j);
-/// The value as the document writes it, cut to 60 characters.
+/// The value as the document writes it, cut to 60 characters ("..." marking the cut); only that
+/// much of a value is ever serialized, however large or deep it is.
 std::string show(const json& j);
 std::string join(const std::vector<std::string>& v, const char* sep = ", ");
 
@@ -107,8 +109,16 @@ std::optional<std::array<double, N>> number_array(Ctx& ctx, const json* v, const
   return out;
 }
 
+/// The deepest nesting of arrays and objects a document may have (real configs: about 5).
+inline constexpr std::size_t kMaxJsonDepth = 256;
+
+/// "", or the message for `text` nesting arrays and objects deeper than kMaxJsonDepth, with the
+/// line and column of the first bracket too deep (a scan of the bytes, strings skipped).
+std::string nesting_error(std::string_view text);
+
 /// Parses `text` as JSON with duplicate keys as errors (JSON parsers silently keep the last).
-/// Throws ConfigError for `path`: every duplicate under its pointer, or the parse error.
+/// Throws ConfigError for `path`: every duplicate under its pointer, or the parse error; a
+/// nesting deeper than kMaxJsonDepth is refused before parsing.
 json parse_document(const std::string& text, const std::string& path);
 
 // ---- a library struct's validate() issues, in the config's names and units ----------------

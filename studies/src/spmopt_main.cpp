@@ -10,6 +10,7 @@
 #include <iostream>
 #include <memory>
 
+#include "input_file.hpp"
 #include "spm/studies/config.hpp"
 #include "spm/studies/output.hpp"
 #include "spm/studies/run.hpp"
@@ -18,11 +19,43 @@
 
 namespace {
 
+using spm::studies::input::printable;
+using spm::studies::input::truncated;
+
 int report_config_error(const spm::studies::ConfigError& e) {
-  std::cerr << "spmopt: invalid config " << e.file() << " (" << e.issues().size()
+  std::cerr << "spmopt: invalid config " << printable(e.file()) << " (" << e.issues().size()
             << (e.issues().size() == 1 ? " problem" : " problems") << "):\n";
-  for (const auto& i : e.issues()) std::cerr << "  " << i.str() << "\n";
+  // a key of any length can be in a path: both parts cut, so a message stays a few lines
+  for (const auto& i : e.issues())
+    std::cerr << "  " << printable(truncated(i.path.empty() ? "(document)" : i.path, 300)) << ": "
+              << printable(truncated(i.message, 2000)) << "\n";
   return 2;
+}
+
+/// A message of several lines with each line printable() (the line breaks kept).
+std::string printable_lines(const std::string& s) {
+  std::string out;
+  std::size_t b = 0;
+  while (true) {
+    const std::size_t e = s.find('\n', b);
+    out += printable(s.substr(b, e == std::string::npos ? std::string::npos : e - b));
+    if (e == std::string::npos) break;
+    out += '\n';
+    b = e + 1;
+  }
+  return out;
+}
+
+/// "", or why `out` (the --out folder) is refused: its name, made absolute, must be UTF-8 as it
+/// is written into the result files' JSON.
+std::string out_dir_error(const std::string& out) {
+  std::error_code ec;
+  const std::string abs = std::filesystem::absolute(out, ec).string();
+  if (spm::studies::input::valid_utf8(out) && (ec || spm::studies::input::valid_utf8(abs)))
+    return "";
+  return "the output folder " + printable(ec ? out : abs) +
+         " is not valid UTF-8 (its name is written into the result files): choose another "
+         "--out";
 }
 
 }  // namespace
@@ -58,11 +91,19 @@ int main(int argc, char** argv) {
     const int rc = app.exit(e);
     return rc == 0 ? 0 : 2;
   }
+  // Paths that cannot be written into the results are refused before any work.
+  if (run->parsed()) {
+    if (const std::string why = out_dir_error(out.empty() ? "out" : out); !why.empty()) {
+      std::cerr << "spmopt: " << why << "\n";
+      return 2;
+    }
+  }
   try {
     const spm::studies::StudyConfig cfg = spm::studies::load_config(config);
-    for (const auto& w : cfg.warnings) std::cerr << "spmopt: warning: " << w.str() << "\n";
+    for (const auto& w : cfg.warnings)
+      std::cerr << "spmopt: warning: " << printable(w.str()) << "\n";
     if (validate->parsed()) {
-      std::cout << "spmopt: " << config << " is valid ("
+      std::cout << "spmopt: " << printable(config) << " is valid ("
                 << cfg.resolved["study"]["kind"].get<std::string>() << " study \"" << cfg.name
                 << "\", " << cfg.trajectory.grid.size() << " samples per trajectory)\n";
       return 0;
@@ -80,22 +121,22 @@ int main(int argc, char** argv) {
       lock = std::make_unique<spm::studies::FolderLock>(opts.out_dir);
       spm::studies::check_output_folder(opts.out_dir, opts.mode);
     } catch (const std::exception& e) {
-      std::cerr << "spmopt: " << e.what() << "\n";
+      std::cerr << "spmopt: " << printable_lines(e.what()) << "\n";
       return 2;
     }
     spm::studies::install_stop_handlers();
     return spm::studies::run_study(cfg, opts, std::cout);
   } catch (const spm::optim::JournalError& e) {
-    std::cerr << "spmopt: the study store failed, the study stopped: " << e.what()
+    std::cerr << "spmopt: the study store failed, the study stopped: " << printable_lines(e.what())
               << "\n(what was committed before is intact: fix the cause, then --resume)\n";
     return 1;
   } catch (const spm::studies::StoreRefused& e) {
-    std::cerr << "spmopt: " << e.what() << "\n";
+    std::cerr << "spmopt: " << printable_lines(e.what()) << "\n";
     return 2;
   } catch (const spm::studies::ConfigError& e) {
     return report_config_error(e);
   } catch (const std::exception& e) {
-    std::cerr << "spmopt: internal error: " << e.what() << "\n";
+    std::cerr << "spmopt: internal error: " << printable_lines(e.what()) << "\n";
     return 1;
   }
 }
