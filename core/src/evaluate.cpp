@@ -307,23 +307,34 @@ Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const P
   TrajectoryAccumulator acc(m);
   EvalOptions o = opts;
   o.compute_angles = series != nullptr;
-  for (std::size_t k = 0; k < samples.size(); ++k) {
-    const PoseSample& s = samples[k];
-    SampleStatus st = evaluate_sample(model, data, s, o);
-    std::array<Eigen::Vector3d, 3> wdot;
-    if (st.ok()) acc.check_continuity(data, s, k, opts.branch_jump_tol_rad, st, wdot);
-    if (!st.ok()) {
-      ev.infeasibility = {st.reason, s.t, st.leg, s.x};
+  // Blocks of kStopCheckSamples samples: the cancellation flag is read between blocks only.
+  bool infeasible = false;
+  for (std::size_t b = 0; b < samples.size() && !infeasible; b += kStopCheckSamples) {
+    if (opts.stop && b > 0 && opts.stop->load(std::memory_order_relaxed) != 0) {
+      ev.stopped = true;
       break;
     }
-    // The link clearance (section 9) of the feasible sample: its axes are those of the IK.
-    const LinkClearance clearance = link_clearance(model, data);
-    const double clearance_deg = clearance.degrees();
-    acc.add(data, s, k, st.split_defined, wdot, clearance, clearance_deg);
-    if (series) push_sample(*series, s, data, st.split_defined, clearance_deg);
+    const std::size_t b_end = std::min(samples.size(), b + kStopCheckSamples);
+    for (std::size_t k = b; k < b_end; ++k) {
+      const PoseSample& s = samples[k];
+      SampleStatus st = evaluate_sample(model, data, s, o);
+      std::array<Eigen::Vector3d, 3> wdot;
+      if (st.ok()) acc.check_continuity(data, s, k, opts.branch_jump_tol_rad, st, wdot);
+      if (!st.ok()) {
+        ev.infeasibility = {st.reason, s.t, st.leg, s.x};
+        infeasible = true;
+        break;
+      }
+      // The link clearance (section 9) of the feasible sample: its axes are those of the IK.
+      const LinkClearance clearance = link_clearance(model, data);
+      const double clearance_deg = clearance.degrees();
+      acc.add(data, s, k, st.split_defined, wdot, clearance, clearance_deg);
+      if (series) push_sample(*series, s, data, st.split_defined, clearance_deg);
+    }
   }
-  ev.feasible = ev.infeasibility.reason == Reason::None;
+  ev.feasible = !ev.stopped && ev.infeasibility.reason == Reason::None;
   acc.finish();
+  if (ev.stopped) return ev;  // neither feasible nor infeasible: not finished
   if (samples.empty()) {
     ev.feasible = false;
     ev.infeasibility = {Reason::EmptyTrajectory, 0.0, -1};

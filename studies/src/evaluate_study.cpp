@@ -11,8 +11,10 @@
 #include "spm/metric_table.hpp"
 #include "spm/studies/csv_writers.hpp"
 #include "spm/studies/finish.hpp"
+#include "spm/studies/html.hpp"
 #include "spm/studies/output.hpp"
 #include "spm/studies/report.hpp"
+#include "spm/studies/signals.hpp"
 #include "spm/studies/study_json.hpp"
 
 namespace spm::studies {
@@ -32,20 +34,29 @@ EvaluateResult evaluate_design(const StudyConfig& cfg, const DesignParams& desig
   r.samples = sample(*traj, cfg.trajectory.grid);
   const auto& samples = r.samples;
   Data data(model);
-  r.ev = evaluate_trajectory(model, data, samples, cfg.eval, &r.series);
-  if (cfg.workspace)
+  EvalOptions eval = cfg.eval;
+  eval.stop = &stop_flag();  // a stop request ends the evaluation within kStopCheckSamples
+  const auto stopped = [&] {
+    r.stopped = r.stopped || stop_signal() != 0;
+    return r.stopped;
+  };
+  r.ev = evaluate_trajectory(model, data, samples, eval, &r.series);
+  if (cfg.workspace && !stopped())
     r.workspace = workspace_gci(model, data, workspace_orientations(*cfg.workspace), cfg.eval);
   // The gravity term against the inertial terms at other sizes, densities unchanged.
   if (radius_scan)
     for (double scale : {0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0}) {
+      if (stopped()) break;
       DesignParams p = design;
       p.radius = design.radius * scale;
       const Model m(p);
-      const Evaluation e = evaluate_trajectory(m, data, samples, cfg.eval);
+      const Evaluation e = evaluate_trajectory(m, data, samples, eval);
+      if (e.stopped) break;
       r.radius_scan.push_back({p.radius, e.feasible && e.metrics.split_samples > 0,
                                e.metrics.rms_tau_acc_Nm, e.metrics.rms_tau_vel_Nm,
                                e.metrics.rms_tau_grav_Nm});
     }
+  stopped();
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
 }
@@ -138,20 +149,92 @@ void print_summary(std::ostream& log, const StudyConfig& cfg, const EvaluateResu
   }
 }
 
+/// Samples [b, e) of a time series.
+TimeSeries slice(const TimeSeries& s, std::size_t b, std::size_t e) {
+  TimeSeries c;
+  auto cut = [&](auto& to, const auto& from) { to.assign(from.begin() + b, from.begin() + e); };
+  cut(c.t, s.t);
+  cut(c.cond, s.cond);
+  cut(c.parallel, s.parallel);
+  cut(c.serial, s.serial);
+  cut(c.link_clearance_deg, s.link_clearance_deg);
+  cut(c.x, s.x);
+  cut(c.theta, s.theta);
+  cut(c.thetadot, s.thetadot);
+  cut(c.thetaddot, s.thetaddot);
+  cut(c.tau, s.tau);
+  cut(c.tau_acc, s.tau_acc);
+  cut(c.tau_vel, s.tau_vel);
+  cut(c.tau_grav, s.tau_grav);
+  cut(c.split_defined, s.split_defined);
+  return c;
+}
+
+/// timeseries.csv (timeseries_csv's bytes), made in blocks of samples so that a stop requested
+/// meanwhile ends it: nothing then.
+std::optional<std::string> timeseries_csv_until_stop(const TimeSeries& s) {
+  constexpr std::size_t kBlock = 16384;
+  if (s.t.size() <= kBlock) return timeseries_csv(s);
+  std::string out;
+  for (std::size_t b = 0; b < s.t.size(); b += kBlock) {
+    if (stop_signal()) return std::nullopt;
+    const std::string part = timeseries_csv(slice(s, b, std::min(s.t.size(), b + kBlock)));
+    if (b == 0) {
+      out.reserve(part.size() / kBlock * s.t.size() + part.size());
+      out += part;
+    } else {
+      out.append(part, part.find('\n') + 1);  // without the header
+    }
+  }
+  return out;
+}
+
+/// The outputs of an evaluation stopped before it finished: summary.json and a report page that
+/// say so; the store holds no evaluation yet.
+int finish_partial(const StudyConfig& cfg, const RunOptions& opts, StudyStore& store,
+                   const EvaluateResult& r, std::ostream& log) {
+  StudyEnd end;
+  end.signal = stop_signal();
+  end.partial = stopped_by(end.signal) + ": " +
+                (r.ev.stopped ? std::to_string(r.ev.metrics.samples) + " of " +
+                                    std::to_string(r.samples.size()) + " samples were evaluated; "
+                              : std::string("the trajectory was evaluated, the workspace or the "
+                                            "radius scan was not; ")) +
+                "the metrics, the time series and the plots need the whole evaluation.";
+  const StoreView sv = store_view(store, end.partial);
+  json summary = summary_head(cfg);
+  summary["partial"] = true;
+  summary["interrupted_by"] = signal_name(end.signal);
+  summary["samples"] = r.samples.size();
+  summary["samples_evaluated"] = r.ev.metrics.samples;
+  summary.update(store_json(sv));
+  summary["warnings"] = warnings_json(cfg);
+  summary["config"] = cfg.resolved;
+  const std::string html = html::head("spmopt report: " + cfg.name + " (partial)") + "<h1>" +
+                           html::escape(cfg.name) + ": evaluation</h1>\n" + partial_banner(sv) +
+                           store_section(sv) + html::footer(cfg);
+  end.files = {{"summary.json", summary.dump(2) + "\n"}, {"report.html", html}};
+  end.report_line = false;
+  return finish_study(store, opts, end, log);
+}
+
 }  // namespace
 
 int run_evaluate_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore& store,
                        std::ostream& log) {
   const EvaluateResult r = run_evaluate(cfg);
+  if (r.stopped) return finish_partial(cfg, opts, store, r, log);
   store.record("evaluate", 0, store_record(r));
   json summary = summary_head(cfg);
   summary.update(store_json(store_view(store, "")));
   const Model model(cfg.design);
   add_results(summary, cfg, model, r);
   StudyEnd end;
-  end.files = {{"timeseries.csv", timeseries_csv(r.series)},
-               {"summary.json", summary.dump(2) + "\n"},
-               {"report.html", evaluate_report(cfg, model, r.samples, r)}};
+  // A stop from here on ends the run in finish_study (the outputs' phase): the CSV is left out.
+  if (std::optional<std::string> csv = timeseries_csv_until_stop(r.series))
+    end.files.emplace_back("timeseries.csv", std::move(*csv));
+  end.files.emplace_back("summary.json", summary.dump(2) + "\n");
+  end.files.emplace_back("report.html", evaluate_report(cfg, model, r.samples, r));
   end.summary = [&](std::ostream& os) { print_summary(os, cfg, r); };
   return finish_study(store, opts, end, log);
 }

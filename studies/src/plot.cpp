@@ -1,33 +1,241 @@
 #include "spm/studies/plot.hpp"
 
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <cctype>
+#include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <sstream>
-#include <stdexcept>
+#include <thread>
 
 #include "spm/studies/output.hpp"
+#include "spm/studies/signals.hpp"
+
+extern char** environ;
 
 namespace spm::studies {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+std::mutex g_failures_m;
+std::vector<std::string> g_failures;
+
+constexpr const char* kPlotPrefix = "spmopt-plot-";
+
+/// True if process `pid` exists (it may belong to another user).
+bool process_alive(long pid) {
+  return pid > 0 && (::kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM);
+}
+
+/// Removes this user's spmopt-plot-* folders in `tmp` older than an hour whose process (the pid
+/// in the name, when there is one) is gone: what a killed run (SIGKILL, a crash) left.
+void remove_stale_plot_folders(const fs::path& tmp) {
+  std::error_code ec;
+  const std::time_t now = std::time(nullptr);
+  for (fs::directory_iterator it(tmp, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.rfind(kPlotPrefix, 0) != 0) continue;
+    struct stat st {};
+    if (::lstat(it->path().c_str(), &st) != 0 || !S_ISDIR(st.st_mode) || st.st_uid != ::getuid() ||
+        now - st.st_mtime < 3600)
+      continue;
+    // spmopt-plot-<pid>-XXXXXX (older tools: spmopt-plot-XXXXXX, no pid).
+    const std::string rest = name.substr(std::strlen(kPlotPrefix));
+    const auto dash = rest.find('-');
+    if (dash != std::string::npos && dash > 0 && rest.find_first_not_of("0123456789") == dash &&
+        process_alive(std::stol(rest.substr(0, dash))))
+      continue;
+    std::error_code rm;
+    fs::remove_all(it->path(), rm);
+  }
+}
+
+std::string read_all(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void replace_all(std::string& s, const std::string& from, const std::string& to) {
+  for (std::size_t p = s.find(from); p != std::string::npos; p = s.find(from, p + to.size()))
+    s.replace(p, from.size(), to);
+}
+
+std::string html_escape(const std::string& s) {
+  std::string esc;
+  for (char c : s)
+    esc += c == '<'   ? std::string("&lt;")
+           : c == '>' ? std::string("&gt;")
+           : c == '&' ? std::string("&amp;")
+                      : std::string(1, c);
+  return esc;
+}
+
+/// The text of the script's first "set title '...'" (gp_quote'd), or empty.
+std::string script_title(const std::string& script) {
+  const auto p = script.find("set title '");
+  if (p == std::string::npos) return "";
+  std::string t;
+  for (std::size_t i = p + 11; i < script.size(); ++i) {
+    if (script[i] == '\'') {
+      if (i + 1 < script.size() && script[i + 1] == '\'') {
+        t += '\'';
+        ++i;
+        continue;
+      }
+      break;
+    }
+    t += script[i];
+  }
+  return t;
+}
+
+/// The last line of gnuplot's messages that says something (the error), trimmed.
+std::string last_message(const std::string& err) {
+  std::string best;
+  std::istringstream in(err);
+  for (std::string line; std::getline(in, line);) {
+    const auto b = line.find_first_not_of(" \t^\r");
+    if (b != std::string::npos) best = line.substr(b);
+  }
+  return best;
+}
+
+/// gnuplot's messages for a plot without a single finite point (every value NaN): not a
+/// failure of the tool, a property of the data.
+bool nothing_finite(const std::string& err) {
+  std::string e;
+  for (char c : err) e += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (e.find("cannot find or open file") != std::string::npos) return false;  // our file: a fault
+  return (e.find("all points") != std::string::npos && e.find("undefined") != std::string::npos) ||
+         e.find("no data in plot") != std::string::npos ||
+         e.find("no valid points") != std::string::npos;
+}
+
+/// How gnuplot's run ended.
+struct GnuplotRun {
+  bool stopped = false;  ///< a stop was requested: it was ended
+  std::string error;     ///< why it could not run or what ended it; empty when it exited
+  int status = 0;        ///< its exit status when it exited
+};
+
+/// Runs `gnuplot script` without a shell, stdin and stdout /dev/null, stderr to `err`, in its own
+/// process group with the default dispositions of SIGINT, SIGTERM and SIGPIPE; waits for it,
+/// ending it (SIGKILL) once a stop is requested.
+GnuplotRun run_gnuplot(const std::string& script, const std::string& err) {
+  GnuplotRun r;
+  posix_spawn_file_actions_t fa;
+  posix_spawnattr_t at;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawnattr_init(&at);
+  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+  sigset_t def, none;
+  sigemptyset(&def);
+  sigaddset(&def, SIGINT);
+  sigaddset(&def, SIGTERM);
+  sigaddset(&def, SIGPIPE);
+  sigemptyset(&none);
+  posix_spawnattr_setsigdefault(&at, &def);
+  posix_spawnattr_setsigmask(&at, &none);
+  posix_spawnattr_setpgroup(&at, 0);
+  posix_spawnattr_setflags(&at,
+                           POSIX_SPAWN_SETSIGDEF | POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETPGROUP);
+  std::string prog = "gnuplot", arg = script;
+  char* argv[] = {prog.data(), arg.data(), nullptr};
+  pid_t pid = -1;
+  const int rc = posix_spawnp(&pid, "gnuplot", &fa, &at, argv, environ);
+  posix_spawn_file_actions_destroy(&fa);
+  posix_spawnattr_destroy(&at);
+  if (rc != 0) {
+    r.error = std::string("gnuplot could not be run: ") + std::strerror(rc);
+    return r;
+  }
+  int st = 0;
+  auto nap = std::chrono::microseconds(500);
+  for (;;) {
+    const pid_t w = ::waitpid(pid, &st, WNOHANG);
+    if (w == pid) break;
+    if (w < 0 && errno != EINTR) {
+      r.error = std::string("waiting for gnuplot failed: ") + std::strerror(errno);
+      return r;
+    }
+    if (stop_signal() && !r.stopped) {
+      r.stopped = true;
+      if (::kill(-pid, SIGKILL) != 0) ::kill(pid, SIGKILL);  // its group: what it started too
+    }
+    std::this_thread::sleep_for(nap);
+    nap = std::min(nap * 2, std::chrono::microseconds(20000));
+  }
+  if (r.stopped) return r;
+  if (WIFSIGNALED(st))
+    r.error = std::string("gnuplot was killed by signal ") + std::to_string(WTERMSIG(st)) + " (" +
+              strsignal(WTERMSIG(st)) + ")";
+  else
+    r.status = WEXITSTATUS(st);
+  return r;
+}
+
+}  // namespace
+
+std::vector<std::string> take_plot_failures() {
+  std::lock_guard<std::mutex> l(g_failures_m);
+  std::vector<std::string> f;
+  f.swap(g_failures);
+  return f;
+}
+
 Gnuplot::Gnuplot() {
-  std::string tmpl = (fs::temp_directory_path() / "spmopt-plot-XXXXXX").string();
-  if (!::mkdtemp(tmpl.data()))
-    throw std::runtime_error("cannot create a temporary folder for plots");
+  std::error_code ec;
+  const fs::path tmp = fs::temp_directory_path(ec);
+  if (ec) {
+    const char* t = std::getenv("TMPDIR");
+    error_ =
+        std::string("no usable temporary folder (TMPDIR=") + (t ? t : "") + "): " + ec.message();
+    return;
+  }
+  static std::once_flag cleaned;
+  std::call_once(cleaned, [&] { remove_stale_plot_folders(tmp); });
+  std::string tmpl = (tmp / (kPlotPrefix + std::to_string(::getpid()) + "-XXXXXX")).string();
+  if (!::mkdtemp(tmpl.data())) {
+    error_ =
+        "cannot create a folder for the plots in " + tmp.string() + ": " + std::strerror(errno);
+    return;
+  }
   dir_ = tmpl;
 }
 
 Gnuplot::~Gnuplot() {
+  if (dir_.empty()) return;
   std::error_code ec;
   fs::remove_all(dir_, ec);
 }
 
-bool Gnuplot::available() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
+bool Gnuplot::available() {
+  const char* path = std::getenv("PATH");
+  std::istringstream in(path ? path : "/usr/local/bin:/usr/bin:/bin");
+  for (std::string d; std::getline(in, d, ':');) {
+    const fs::path p = fs::path(d.empty() ? "." : d) / "gnuplot";
+    if (::access(p.c_str(), X_OK) == 0 && fs::is_regular_file(p)) return true;
+  }
+  return false;
+}
 
 std::string gp_quote(const std::string& path) {
   std::string q = "'";
@@ -37,25 +245,30 @@ std::string gp_quote(const std::string& path) {
 
 std::string Gnuplot::data(const std::string& name, const std::string& content) {
   const std::string path = (fs::path(dir_) / name).string();
-  std::ofstream(path) << content;
+  if (!error_.empty()) return path;
+  std::ofstream f(path);
+  f << content;
+  f.close();
+  if (!f) error_ = "cannot write the plot data " + path + ": " + std::strerror(errno);
   return path;
 }
 
-namespace {
-std::string read_all(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+std::string Gnuplot::failed(int n, const std::string& script, const std::string& why) {
+  const std::string title = script_title(script);
+  std::string what = "plot " + std::to_string(n);
+  if (!title.empty()) what += " (" + title + ")";
+  {
+    std::lock_guard<std::mutex> l(g_failures_m);
+    g_failures.push_back(what + ": " + why);
+  }
+  return "<p class=\"bad\">Plot failed (the report is incomplete): " + html_escape(what) + ": " +
+         html_escape(why) + ".</p>";
 }
-void replace_all(std::string& s, const std::string& from, const std::string& to) {
-  for (std::size_t p = s.find(from); p != std::string::npos; p = s.find(from, p + to.size()))
-    s.replace(p, from.size(), to);
-}
-}  // namespace
 
 std::string Gnuplot::svg(const std::string& script, int width, int height, bool enhanced) {
   const int n = ++count_;
+  if (stop_signal()) return "<p class=\"note\">Plot not drawn: the study was stopped.</p>";
+  if (!error_.empty()) return failed(n, script, error_);
   const std::string base = (fs::path(dir_) / ("plot" + std::to_string(n))).string();
   {
     std::ofstream gp(base + ".gp");
@@ -64,23 +277,27 @@ std::string Gnuplot::svg(const std::string& script, int width, int height, bool 
        << "set output " << gp_quote(base + ".svg") << "\n"
        << "set encoding utf8\n"
        << script << "\nunset output\n";
+    gp.close();
+    if (!gp)
+      return failed(n, script,
+                    "cannot write the plot script " + base + ".gp: " + std::strerror(errno));
   }
-  const std::string cmd = "gnuplot " + gp_quote(base + ".gp") + " 2> " + gp_quote(base + ".err");
-  const int rc = std::system(cmd.c_str());
+  const GnuplotRun run = run_gnuplot(base + ".gp", base + ".err");
+  if (run.stopped) return "<p class=\"note\">Plot not drawn: the study was stopped.</p>";
+  if (!run.error.empty()) return failed(n, script, run.error);
   std::string svg = read_all(base + ".svg");
-  if (rc != 0 || svg.find("<svg") == std::string::npos) {
-    // A plot that cannot be drawn (typically: no finite point, e.g. the split undefined on every
-    // sample, or every design infeasible) is a note in the report, never a failed run.
-    std::string err = read_all(base + ".err");
-    const auto p = err.find_last_of('"');
-    if (p != std::string::npos && p + 1 < err.size()) err = err.substr(p + 1);
-    std::string esc;
-    for (char c : err)
-      esc += c == '<'   ? std::string("&lt;")
-             : c == '>' ? std::string("&gt;")
-             : c == '&' ? std::string("&amp;")
-                        : std::string(1, c);
-    return "<p class=\"note\">Plot omitted: nothing finite to draw (gnuplot: " + esc + ").</p>";
+  const std::string err = read_all(base + ".err");
+  if (run.status != 0 || svg.find("<svg") == std::string::npos) {
+    const std::string msg = last_message(err);
+    // A plot without a finite point (e.g. the split undefined on every sample, or every design
+    // infeasible) is a note in the report; anything else is a failure.
+    if (run.status == 1 && nothing_finite(err))
+      return "<p class=\"note\">Plot omitted: nothing finite to draw (gnuplot: " +
+             html_escape(msg) + ").</p>";
+    std::string why = run.status != 0 ? "gnuplot exited with status " + std::to_string(run.status)
+                                      : "gnuplot wrote no SVG (" + base + ".svg)";
+    if (!msg.empty()) why += ": " + msg;
+    return failed(n, script, why);
   }
   svg = svg.substr(svg.find("<svg"));
   // Ids unique per plot: several SVGs share one HTML document.
@@ -98,6 +315,7 @@ std::string gp_num(double v) { return std::isfinite(v) ? fmt17(v) : std::string(
 std::string series_data(const TimeSeries& s) {
   std::string d = "# t thetadot1..3 tau1..3 acc1..3 vel1..3 grav1..3 cond clearance_deg\n";
   for (std::size_t k = 0; k < s.t.size(); ++k) {
+    if (k % 4096 == 0 && k > 0 && stop_signal()) break;  // no plot is drawn after a stop
     d += gp_num(s.t[k]);
     for (const auto* v : {&s.thetadot[k], &s.tau[k], &s.tau_acc[k], &s.tau_vel[k], &s.tau_grav[k]})
       for (int i = 0; i < 3; ++i) d += ' ' + gp_num((*v)[i]);

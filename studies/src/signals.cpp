@@ -26,7 +26,16 @@ void install_stop_handlers() {
   sigaction(SIGTERM, &sa, nullptr);
 }
 
+void ignore_broken_pipe() {
+  struct sigaction sa {};
+  sa.sa_handler = SIG_IGN;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGPIPE, &sa, nullptr);
+}
+
 int stop_signal() { return g_signal.load(); }
+
+const std::atomic<int>& stop_flag() { return g_signal; }
 
 void request_stop(int sig) { g_signal.store(sig); }
 

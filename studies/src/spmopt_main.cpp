@@ -28,6 +28,7 @@ int report_config_error(const spm::studies::ConfigError& e) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  spm::studies::ignore_broken_pipe();  // a closed stdout fails writes (EPIPE), kills nothing
   CLI::App app{"spmopt " SPM_VERSION
                ": inverse dynamics and design studies of spherical 3-RRR parallel manipulators"};
   app.set_version_flag("--version", std::string("spmopt ") + SPM_VERSION);

@@ -49,6 +49,10 @@ SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore* store) {
   for (const auto& ax : cfg.sweep) n *= static_cast<std::size_t>(ax.steps);
   r.points.resize(n);
   r.threads = threads <= 0 ? par::default_concurrency() : threads;
+  // With a store, a stop request also ends a point's evaluation within kStopCheckSamples
+  // samples (a long trajectory): that point is left undone.
+  EvalOptions eval = cfg.eval;
+  if (store) eval.stop = &stop_flag();
   par::in_arena(r.threads, [&] {
     par::for_each(n, [&](std::size_t idx) {
       SweepPoint& pt = r.points[idx];
@@ -70,7 +74,8 @@ SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore* store) {
         try {
           const Model model(p);  // in range by construction of the axes
           Data data(model);
-          const Evaluation ev = evaluate_trajectory(model, data, samples, cfg.eval);
+          const Evaluation ev = evaluate_trajectory(model, data, samples, eval);
+          if (ev.stopped) return;  // left undone: partial
           pe.design_feasible = ev.feasible;
           pe.infeasibility = ev.infeasibility;
           pe.metrics = ev.metrics;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <atomic>
 #include <cmath>
 #include <cstddef>
 #include <limits>
@@ -39,6 +40,10 @@ struct EvalOptions {
   /// evaluate_sample: fill data.theta (three atan2). evaluate_trajectory sets it itself: the
   /// angles are needed only for its time series.
   bool compute_angles = true;
+  /// Cancellation: when set, evaluate_trajectory reads it every kStopCheckSamples samples and,
+  /// once it is non-zero, returns at once with Evaluation::stopped (the results are then
+  /// partial). Never read per sample; null (the default) evaluates every sample.
+  const std::atomic<int>* stop = nullptr;
   /// Every problem, each with its field; empty when valid. The tolerances lie in [0, 1] (the
   /// measures they bound are at most 1), branch_jump_tol_rad in (0, 2] (a chord on the unit
   /// sphere). evaluate_trajectory and trajectory_gradient refuse invalid options.
@@ -139,9 +144,15 @@ struct TimeSeries {
 
 struct Evaluation {
   bool feasible = false;
+  /// EvalOptions::stop asked to stop before the last sample: not feasible and not infeasible
+  /// either (infeasibility.reason is None); metrics and series cover the samples evaluated.
+  bool stopped = false;
   Infeasibility infeasibility;  ///< when not feasible: the first infeasible sample
   Metrics metrics;              ///< over the samples before it when not feasible
 };
+
+/// How often evaluate_trajectory reads EvalOptions::stop: every this many samples.
+inline constexpr std::size_t kStopCheckSamples = 4096;
 
 /// Evaluates every sample, stopping at the first infeasible one. Fills `series` if given.
 /// Each feasible sample also gets its link clearance (spm/clearance.hpp, after the IK), for

@@ -28,14 +28,20 @@ struct EvaluateResult {
   };
   std::vector<RadiusRow> radius_scan;
   double wall_s = 0;
+  /// A stop was requested (signals.hpp) before it finished: the evaluation, the workspace or the
+  /// radius scan is cut short (ev.stopped when the trajectory's own evaluation is).
+  bool stopped = false;
 };
 
 EvaluateResult run_evaluate(const StudyConfig& cfg);
-/// An evaluate study of `design` on the config's trajectory (and workspace).
+/// An evaluate study of `design` on the config's trajectory (and workspace). It stops early
+/// (`stopped`) once a stop is requested: the trajectory's evaluation every kStopCheckSamples
+/// samples (EvalOptions::stop), and between its steps.
 EvaluateResult evaluate_design(const StudyConfig& cfg, const DesignParams& design,
                                bool radius_scan);
 
-/// Runs the study, recording its evaluation into `store` (task "evaluate"); returns 0.
+/// Runs the study, recording its evaluation into `store` (task "evaluate"); returns 0, 128 + the
+/// signal that stopped it (the outputs then say they are partial), or kExitOutputsIncomplete.
 int run_evaluate_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore& store,
                        std::ostream& log);
 

@@ -29,12 +29,23 @@ struct StudyEnd {
   bool report_line = true;  ///< end with the report's path
 };
 
+/// The exit code of a study whose evaluations completed but whose outputs did not (a plot
+/// failed): the store says "outputs incomplete: N plot(s) failed", --resume writes them again.
+inline constexpr int kExitOutputsIncomplete = 3;
+
 /// "The study was stopped by SIGINT" (the start of every partial message).
 std::string stopped_by(int sig);
+/// The partial message of a study stopped while its outputs were made.
+std::string stopped_in_outputs(int sig);
 
 /// Writes end.files into opts.out_dir (write_file_atomic), closes the store's run as "complete"
 /// or "interrupted by <signal>", prints the closing lines unless opts.quiet, and returns the exit
 /// code: 0, or 128 + the signal.
+/// A stop requested after the evaluations (end.signal 0, stop_signal() set: while the outputs
+/// were made) ends the run as stopped: only the JSON files (with "partial", "interrupted_by" and
+/// "partial_reason") and report.html (marked partial) are written. Plots that failed
+/// (take_plot_failures) go into every JSON file as "plot_failures", are named on stderr, close
+/// the run as "outputs incomplete: ..." and make the exit code kExitOutputsIncomplete.
 int finish_study(StudyStore& store, const RunOptions& opts, const StudyEnd& end, std::ostream& log);
 
 }  // namespace spm::studies

@@ -1,0 +1,432 @@
+// The tool under hostile conditions (issue 16): SIGTERM and SIGINT in every phase of a study
+// (a long evaluation, a sweep's output phase, gnuplot running) stop it with 143 / 130, partial
+// outputs marked, the store not complete, and --resume finishes it; a closed standard output
+// loses the terminal lines, not the study; a plot that fails is a failure (exit 3), named in the
+// report and the JSON output; paths with an apostrophe plot; a killed run's plot folder is
+// cleaned by the next run. Also core's cancellation hook (EvalOptions::stop).
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+#include <sys/stat.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstring>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <thread>
+
+#include "cli_util.hpp"
+#include "spm/evaluate.hpp"
+#include "spm/studies/config.hpp"
+#include "spm/trajectory.hpp"
+
+namespace spm::test {
+namespace {
+
+using json = nlohmann::json;
+using Clock = std::chrono::steady_clock;
+const std::string kConfigs = SPM_CONFIGS_DIR;
+
+/// Removes a test's folder, or keeps it (and says where) when the test failed.
+void keep_on_failure(const fs::path& d) {
+  if (::testing::Test::HasFailure())
+    std::cerr << "kept for inspection: " << d << "\n";
+  else
+    fs::remove_all(d);
+}
+
+/// The store's status (meta), or "" without a store.
+std::string store_status(const fs::path& db) {
+  sqlite3* h = nullptr;
+  std::string v;
+  if (sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
+    sqlite3_stmt* st = nullptr;
+    if (sqlite3_prepare_v2(h, "SELECT value FROM meta WHERE key = 'status'", -1, &st, nullptr) ==
+            SQLITE_OK &&
+        sqlite3_step(st) == SQLITE_ROW)
+      v = reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
+    sqlite3_finalize(st);
+  }
+  sqlite3_close(h);
+  return v;
+}
+
+/// The environment with `set` replacing or adding variables.
+std::vector<std::string> environment(const std::map<std::string, std::string>& set) {
+  std::vector<std::string> env;
+  for (char** e = environ; *e; ++e) {
+    const std::string kv = *e;
+    const auto eq = kv.find('=');
+    if (eq != std::string::npos && set.count(kv.substr(0, eq))) continue;
+    env.push_back(kv);
+  }
+  for (const auto& [k, v] : set) env.push_back(k + "=" + v);
+  return env;
+}
+
+/// spmopt started with its own options: stdout to `out_fd` (or `log`), stderr to `log`, the
+/// environment changed by `env`, SIGPIPE at its default (as from a shell), optionally in its own
+/// process group (as a terminal's foreground job: a Ctrl-C goes to the whole group).
+class Spawned {
+ public:
+  Spawned(const std::vector<std::string>& args, const fs::path& log,
+          const std::map<std::string, std::string>& env = {}, int out_fd = -1,
+          bool own_group = false) {
+    std::vector<std::string> a = {SPM_SPMOPT};
+    a.insert(a.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (auto& s : a) argv.push_back(s.data());
+    argv.push_back(nullptr);
+    std::vector<std::string> e = environment(env);
+    std::vector<char*> envp;
+    for (auto& s : e) envp.push_back(s.data());
+    envp.push_back(nullptr);
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, 2, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (out_fd >= 0)
+      posix_spawn_file_actions_adddup2(&fa, out_fd, 1);
+    else
+      posix_spawn_file_actions_adddup2(&fa, 2, 1);
+    posix_spawnattr_t at;
+    posix_spawnattr_init(&at);
+    sigset_t def;
+    sigemptyset(&def);
+    sigaddset(&def, SIGPIPE);
+    sigaddset(&def, SIGINT);
+    sigaddset(&def, SIGTERM);
+    posix_spawnattr_setsigdefault(&at, &def);
+    short flags = POSIX_SPAWN_SETSIGDEF;
+    if (own_group) {
+      posix_spawnattr_setpgroup(&at, 0);
+      flags |= POSIX_SPAWN_SETPGROUP;
+    }
+    posix_spawnattr_setflags(&at, flags);
+    if (posix_spawn(&pid_, argv[0], &fa, &at, argv.data(), envp.data()) != 0)
+      throw std::runtime_error("posix_spawn");
+    posix_spawn_file_actions_destroy(&fa);
+    posix_spawnattr_destroy(&at);
+  }
+  ~Spawned() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGKILL);
+      wait();
+    }
+  }
+  pid_t pid() const { return pid_; }
+  void signal(int sig) const { ::kill(pid_, sig); }
+  /// Waits for the end: the exit code, or -(signal) when a signal ended it.
+  int wait() {
+    int st = 0;
+    ::waitpid(pid_, &st, 0);
+    pid_ = -1;
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -WTERMSIG(st);
+  }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+/// Waits (at most `limit`) for `p` to exist.
+bool wait_for(const fs::path& p, std::chrono::seconds limit = std::chrono::seconds(60)) {
+  const auto t0 = Clock::now();
+  while (!fs::exists(p)) {
+    if (Clock::now() - t0 > limit) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return true;
+}
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// The paper's evaluate study over t_end_s seconds (100 samples a second), without the
+/// workspace.
+fs::path evaluate_config(const fs::path& d, double t_end_s, const std::string& file = "eval.json") {
+  json cfg = json::parse(slurp(kConfigs + "/paper_baseline.json"));
+  cfg["trajectory"]["t_end_s"] = t_end_s;
+  cfg.erase("workspace");
+  std::ofstream(d / file) << cfg.dump(1);
+  return d / file;
+}
+
+/// A fake gnuplot in d/bin: `body` after "#!/bin/sh".
+fs::path fake_gnuplot(const fs::path& d, const std::string& body) {
+  fs::create_directories(d / "bin");
+  const fs::path p = d / "bin" / "gnuplot";
+  std::ofstream(p) << "#!/bin/sh\n" << body << "\n";
+  fs::permissions(p, fs::perms::owner_all);
+  return d / "bin";
+}
+
+/// A gnuplot that says it started (its pid into $SPM_TEST_MARK) and then takes half a minute.
+std::map<std::string, std::string> slow_gnuplot_env(const fs::path& d) {
+  const fs::path bin = fake_gnuplot(d, "echo $$ > \"$SPM_TEST_MARK\"\nexec sleep 30");
+  return {{"PATH", bin.string() + ":" + std::getenv("PATH")},
+          {"SPM_TEST_MARK", (d / "gnuplot.started").string()}};
+}
+
+/// The spmopt-plot-* entries of `tmp`.
+std::vector<fs::path> plot_folders(const fs::path& tmp) {
+  std::vector<fs::path> v;
+  for (const auto& e : fs::directory_iterator(tmp))
+    if (e.path().filename().string().rfind("spmopt-plot-", 0) == 0) v.push_back(e.path());
+  return v;
+}
+
+TEST(HostileSignals, CoreStopHookEndsAnEvaluationBetweenBlocksOnly) {
+  const fs::path d = temp_dir();
+  const studies::StudyConfig cfg =
+      studies::load_config(evaluate_config(d, 200.0).string());  // 20001 samples
+  fs::remove_all(d);
+  const Model model(cfg.design);
+  const auto traj = make_trajectory(cfg.trajectory);
+  const std::vector<PoseSample> samples = sample(*traj, cfg.trajectory.grid);
+  ASSERT_GT(samples.size(), 3 * kStopCheckSamples);
+  Data data(model);
+  TimeSeries plain, hooked, stopped;
+  const Evaluation a = evaluate_trajectory(model, data, samples, cfg.eval, &plain);
+  EvalOptions o = cfg.eval;
+  std::atomic<int> flag{0};
+  o.stop = &flag;
+  const Evaluation b = evaluate_trajectory(model, data, samples, o, &hooked);
+  // No stop requested: bit-identical.
+  ASSERT_TRUE(a.feasible);
+  EXPECT_FALSE(a.stopped);
+  EXPECT_TRUE(b.feasible);
+  EXPECT_FALSE(b.stopped);
+  EXPECT_EQ(a.metrics.samples, b.metrics.samples);
+  EXPECT_EQ(std::memcmp(&a.metrics.rms_torque_Nm, &b.metrics.rms_torque_Nm, sizeof(double)), 0);
+  EXPECT_EQ(std::memcmp(&a.metrics.energy_J, &b.metrics.energy_J, sizeof(double)), 0);
+  EXPECT_EQ(plain.tau, hooked.tau);
+  // A stop requested: the evaluation ends after the first block, neither feasible nor infeasible.
+  flag = 15;
+  const Evaluation c = evaluate_trajectory(model, data, samples, o, &stopped);
+  EXPECT_TRUE(c.stopped);
+  EXPECT_FALSE(c.feasible);
+  EXPECT_EQ(c.infeasibility.reason, Reason::None);
+  EXPECT_EQ(c.metrics.samples, kStopCheckSamples);
+  EXPECT_EQ(stopped.t.size(), kStopCheckSamples);
+}
+
+TEST(HostileSignals, SigtermAndSigintStopALongEvaluateStudy) {
+  // 1,000,001 samples: some forty seconds to run; stopped a second into it.
+  const fs::path d = temp_dir();
+  const fs::path config = evaluate_config(d, 10000.0);
+  for (const auto& [sig, name] : {std::pair{SIGTERM, "SIGTERM"}, std::pair{SIGINT, "SIGINT"}}) {
+    SCOPED_TRACE(name);
+    const fs::path out = d / name;
+    Spawned p({"run", config.string(), "--out", out.string()}, d / (std::string(name) + ".log"));
+    ASSERT_TRUE(wait_for(out / "study.sqlite"));
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    const auto t0 = Clock::now();
+    p.signal(sig);
+    const int rc = p.wait();
+    const double after = seconds_since(t0);
+    const std::string log = slurp(d / (std::string(name) + ".log"));
+    ASSERT_EQ(rc, 128 + sig) << log;
+    EXPECT_LT(after, 10.0) << "it ran on after the signal";
+    EXPECT_NE(log.find("PARTIAL"), std::string::npos) << log;
+    EXPECT_EQ(store_status(out / "study.sqlite"), std::string("interrupted by ") + name);
+    const json sum = json::parse(slurp(out / "summary.json"));
+    EXPECT_EQ(sum["partial"], true);
+    EXPECT_EQ(sum["interrupted_by"], name);
+    EXPECT_GE(sum["samples"].get<std::size_t>(), 1000000u);
+    EXPECT_LT(sum["samples_evaluated"].get<std::size_t>(), sum["samples"].get<std::size_t>());
+    const std::string html = slurp(out / "report.html");
+    EXPECT_NE(html.find("PARTIAL RESULTS"), std::string::npos);
+    EXPECT_NE(html.find("(partial)</title>"), std::string::npos);
+    EXPECT_FALSE(fs::exists(out / "timeseries.csv"));
+  }
+  keep_on_failure(d);
+}
+
+TEST(HostileSignals, AStoppedEvaluateStudyResumesToTheUninterruptedOutputs) {
+  const fs::path d = temp_dir();
+  const fs::path config = evaluate_config(d, 200.0);  // 20001 samples, a few seconds
+  const Result full = spmopt("run " + config.string() + " --quiet --out " + (d / "full").string());
+  ASSERT_EQ(full.rc, 0) << full.err;
+  const fs::path out = d / "stopped";
+  Spawned p({"run", config.string(), "--out", out.string()}, d / "stopped.log");
+  ASSERT_TRUE(wait_for(out / "study.sqlite"));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  p.signal(SIGTERM);
+  const int rc = p.wait();
+  if (rc == 0) GTEST_SKIP() << "the study finished before the signal";
+  ASSERT_EQ(rc, 143) << slurp(d / "stopped.log");
+  EXPECT_EQ(store_status(out / "study.sqlite"), "interrupted by SIGTERM");
+  EXPECT_EQ(json::parse(slurp(out / "summary.json"))["partial"], true);
+  const Result again = spmopt("run " + config.string() + " --resume --out " + out.string());
+  ASSERT_EQ(again.rc, 0) << again.err;
+  EXPECT_EQ(store_status(out / "study.sqlite"), "complete");
+  EXPECT_TRUE(slurp(out / "timeseries.csv") == slurp(d / "full" / "timeseries.csv"));
+  json a = json::parse(slurp(out / "summary.json")),
+       b = json::parse(slurp(d / "full" / "summary.json"));
+  for (json* j : {&a, &b})
+    for (const char* k : {"wall_time_s", "store", "faults"}) j->erase(k);
+  EXPECT_EQ(a, b);
+  EXPECT_FALSE(a.contains("partial"));
+  keep_on_failure(d);
+}
+
+TEST(HostileSignals, SigtermInASweepsOutputPhaseStopsItAsPartialAndResumeFinishesIt) {
+  const fs::path d = temp_dir();
+  json cfg = json::parse(slurp(kConfigs + "/paper_baseline.json"));
+  cfg["study"] = {{"kind", "sweep"},
+                  {"name", "beta_line"},
+                  {"vary", {{"beta_deg", {{"from", 30}, {"to", 60}, {"steps", 4}}}}}};
+  cfg["trajectory"]["t_end_s"] = 1.0;
+  cfg.erase("workspace");
+  std::ofstream(d / "sweep.json") << cfg.dump(1);
+  const fs::path config = d / "sweep.json", out = d / "out";
+  {
+    // The evaluations take a moment; the plots (a gnuplot that takes half a minute) longer.
+    Spawned p({"run", config.string(), "--out", out.string()}, d / "stopped.log",
+              slow_gnuplot_env(d));
+    ASSERT_TRUE(wait_for(d / "gnuplot.started"));
+    const auto t0 = Clock::now();
+    p.signal(SIGTERM);
+    const int rc = p.wait();
+    const std::string log = slurp(d / "stopped.log");
+    ASSERT_EQ(rc, 143) << log;
+    EXPECT_LT(seconds_since(t0), 10.0);
+    EXPECT_NE(log.find("PARTIAL"), std::string::npos) << log;
+  }
+  EXPECT_EQ(store_status(out / "study.sqlite"), "interrupted by SIGTERM");
+  const json sum = json::parse(slurp(out / "summary.json"));
+  EXPECT_EQ(sum["partial"], true);
+  EXPECT_EQ(sum["interrupted_by"], "SIGTERM");
+  EXPECT_NE(sum["partial_reason"].get<std::string>().find("while its outputs were made"),
+            std::string::npos);
+  EXPECT_NE(slurp(out / "report.html").find("PARTIAL RESULTS"), std::string::npos);
+  EXPECT_FALSE(fs::exists(out / "sweep.csv"));
+  const Result again = spmopt("run " + config.string() + " --resume --quiet --out " + out.string());
+  ASSERT_EQ(again.rc, 0) << again.err;
+  EXPECT_EQ(store_status(out / "study.sqlite"), "complete");
+  const Result full = spmopt("run " + config.string() + " --quiet --out " + (d / "full").string());
+  ASSERT_EQ(full.rc, 0) << full.err;
+  EXPECT_EQ(slurp(out / "sweep.csv"), slurp(d / "full" / "sweep.csv"));
+  EXPECT_FALSE(json::parse(slurp(out / "summary.json")).contains("partial"));
+  keep_on_failure(d);
+}
+
+TEST(HostileSignals, ATerminalCtrlCReachesSpmoptNotGnuplot) {
+  // A Ctrl-C goes to the terminal's foreground process group: spmopt (its own group here, as a
+  // job of a shell) and, before the fix, the gnuplot it ran, which died silently.
+  const fs::path d = temp_dir();
+  const fs::path config = evaluate_config(d, 1.0), out = d / "out";
+  Spawned p({"run", config.string(), "--out", out.string()}, d / "run.log", slow_gnuplot_env(d), -1,
+            true);
+  ASSERT_TRUE(wait_for(d / "gnuplot.started"));
+  ::kill(-p.pid(), SIGINT);
+  const int rc = p.wait();
+  ASSERT_EQ(rc, 130) << slurp(d / "run.log");
+  EXPECT_EQ(store_status(out / "study.sqlite"), "interrupted by SIGINT");
+  EXPECT_EQ(json::parse(slurp(out / "summary.json"))["partial"], true);
+  keep_on_failure(d);
+}
+
+TEST(HostileSignals, AClosedStdoutLosesTheTerminalLinesNotTheStudy) {
+  // `spmopt run ... | head -1`: the reader has gone when spmopt writes.
+  const fs::path d = temp_dir();
+  const fs::path config = evaluate_config(d, 2.0), out = d / "out";
+  int fds[2];
+  ASSERT_EQ(::pipe(fds), 0);
+  ::close(fds[0]);
+  Spawned p({"run", config.string(), "--out", out.string()}, d / "err.log", {}, fds[1]);
+  ::close(fds[1]);
+  const int rc = p.wait();
+  const std::string err = slurp(d / "err.log");
+  ASSERT_EQ(rc, 0) << err;
+  EXPECT_EQ(store_status(out / "study.sqlite"), "complete");
+  EXPECT_TRUE(fs::exists(out / "timeseries.csv"));
+  EXPECT_FALSE(json::parse(slurp(out / "summary.json")).contains("partial"));
+  EXPECT_NE(err.find("terminal output could not be written"), std::string::npos) << err;
+  keep_on_failure(d);
+}
+
+TEST(HostileSignals, AFailingPlotIsAReportedFailureWithExitCode3) {
+  const fs::path d = temp_dir();
+  const fs::path config = evaluate_config(d, 2.0);
+  // A gnuplot that fails.
+  const fs::path bin = fake_gnuplot(d, "echo 'fake gnuplot: broken' >&2\nexit 1");
+  Spawned p({"run", config.string(), "--quiet", "--out", (d / "a").string()}, d / "a.log",
+            {{"PATH", bin.string() + ":" + std::getenv("PATH")}});
+  ASSERT_EQ(p.wait(), 3) << slurp(d / "a.log");
+  // TMPDIR not a folder: no plot can be drawn.
+  Spawned q({"run", config.string(), "--quiet", "--out", (d / "b").string()}, d / "b.log",
+            {{"TMPDIR", (d / "no such folder").string()}});
+  ASSERT_EQ(q.wait(), 3) << slurp(d / "b.log");
+  for (const auto& [dir, why] :
+       {std::pair{"a", "gnuplot exited with status 1: fake gnuplot: broken"},
+        std::pair{"b", "no usable temporary folder"}}) {
+    SCOPED_TRACE(dir);
+    const std::string html = slurp(d / dir / "report.html");
+    EXPECT_NE(html.find("Plot failed"), std::string::npos);
+    EXPECT_NE(html.find(why), std::string::npos);
+    EXPECT_EQ(html.find("nothing finite"), std::string::npos);
+    const json sum = json::parse(slurp(d / dir / "summary.json"));
+    ASSERT_TRUE(sum.contains("plot_failures"));
+    ASSERT_GE(sum["plot_failures"].size(), 6u);
+    EXPECT_NE(sum["plot_failures"][0].get<std::string>().find(why), std::string::npos)
+        << sum["plot_failures"];
+    EXPECT_EQ(store_status(d / dir / "study.sqlite").rfind("outputs incomplete", 0), 0u);
+    EXPECT_NE(slurp(d / (std::string(dir) + ".log")).find("plot(s) failed"), std::string::npos);
+    EXPECT_TRUE(fs::exists(d / dir / "timeseries.csv"));
+  }
+  keep_on_failure(d);
+}
+
+TEST(HostileSignals, PathsWithAnApostropheGetTheirPlots) {
+  const fs::path d = temp_dir();
+  const fs::path config = evaluate_config(d, 2.0);
+  const fs::path tmp = d / "it's tmp", out = d / "Bob's out";
+  fs::create_directories(tmp);
+  Spawned p({"run", config.string(), "--quiet", "--out", out.string()}, d / "run.log",
+            {{"TMPDIR", tmp.string()}});
+  ASSERT_EQ(p.wait(), 0) << slurp(d / "run.log");
+  const std::string html = slurp(out / "report.html");
+  EXPECT_NE(html.find("<svg"), std::string::npos);
+  EXPECT_EQ(html.find("Plot omitted"), std::string::npos);
+  EXPECT_EQ(html.find("Plot failed"), std::string::npos);
+  EXPECT_TRUE(plot_folders(tmp).empty());  // removed at the end
+  keep_on_failure(d);
+}
+
+TEST(HostileSignals, APlotFolderLeftByAKilledRunIsRemovedByTheNextRun) {
+  const fs::path d = temp_dir();
+  const fs::path config = evaluate_config(d, 1.0), tmp = d / "tmp";
+  fs::create_directories(tmp);
+  {
+    std::map<std::string, std::string> env = slow_gnuplot_env(d);
+    env["TMPDIR"] = tmp.string();
+    Spawned p({"run", config.string(), "--quiet", "--out", (d / "a").string()}, d / "a.log", env);
+    ASSERT_TRUE(wait_for(d / "gnuplot.started"));
+    p.signal(SIGKILL);
+    EXPECT_EQ(p.wait(), -SIGKILL);
+    std::string pid;
+    for (int i = 0; i < 100 && pid.empty(); ++i) {
+      pid = slurp(d / "gnuplot.started");
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    if (!pid.empty()) ::kill(std::stoi(pid), SIGKILL);  // the orphaned gnuplot
+  }
+  const std::vector<fs::path> left = plot_folders(tmp);
+  ASSERT_EQ(left.size(), 1u);
+  // An hour old, its process gone; and a recent one of another (maybe running) spmopt.
+  fs::last_write_time(left[0], fs::file_time_type::clock::now() - std::chrono::hours(2));
+  fs::create_directories(tmp / "spmopt-plot-1-recent");
+  Spawned q({"run", config.string(), "--quiet", "--out", (d / "b").string()}, d / "b.log",
+            {{"TMPDIR", tmp.string()}});
+  ASSERT_EQ(q.wait(), 0) << slurp(d / "b.log");
+  const std::vector<fs::path> now = plot_folders(tmp);
+  ASSERT_EQ(now.size(), 1u);
+  EXPECT_EQ(now[0].filename(), "spmopt-plot-1-recent");
+  keep_on_failure(d);
+}
+
+}  // namespace
+}  // namespace spm::test
