@@ -61,6 +61,7 @@ std::string out_dir_error(const std::string& out) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  spm::studies::ignore_broken_pipe();  // a closed stdout fails writes (EPIPE), kills nothing
   CLI::App app{"spmopt " SPM_VERSION
                ": inverse dynamics and design studies of spherical 3-RRR parallel manipulators"};
   app.set_version_flag("--version", std::string("spmopt ") + SPM_VERSION);
