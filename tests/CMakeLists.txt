@@ -59,7 +59,8 @@ spm_test(test_studies spm::studies
   studies/test_store.cpp
   studies/test_store_codec.cpp
   studies/test_journal_contract.cpp
-  studies/test_report_geometry.cpp)
+  studies/test_report_geometry.cpp
+  studies/test_hostile_files.cpp)
 add_dependencies(test_studies spmopt)
 find_package(SQLite3 REQUIRED)
 target_link_libraries(test_studies PRIVATE SQLite::SQLite3)

@@ -1,9 +1,12 @@
 #include "spm/studies/output.hpp"
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <stdexcept>
 #include <system_error>
 
@@ -11,25 +14,130 @@ namespace spm::studies {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+constexpr const char* kWriteTest = ".spmopt-write-test.";
+/// How many names write_file_atomic and prepare_output_dir try before giving up.
+constexpr int kNameAttempts = 100;
+
+/// "PATH: REASON" for the errno `err`.
+std::string failure(const std::string& what, const std::string& path, int err) {
+  return what + " " + path + ": " + std::strerror(err);
+}
+
+/// Creates `stem` + "<pid>" (then "<pid><n>" while that exists) as a new file that follows no
+/// symlink and reuses no file; returns its descriptor and sets `name`. Throws naming the path.
+int create_exclusive(const std::string& stem, std::string& name) {
+  const std::string pid = std::to_string(::getpid());
+  for (int n = 0; n < kNameAttempts; ++n) {
+    name = stem + pid + (n == 0 ? "" : std::to_string(n));
+    const int fd = ::open(name.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+    if (fd >= 0) return fd;
+    if (errno != EEXIST) throw std::runtime_error(failure("cannot create", name, errno));
+  }
+  throw std::runtime_error("cannot create a temporary file " + stem + pid +
+                           ": that name and the next ones exist (remove the leftovers)");
+}
+
+/// fsync of the folder `dir` (a rename in it made durable); throws naming it. File systems that
+/// cannot sync a folder (EINVAL, ENOTSUP) are let be.
+void sync_dir(const std::string& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) throw std::runtime_error(failure("cannot open folder", dir, errno));
+  const int rc = ::fsync(fd);
+  const int err = errno;
+  ::close(fd);
+  if (rc != 0 && err != EINVAL && err != ENOTSUP)
+    throw std::runtime_error(failure("cannot sync folder", dir, err));
+}
+
+/// True for "<digits>" (one or more).
+bool all_digits(const std::string& s) {
+  if (s.empty()) return false;
+  for (char c : s)
+    if (c < '0' || c > '9') return false;
+  return true;
+}
+
+/// st_dev and st_ino of `path` (following symlinks when `follow`); false if it is not there.
+bool identity(const std::string& path, bool follow, dev_t& dev, ino_t& ino) {
+  struct stat st {};
+  if ((follow ? ::stat(path.c_str(), &st) : ::lstat(path.c_str(), &st)) != 0) return false;
+  dev = st.st_dev;
+  ino = st.st_ino;
+  return true;
+}
+
+/// True when `a` and `b` exist and are one file (st_dev and st_ino, symlinks followed).
+bool same_file(const std::string& a, const std::string& b) {
+  dev_t da{}, db{};
+  ino_t ia{}, ib{};
+  return identity(a, true, da, ia) && identity(b, true, db, ib) && da == db && ia == ib;
+}
+
+/// True when `input` names the entry `name` of the folder `dir` (its own folder is `dir` by
+/// identity and its file name is `name`), whatever that entry is or whether it exists.
+bool names_entry(const fs::path& input, const std::string& dir, const std::string& name) {
+  if (input.filename() != name) return false;
+  const fs::path parent = input.parent_path().empty() ? fs::path(".") : input.parent_path();
+  return same_file(parent.string(), dir);
+}
+
+}  // namespace
+
+const std::vector<std::string>& study_folder_files() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> v(std::begin(kStudyOutputs), std::end(kStudyOutputs));
+    for (const char* f : {"study.sqlite", "study.sqlite-wal", "study.sqlite-shm",
+                          "study.sqlite-journal", ".spmopt.lock"})
+      v.push_back(f);
+    return v;
+  }();
+  return names;
+}
+
+bool is_tool_temporary(const std::string& name) {
+  if (name.rfind(kWriteTest, 0) == 0) return all_digits(name.substr(std::strlen(kWriteTest)));
+  for (const char* out : kStudyOutputs) {
+    const std::string stem = std::string(out) + ".tmp.";
+    if (name.rfind(stem, 0) == 0) return all_digits(name.substr(stem.size()));
+  }
+  return false;
+}
+
 void write_file_atomic(const std::string& path, const std::string& content) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot write " + tmp);
-    out << content;
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw std::runtime_error("cannot write " + tmp + " (disk full?)");
+  std::string tmp;
+  const int fd = create_exclusive(path + ".tmp.", tmp);
+  const auto fail = [&](const std::string& what, int err) {
+    ::unlink(tmp.c_str());
+    throw std::runtime_error(failure(what, tmp, err));
+  };
+  const char* p = content.data();
+  std::size_t left = content.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      const int err = errno;
+      ::close(fd);
+      fail("cannot write", err);
     }
+    p += n;
+    left -= static_cast<std::size_t>(n);
   }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw std::runtime_error("cannot rename " + tmp + " to " + path + ": " + ec.message());
+  if (::fsync(fd) != 0) {
+    const int err = errno;
+    ::close(fd);
+    fail("cannot sync", err);
   }
+  if (::close(fd) != 0) fail("cannot close", errno);
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    ::unlink(tmp.c_str());
+    throw std::runtime_error("cannot rename " + tmp + " to " + path + ": " + std::strerror(err));
+  }
+  const fs::path parent = fs::path(path).parent_path();
+  sync_dir(parent.empty() ? "." : parent.string());
 }
 
 void prepare_output_dir(const std::string& dir) {
@@ -38,13 +146,61 @@ void prepare_output_dir(const std::string& dir) {
     throw std::runtime_error("output folder " + dir + " exists and is not a folder");
   fs::create_directories(dir, ec);
   if (ec) throw std::runtime_error("cannot create output folder " + dir + ": " + ec.message());
-  const std::string probe =
-      (fs::path(dir) / (".spmopt-write-test." + std::to_string(::getpid()))).string();
-  {
-    std::ofstream out(probe);
-    if (!out) throw std::runtime_error("output folder " + dir + " is not writable");
+  std::string probe;
+  int fd = -1;
+  try {
+    fd = create_exclusive((fs::path(dir) / kWriteTest).string(), probe);
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error("output folder " + dir + " is not writable (" + e.what() + ")");
   }
-  fs::remove(probe, ec);
+  ::close(fd);
+  ::unlink(probe.c_str());
+}
+
+void remove_tool_temporaries(const std::string& dir) {
+  std::error_code ec;
+  fs::directory_iterator it(dir, ec);
+  if (ec) throw std::runtime_error("cannot list output folder " + dir + ": " + ec.message());
+  std::vector<fs::path> doomed;
+  for (const auto& e : it) {
+    if (!is_tool_temporary(e.path().filename().string())) continue;
+    const fs::file_type t = e.symlink_status(ec).type();  // the entry itself, not its target
+    if (!ec && (t == fs::file_type::regular || t == fs::file_type::symlink))
+      doomed.push_back(e.path());
+  }
+  for (const auto& p : doomed)  // unlink: a symlink goes, what it points to stays
+    if (::unlink(p.c_str()) != 0 && errno != ENOENT)
+      throw std::runtime_error(
+          failure("cannot remove the leftover temporary file", p.string(), errno));
+}
+
+void check_inputs_outside_outputs(const std::string& dir, const std::vector<StudyInput>& inputs) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return;  // created later: it holds none of them
+  struct Candidate {
+    std::string name, role;
+  };
+  std::vector<Candidate> cands;
+  for (const auto& f : study_folder_files())
+    cands.push_back({f, f.rfind("study.sqlite", 0) == 0 || f == ".spmopt.lock"
+                            ? "a file of the study store, which --force deletes"
+                            : "an output the run writes, replacing the file there (--force "
+                              "deletes it first)"});
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    if (is_tool_temporary(name))
+      cands.push_back({name, "a leftover temporary file, which --resume and --force delete"});
+  }
+  for (const auto& in : inputs) {
+    const fs::path ip(in.path);
+    for (const auto& c : cands) {
+      const std::string cp = (fs::path(dir) / c.name).string();
+      if (names_entry(ip, dir, c.name) || same_file(in.path, cp))
+        throw std::runtime_error("the " + in.what + " " + in.path + " is " + cp + ", " + c.role +
+                                 "; move the " + in.what +
+                                 " out of the output folder or choose another --out");
+    }
+  }
 }
 
 std::string plural(std::size_t n, const std::string& noun) {

@@ -4,12 +4,32 @@
 
 #include "spm/studies/evaluate_study.hpp"
 #include "spm/studies/optimize_study.hpp"
+#include "spm/studies/output.hpp"
 #include "spm/studies/pareto_study.hpp"
 #include "spm/studies/sweep_study.hpp"
 
 namespace spm::studies {
 
+void check_study_inputs(const StudyConfig& cfg, const std::string& dir) {
+  std::vector<StudyInput> inputs = {{"config", cfg.config_path}};
+  if (cfg.trajectory.kind != TrajectoryConfig::Kind::Harmonic)
+    inputs.push_back({"trajectory CSV", cfg.trajectory.csv_file});
+  try {
+    check_inputs_outside_outputs(dir, inputs);
+  } catch (const std::runtime_error& e) {
+    throw StoreRefused(e.what());
+  }
+}
+
 int run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log) {
+  check_study_inputs(cfg, opts.out_dir);
+  if (opts.mode != OutputMode::Fresh) {
+    try {
+      remove_tool_temporaries(opts.out_dir);
+    } catch (const std::runtime_error& e) {
+      throw StoreRefused(e.what());
+    }
+  }
   std::vector<std::string> keys;
   if (cfg.optimize)
     for (const auto& v : cfg.optimize->variables) keys.push_back(v.key);

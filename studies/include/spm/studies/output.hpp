@@ -1,10 +1,12 @@
-// Output helpers: atomic file writes (temporary name, then rename), the output folder, and the
-// numbers and counts of every output file and terminal line.
+// Output helpers: atomic file writes (temporary name, then rename), the output folder (its
+// files, leftover temporaries, inputs that must not be among them), and the numbers and counts
+// of every output file and terminal line.
 #pragma once
 
 #include <cmath>
 #include <cstddef>
 #include <string>
+#include <vector>
 
 #include "spm/validation.hpp"
 
@@ -18,14 +20,46 @@ inline std::string fmt17(double v) { return std::isfinite(v) ? format_number(v, 
 /// Compact form for tables: `digits` significant digits.
 inline std::string fmtg(double v, int digits = 6) { return format_number(v, digits); }
 
-/// Writes `content` to `path` through `path.tmp.<pid>` and a rename, so that a reader never
-/// sees a half-written file and an old file is replaced only by a complete new one.
-/// Throws std::runtime_error naming the file on failure.
+/// The files a study writes into its output folder (besides the store): --force removes them, a
+/// fresh run refuses a folder holding any of them. (store.cpp keeps its own copy, kOutputs.)
+inline constexpr const char* kStudyOutputs[] = {
+    "report.html", "summary.json", "timeseries.csv", "sweep.csv",          "result.json",
+    "history.csv", "front.csv",    "front.json",     "all_evaluations.csv"};
+
+/// Every name a run writes, replaces or (--force) deletes in its output folder: kStudyOutputs,
+/// the study store's files (study.sqlite and its -wal, -shm, -journal) and the folder lock.
+const std::vector<std::string>& study_folder_files();
+
+/// True for a temporary file of the tool's own naming: "<output>.tmp.<digits>" (an output of
+/// kStudyOutputs) or ".spmopt-write-test.<digits>".
+bool is_tool_temporary(const std::string& name);
+
+/// Writes `content` to `path` through a new file `path.tmp.<pid>` (created with O_EXCL and
+/// O_NOFOLLOW: it follows no symlink and reuses no file; the next free `path.tmp.<pid><n>` when
+/// that name exists), fsync, a rename and an fsync of the folder, so that a reader never sees a
+/// half-written file and an old file is replaced only by a complete new one. Throws
+/// std::runtime_error naming the file and the reason (the temporary file then removed).
 void write_file_atomic(const std::string& path, const std::string& content);
 
-/// Creates `dir` (and parents) and checks that a file can be written in it. Throws
-/// std::runtime_error naming the folder and the reason.
+/// Creates `dir` (and parents) and checks that a file can be written in it (a new file that
+/// follows no symlink, removed again). Throws std::runtime_error naming the folder and the reason.
 void prepare_output_dir(const std::string& dir);
+
+/// Removes the leftover temporary files (is_tool_temporary) in `dir` that a killed run left:
+/// regular files and symlinks only, a symlink itself and never what it points to; no other file.
+/// Throws std::runtime_error naming a file it cannot remove.
+void remove_tool_temporaries(const std::string& dir);
+
+/// An input file of a study: what it is ("config", "trajectory CSV") and its path.
+struct StudyInput {
+  std::string what, path;
+};
+
+/// Refuses (std::runtime_error naming the input and the output) an input that is, by file
+/// identity (st_dev and st_ino, symlinks followed) or by its folder and name, one of the files a
+/// run in `dir` writes, replaces or deletes: study_folder_files() and the leftover temporaries
+/// there. Call it before anything in `dir` is written or deleted.
+void check_inputs_outside_outputs(const std::string& dir, const std::vector<StudyInput>& inputs);
 
 /// "1 start", "2 starts": a count and its noun, plural when the count is not 1.
 std::string plural(std::size_t n, const std::string& noun);

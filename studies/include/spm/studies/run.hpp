@@ -17,10 +17,17 @@ struct RunOptions {
   OutputMode mode = OutputMode::Fresh;
 };
 
+/// Refuses (StoreRefused) a study whose config file or trajectory CSV is one of the files a run
+/// in `dir` writes, replaces or deletes (check_inputs_outside_outputs). Call it before anything
+/// in `dir` is written or deleted (before prepare_output_dir and check_output_folder).
+void check_study_inputs(const StudyConfig& cfg, const std::string& dir);
+
 /// Runs the study and writes its outputs into opts.out_dir, recording it in the study store
 /// there; the terminal summary goes to `log`. Returns 0, or 128 + the signal that stopped it
 /// (the outputs then say they are partial). Throws StoreRefused when the store cannot be used as
-/// opts.mode asks, std::runtime_error on an output problem.
+/// opts.mode asks or an input of the study is among its outputs (check_study_inputs),
+/// std::runtime_error on an output problem. A resume or --force first removes the leftover
+/// temporary files of a killed run (remove_tool_temporaries).
 int run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log);
 
 }  // namespace spm::studies
