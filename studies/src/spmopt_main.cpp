@@ -76,6 +76,7 @@ int main(int argc, char** argv) {
                         : spm::studies::OutputMode::Fresh;
     std::unique_ptr<spm::studies::FolderLock> lock;
     try {
+      spm::studies::check_study_inputs(cfg, opts.out_dir);  // before anything is written there
       spm::studies::prepare_output_dir(opts.out_dir);
       lock = std::make_unique<spm::studies::FolderLock>(opts.out_dir);
       spm::studies::check_output_folder(opts.out_dir, opts.mode);
