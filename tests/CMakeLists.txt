@@ -61,7 +61,8 @@ spm_test(test_studies spm::studies
   studies/test_journal_contract.cpp
   studies/test_report_geometry.cpp
   studies/test_hostile_inputs.cpp
-  studies/test_hostile_signals.cpp)
+  studies/test_hostile_signals.cpp
+  studies/test_hostile_files.cpp)
 add_dependencies(test_studies spmopt)
 find_package(SQLite3 REQUIRED)
 target_link_libraries(test_studies PRIVATE SQLite::SQLite3)
