@@ -246,13 +246,12 @@ TEST(HostileSignals, SigtermAndSigintStopALongEvaluateStudy) {
 
 TEST(HostileSignals, AStoppedEvaluateStudyResumesToTheUninterruptedOutputs) {
   const fs::path d = temp_dir();
-  const fs::path config = evaluate_config(d, 200.0);  // 20001 samples, a few seconds
+  const fs::path config = evaluate_config(d, 100.0);  // 10001 samples: three blocks
   const Result full = spmopt("run " + config.string() + " --quiet --out " + (d / "full").string());
   ASSERT_EQ(full.rc, 0) << full.err;
   const fs::path out = d / "stopped";
   Spawned p({"run", config.string(), "--out", out.string()}, d / "stopped.log");
   ASSERT_TRUE(wait_for(out / "study.sqlite"));
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
   p.signal(SIGTERM);
   const int rc = p.wait();
   if (rc == 0) GTEST_SKIP() << "the study finished before the signal";
