@@ -3,10 +3,12 @@
 #include <fcntl.h>
 #include <sqlite3.h>
 #include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <ctime>
@@ -26,9 +28,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// 2: the model blob's columns recorded by name (meta "model_columns", "reasons"); version 1
-/// stored them by position and is refused.
-constexpr int kSchemaVersion = 2;
+/// 3: every row of meta, evaluations, tasks and replay carries a checksum of its cells (column
+/// checksum, RowHash). 2: the model blob's columns recorded by name (meta "model_columns",
+/// "reasons"). 1: them by position. Other versions are refused.
+constexpr int kSchemaVersion = 3;
 constexpr std::size_t kFlushRows = 256;
 constexpr auto kFlushEvery = std::chrono::milliseconds(250);
 constexpr auto kReplayAfter = std::chrono::seconds(1);
@@ -40,12 +43,33 @@ const char* const kOutputs[] = {"report.html", "summary.json", "timeseries.csv",
                                 "sweep.csv",   "result.json",  "history.csv",
                                 "front.csv",   "front.json",   "all_evaluations.csv"};
 
+/// What to do with a damaged store, for its messages.
+constexpr const char* kDamagedAdvice =
+    "; its results cannot be trusted: restore the folder from a backup, or use --force to start "
+    "the study again";
+
+/// `s` for a message: a damaged file's bytes (control characters, non-ASCII) as '?'.
+std::string printable(std::string s) {
+  for (char& c : s)
+    if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) > 0x7e) c = '?';
+  return s;
+}
+
+/// SQLite's message for db's last error; when SQLite found the file damaged, it says so.
+std::string sqlite_error(sqlite3* db) {
+  std::string m = printable(sqlite3_errmsg(db));
+  const int code = sqlite3_errcode(db) & 0xff;
+  if (code == SQLITE_CORRUPT || code == SQLITE_NOTADB)
+    m += std::string(" (the store is damaged") + kDamagedAdvice + ")";
+  return m;
+}
+
 /// A prepared statement, finalized on every path.
 class Stmt {
  public:
   Stmt(sqlite3* db, const char* sql, const std::string& path) : db_(db), path_(path) {
     if (sqlite3_prepare_v2(db, sql, -1, &s_, nullptr) != SQLITE_OK)
-      throw optim::JournalError(path + ": " + sqlite3_errmsg(db) +
+      throw optim::JournalError(path + ": " + sqlite_error(db) +
                                 " (in: " + std::string(sql).substr(0, 60) + ")");
   }
   ~Stmt() { sqlite3_finalize(s_); }
@@ -58,14 +82,14 @@ class Stmt {
   /// Steps a statement that returns no rows; throws naming `what` unless it is done.
   void done(const char* what) {
     if (sqlite3_step(s_) != SQLITE_DONE)
-      throw optim::JournalError(path_ + ": cannot " + what + ": " + sqlite3_errmsg(db_));
+      throw optim::JournalError(path_ + ": cannot " + what + ": " + sqlite_error(db_));
   }
   /// Steps a query: true for a row, false at its end; throws on an error.
   bool row() {
     const int rc = sqlite3_step(s_);
     if (rc == SQLITE_ROW) return true;
     if (rc == SQLITE_DONE) return false;
-    throw optim::JournalError(path_ + ": cannot read: " + sqlite3_errmsg(db_));
+    throw optim::JournalError(path_ + ": cannot read: " + sqlite_error(db_));
   }
   std::string column_text(int i) const {
     const unsigned char* t = sqlite3_column_text(s_, i);
@@ -94,6 +118,136 @@ std::uint64_t fnv1a(const std::string& s, std::uint64_t h = 0xcbf29ce484222325ul
   }
   return h;
 }
+
+/// A stored row's checksum (its checksum column): FNV-1a 64 over the table's name and then
+/// each cell as a type tag and its bytes: integers and reals as 8 bytes little-endian (-0.0 as
+/// 0.0, which SQLite stores as the integer 0), text and blobs after their length. One changed
+/// byte always changes it (each FNV-1a step is a bijection of the state).
+class RowHash {
+ public:
+  explicit RowHash(const char* table) { add(table, std::strlen(table) + 1); }
+  void null() { tag(0); }
+  void integer(std::int64_t v) {
+    tag(1);
+    word(static_cast<std::uint64_t>(v));
+  }
+  void real(double v) {
+    if (v == 0) v = 0.0;
+    std::uint64_t u = 0;
+    std::memcpy(&u, &v, sizeof u);
+    tag(2);
+    word(u);
+  }
+  void text(const void* p, int n) {
+    tag(3);
+    word(static_cast<std::uint64_t>(n));
+    add(p, static_cast<std::size_t>(n));
+  }
+  void blob(const void* p, int n) {
+    tag(4);
+    word(static_cast<std::uint64_t>(n));
+    add(p, static_cast<std::size_t>(n));
+  }
+  /// The checksum as SQLite stores it (a signed 64-bit integer).
+  sqlite3_int64 value() const { return static_cast<sqlite3_int64>(h_); }
+
+ private:
+  void tag(unsigned char t) { add(&t, 1); }
+  void word(std::uint64_t u) {
+    unsigned char b[8];
+    for (int i = 0; i < 8; ++i) b[i] = static_cast<unsigned char>(u >> (8 * i));
+    add(b, 8);
+  }
+  void add(const void* p, std::size_t n) {
+    const auto* c = static_cast<const unsigned char*>(p);
+    for (std::size_t i = 0; i < n; ++i) {
+      h_ ^= c[i];
+      h_ *= 0x100000001b3ull;
+    }
+  }
+  std::uint64_t h_ = 0xcbf29ce484222325ull;
+};
+
+/// spm_row_hash(table, cell, ...): the checksum of a row as it is written (RowHash).
+void sql_row_hash(sqlite3_context* ctx, int argc, sqlite3_value** argv) {
+  const unsigned char* t = argc > 0 ? sqlite3_value_text(argv[0]) : nullptr;
+  RowHash h(t ? reinterpret_cast<const char*>(t) : "");
+  for (int i = 1; i < argc; ++i) {
+    sqlite3_value* v = argv[i];
+    switch (sqlite3_value_type(v)) {
+      case SQLITE_INTEGER:
+        h.integer(sqlite3_value_int64(v));
+        break;
+      case SQLITE_FLOAT:
+        h.real(sqlite3_value_double(v));
+        break;
+      case SQLITE_TEXT: {
+        const unsigned char* s = sqlite3_value_text(v);
+        h.text(s, sqlite3_value_bytes(v));
+        break;
+      }
+      case SQLITE_BLOB: {
+        const void* b = sqlite3_value_blob(v);
+        h.blob(b, sqlite3_value_bytes(v));
+        break;
+      }
+      default:
+        h.null();
+    }
+  }
+  sqlite3_result_int64(ctx, h.value());
+}
+
+/// Adds the cells [first, first + n) of a query's row to h.
+void add_cells(RowHash& h, sqlite3_stmt* st, int first, int n) {
+  for (int i = first; i < first + n; ++i) {
+    switch (sqlite3_column_type(st, i)) {
+      case SQLITE_INTEGER:
+        h.integer(sqlite3_column_int64(st, i));
+        break;
+      case SQLITE_FLOAT:
+        h.real(sqlite3_column_double(st, i));
+        break;
+      case SQLITE_TEXT: {
+        const unsigned char* s = sqlite3_column_text(st, i);
+        h.text(s, sqlite3_column_bytes(st, i));
+        break;
+      }
+      case SQLITE_BLOB: {
+        const void* b = sqlite3_column_blob(st, i);
+        h.blob(b, sqlite3_column_bytes(st, i));
+        break;
+      }
+      default:
+        h.null();
+    }
+  }
+}
+
+/// Whether the cells [first, first + n) of a query's row match the checksum in the cell after
+/// them (RowHash, as spm_row_hash wrote it).
+bool intact(sqlite3_stmt* st, const char* table, int first, int n) {
+  RowHash h(table);
+  add_cells(h, st, first, n);
+  return sqlite3_column_type(st, first + n) == SQLITE_INTEGER &&
+         sqlite3_column_int64(st, first + n) == h.value();
+}
+
+/// A stored text for a message: printable, shortened, quoted.
+std::string shown_text(sqlite3_stmt* st, int i) {
+  const unsigned char* t = sqlite3_column_text(st, i);
+  std::string s = t ? reinterpret_cast<const char*>(t) : "";
+  if (s.size() > 60) s = s.substr(0, 57) + "...";
+  return "\"" + printable(s) + "\"";
+}
+
+/// The finished tasks' columns, in the table's order (the checksum covers them).
+constexpr const char* kTaskColumns =
+    "name, failed, success, solver_status, solver, error, seed, evaluations, "
+    "gradient_evaluations, seconds, record, finished_at, run";
+constexpr int kTaskCount = 13;
+constexpr const char* kReplayColumns = "task, what, z, data";
+constexpr int kReplayCount = 4;
 
 std::string bytes_of(const std::vector<double>& v) {
   return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double));
@@ -172,20 +326,95 @@ std::string config_hash(const StudyConfig& cfg) {
   return buf;
 }
 
-FolderLock::FolderLock(const std::string& dir) {
+namespace {
+
+/// The folders this process holds a FolderLock on (device, inode): --force deletes only there.
+std::mutex g_locked_m;
+std::set<std::pair<dev_t, ino_t>> g_locked;
+
+std::pair<dev_t, ino_t> id_of(const struct stat& st) { return {st.st_dev, st.st_ino}; }
+
+[[noreturn]] void refuse_busy(const std::string& dir) {
+  throw StoreRefused("another spmopt is running a study in " + dir +
+                     "; wait for it to end (or stop it), or use another --out");
+}
+
+/// Opens and flocks DIR/.spmopt.lock: a regular file, never through a symbolic link, and still
+/// the file the path names once locked (else it was replaced meanwhile: tried again).
+int lock_file(const std::string& dir) {
   const std::string path = (fs::path(dir) / ".spmopt.lock").string();
-  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (fd_ < 0) throw StoreRefused("cannot create " + path + ": " + std::strerror(errno));
-  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-    ::close(fd_);
-    fd_ = -1;
-    throw StoreRefused("another spmopt is running a study in " + dir +
-                       "; wait for it to end (or stop it), or use another --out");
+  for (int attempt = 0; attempt < 8; ++attempt) {
+    const int fd =
+        ::open(path.c_str(), O_RDWR | O_CREAT | O_NOFOLLOW | O_CLOEXEC | O_NONBLOCK, 0644);
+    if (fd < 0) {
+      const int e = errno;
+      if (e == ELOOP)
+        throw StoreRefused(path + " is a symbolic link, which spmopt does not follow; remove it " +
+                           "(spmopt makes its lock file again)");
+      throw StoreRefused("cannot create " + path + ": " + std::strerror(e));
+    }
+    struct stat held {};
+    if (::fstat(fd, &held) != 0 || !S_ISREG(held.st_mode)) {
+      ::close(fd);
+      throw StoreRefused(path + " is not a regular file; remove it (spmopt makes its lock file " +
+                         "again)");
+    }
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      const int e = errno;
+      ::close(fd);
+      if (e == EWOULDBLOCK) refuse_busy(dir);
+      throw StoreRefused("cannot lock " + path + ": " + std::strerror(e));
+    }
+    struct stat named {};
+    if (::lstat(path.c_str(), &named) == 0 && id_of(named) == id_of(held)) return fd;
+    ::close(fd);  // deleted or replaced between open and flock: lock what the path names now
+  }
+  throw StoreRefused(path + " keeps being replaced while spmopt locks it; is another program " +
+                     "deleting it?");
+}
+
+}  // namespace
+
+FolderLock::FolderLock(const std::string& dir) {
+  // The folder itself: the same inode for every run, whatever happens to the files in it.
+  dir_fd_ = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dir_fd_ < 0)
+    throw StoreRefused("cannot open output folder " + dir + ": " + std::strerror(errno));
+  try {
+    if (::flock(dir_fd_, LOCK_EX | LOCK_NB) != 0) {
+      const int e = errno;
+      if (e == EWOULDBLOCK) refuse_busy(dir);
+      throw StoreRefused("cannot lock output folder " + dir + ": " + std::strerror(e));
+    }
+    // The lock file too: on NFS a folder's lock is local to one machine, a file's is not.
+    file_fd_ = lock_file(dir);
+    struct stat st {};
+    if (::fstat(dir_fd_, &st) != 0)
+      throw StoreRefused("cannot stat output folder " + dir + ": " + std::strerror(errno));
+    id_ = id_of(st);
+    std::lock_guard<std::mutex> l(g_locked_m);
+    g_locked.insert(id_);
+  } catch (...) {
+    if (file_fd_ >= 0) ::close(file_fd_);
+    ::close(dir_fd_);
+    throw;
   }
 }
 
 FolderLock::~FolderLock() {
-  if (fd_ >= 0) ::close(fd_);
+  {
+    std::lock_guard<std::mutex> l(g_locked_m);
+    g_locked.erase(id_);
+  }
+  if (file_fd_ >= 0) ::close(file_fd_);
+  ::close(dir_fd_);
+}
+
+bool FolderLock::held(const std::string& dir) {
+  struct stat st {};
+  if (::stat(dir.c_str(), &st) != 0) return false;
+  std::lock_guard<std::mutex> l(g_locked_m);
+  return g_locked.count(id_of(st)) > 0;
 }
 
 void check_output_folder(const std::string& dir, OutputMode mode) {
@@ -197,6 +426,9 @@ void check_output_folder(const std::string& dir, OutputMode mode) {
   for (const char* f : kOutputs)
     if (fs::exists(d / f, ec)) present.push_back(f);
   if (mode == OutputMode::Force) {
+    // Only under this process's lock: a live run's store is never deleted.
+    if (!FolderLock::held(dir))
+      throw std::logic_error("check_output_folder(" + dir + ", Force) without its FolderLock");
     for (const char* f :
          {kStoreFile, "study.sqlite-wal", "study.sqlite-shm", "study.sqlite-journal"})
       fs::remove(d / f, ec);
@@ -227,13 +459,20 @@ StudyStore::StudyStore(const std::string& dir, const StudyConfig& cfg,
     throw StoreRefused(path_ + " exists; use --resume to continue that study or --force");
   if (sqlite3_open_v2(path_.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) !=
       SQLITE_OK) {
-    const std::string msg = db_ ? sqlite3_errmsg(db_) : "out of memory";
+    const std::string msg = db_ ? sqlite_error(db_) : "out of memory";
     sqlite3_close(db_);
     db_ = nullptr;
     throw StoreRefused("cannot open " + path_ + ": " + msg);
   }
   sqlite3_busy_timeout(db_, 5000);
   try {
+    if (sqlite3_create_function_v2(db_, "spm_row_hash", -1,
+                                   SQLITE_UTF8 | SQLITE_DETERMINISTIC | SQLITE_DIRECTONLY, nullptr,
+                                   sql_row_hash, nullptr, nullptr, nullptr) != SQLITE_OK)
+      throw optim::JournalError(path_ + ": " + sqlite_error(db_));
+    // A store to resume is checked whole before anything reads or writes it: SQLite's own
+    // structure here, each row's checksum as it is read.
+    if (exists) check_integrity();
     // WAL: a commit is durable against a crash of the process at any instant; NORMAL
     // synchronization suffices for that (only a power loss can lose the last commits).
     exec("PRAGMA journal_mode=WAL");
@@ -246,33 +485,13 @@ StudyStore::StudyStore(const std::string& dir, const StudyConfig& cfg,
     }
     if (exists && has_schema) {
       check_config(cfg);
+      prepare_columns();
       load();
       resumed_ = true;
     } else {
       create_schema(cfg);
+      prepare_columns();
     }
-    std::string cols = "config_hash, task, seq, x";
-    std::string qs = "?,?,?,?";
-    for (const auto& k : keys_) {
-      cols += ", " + quoted(k);
-      qs += ",?";
-    }
-    cols +=
-        ", follows_trajectory, feasible, failure, infeasible_reason, infeasible_t_s, "
-        "infeasible_leg, fault, objective";
-    qs += ",?,?,?,?,?,?,?,?";
-    for (const MetricDef* mi : optim::optimizable_metrics()) {
-      cols += ", " + quoted(std::string(mi->name));
-      qs += ",?";
-    }
-    cols += ", samples, split_samples, model, seconds, recorded_at";
-    qs += ",?,?,?,?,?";
-    const std::string sql = "INSERT OR REPLACE INTO evaluations(" + cols + ") VALUES(" + qs + ")";
-    if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &insert_, nullptr) != SQLITE_OK ||
-        sqlite3_prepare_v2(db_,
-                           "INSERT OR REPLACE INTO replay(task, what, z, data) VALUES(?,?,?,?)", -1,
-                           &keep_, nullptr) != SQLITE_OK)
-      throw StoreRefused(path_ + ": " + sqlite3_errmsg(db_));
     exec("BEGIN IMMEDIATE");
     {
       Stmt st(db_,
@@ -285,7 +504,9 @@ StudyStore::StudyStore(const std::string& dir, const StudyConfig& cfg,
       st.done("record this run");
       run_ = static_cast<int>(sqlite3_last_insert_rowid(db_));
     }
-    exec("UPDATE meta SET value = 'running' WHERE key = 'status'");
+    exec(
+        "UPDATE meta SET value = 'running', checksum = spm_row_hash('meta', key, 'running') "
+        "WHERE key = 'status'");
     exec("COMMIT");
   } catch (const optim::JournalError& e) {
     rollback_quietly();
@@ -304,6 +525,87 @@ StudyStore::StudyStore(const std::string& dir, const StudyConfig& cfg,
   last_flush_ = std::chrono::steady_clock::now();
 }
 
+void StudyStore::prepare_columns() {
+  // This tool's columns of an evaluation, in the order bind_and_insert binds them.
+  std::vector<std::string> ours = {"config_hash", "task", "seq", "x"};
+  ours.insert(ours.end(), keys_.begin(), keys_.end());
+  for (const char* c : {"follows_trajectory", "feasible", "failure", "infeasible_reason",
+                        "infeasible_t_s", "infeasible_leg", "fault", "objective"})
+    ours.emplace_back(c);
+  for (const MetricDef* mi : optim::optimizable_metrics()) ours.emplace_back(mi->name);
+  for (const char* c : {"samples", "split_samples", "model", "seconds", "recorded_at"})
+    ours.emplace_back(c);
+  // The checksum covers the store's columns in its table's order (one this tool does not write,
+  // a metric removed since the store was made, is NULL).
+  std::string cols, values;
+  std::vector<bool> found(ours.size(), false);
+  eval_count_ = 0;
+  {
+    Stmt st(db_, "SELECT name FROM pragma_table_info('evaluations') ORDER BY cid", path_);
+    while (st.row()) {
+      const std::string name = st.column_text(0);
+      if (name == "id" || name == "checksum") continue;
+      const auto at = std::find(ours.begin(), ours.end(), name);
+      const std::string v = at == ours.end() ? "NULL" : "?" + std::to_string(at - ours.begin() + 1);
+      if (at != ours.end()) found[static_cast<std::size_t>(at - ours.begin())] = true;
+      cols += (cols.empty() ? "" : ", ") + quoted(name);
+      values += (values.empty() ? "" : ", ") + v;
+      ++eval_count_;
+    }
+  }
+  for (std::size_t k = 0; k < ours.size(); ++k)
+    if (!found[k]) damaged("its table evaluations lacks the column " + ours[k]);
+  eval_columns_ = cols;
+  const std::string sql = "INSERT OR REPLACE INTO evaluations(" + cols + ", checksum) VALUES(" +
+                          values + ", spm_row_hash('evaluations', " + values + "))";
+  if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &insert_, nullptr) != SQLITE_OK ||
+      sqlite3_prepare_v2(db_,
+                         "INSERT OR REPLACE INTO replay(task, what, z, data, checksum) "
+                         "VALUES(?1, ?2, ?3, ?4, spm_row_hash('replay', ?1, ?2, ?3, ?4))",
+                         -1, &keep_, nullptr) != SQLITE_OK)
+    throw optim::JournalError(path_ + ": " + sqlite_error(db_));
+}
+
+std::string StudyStore::schema_checksum() {
+  RowHash h("sqlite_master");
+  // Its own tables and index (others, a person's index for queries, are no part of it).
+  Stmt st(db_,
+          "SELECT type, name, tbl_name, sql FROM sqlite_master WHERE name IN ('meta', "
+          "'evaluations', 'evaluations_by_x', 'tasks', 'replay', 'runs') ORDER BY name",
+          path_);
+  while (st.row()) add_cells(h, st, 0, 4);
+  return std::to_string(h.value());
+}
+
+void StudyStore::damaged(const std::string& what) const {
+  throw optim::JournalError(path_ + " is damaged: " + what + kDamagedAdvice);
+}
+
+void StudyStore::check_integrity() {
+  // The header's magic, file format versions and schema format, which SQLite would meet with
+  // "unsupported file format" or by opening the store read-only (an empty file is a store
+  // never written).
+  char head[100] = {};
+  std::ifstream in(path_, std::ios::binary);
+  in.read(head, sizeof head);
+  const auto got = in.gcount();
+  auto version = [&](int i) { return head[i] == 1 || head[i] == 2; };
+  // The schema format number, bytes 44 to 47 big-endian: 1 to 4 (0 before the first table).
+  const bool format =
+      head[44] == 0 && head[45] == 0 && head[46] == 0 && static_cast<unsigned char>(head[47]) <= 4;
+  if (got != 0 &&
+      (got != static_cast<std::streamsize>(sizeof head) ||
+       std::memcmp(head, "SQLite format 3", 16) != 0 || !version(18) || !version(19) || !format))
+    damaged("its first 100 bytes are not the header of an SQLite database");
+  std::vector<std::string> problems;
+  {
+    Stmt st(db_, "PRAGMA integrity_check(4)", path_);
+    while (st.row()) problems.push_back(printable(st.column_text(0)));
+  }
+  if (problems.size() == 1 && problems[0] == "ok") return;
+  damaged("SQLite's integrity check finds: " + codec::join(problems));
+}
+
 StudyStore::~StudyStore() {
   try {
     std::lock_guard<std::mutex> l(m_);
@@ -319,9 +621,9 @@ StudyStore::~StudyStore() {
 void StudyStore::exec(const char* sql) {
   char* err = nullptr;
   if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
-    const std::string msg = err ? err : "unknown error";
     sqlite3_free(err);
-    throw optim::JournalError(path_ + ": " + msg + " (in: " + std::string(sql).substr(0, 60) + ")");
+    throw optim::JournalError(path_ + ": " + sqlite_error(db_) +
+                              " (in: " + std::string(sql).substr(0, 60) + ")");
   }
 }
 
@@ -355,23 +657,26 @@ void StudyStore::create_schema(const StudyConfig& cfg) {
       "  model BLOB NOT NULL,\n"
       "  seconds REAL,\n"
       "  recorded_at TEXT,\n"
+      "  checksum INTEGER NOT NULL,\n"
       "  UNIQUE(task, seq))";
   exec("BEGIN IMMEDIATE");
-  exec("CREATE TABLE meta(key TEXT PRIMARY KEY, value TEXT NOT NULL)");
+  exec("CREATE TABLE meta(key TEXT PRIMARY KEY, value TEXT NOT NULL, checksum INTEGER NOT NULL)");
   exec(ev.c_str());
   exec("CREATE INDEX evaluations_by_x ON evaluations(config_hash, x)");
   exec(
       "CREATE TABLE tasks(name TEXT PRIMARY KEY, failed INTEGER NOT NULL, success INTEGER NOT "
       "NULL, solver_status TEXT, solver TEXT, error TEXT, seed TEXT, evaluations INTEGER, "
       "gradient_evaluations INTEGER, seconds REAL, record TEXT NOT NULL, finished_at TEXT, run "
-      "INTEGER)");
+      "INTEGER, checksum INTEGER NOT NULL)");
   exec(
       "CREATE TABLE replay(task TEXT NOT NULL, what TEXT NOT NULL, z BLOB NOT NULL, data BLOB NOT "
-      "NULL, PRIMARY KEY(task, what, z))");
+      "NULL, checksum INTEGER NOT NULL, PRIMARY KEY(task, what, z))");
   exec(
       "CREATE TABLE runs(run INTEGER PRIMARY KEY, started_at TEXT, ended_at TEXT, outcome TEXT, "
       "tool_version TEXT, resumed INTEGER, reused_evaluations INTEGER, replayed_steps INTEGER)");
-  Stmt st(db_, "INSERT INTO meta(key, value) VALUES(?, ?)", path_);
+  Stmt st(db_,
+          "INSERT INTO meta(key, value, checksum) VALUES(?1, ?2, spm_row_hash('meta', ?1, ?2))",
+          path_);
   auto put = [&](const std::string& k, const std::string& v) {
     st.text(1, k);
     st.text(2, v);
@@ -391,23 +696,59 @@ void StudyStore::create_schema(const StudyConfig& cfg) {
   put("reasons", codec::join(codec::reason_names()));
   put("created_at", now_utc());
   put("status", "running");
+  put("schema_checksum", schema_checksum());  // the tables' definitions, as created above
   exec("COMMIT");
 }
 
 void StudyStore::check_config(const StudyConfig& cfg) {
   std::map<std::string, std::string> meta;
-  sqlite3_stmt* st = nullptr;
-  if (sqlite3_prepare_v2(db_, "SELECT key, value FROM meta", -1, &st, nullptr) != SQLITE_OK)
-    throw StoreRefused(path_ + " is not a study store of spmopt (" + sqlite3_errmsg(db_) +
-                       "); use --force to replace it");
-  while (sqlite3_step(st) == SQLITE_ROW)
-    meta[reinterpret_cast<const char*>(sqlite3_column_text(st, 0))] =
-        reinterpret_cast<const char*>(sqlite3_column_text(st, 1));
-  sqlite3_finalize(st);
-  if (meta["schema_version"] != std::to_string(kSchemaVersion))
+  bool checked = false;  // the meta table has checksums (schema 3 on)
+  {
+    sqlite3_stmt* st = nullptr;
+    if (sqlite3_prepare_v2(db_, "SELECT name FROM pragma_table_info('meta')", -1, &st, nullptr) !=
+        SQLITE_OK)
+      throw StoreRefused(path_ + " is not a study store of spmopt, or it is damaged (" +
+                         sqlite_error(db_) + "); use --force to replace it");
+    while (sqlite3_step(st) == SQLITE_ROW) {
+      const unsigned char* name = sqlite3_column_text(st, 0);
+      checked =
+          checked || (name && std::strcmp(reinterpret_cast<const char*>(name), "checksum") == 0);
+    }
+    sqlite3_finalize(st);
+  }
+  {
+    sqlite3_stmt* st = nullptr;
+    if (sqlite3_prepare_v2(
+            db_, checked ? "SELECT key, value, checksum FROM meta" : "SELECT key, value FROM meta",
+            -1, &st, nullptr) != SQLITE_OK)
+      throw StoreRefused(path_ + " is not a study store of spmopt, or it is damaged (" +
+                         sqlite_error(db_) + "); use --force to replace it");
+    int rc = 0;
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+      if (checked && !intact(st, "meta", 0, 2)) {
+        const std::string key = shown_text(st, 0);
+        sqlite3_finalize(st);
+        damaged("table meta, row " + key + ": its contents do not match its checksum");
+      }
+      const unsigned char* k = sqlite3_column_text(st, 0);
+      const unsigned char* v = sqlite3_column_text(st, 1);
+      meta[k ? reinterpret_cast<const char*>(k) : ""] = v ? reinterpret_cast<const char*>(v) : "";
+    }
+    sqlite3_finalize(st);
+    if (rc != SQLITE_DONE) throw optim::JournalError(path_ + ": cannot read: " + sqlite_error(db_));
+  }
+  const std::string version = std::to_string(kSchemaVersion);
+  if (meta["schema_version"] == version && !checked)
+    damaged("its table meta lacks its checksum column");
+  if (meta["schema_version"] != version)
     throw StoreRefused(path_ + " has store schema version " + meta["schema_version"] +
-                       ", this spmopt writes version " + std::to_string(kSchemaVersion) +
+                       ", this spmopt writes version " + version +
                        "; use --force to start the study again");
+  for (const char* k :
+       {"config_hash", "config", "model_columns", "reasons", "status", "schema_checksum"})
+    if (!meta.count(k)) damaged(std::string("table meta lacks its row ") + k);
+  if (meta["schema_checksum"] != schema_checksum())
+    damaged("its tables' definitions (sqlite_master) do not match their checksum");
   // Blobs are read by their recorded column names; a store lacking a column this tool needs
   // (a metric added since) is refused rather than read with the value missing.
   layout_ = codec::Layout(codec::split(meta["model_columns"]), codec::split(meta["reasons"]));
@@ -449,26 +790,69 @@ void StudyStore::check_config(const StudyConfig& cfg) {
 }
 
 void StudyStore::load() {
+  std::map<std::string, std::size_t> stored_by_task;
   {
-    Stmt st(db_, "SELECT x, fault, model, seconds FROM evaluations WHERE config_hash = ?", path_);
-    st.text(1, hash_);
+    // Every row, of whatever config, is checked; only this config's are used.
+    const std::string sql = "SELECT x, fault, model, seconds, config_hash, task, seq, " +
+                            eval_columns_ + ", checksum FROM evaluations";
+    Stmt st(db_, sql.c_str(), path_);
     while (st.row()) {
+      if (!intact(st, "evaluations", 7, eval_count_)) damaged_evaluation(st, 5, 6);
+      if (st.column_text(4) != hash_) continue;
+      ++stored_by_task[st.column_text(5)];
       optim::PointEval p;
-      if (!point_of_row(st, layout_, p)) continue;
+      if (!point_of_row(st, layout_, p)) damaged_evaluation(st, 5, 6);
       ++stored_at_open_;
       std::string key = bytes_of(p.x);  // before p is moved from
       by_x_.emplace(std::move(key), Known{std::move(p), true});
     }
   }
   {
-    Stmt st(db_, "SELECT task, what, z, data FROM replay", path_);
-    while (st.row())
+    Stmt st(db_, (std::string("SELECT ") + kReplayColumns + ", checksum FROM replay").c_str(),
+            path_);
+    while (st.row()) {
+      if (!intact(st, "replay", 0, kReplayCount))
+        damaged("table replay, row of task " + shown_text(st, 0) + " (" + shown_text(st, 1) +
+                "): its contents do not match its checksum");
       kept_.emplace(replay_key(st.column_text(0), st.column_text(1), sqlite3_column_blob(st, 2),
                                static_cast<std::size_t>(sqlite3_column_bytes(st, 2))),
                     doubles_of(sqlite3_column_blob(st, 3), sqlite3_column_bytes(st, 3)));
+    }
   }
-  Stmt st(db_, "SELECT COUNT(*) FROM tasks", path_);
-  if (st.row()) tasks_at_open_ = static_cast<std::size_t>(sqlite3_column_int64(st, 0));
+  Stmt st(db_, (std::string("SELECT ") + kTaskColumns + ", checksum FROM tasks").c_str(), path_);
+  while (st.row()) {
+    check_task_row(st);
+    // A finished task has exactly the evaluations its record counts.
+    const auto recorded = static_cast<std::size_t>(sqlite3_column_int64(st, 7));
+    if (stored_by_task[st.column_text(0)] != recorded)
+      damaged("finished task " + shown_text(st, 0) + " recorded " + std::to_string(recorded) +
+              " evaluations, " + std::to_string(stored_by_task[st.column_text(0)]) + " are stored");
+    ++tasks_at_open_;
+  }
+}
+
+void StudyStore::damaged_evaluation(sqlite3_stmt* st, int task_col, int seq_col) const {
+  damaged("table evaluations, row of task " + shown_text(st, task_col) + ", seq " +
+          std::to_string(sqlite3_column_int64(st, seq_col)) +
+          ": its contents do not match its checksum");
+}
+
+void StudyStore::check_task_row(sqlite3_stmt* st) const {
+  if (!intact(st, "tasks", 0, kTaskCount))
+    damaged("table tasks, row " + shown_text(st, 0) + ": its contents do not match its checksum");
+}
+
+std::optional<std::pair<std::size_t, std::string>> StudyStore::task_row(const std::string& task) {
+  Stmt st(db_,
+          (std::string("SELECT ") + kTaskColumns + ", checksum FROM tasks WHERE name = ?").c_str(),
+          path_);
+  st.text(1, task);
+  if (!st.row()) return std::nullopt;
+  check_task_row(st);
+  if (st.column_text(0) != task)
+    damaged("table tasks: the lookup of task \"" + task + "\" finds the row of " +
+            shown_text(st, 0));
+  return std::pair{static_cast<std::size_t>(sqlite3_column_int64(st, 7)), st.column_text(10)};
 }
 
 bool StudyStore::find(const std::vector<double>& x, optim::PointEval& out) {
@@ -619,11 +1003,10 @@ void StudyStore::bind_and_insert(const Pending& e, const std::string& t) {
 
 std::optional<optim::TaskRecord> StudyStore::finished(const std::string& task) {
   std::lock_guard<std::mutex> l(m_);
-  Stmt st(db_, "SELECT record FROM tasks WHERE name = ?", path_);
-  st.text(1, task);
-  if (!st.row()) return std::nullopt;
+  const auto row = task_row(task);
+  if (!row) return std::nullopt;
   try {
-    const json j = json::parse(st.column_text(0));
+    const json j = json::parse(row->second);
     optim::TaskRecord r;
     r.seed = j.at("seed").get<std::uint64_t>();
     r.x_start = json_vec(j.at("x_start"));
@@ -639,6 +1022,8 @@ std::optional<optim::TaskRecord> StudyStore::finished(const std::string& task) {
     r.gradient_evals = j.at("gradient_evals").get<int>();
     r.seconds = json_num(j.at("seconds"));
     r.evaluations = j.at("evaluations").get<std::size_t>();
+    if (r.evaluations != row->first)
+      damaged("table tasks, row \"" + task + "\": its record and its evaluations column differ");
     return r;
   } catch (const json::exception& e) {
     throw optim::JournalError(path_ + ": the record of task " + task + " cannot be read (" +
@@ -649,18 +1034,24 @@ std::optional<optim::TaskRecord> StudyStore::finished(const std::string& task) {
 std::vector<optim::PointEval> StudyStore::evaluations(const std::string& task) {
   std::lock_guard<std::mutex> l(m_);
   flush_locked();
-  Stmt st(db_, "SELECT x, fault, model, seconds, seq FROM evaluations WHERE task = ? ORDER BY seq",
-          path_);
+  const std::string sql = "SELECT x, fault, model, seconds, seq, task, " + eval_columns_ +
+                          ", checksum FROM evaluations WHERE task = ? ORDER BY seq";
+  Stmt st(db_, sql.c_str(), path_);
   st.text(1, task);
   std::vector<optim::PointEval> out;
   while (st.row()) {
+    if (!intact(st, "evaluations", 6, eval_count_)) damaged_evaluation(st, 5, 4);
     optim::PointEval p;
-    if (!point_of_row(st, layout_, p) ||
+    if (st.column_text(5) != task || !point_of_row(st, layout_, p) ||
         sqlite3_column_int64(st, 4) != static_cast<sqlite3_int64>(out.size()))
-      throw optim::JournalError(path_ + ": evaluation " + std::to_string(out.size()) + " of task " +
-                                task + " is missing or damaged");
+      damaged("evaluation " + std::to_string(out.size()) + " of task " + task +
+              " is missing or damaged");
     out.push_back(std::move(p));
   }
+  // A finished task has exactly the evaluations its record counts.
+  if (const auto row = task_row(task); row && row->first != out.size())
+    damaged("task " + task + " recorded " + std::to_string(row->first) + " evaluations, " +
+            std::to_string(out.size()) + " are stored");
   return out;
 }
 
@@ -697,9 +1088,10 @@ void StudyStore::finish(const std::string& task, const optim::TaskRecord& r) {
       del.done("delete an earlier run's surplus rows");
     }
     Stmt st(db_,
-            "INSERT OR REPLACE INTO tasks(name, failed, success, solver_status, solver, "
-            "error, seed, evaluations, gradient_evaluations, seconds, record, "
-            "finished_at, run) VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?)",
+            (std::string("INSERT OR REPLACE INTO tasks(") + kTaskColumns +
+             ", checksum) VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, "
+             "spm_row_hash('tasks', ?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13))")
+                .c_str(),
             path_);
     st.text(1, task);
     sqlite3_bind_int(st, 2, r.failed ? 1 : 0);
@@ -765,7 +1157,10 @@ void StudyStore::close_run(const std::string& outcome) {
       sqlite3_bind_int(st, 5, run_);
       st.done("record how this run ended");
     }
-    Stmt st(db_, "UPDATE meta SET value = ? WHERE key = 'status'", path_);
+    Stmt st(db_,
+            "UPDATE meta SET value = ?1, checksum = spm_row_hash('meta', key, ?1) "
+            "WHERE key = 'status'",
+            path_);
     st.text(1, outcome);
     st.done("record the study's status");
     exec("COMMIT");
@@ -779,30 +1174,27 @@ FaultSummary StudyStore::faults() {
   std::lock_guard<std::mutex> l(m_);
   flush_locked();
   FaultSummary f;
-  sqlite3_stmt* st = nullptr;
-  sqlite3_prepare_v2(db_,
-                     "SELECT failure, COUNT(*) FROM evaluations WHERE failure != '' GROUP BY "
-                     "failure ORDER BY failure",
-                     -1, &st, nullptr);
-  while (sqlite3_step(st) == SQLITE_ROW)
-    f.by_reason.push_back({reinterpret_cast<const char*>(sqlite3_column_text(st, 0)),
-                           static_cast<std::size_t>(sqlite3_column_int64(st, 1))});
-  sqlite3_finalize(st);
-  sqlite3_prepare_v2(db_,
-                     "SELECT name, solver_status, error FROM tasks WHERE failed = 1 ORDER BY name",
-                     -1, &st, nullptr);
-  while (sqlite3_step(st) == SQLITE_ROW) {
-    auto col = [&](int i) {
-      const unsigned char* t = sqlite3_column_text(st, i);
-      return t ? std::string(reinterpret_cast<const char*>(t)) : std::string();
-    };
-    f.failed_tasks.push_back({col(0), col(1), col(2)});
+  std::map<std::string, std::size_t> by_reason;
+  {
+    const std::string sql =
+        "SELECT failure, task, seq, " + eval_columns_ + ", checksum FROM evaluations";
+    Stmt st(db_, sql.c_str(), path_);
+    while (st.row()) {
+      if (!intact(st, "evaluations", 3, eval_count_)) damaged_evaluation(st, 1, 2);
+      ++f.evaluations;
+      const std::string reason = st.column_text(0);
+      if (!reason.empty()) ++by_reason[reason];
+    }
   }
-  sqlite3_finalize(st);
-  sqlite3_prepare_v2(db_, "SELECT COUNT(*) FROM evaluations", -1, &st, nullptr);
-  if (sqlite3_step(st) == SQLITE_ROW)
-    f.evaluations = static_cast<std::size_t>(sqlite3_column_int64(st, 0));
-  sqlite3_finalize(st);
+  f.by_reason.assign(by_reason.begin(), by_reason.end());
+  Stmt st(db_,
+          (std::string("SELECT ") + kTaskColumns + ", checksum FROM tasks ORDER BY name").c_str(),
+          path_);
+  while (st.row()) {
+    check_task_row(st);
+    if (sqlite3_column_int(st, 1) == 1)
+      f.failed_tasks.push_back({st.column_text(0), st.column_text(3), st.column_text(5)});
+  }
   return f;
 }
 

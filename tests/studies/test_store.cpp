@@ -2,12 +2,17 @@
 // gives exactly the outputs of an uninterrupted run; SIGINT and SIGTERM stop cleanly with a
 // consistent store and partial outputs; a folder holding a study is never mixed into; a resume
 // against a changed config is refused with what changed; the store's tables are what
-// docs/STORE.md says.
+// docs/STORE.md says. Under hostile input: the folder's lock holds whatever happens to its lock
+// file (deleted, replaced, a symbolic link), and a damaged store (bytes flipped anywhere, rows
+// edited) is refused with what is damaged, never read into results.
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
+#include <sys/stat.h>
+
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -473,6 +478,303 @@ TEST(Store, AFinishedTaskKeepsExactlyItsOwnEvaluationsAndReopensAsRecorded) {
   EXPECT_FALSE(again.find(point(7).x, found));  // the surplus rows are gone
   EXPECT_FALSE(again.finished("start 1").has_value());
   fs::remove_all(d);
+}
+
+/// A small optimize study (under a second): COBYLA from 3 starts.
+fs::path small_optimize_config(const fs::path& d) {
+  json cfg = json::parse(slurp(kConfigs + "/optimize_rms_torque.json"));
+  cfg["study"]["algorithm"]["starts"] = 3;
+  cfg["study"]["algorithm"]["max_evals"] = 150;
+  std::ofstream(d / "small.json") << cfg.dump(1);
+  return d / "small.json";
+}
+
+/// The free design keys of an optimize study's config (the store's columns).
+std::vector<std::string> variable_keys(const studies::StudyConfig& cfg) {
+  std::vector<std::string> keys;
+  for (const auto& v : cfg.optimize->variables) keys.push_back(v.key);
+  return keys;
+}
+
+/// The message of the StoreRefused that `f` throws, or "" when it throws none.
+std::string refusal_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const studies::StoreRefused& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Store, AFolderLockHoldsWhateverHappensToItsLockFile) {
+  const fs::path d = temp_dir();
+  const std::string dir = d.string();
+  auto second = [&] { return refusal_of([&] { studies::FolderLock b(dir); }); };
+  {
+    studies::FolderLock a(dir);
+    EXPECT_TRUE(studies::FolderLock::held(dir));
+    EXPECT_NE(second().find("another spmopt is running a study in"), std::string::npos);
+    // Deleted, or replaced by another file: the folder itself stays locked.
+    ASSERT_TRUE(fs::remove(d / ".spmopt.lock"));
+    EXPECT_NE(second().find("another spmopt is running a study in"), std::string::npos);
+    std::ofstream(d / ".spmopt.lock") << "";
+    EXPECT_NE(second().find("another spmopt is running a study in"), std::string::npos);
+    // --force deletes a study's files under the lock.
+    std::ofstream(d / "study.sqlite") << "x";
+    studies::check_output_folder(dir, studies::OutputMode::Force);
+    EXPECT_FALSE(fs::exists(d / "study.sqlite"));
+  }
+  EXPECT_FALSE(studies::FolderLock::held(dir));
+  // Never without it: nothing a live run may hold is deleted.
+  std::ofstream(d / "study.sqlite") << "x";
+  EXPECT_THROW(studies::check_output_folder(dir, studies::OutputMode::Force), std::logic_error);
+  EXPECT_TRUE(fs::exists(d / "study.sqlite"));
+  EXPECT_EQ(second(), "");  // free again once a is gone
+  // A lock file that is not a regular file (a FIFO) is refused, never used as a lock.
+  ASSERT_TRUE(fs::remove(d / ".spmopt.lock"));
+  ASSERT_EQ(::mkfifo((d / ".spmopt.lock").c_str(), 0644), 0);
+  EXPECT_NE(second().find(".spmopt.lock is not a regular file"), std::string::npos) << second();
+  fs::remove_all(d);
+}
+
+TEST(Store, ADeletedLockFileLetsNoSecondRunReplaceALiveStudy) {
+  const fs::path d = temp_dir();
+  const fs::path config = small_optimize_config(d);
+  const fs::path out = d / "o";
+  ASSERT_EQ(spmopt("run " + config.string() + " --quiet --out " + out.string()).rc, 0);
+  const std::string result = slurp(out / "result.json"), history = slurp(out / "history.csv");
+  const studies::StudyConfig cfg = studies::load_config(config.string());
+  {
+    // Run A, in this process: the folder's lock and its live store (resumed).
+    studies::FolderLock lock(out.string());
+    studies::StudyStore live(out.string(), cfg, variable_keys(cfg), true);
+    ASSERT_TRUE(fs::remove(out / ".spmopt.lock"));
+    // Run B, with --force (it would delete A's store), --resume or neither: refused.
+    for (const char* mode : {"--force", "--resume", ""}) {
+      const Result b =
+          spmopt("run " + config.string() + " --quiet " + mode + " --out " + out.string());
+      EXPECT_EQ(b.rc, 2) << mode << ": " << b.err;
+      EXPECT_NE(b.err.find("another spmopt is running a study in"), std::string::npos)
+          << mode << ": " << b.err;
+    }
+    EXPECT_EQ(slurp(out / "result.json"), result);
+    EXPECT_EQ(slurp(out / "history.csv"), history);
+    live.close_run("complete");  // A's store is intact and still A's
+  }
+  const fs::path db = out / "study.sqlite";
+  EXPECT_EQ(query(db, "PRAGMA integrity_check")[0][0], "ok");
+  EXPECT_EQ(query(db, "SELECT COUNT(*) FROM runs")[0][0], "2");
+  // With A gone, B's --force replaces the study.
+  const Result b = spmopt("run " + config.string() + " --quiet --force --out " + out.string());
+  ASSERT_EQ(b.rc, 0) << b.err;
+  EXPECT_EQ(query(db, "SELECT COUNT(*) FROM runs")[0][0], "1");
+  fs::remove_all(d);
+}
+
+TEST(Store, ALockFileThatIsASymbolicLinkIsNotFollowed) {
+  const fs::path d = temp_dir();
+  const fs::path out = d / "o";
+  fs::create_directories(out);
+  // A link to a file that does not exist (opening it to create would make it) or that does.
+  fs::create_symlink(d / "victim", out / ".spmopt.lock");
+  const std::string cmd = "run " + kConfigs + "/paper_baseline.json --quiet --out " + out.string();
+  const Result r = spmopt(cmd);
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find(".spmopt.lock is a symbolic link, which spmopt does not follow"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(d / "victim"));
+  EXPECT_FALSE(fs::exists(out / "study.sqlite"));
+  std::ofstream(d / "victim") << "precious";
+  EXPECT_EQ(spmopt(cmd).rc, 2);
+  EXPECT_EQ(slurp(d / "victim"), "precious");
+  EXPECT_TRUE(fs::is_symlink(out / ".spmopt.lock"));
+  // Once the link is gone, the study runs.
+  fs::remove(out / ".spmopt.lock");
+  EXPECT_EQ(spmopt(cmd).rc, 0);
+  fs::remove_all(d);
+}
+
+/// Runs `sql` on the store file (as a person's sqlite3 would, without the checksums).
+void tamper(const fs::path& db, const std::string& sql) {
+  sqlite3* h = nullptr;
+  ASSERT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
+  char* err = nullptr;
+  EXPECT_EQ(sqlite3_exec(h, sql.c_str(), nullptr, nullptr, &err), SQLITE_OK)
+      << sql << ": " << (err ? err : "");
+  sqlite3_free(err);
+  sqlite3_close(h);
+}
+
+TEST(Store, EveryStoredRowIsCheckedAgainstItsChecksumAndADamagedOneRefused) {
+  const fs::path d = temp_dir();
+  const studies::StudyConfig cfg = studies::load_config(optimize_config(d).string());
+  const std::vector<std::string> keys = variable_keys(cfg);
+  const fs::path made = d / "made";
+  fs::create_directories(made);
+  {
+    studies::StudyStore store(made.string(), cfg, keys, false);
+    for (std::size_t k = 0; k < 4; ++k) {
+      optim::PointEval p;
+      p.x = {90.0 + static_cast<double>(k), 80, -0.0, 30, 1};  // -0.0: stored as 0, still intact
+      p.design_feasible = k != 2;
+      p.feasible = p.design_feasible;
+      p.infeasibility = {Reason::NoIkRoot, 0.5, 1};
+      p.metrics.rms_torque_Nm = 0.25 * static_cast<double>(k);
+      store.record("start 0", k, p);
+      store.record("start 1", k, p);  // unfinished
+    }
+    optim::TaskRecord r;
+    r.evaluations = 4;
+    r.status = "XTOL_REACHED";
+    store.finish("start 0", r);
+    const double z[2] = {0.5, -1.5};
+    store.keep("start 1", "values", z, 2, {1, 2, 3});
+    store.close_run("interrupted by SIGINT");
+  }
+  {
+    studies::StudyStore intact(made.string(), cfg, keys, true);  // every row reads back
+    EXPECT_EQ(intact.stored_at_open(), 8u);
+    EXPECT_EQ(intact.evaluations("start 0").size(), 4u);
+    std::vector<double> v;
+    EXPECT_TRUE(intact.replay("start 1", "values", std::vector<double>{0.5, -1.5}.data(), 2, v));
+    EXPECT_EQ(intact.faults().by_reason.size(), 1u);
+    intact.close_run("interrupted by SIGINT");
+  }
+  const std::pair<const char*, const char*> cases[] = {
+      {"UPDATE evaluations SET model = zeroblob(length(model)) WHERE task = 'start 0' AND seq = 2",
+       "table evaluations, row of task \"start 0\", seq 2: its contents do not match its "
+       "checksum"},
+      {"UPDATE evaluations SET alpha2_deg = 81 WHERE task = 'start 1' AND seq = 3",
+       "table evaluations, row of task \"start 1\", seq 3"},
+      {"UPDATE tasks SET record = replace(record, 'XTOL', 'FTOL')", "table tasks, row \"start 0\""},
+      {"UPDATE meta SET value = replace(value, '500', '5000') WHERE key = 'config'",
+       "table meta, row \"config\""},
+      {"UPDATE replay SET data = zeroblob(length(data))", "table replay, row of task \"start 1\""},
+      {"DELETE FROM evaluations WHERE task = 'start 0' AND seq = 3",
+       "finished task \"start 0\" recorded 4 evaluations, 3 are stored"},
+      {"ALTER TABLE evaluations RENAME COLUMN seconds TO secs",
+       "its tables' definitions (sqlite_master) do not match their checksum"},
+  };
+  for (const auto& [sql, what] : cases) {
+    SCOPED_TRACE(sql);
+    const fs::path t = d / "tampered";
+    fs::remove_all(t);
+    fs::copy(made, t);
+    tamper(t / "study.sqlite", sql);
+    const std::string msg = refusal_of([&] { studies::StudyStore s(t.string(), cfg, keys, true); });
+    EXPECT_NE(msg.find("study.sqlite is damaged: "), std::string::npos) << msg;
+    EXPECT_NE(msg.find(what), std::string::npos) << msg;
+    EXPECT_NE(msg.find("use --force to start the study again"), std::string::npos) << msg;
+  }
+  // A store's own tables and indexes besides (a person's, for queries) are no damage.
+  tamper(made / "study.sqlite", "CREATE INDEX by_torque ON evaluations(rms_torque_Nm)");
+  EXPECT_EQ(refusal_of([&] { studies::StudyStore s(made.string(), cfg, keys, true); }), "");
+  fs::remove_all(d);
+}
+
+/// Flips byte `at` of `file` (xor with the nonzero `mask`).
+void flip_byte(const fs::path& file, std::size_t at, unsigned char mask) {
+  std::fstream f(file, std::ios::in | std::ios::out | std::ios::binary);
+  f.seekg(static_cast<std::streamoff>(at));
+  char c = 0;
+  f.get(c);
+  f.seekp(static_cast<std::streamoff>(at));
+  f.put(static_cast<char>(c ^ static_cast<char>(mask)));
+}
+
+/// Resumes a copy of the finished study in `full` whose store `damage` damaged: spmopt either
+/// refuses (exit 2, saying the store is damaged, the earlier outputs untouched) or gives exactly
+/// the outputs of the undamaged study. Returns the refusal ("" when it ran).
+std::string resume_damaged(const fs::path& config, const fs::path& full, const fs::path& out,
+                           const std::function<void(const fs::path&)>& damage) {
+  fs::remove_all(out);
+  fs::copy(full, out);
+  damage(out / "study.sqlite");
+  const Result r = spmopt("run " + config.string() + " --quiet --resume --out " + out.string());
+  if (r.rc != 0) {
+    EXPECT_EQ(r.rc, 2) << r.err;
+    EXPECT_NE(r.err.find("study.sqlite"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("damaged"), std::string::npos) << r.err;
+    EXPECT_EQ(slurp(out / "result.json"), slurp(full / "result.json"));
+    EXPECT_EQ(slurp(out / "history.csv"), slurp(full / "history.csv"));
+    return r.err.empty() ? "(no message)" : r.err;
+  }
+  expect_same_outputs(full, out, {{"history.csv"}, {"result.json"}});
+  return "";
+}
+
+TEST(Store, ByteFlipsInAStoreAreRefusedOrChangeNothing) {
+  const fs::path d = temp_dir();
+  const fs::path config = small_optimize_config(d);
+  const fs::path full = d / "full";
+  ASSERT_EQ(spmopt("run " + config.string() + " --quiet --out " + full.string()).rc, 0);
+  const fs::path db = full / "study.sqlite";
+  ASSERT_FALSE(fs::exists(full / "study.sqlite-wal") && fs::file_size(full / "study.sqlite-wal"));
+  const std::string bytes = slurp(db);
+  // Inside row contents SQLite never checks: a model blob (found once in the file), a task's
+  // record, the config in meta. Each is refused, naming the table and the row.
+  const auto rows = query(db, "SELECT task, seq, hex(model) FROM evaluations ORDER BY id");
+  ASSERT_GT(rows.size(), 20u);
+  auto unhex = [](const std::string& h) {
+    std::string b;
+    for (std::size_t i = 0; i + 1 < h.size(); i += 2)
+      b.push_back(static_cast<char>(std::stoi(h.substr(i, 2), nullptr, 16)));
+    return b;
+  };
+  int blobs = 0;
+  for (std::size_t i = 0; i < rows.size() && blobs < 6; i += rows.size() / 8) {
+    const std::string blob = unhex(rows[i][2]);
+    const std::size_t at = bytes.find(blob);
+    if (at == std::string::npos || bytes.find(blob, at + 1) != std::string::npos) continue;
+    SCOPED_TRACE("model blob of " + rows[i][0] + " seq " + rows[i][1]);
+    const std::size_t k = at + (i * 37) % blob.size();
+    const std::string err = resume_damaged(config, full, d / "t", [&](const fs::path& f) {
+      flip_byte(f, k, static_cast<unsigned char>(1u << (i % 8)));
+    });
+    EXPECT_NE(err.find("table evaluations, row of task \"" + rows[i][0] + "\", seq " + rows[i][1] +
+                       ": its contents do not match its checksum"),
+              std::string::npos)
+        << err;
+    ++blobs;
+  }
+  EXPECT_GE(blobs, 4);
+  for (const auto& [sql, what] :
+       {std::pair{"SELECT record FROM tasks WHERE name = 'start 1'",
+                  "table tasks, row \"start 1\""},
+        {"SELECT value FROM meta WHERE key = 'config'", "table meta, row \"config\""}}) {
+    // A piece of it that the file holds once (a long text spans overflow pages).
+    const std::string text = query(db, sql)[0][0];
+    std::size_t at = std::string::npos;
+    for (std::size_t from = 0; from + 24 <= text.size() && at == std::string::npos; from += 20) {
+      const std::size_t found = bytes.find(text.substr(from, 24));
+      if (found != std::string::npos &&
+          bytes.find(text.substr(from, 24), found + 1) == std::string::npos)
+        at = found + 12;
+    }
+    ASSERT_NE(at, std::string::npos) << sql;
+    const std::string err =
+        resume_damaged(config, full, d / "t", [&](const fs::path& f) { flip_byte(f, at, 0x01); });
+    EXPECT_NE(err.find(what), std::string::npos) << err;
+  }
+  // Anywhere: one flipped byte (it may land where nothing is read: the outputs are then the
+  // same), or 1 to 16, at random places (fixed seeds).
+  int refused = 0, trials = 0;
+  for (unsigned seed = 1; seed <= 24; ++seed, ++trials) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    std::mt19937 rng(seed);
+    std::uniform_int_distribution<std::size_t> where(0, bytes.size() - 1);
+    std::uniform_int_distribution<int> mask(1, 255);
+    const int flips = seed <= 12 ? 1 : 1 + static_cast<int>(seed * 7 % 16);
+    const std::string err = resume_damaged(config, full, d / "t", [&](const fs::path& f) {
+      for (int k = 0; k < flips; ++k)
+        flip_byte(f, where(rng), static_cast<unsigned char>(mask(rng)));
+    });
+    refused += err.empty() ? 0 : 1;
+  }
+  std::cerr << refused << " of " << trials << " randomly damaged stores refused, the others "
+            << "gave the same outputs\n";
+  keep_on_failure(d);
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <string>
 
@@ -115,13 +116,38 @@ TEST(StoreCodec, BlobsAreReadByColumnNameAndReasonName) {
   EXPECT_TRUE(studies::codec::split("").empty());
 }
 
-/// Sets meta `key` of the store in `dir` to `value` (as another tool version would have left it).
-void set_meta(const fs::path& dir, const std::string& key, const std::string& value) {
+/// The checksum docs/STORE.md gives a row of text cells: FNV-1a 64 over the table's name and a
+/// NUL byte, then per cell the tag 3, its length (8 bytes, little-endian) and its bytes.
+sqlite3_int64 text_row_checksum(const std::string& table, const std::vector<std::string>& cells) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  auto add = [&](unsigned char c) {
+    h ^= c;
+    h *= 0x100000001b3ull;
+  };
+  for (char c : table) add(static_cast<unsigned char>(c));
+  add(0);
+  for (const std::string& cell : cells) {
+    add(3);
+    for (int i = 0; i < 8; ++i) add(static_cast<unsigned char>(cell.size() >> (8 * i)));
+    for (char c : cell) add(static_cast<unsigned char>(c));
+  }
+  return static_cast<sqlite3_int64>(h);
+}
+
+/// Runs `sql` on the store in `dir`.
+void exec_sql(const fs::path& dir, const std::string& sql) {
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open((dir / "study.sqlite").c_str(), &db), SQLITE_OK);
-  const std::string sql = "UPDATE meta SET value = '" + value + "' WHERE key = '" + key + "'";
-  EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+  EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK) << sql;
   sqlite3_close(db);
+}
+
+/// Sets meta `key` of the store in `dir` to `value` (as another tool version would have left
+/// it), with the row's checksum: the store is intact, only of another kind.
+void set_meta(const fs::path& dir, const std::string& key, const std::string& value) {
+  exec_sql(dir, "UPDATE meta SET value = '" + value +
+                    "', checksum = " + std::to_string(text_row_checksum("meta", {key, value})) +
+                    " WHERE key = '" + key + "'");
 }
 
 std::string refusal(const fs::path& d, const studies::StudyConfig& cfg,
@@ -164,6 +190,13 @@ TEST(StoreCodec, AStoreThisToolCannotReadIsRefusedWithWhatItLacks) {
   set_meta(d, "schema_version", "1");
   const std::string old = refusal(d, cfg, keys);
   EXPECT_NE(old.find("schema version 1"), std::string::npos) << old;
+  // A store of schema version 2 (rows without checksums) is refused as such, not as damaged.
+  exec_sql(d, "ALTER TABLE meta DROP COLUMN checksum");
+  exec_sql(d, "UPDATE meta SET value = '2' WHERE key = 'schema_version'");
+  const std::string v2 = refusal(d, cfg, keys);
+  EXPECT_NE(v2.find("has store schema version 2, this spmopt writes version 3; use --force"),
+            std::string::npos)
+      << v2;
   fs::remove_all(d);
 }
 

@@ -5,6 +5,8 @@
 // takes finished tasks and stored evaluations from it instead of computing them again.
 #pragma once
 
+#include <sys/types.h>
+
 #include <chrono>
 #include <memory>
 #include <mutex>
@@ -42,22 +44,30 @@ enum class OutputMode {
 /// The file name of the store inside the output folder.
 inline constexpr const char* kStoreFile = "study.sqlite";
 
-/// An exclusive lock on an output folder (flock on DIR/.spmopt.lock) for the life of the
-/// object: a second spmopt running into the same folder is refused (StoreRefused) instead of
-/// mixing its results in. The kernel releases it when the process ends, however it ends.
+/// An exclusive lock on an output folder for the life of the object: a second spmopt running
+/// into the same folder is refused (StoreRefused) instead of mixing its results in or deleting
+/// the live store. Two flocks: on the folder itself (the same inode for every run, so deleting
+/// or replacing a file in it cannot bypass the lock) and on DIR/.spmopt.lock (a regular file,
+/// never followed through a symbolic link; it also holds across NFS clients, where a folder's
+/// lock is local to one machine). The kernel releases both when the process ends, however it
+/// ends.
 class FolderLock {
  public:
   explicit FolderLock(const std::string& dir);
   ~FolderLock();
   FolderLock(const FolderLock&) = delete;
   FolderLock& operator=(const FolderLock&) = delete;
+  /// Whether this process holds a FolderLock on `dir` (the folder's inode, whatever its path).
+  static bool held(const std::string& dir);
 
  private:
-  int fd_ = -1;
+  int dir_fd_ = -1, file_fd_ = -1;
+  std::pair<dev_t, ino_t> id_{};
 };
 
 /// Checks the output folder against `mode` before anything runs, and (Force) removes the files
-/// an earlier study wrote there. Throws StoreRefused.
+/// an earlier study wrote there. Throws StoreRefused; Force throws std::logic_error unless this
+/// process holds the folder's FolderLock (nothing a live run holds is ever deleted).
 void check_output_folder(const std::string& dir, OutputMode mode);
 
 /// The config's identity for the store: FNV-1a 64 of the resolved config (without study.threads,
@@ -124,10 +134,27 @@ class StudyStore : public optim::Journal {
   void bind_and_insert(const Pending& e, const std::string& recorded_at);
   void create_schema(const StudyConfig& cfg);
   void check_config(const StudyConfig& cfg);
+  /// The evaluations table's checksummed columns (eval_columns_) and the insert statements.
+  void prepare_columns();
+  /// The checksum of the tables' definitions (sqlite_master; meta "schema_checksum").
+  std::string schema_checksum();
+  /// SQLite's integrity check of the whole file; throws (damaged) unless it finds it sound.
+  void check_integrity();
   void load();
+  /// Throws optim::JournalError: the store is damaged (`what`: the table and row), with what
+  /// to do about it.
+  [[noreturn]] void damaged(const std::string& what) const;
+  /// damaged() for an evaluations row whose checksum fails (its task and seq in those cells).
+  [[noreturn]] void damaged_evaluation(sqlite3_stmt* st, int task_col, int seq_col) const;
+  /// Throws (damaged) unless a tasks row (its columns from cell 0) matches its checksum.
+  void check_task_row(sqlite3_stmt* st) const;
+  /// A finished task's checked row: its evaluations count and record, or nothing.
+  std::optional<std::pair<std::size_t, std::string>> task_row(const std::string& task);
   std::string path_, hash_;
   std::vector<std::string> keys_;
-  codec::Layout layout_;  ///< how this store's model blobs read (its recorded columns)
+  std::string eval_columns_;  ///< the evaluations table's columns but id and checksum, in order
+  int eval_count_ = 0;        ///< how many
+  codec::Layout layout_;      ///< how this store's model blobs read (its recorded columns)
   sqlite3* db_ = nullptr;
   sqlite3_stmt* insert_ = nullptr;
   mutable std::mutex m_;
