@@ -210,8 +210,10 @@ std::string torque_figures(Gnuplot& gp, const StudyConfig& cfg, const optim::Pro
         line_plot(gp, f, "Actuator torques and gravity terms: " + picks[k].first, "torque (N m)", 5,
                   "tau", 14, "tau_grav"),
         html::escape(picks[k].first + ": " + params) +
-            (r.ev.feasible ? ""
-                           : " (infeasible: " + html::escape(r.ev.infeasibility.message()) + ")"));
+            (r.ev.stopped ? std::string(" (not drawn to the end: the study was stopped)")
+             : r.ev.feasible
+                 ? std::string()
+                 : " (infeasible: " + html::escape(r.ev.infeasibility.message()) + ")"));
   }
   return h;
 }

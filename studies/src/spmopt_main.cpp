@@ -2,8 +2,9 @@
 //   spmopt run CONFIG.json [--out DIR] [--threads N] [--quiet] [--resume | --force]
 //   spmopt validate CONFIG.json
 // Exit codes: 0 success, 2 bad config or command line (or an output folder that cannot be
-// written or holds another study), 1 internal error, 130 / 143 stopped by SIGINT / SIGTERM (the
-// outputs are then partial and the study store can be resumed).
+// written or holds another study), 1 internal error, 3 outputs incomplete (a plot failed; the
+// report and the summary say which and why), 130 / 143 stopped by SIGINT / SIGTERM (the outputs
+// are then partial and the study store can be resumed).
 #include <CLI/CLI.hpp>
 #include <exception>
 #include <filesystem>
