@@ -2,7 +2,8 @@
 // docs/STORE.md). Every evaluation (design vector, metrics, feasibility and reason, fault, task
 // and sequence number, time) and every finished task go into it in transactions as the study
 // runs (SQLite WAL: a process killed at any instant leaves a consistent database); a resume
-// takes finished tasks and stored evaluations from it instead of computing them again.
+// takes finished tasks and stored evaluations from it instead of computing them again. Every
+// row carries a checksum, verified on every read; a damaged store is refused, never read.
 #pragma once
 
 #include <sys/types.h>
@@ -87,8 +88,9 @@ struct FaultSummary {
 class StudyStore : public optim::Journal {
  public:
   /// Opens `dir`/study.sqlite for `cfg`: creates it, or (resume) opens the one there, refusing
-  /// one made for another config with a message listing the differences. `keys`: the design keys
-  /// that vary (one column each).
+  /// one made for another config with a message listing the differences, and a damaged one
+  /// (SQLite's integrity check, every row's checksum) naming what is damaged. `keys`: the design
+  /// keys that vary (one column each).
   StudyStore(const std::string& dir, const StudyConfig& cfg, std::vector<std::string> keys,
              bool resume);
   ~StudyStore() override;
