@@ -9,6 +9,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -47,22 +48,61 @@ inline Result spmopt(const std::string& args) {
   return r;
 }
 
-/// spmopt started in the background (stdout and stderr to `log`), to be signalled.
+/// The environment with `set` replacing or adding variables.
+inline std::vector<std::string> environment(const std::map<std::string, std::string>& set) {
+  std::vector<std::string> env;
+  for (char** e = environ; *e; ++e) {
+    const std::string kv = *e;
+    const auto eq = kv.find('=');
+    if (eq != std::string::npos && set.count(kv.substr(0, eq))) continue;
+    env.push_back(kv);
+  }
+  for (const auto& [k, v] : set) env.push_back(k + "=" + v);
+  return env;
+}
+
+/// spmopt started in the background, to be signalled: stdout to `out_fd` (or `log`), stderr to
+/// `log`, the environment changed by `env`, SIGPIPE at its default (as from a shell), optionally in
+/// its own process group (as a terminal's foreground job: a Ctrl-C goes to the whole group).
 class SpmoptProcess {
  public:
-  SpmoptProcess(const std::vector<std::string>& args, const fs::path& log) {
+  SpmoptProcess(const std::vector<std::string>& args, const fs::path& log,
+                const std::map<std::string, std::string>& env = {}, int out_fd = -1,
+                bool own_group = false) {
     std::vector<std::string> a = {SPM_SPMOPT};
     a.insert(a.end(), args.begin(), args.end());
     std::vector<char*> argv;
     for (auto& s : a) argv.push_back(s.data());
     argv.push_back(nullptr);
+    std::vector<std::string> e = environment(env);
+    std::vector<char*> envp;
+    for (auto& s : e) envp.push_back(s.data());
+    envp.push_back(nullptr);
     posix_spawn_file_actions_t fa;
     posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_adddup2(&fa, 1, 2);
-    if (posix_spawn(&pid_, argv[0], &fa, nullptr, argv.data(), environ) != 0)
+    posix_spawn_file_actions_addopen(&fa, 2, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (out_fd >= 0)
+      posix_spawn_file_actions_adddup2(&fa, out_fd, 1);
+    else
+      posix_spawn_file_actions_adddup2(&fa, 2, 1);
+    posix_spawnattr_t at;
+    posix_spawnattr_init(&at);
+    sigset_t def;
+    sigemptyset(&def);
+    sigaddset(&def, SIGPIPE);
+    sigaddset(&def, SIGINT);
+    sigaddset(&def, SIGTERM);
+    posix_spawnattr_setsigdefault(&at, &def);
+    short flags = POSIX_SPAWN_SETSIGDEF;
+    if (own_group) {
+      posix_spawnattr_setpgroup(&at, 0);
+      flags |= POSIX_SPAWN_SETPGROUP;
+    }
+    posix_spawnattr_setflags(&at, flags);
+    if (posix_spawn(&pid_, argv[0], &fa, &at, argv.data(), envp.data()) != 0)
       throw std::runtime_error("posix_spawn");
     posix_spawn_file_actions_destroy(&fa);
+    posix_spawnattr_destroy(&at);
   }
   ~SpmoptProcess() {
     if (pid_ > 0) {
@@ -70,6 +110,7 @@ class SpmoptProcess {
       wait();
     }
   }
+  pid_t pid() const { return pid_; }
   void signal(int sig) const { ::kill(pid_, sig); }
   /// Waits for the end: the exit code, or -(signal) when a signal ended it.
   int wait() {

@@ -53,82 +53,6 @@ std::string store_status(const fs::path& db) {
   return v;
 }
 
-/// The environment with `set` replacing or adding variables.
-std::vector<std::string> environment(const std::map<std::string, std::string>& set) {
-  std::vector<std::string> env;
-  for (char** e = environ; *e; ++e) {
-    const std::string kv = *e;
-    const auto eq = kv.find('=');
-    if (eq != std::string::npos && set.count(kv.substr(0, eq))) continue;
-    env.push_back(kv);
-  }
-  for (const auto& [k, v] : set) env.push_back(k + "=" + v);
-  return env;
-}
-
-/// spmopt started with its own options: stdout to `out_fd` (or `log`), stderr to `log`, the
-/// environment changed by `env`, SIGPIPE at its default (as from a shell), optionally in its own
-/// process group (as a terminal's foreground job: a Ctrl-C goes to the whole group).
-class Spawned {
- public:
-  Spawned(const std::vector<std::string>& args, const fs::path& log,
-          const std::map<std::string, std::string>& env = {}, int out_fd = -1,
-          bool own_group = false) {
-    std::vector<std::string> a = {SPM_SPMOPT};
-    a.insert(a.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (auto& s : a) argv.push_back(s.data());
-    argv.push_back(nullptr);
-    std::vector<std::string> e = environment(env);
-    std::vector<char*> envp;
-    for (auto& s : e) envp.push_back(s.data());
-    envp.push_back(nullptr);
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, 2, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (out_fd >= 0)
-      posix_spawn_file_actions_adddup2(&fa, out_fd, 1);
-    else
-      posix_spawn_file_actions_adddup2(&fa, 2, 1);
-    posix_spawnattr_t at;
-    posix_spawnattr_init(&at);
-    sigset_t def;
-    sigemptyset(&def);
-    sigaddset(&def, SIGPIPE);
-    sigaddset(&def, SIGINT);
-    sigaddset(&def, SIGTERM);
-    posix_spawnattr_setsigdefault(&at, &def);
-    short flags = POSIX_SPAWN_SETSIGDEF;
-    if (own_group) {
-      posix_spawnattr_setpgroup(&at, 0);
-      flags |= POSIX_SPAWN_SETPGROUP;
-    }
-    posix_spawnattr_setflags(&at, flags);
-    if (posix_spawn(&pid_, argv[0], &fa, &at, argv.data(), envp.data()) != 0)
-      throw std::runtime_error("posix_spawn");
-    posix_spawn_file_actions_destroy(&fa);
-    posix_spawnattr_destroy(&at);
-  }
-  ~Spawned() {
-    if (pid_ > 0) {
-      ::kill(pid_, SIGKILL);
-      wait();
-    }
-  }
-  pid_t pid() const { return pid_; }
-  void signal(int sig) const { ::kill(pid_, sig); }
-  /// Waits for the end: the exit code, or -(signal) when a signal ended it.
-  int wait() {
-    int st = 0;
-    ::waitpid(pid_, &st, 0);
-    pid_ = -1;
-    return WIFEXITED(st) ? WEXITSTATUS(st) : -WTERMSIG(st);
-  }
-
- private:
-  pid_t pid_ = -1;
-};
-
 /// Waits (at most `limit`) for `p` to exist.
 bool wait_for(const fs::path& p, std::chrono::seconds limit = std::chrono::seconds(60)) {
   const auto t0 = Clock::now();
@@ -219,7 +143,8 @@ TEST(HostileSignals, SigtermAndSigintStopALongEvaluateStudy) {
   for (const auto& [sig, name] : {std::pair{SIGTERM, "SIGTERM"}, std::pair{SIGINT, "SIGINT"}}) {
     SCOPED_TRACE(name);
     const fs::path out = d / name;
-    Spawned p({"run", config.string(), "--out", out.string()}, d / (std::string(name) + ".log"));
+    test::SpmoptProcess p({"run", config.string(), "--out", out.string()},
+                          d / (std::string(name) + ".log"));
     ASSERT_TRUE(wait_for(out / "study.sqlite"));
     std::this_thread::sleep_for(std::chrono::milliseconds(1500));
     const auto t0 = Clock::now();
@@ -250,7 +175,7 @@ TEST(HostileSignals, AStoppedEvaluateStudyResumesToTheUninterruptedOutputs) {
   const Result full = spmopt("run " + config.string() + " --quiet --out " + (d / "full").string());
   ASSERT_EQ(full.rc, 0) << full.err;
   const fs::path out = d / "stopped";
-  Spawned p({"run", config.string(), "--out", out.string()}, d / "stopped.log");
+  test::SpmoptProcess p({"run", config.string(), "--out", out.string()}, d / "stopped.log");
   ASSERT_TRUE(wait_for(out / "study.sqlite"));
   p.signal(SIGTERM);
   const int rc = p.wait();
@@ -283,8 +208,8 @@ TEST(HostileSignals, SigtermInASweepsOutputPhaseStopsItAsPartialAndResumeFinishe
   const fs::path config = d / "sweep.json", out = d / "out";
   {
     // The evaluations take a moment; the plots (a gnuplot that takes half a minute) longer.
-    Spawned p({"run", config.string(), "--out", out.string()}, d / "stopped.log",
-              slow_gnuplot_env(d));
+    test::SpmoptProcess p({"run", config.string(), "--out", out.string()}, d / "stopped.log",
+                          slow_gnuplot_env(d));
     ASSERT_TRUE(wait_for(d / "gnuplot.started"));
     const auto t0 = Clock::now();
     p.signal(SIGTERM);
@@ -317,8 +242,8 @@ TEST(HostileSignals, ATerminalCtrlCReachesSpmoptNotGnuplot) {
   // job of a shell) and, before the fix, the gnuplot it ran, which died silently.
   const fs::path d = temp_dir();
   const fs::path config = evaluate_config(d, 1.0), out = d / "out";
-  Spawned p({"run", config.string(), "--out", out.string()}, d / "run.log", slow_gnuplot_env(d), -1,
-            true);
+  test::SpmoptProcess p({"run", config.string(), "--out", out.string()}, d / "run.log",
+                        slow_gnuplot_env(d), -1, true);
   ASSERT_TRUE(wait_for(d / "gnuplot.started"));
   ::kill(-p.pid(), SIGINT);
   const int rc = p.wait();
@@ -335,7 +260,7 @@ TEST(HostileSignals, AClosedStdoutLosesTheTerminalLinesNotTheStudy) {
   int fds[2];
   ASSERT_EQ(::pipe(fds), 0);
   ::close(fds[0]);
-  Spawned p({"run", config.string(), "--out", out.string()}, d / "err.log", {}, fds[1]);
+  test::SpmoptProcess p({"run", config.string(), "--out", out.string()}, d / "err.log", {}, fds[1]);
   ::close(fds[1]);
   const int rc = p.wait();
   const std::string err = slurp(d / "err.log");
@@ -352,12 +277,12 @@ TEST(HostileSignals, AFailingPlotIsAReportedFailureWithExitCode3) {
   const fs::path config = evaluate_config(d, 2.0);
   // A gnuplot that fails.
   const fs::path bin = fake_gnuplot(d, "echo 'fake gnuplot: broken' >&2\nexit 1");
-  Spawned p({"run", config.string(), "--quiet", "--out", (d / "a").string()}, d / "a.log",
-            {{"PATH", bin.string() + ":" + std::getenv("PATH")}});
+  test::SpmoptProcess p({"run", config.string(), "--quiet", "--out", (d / "a").string()},
+                        d / "a.log", {{"PATH", bin.string() + ":" + std::getenv("PATH")}});
   ASSERT_EQ(p.wait(), 3) << slurp(d / "a.log");
   // TMPDIR not a folder: no plot can be drawn.
-  Spawned q({"run", config.string(), "--quiet", "--out", (d / "b").string()}, d / "b.log",
-            {{"TMPDIR", (d / "no such folder").string()}});
+  test::SpmoptProcess q({"run", config.string(), "--quiet", "--out", (d / "b").string()},
+                        d / "b.log", {{"TMPDIR", (d / "no such folder").string()}});
   ASSERT_EQ(q.wait(), 3) << slurp(d / "b.log");
   for (const auto& [dir, why] :
        {std::pair{"a", "gnuplot exited with status 1: fake gnuplot: broken"},
@@ -384,8 +309,8 @@ TEST(HostileSignals, PathsWithAnApostropheGetTheirPlots) {
   const fs::path config = evaluate_config(d, 2.0);
   const fs::path tmp = d / "it's tmp", out = d / "Bob's out";
   fs::create_directories(tmp);
-  Spawned p({"run", config.string(), "--quiet", "--out", out.string()}, d / "run.log",
-            {{"TMPDIR", tmp.string()}});
+  test::SpmoptProcess p({"run", config.string(), "--quiet", "--out", out.string()}, d / "run.log",
+                        {{"TMPDIR", tmp.string()}});
   ASSERT_EQ(p.wait(), 0) << slurp(d / "run.log");
   const std::string html = slurp(out / "report.html");
   EXPECT_NE(html.find("<svg"), std::string::npos);
@@ -402,7 +327,8 @@ TEST(HostileSignals, APlotFolderLeftByAKilledRunIsRemovedByTheNextRun) {
   {
     std::map<std::string, std::string> env = slow_gnuplot_env(d);
     env["TMPDIR"] = tmp.string();
-    Spawned p({"run", config.string(), "--quiet", "--out", (d / "a").string()}, d / "a.log", env);
+    test::SpmoptProcess p({"run", config.string(), "--quiet", "--out", (d / "a").string()},
+                          d / "a.log", env);
     ASSERT_TRUE(wait_for(d / "gnuplot.started"));
     p.signal(SIGKILL);
     EXPECT_EQ(p.wait(), -SIGKILL);
@@ -418,8 +344,8 @@ TEST(HostileSignals, APlotFolderLeftByAKilledRunIsRemovedByTheNextRun) {
   // An hour old, its process gone; and a recent one of another (maybe running) spmopt.
   fs::last_write_time(left[0], fs::file_time_type::clock::now() - std::chrono::hours(2));
   fs::create_directories(tmp / "spmopt-plot-1-recent");
-  Spawned q({"run", config.string(), "--quiet", "--out", (d / "b").string()}, d / "b.log",
-            {{"TMPDIR", tmp.string()}});
+  test::SpmoptProcess q({"run", config.string(), "--quiet", "--out", (d / "b").string()},
+                        d / "b.log", {{"TMPDIR", tmp.string()}});
   ASSERT_EQ(q.wait(), 0) << slurp(d / "b.log");
   const std::vector<fs::path> now = plot_folders(tmp);
   ASSERT_EQ(now.size(), 1u);
