@@ -16,6 +16,7 @@ add_library(spm_studies STATIC
   src/report_pareto.cpp
   src/html.cpp
   src/csv_writers.cpp
+  src/series_summary.cpp
   src/study_json.cpp
   src/finish.cpp
   src/run.cpp

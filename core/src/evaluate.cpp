@@ -272,9 +272,79 @@ class TrajectoryAccumulator {
   std::array<Eigen::Vector3d, 3> prev_w_, prev_wdot_;
 };
 
-/// Appends a feasible sample to the time series (NaN split terms where the split is undefined).
-void push_sample(TimeSeries& series, const PoseSample& s, const Data& data, bool split_defined,
-                 double clearance_deg) {
+/// One evaluation of a trajectory fed a block of samples at a time: the per-sample checks, the
+/// continuity checks across samples and blocks, the metrics and the sink.
+class TrajectoryRun {
+ public:
+  TrajectoryRun(const Model& model, Data& data, const EvalOptions& opts, SampleSink* sink)
+      : model_(model), data_(data), opts_(opts), o_(opts), sink_(sink), acc_(ev_.metrics) {
+    throw_if_invalid(opts.validate(), "EvalOptions");
+    ev_.metrics.moving_mass_kg = model.moving_mass;
+    o_.compute_angles = sink != nullptr;
+  }
+
+  /// The next block of samples; false once the evaluation is over (an infeasible sample, or a
+  /// stop read before this block, which is then left out).
+  bool feed(std::span<const PoseSample> block) {
+    if (done_) return false;
+    if (opts_.stop && k_ > 0 && opts_.stop->load(std::memory_order_relaxed) != 0) {
+      ev_.stopped = true;
+      done_ = true;
+      return false;
+    }
+    for (const PoseSample& s : block) {
+      SampleStatus st = evaluate_sample(model_, data_, s, o_);
+      std::array<Eigen::Vector3d, 3> wdot;
+      if (st.ok()) acc_.check_continuity(data_, s, k_, opts_.branch_jump_tol_rad, st, wdot);
+      if (!st.ok()) {
+        ev_.infeasibility = {st.reason, s.t, st.leg, s.x};
+        done_ = true;
+        return false;
+      }
+      // The link clearance (section 9) of the feasible sample: its axes are those of the IK.
+      const LinkClearance clearance = link_clearance(model_, data_);
+      const double clearance_deg = clearance.degrees();
+      acc_.add(data_, s, k_, st.split_defined, wdot, clearance, clearance_deg);
+      if (sink_) sink_->add(s, data_, st.split_defined, clearance_deg);
+      last_x_ = s.x;
+      ++k_;
+    }
+    return true;
+  }
+
+  /// The evaluation, after the last block (`total`: the trajectory's samples).
+  Evaluation finish(std::size_t total) {
+    Metrics& m = ev_.metrics;
+    ev_.feasible = !ev_.stopped && ev_.infeasibility.reason == Reason::None;
+    acc_.finish();
+    if (ev_.stopped) return ev_;  // neither feasible nor infeasible: not finished
+    if (total == 0) {
+      ev_.feasible = false;
+      ev_.infeasibility = {Reason::EmptyTrajectory, 0.0, -1};
+    } else if (ev_.feasible && !all_finite(m)) {  // e.g. absurd densities overflowing a sum
+      ev_.feasible = false;
+      ev_.infeasibility = {Reason::NonFiniteInput, acc_.prev_t(), -1, last_x_};
+    }
+    return ev_;
+  }
+
+ private:
+  const Model& model_;
+  Data& data_;
+  const EvalOptions& opts_;
+  EvalOptions o_;
+  SampleSink* sink_;
+  Evaluation ev_;
+  TrajectoryAccumulator acc_;
+  std::size_t k_ = 0;
+  bool done_ = false;
+  Eigen::Vector3d last_x_ = Eigen::Vector3d::Zero();
+};
+}  // namespace
+
+void TimeSeriesSink::add(const PoseSample& s, const Data& data, bool split_defined,
+                         double clearance_deg) {
+  TimeSeries& series = series_;
   series.t.push_back(s.t);
   series.x.push_back(s.x);
   series.theta.push_back(data.theta);
@@ -292,57 +362,35 @@ void push_sample(TimeSeries& series, const PoseSample& s, const Data& data, bool
   series.tau_vel.push_back(split_defined ? data.tau_vel : undefined);
   series.tau_grav.push_back(split_defined ? data.tau_grav : undefined);
 }
-}  // namespace
+
+Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const PoseSample> samples,
+                               const EvalOptions& opts, SampleSink* sink) {
+  TrajectoryRun run(model, data, opts, sink);
+  // Blocks of kStopCheckSamples samples: the cancellation flag is read between blocks only.
+  for (std::size_t b = 0; b < samples.size(); b += kStopCheckSamples)
+    if (!run.feed(samples.subspan(b, std::min(kStopCheckSamples, samples.size() - b)))) break;
+  return run.finish(samples.size());
+}
 
 Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const PoseSample> samples,
                                const EvalOptions& opts, TimeSeries* series) {
-  throw_if_invalid(opts.validate(), "EvalOptions");
-  Evaluation ev;
-  Metrics& m = ev.metrics;
-  m.moving_mass_kg = model.moving_mass;
-  if (series) {
-    series->clear();
-    series->reserve(samples.size());
-  }
-  TrajectoryAccumulator acc(m);
-  EvalOptions o = opts;
-  o.compute_angles = series != nullptr;
-  // Blocks of kStopCheckSamples samples: the cancellation flag is read between blocks only.
-  bool infeasible = false;
-  for (std::size_t b = 0; b < samples.size() && !infeasible; b += kStopCheckSamples) {
-    if (opts.stop && b > 0 && opts.stop->load(std::memory_order_relaxed) != 0) {
-      ev.stopped = true;
-      break;
-    }
-    const std::size_t b_end = std::min(samples.size(), b + kStopCheckSamples);
-    for (std::size_t k = b; k < b_end; ++k) {
-      const PoseSample& s = samples[k];
-      SampleStatus st = evaluate_sample(model, data, s, o);
-      std::array<Eigen::Vector3d, 3> wdot;
-      if (st.ok()) acc.check_continuity(data, s, k, opts.branch_jump_tol_rad, st, wdot);
-      if (!st.ok()) {
-        ev.infeasibility = {st.reason, s.t, st.leg, s.x};
-        infeasible = true;
-        break;
-      }
-      // The link clearance (section 9) of the feasible sample: its axes are those of the IK.
-      const LinkClearance clearance = link_clearance(model, data);
-      const double clearance_deg = clearance.degrees();
-      acc.add(data, s, k, st.split_defined, wdot, clearance, clearance_deg);
-      if (series) push_sample(*series, s, data, st.split_defined, clearance_deg);
-    }
-  }
-  ev.feasible = !ev.stopped && ev.infeasibility.reason == Reason::None;
-  acc.finish();
-  if (ev.stopped) return ev;  // neither feasible nor infeasible: not finished
-  if (samples.empty()) {
-    ev.feasible = false;
-    ev.infeasibility = {Reason::EmptyTrajectory, 0.0, -1};
-  } else if (ev.feasible && !all_finite(m)) {  // e.g. absurd densities overflowing a sum
-    ev.feasible = false;
-    ev.infeasibility = {Reason::NonFiniteInput, acc.prev_t(), -1, samples[m.samples - 1].x};
-  }
-  return ev;
+  if (!series)
+    return evaluate_trajectory(model, data, samples, opts, static_cast<SampleSink*>(nullptr));
+  series->clear();
+  series->reserve(samples.size());
+  TimeSeriesSink sink(*series);
+  return evaluate_trajectory(model, data, samples, opts, &sink);
+}
+
+Evaluation evaluate_trajectory(const Model& model, Data& data, const Trajectory& traj,
+                               const TimeGrid& grid, const EvalOptions& opts, SampleSink* sink) {
+  GridSampler sampler(traj, grid);
+  TrajectoryRun run(model, data, opts, sink);
+  std::vector<PoseSample> block;
+  block.reserve(kStopCheckSamples);
+  while (sampler.next(kStopCheckSamples, block))
+    if (!run.feed(block)) break;
+  return run.finish(sampler.size());
 }
 
 }  // namespace spm

@@ -393,7 +393,9 @@ PoseSample Trajectory::pose(double t) const {
   return make_pose_sample(t, x, xd, xdd);
 }
 
-std::vector<PoseSample> sample(const Trajectory& traj, const TimeGrid& grid) {
+namespace {
+/// Throws unless `grid` is valid and lies in the trajectory's domain.
+void check_grid(const Trajectory& traj, const TimeGrid& grid) {
   throw_if_invalid(grid.validate(), "time grid");
   const std::size_t n = grid.size();
   const double t_last = grid.time(n - 1);
@@ -403,15 +405,41 @@ std::vector<PoseSample> sample(const Trajectory& traj, const TimeGrid& grid) {
                                 format_number(t_last) + "] s leaves the trajectory's domain [" +
                                 format_number(traj.t_min()) + ", " + format_number(traj.t_max()) +
                                 "] s");
+}
+
+/// Sample k of the grid (the angles continued from `prev` when k > 0).
+PoseSample grid_sample(const Trajectory& traj, const TimeGrid& grid, std::size_t k,
+                       const PoseSample& prev) {
+  PoseSample s = traj.pose(std::clamp(grid.time(k), traj.t_min(), traj.t_max()));
+  s.t = grid.time(k);
+  if (k > 0) traj.continue_angles(prev, s);
+  return s;
+}
+}  // namespace
+
+std::vector<PoseSample> sample(const Trajectory& traj, const TimeGrid& grid) {
+  check_grid(traj, grid);
+  const std::size_t n = grid.size();
   std::vector<PoseSample> out;
   out.reserve(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    PoseSample s = traj.pose(std::clamp(grid.time(k), traj.t_min(), traj.t_max()));
-    s.t = grid.time(k);
-    if (k > 0) traj.continue_angles(out.back(), s);
-    out.push_back(s);
-  }
+  for (std::size_t k = 0; k < n; ++k)
+    out.push_back(grid_sample(traj, grid, k, k > 0 ? out.back() : PoseSample{}));
   return out;
+}
+
+GridSampler::GridSampler(const Trajectory& traj, const TimeGrid& grid) : traj_(traj), grid_(grid) {
+  check_grid(traj, grid);
+  n_ = grid.size();
+}
+
+bool GridSampler::next(std::size_t count, std::vector<PoseSample>& out) {
+  out.clear();
+  const std::size_t end = std::min(n_, k_ + count);
+  for (; k_ < end; ++k_) {
+    prev_ = grid_sample(traj_, grid_, k_, prev_);
+    out.push_back(prev_);
+  }
+  return !out.empty();
 }
 
 }  // namespace spm

@@ -35,22 +35,29 @@ std::string subproblem_cell(int subproblem) {
 
 }  // namespace
 
+void append_timeseries_row(std::string& out, double t, const Eigen::Vector3d& x,
+                           const Eigen::Vector3d& theta, const Eigen::Vector3d& thetadot,
+                           const Eigen::Vector3d& tau, const Eigen::Vector3d& tau_acc,
+                           const Eigen::Vector3d& tau_vel, const Eigen::Vector3d& tau_grav,
+                           bool split_defined, double cond, double clearance_deg) {
+  out += fmt17(t);
+  put3(out, x);
+  put3(out, theta);
+  put3(out, thetadot);
+  put3(out, tau);
+  put3(out, tau_acc, split_defined);
+  put3(out, tau_vel, split_defined);
+  put3(out, tau_grav, split_defined);
+  out += ',' + fmt17(cond) + ',' + fmt17(clearance_deg) + '\n';
+}
+
 std::string timeseries_csv(const TimeSeries& s) {
   std::string out = std::string(kTimeseriesHeader) + "\n";
   out.reserve(s.t.size() * 440);
-  for (std::size_t k = 0; k < s.t.size(); ++k) {
-    std::string row = fmt17(s.t[k]);
-    put3(row, s.x[k]);
-    put3(row, s.theta[k]);
-    put3(row, s.thetadot[k]);
-    put3(row, s.tau[k]);
-    const bool def = s.split_defined[k] != 0;
-    put3(row, s.tau_acc[k], def);
-    put3(row, s.tau_vel[k], def);
-    put3(row, s.tau_grav[k], def);
-    row += ',' + fmt17(s.cond[k]) + ',' + fmt17(s.link_clearance_deg[k]) + '\n';
-    out += row;
-  }
+  for (std::size_t k = 0; k < s.t.size(); ++k)
+    append_timeseries_row(out, s.t[k], s.x[k], s.theta[k], s.thetadot[k], s.tau[k], s.tau_acc[k],
+                          s.tau_vel[k], s.tau_grav[k], s.split_defined[k] != 0, s.cond[k],
+                          s.link_clearance_deg[k]);
   return out;
 }
 

@@ -2,10 +2,13 @@
 
 #include "spm/clearance.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <limits>
+#include <memory>
 #include <ostream>
 
 #include "spm/metric_table.hpp"
@@ -14,6 +17,7 @@
 #include "spm/studies/html.hpp"
 #include "spm/studies/output.hpp"
 #include "spm/studies/report.hpp"
+#include "spm/studies/series_summary.hpp"
 #include "spm/studies/signals.hpp"
 #include "spm/studies/study_json.hpp"
 
@@ -25,14 +29,35 @@ EvaluateResult run_evaluate(const StudyConfig& cfg) {
   return evaluate_design(cfg, cfg.design, true);
 }
 
-EvaluateResult evaluate_design(const StudyConfig& cfg, const DesignParams& design,
-                               bool radius_scan) {
+namespace {
+/// Keeps the pose of the first sample and of the first where the link clearance is least.
+class DrawnPose final : public SampleSink {
+ public:
+  explicit DrawnPose(PoseSample& pose) : pose_(pose) {}
+  void add(const PoseSample& s, const Data& /*data*/, bool /*split_defined*/,
+           double clearance_deg) override {
+    if (first_ || clearance_deg < least_) pose_ = s;
+    if (clearance_deg < least_) least_ = clearance_deg;
+    first_ = false;
+  }
+
+ private:
+  PoseSample& pose_;
+  double least_ = std::numeric_limits<double>::infinity();
+  bool first_ = true;
+};
+}  // namespace
+
+EvaluateResult evaluate_design(const StudyConfig& cfg, const DesignParams& design, bool radius_scan,
+                               AtomicFile* csv) {
   const auto t0 = std::chrono::steady_clock::now();
   EvaluateResult r;
   const Model model(design);
   const auto traj = make_trajectory(cfg.trajectory);
-  r.samples = sample(*traj, cfg.trajectory.grid);
-  const auto& samples = r.samples;
+  const TimeGrid& grid = cfg.trajectory.grid;
+  r.samples = GridSampler(*traj, grid).size();
+  r.drawn = traj->pose(std::clamp(grid.t_start, traj->t_min(), traj->t_max()));
+  r.drawn.t = grid.t_start;
   Data data(model);
   EvalOptions eval = cfg.eval;
   eval.stop = &stop_flag();  // a stop request ends the evaluation within kStopCheckSamples
@@ -40,7 +65,24 @@ EvaluateResult evaluate_design(const StudyConfig& cfg, const DesignParams& desig
     r.stopped = r.stopped || stop_signal() != 0;
     return r.stopped;
   };
-  r.ev = evaluate_trajectory(model, data, samples, eval, &r.series);
+  {
+    SeriesSummary summary(r.samples);
+    RateStats rates;
+    DrawnPose drawn(r.drawn);
+    std::optional<TimeseriesCsvSink> csv_sink;
+    if (csv) csv_sink.emplace(*csv);
+    SinkFan fan;
+    fan.push(&summary);
+    fan.push(&rates);
+    fan.push(&drawn);
+    if (csv_sink) fan.push(&*csv_sink);
+    r.ev = evaluate_trajectory(model, data, *traj, grid, eval, &fan);
+    r.series = summary.series();
+    r.series_bucket = summary.bucket_samples();
+    r.peak_rate = rates.peak_rate;
+    r.peak_accel = rates.peak_accel;
+    r.max_rate_step = rates.max_rate_step;
+  }
   if (cfg.workspace && !stopped())
     r.workspace = workspace_gci(model, data, workspace_orientations(*cfg.workspace), cfg.eval);
   // The gravity term against the inertial terms at other sizes, densities unchanged.
@@ -50,7 +92,7 @@ EvaluateResult evaluate_design(const StudyConfig& cfg, const DesignParams& desig
       DesignParams p = design;
       p.radius = design.radius * scale;
       const Model m(p);
-      const Evaluation e = evaluate_trajectory(m, data, samples, eval);
+      const Evaluation e = evaluate_trajectory(m, data, *traj, grid, eval);
       if (e.stopped) break;
       r.radius_scan.push_back({p.radius, e.feasible && e.metrics.split_samples > 0,
                                e.metrics.rms_tau_acc_Nm, e.metrics.rms_tau_vel_Nm,
@@ -134,8 +176,8 @@ void print_metrics_table(std::ostream& log, const Metrics& m,
 }
 
 void print_summary(std::ostream& log, const StudyConfig& cfg, const EvaluateResult& r) {
-  log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (evaluate, " << r.series.t.size()
-      << " of " << r.samples.size() << " samples, " << fmtg(r.wall_s * 1e3, 3) << " ms)\n";
+  log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (evaluate, " << r.ev.metrics.samples
+      << " of " << r.samples << " samples, " << fmtg(r.wall_s * 1e3, 3) << " ms)\n";
   if (r.ev.feasible)
     log << "  feasible over the whole trajectory\n";
   else
@@ -149,46 +191,6 @@ void print_summary(std::ostream& log, const StudyConfig& cfg, const EvaluateResu
   }
 }
 
-/// Samples [b, e) of a time series.
-TimeSeries slice(const TimeSeries& s, std::size_t b, std::size_t e) {
-  TimeSeries c;
-  auto cut = [&](auto& to, const auto& from) { to.assign(from.begin() + b, from.begin() + e); };
-  cut(c.t, s.t);
-  cut(c.cond, s.cond);
-  cut(c.parallel, s.parallel);
-  cut(c.serial, s.serial);
-  cut(c.link_clearance_deg, s.link_clearance_deg);
-  cut(c.x, s.x);
-  cut(c.theta, s.theta);
-  cut(c.thetadot, s.thetadot);
-  cut(c.thetaddot, s.thetaddot);
-  cut(c.tau, s.tau);
-  cut(c.tau_acc, s.tau_acc);
-  cut(c.tau_vel, s.tau_vel);
-  cut(c.tau_grav, s.tau_grav);
-  cut(c.split_defined, s.split_defined);
-  return c;
-}
-
-/// timeseries.csv (timeseries_csv's bytes), made in blocks of samples so that a stop requested
-/// meanwhile ends it: nothing then.
-std::optional<std::string> timeseries_csv_until_stop(const TimeSeries& s) {
-  constexpr std::size_t kBlock = 16384;
-  if (s.t.size() <= kBlock) return timeseries_csv(s);
-  std::string out;
-  for (std::size_t b = 0; b < s.t.size(); b += kBlock) {
-    if (stop_signal()) return std::nullopt;
-    const std::string part = timeseries_csv(slice(s, b, std::min(s.t.size(), b + kBlock)));
-    if (b == 0) {
-      out.reserve(part.size() / kBlock * s.t.size() + part.size());
-      out += part;
-    } else {
-      out.append(part, part.find('\n') + 1);  // without the header
-    }
-  }
-  return out;
-}
-
 /// The outputs of an evaluation stopped before it finished: summary.json and a report page that
 /// say so; the store holds no evaluation yet.
 int finish_partial(const StudyConfig& cfg, const RunOptions& opts, StudyStore& store,
@@ -197,7 +199,7 @@ int finish_partial(const StudyConfig& cfg, const RunOptions& opts, StudyStore& s
   end.signal = stop_signal();
   end.partial = stopped_by(end.signal) + ": " +
                 (r.ev.stopped ? std::to_string(r.ev.metrics.samples) + " of " +
-                                    std::to_string(r.samples.size()) + " samples were evaluated; "
+                                    std::to_string(r.samples) + " samples were evaluated; "
                               : std::string("the trajectory was evaluated, the workspace or the "
                                             "radius scan was not; ")) +
                 "the metrics, the time series and the plots need the whole evaluation.";
@@ -205,7 +207,7 @@ int finish_partial(const StudyConfig& cfg, const RunOptions& opts, StudyStore& s
   json summary = summary_head(cfg);
   summary["partial"] = true;
   summary["interrupted_by"] = signal_name(end.signal);
-  summary["samples"] = r.samples.size();
+  summary["samples"] = r.samples;
   summary["samples_evaluated"] = r.ev.metrics.samples;
   summary.update(store_json(sv));
   summary["warnings"] = warnings_json(cfg);
@@ -222,7 +224,11 @@ int finish_partial(const StudyConfig& cfg, const RunOptions& opts, StudyStore& s
 
 int run_evaluate_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore& store,
                        std::ostream& log) {
-  const EvaluateResult r = run_evaluate(cfg);
+  // timeseries.csv streams into its temporary file as the samples are evaluated (run_study
+  // checked up front that the disk holds it): memory holds none of it.
+  auto csv = std::make_shared<AtomicFile>(
+      (std::filesystem::path(opts.out_dir) / "timeseries.csv").string());
+  const EvaluateResult r = evaluate_design(cfg, cfg.design, true, csv.get());
   if (r.stopped) return finish_partial(cfg, opts, store, r, log);
   store.record("evaluate", 0, store_record(r));
   json summary = summary_head(cfg);
@@ -230,11 +236,9 @@ int run_evaluate_study(const StudyConfig& cfg, const RunOptions& opts, StudyStor
   const Model model(cfg.design);
   add_results(summary, cfg, model, r);
   StudyEnd end;
-  // A stop from here on ends the run in finish_study (the outputs' phase): the CSV is left out.
-  if (std::optional<std::string> csv = timeseries_csv_until_stop(r.series))
-    end.files.emplace_back("timeseries.csv", std::move(*csv));
+  end.staged.push_back(std::move(csv));
   end.files.emplace_back("summary.json", summary.dump(2) + "\n");
-  end.files.emplace_back("report.html", evaluate_report(cfg, model, r.samples, r));
+  end.files.emplace_back("report.html", evaluate_report(cfg, model, r));
   end.summary = [&](std::ostream& os) { print_summary(os, cfg, r); };
   return finish_study(store, opts, end, log);
 }

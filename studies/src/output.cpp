@@ -2,13 +2,17 @@
 
 #include <fcntl.h>
 #include <sys/stat.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <stdexcept>
 #include <system_error>
+#include <utility>
 
 namespace spm::studies {
 
@@ -105,39 +109,99 @@ bool is_tool_temporary(const std::string& name) {
   return false;
 }
 
-void write_file_atomic(const std::string& path, const std::string& content) {
-  std::string tmp;
-  const int fd = create_exclusive(path + ".tmp.", tmp);
-  const auto fail = [&](const std::string& what, int err) {
-    ::unlink(tmp.c_str());
-    throw std::runtime_error(failure(what, tmp, err));
-  };
-  const char* p = content.data();
-  std::size_t left = content.size();
+AtomicFile::AtomicFile(std::string path) : path_(std::move(path)) {
+  fd_ = create_exclusive(path_ + ".tmp.", tmp_);
+  buf_.reserve(kBufferBytes);
+}
+
+AtomicFile::~AtomicFile() {
+  if (fd_ >= 0) {
+    ::close(fd_);
+    ::unlink(tmp_.c_str());
+  }
+}
+
+void AtomicFile::fail(const std::string& what, int err) {
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+  ::unlink(tmp_.c_str());
+  throw std::runtime_error(failure(what, tmp_, err));
+}
+
+void AtomicFile::drain() {
+  const char* p = buf_.data();
+  std::size_t left = buf_.size();
   while (left > 0) {
-    const ssize_t n = ::write(fd, p, left);
+    const ssize_t n = ::write(fd_, p, left);
     if (n < 0) {
       if (errno == EINTR) continue;
-      const int err = errno;
-      ::close(fd);
-      fail("cannot write", err);
+      fail("cannot write", errno);
     }
     p += n;
     left -= static_cast<std::size_t>(n);
   }
-  if (::fsync(fd) != 0) {
-    const int err = errno;
-    ::close(fd);
-    fail("cannot sync", err);
+  buf_.clear();
+}
+
+void AtomicFile::write(std::string_view s) {
+  if (fd_ < 0) throw std::logic_error("AtomicFile::write after commit or failure: " + path_);
+  bytes_ += s.size();
+  if (buf_.size() + s.size() > kBufferBytes) {
+    drain();
+    if (s.size() > kBufferBytes) {  // a large piece goes straight through, not via the buffer
+      buf_.assign(s);
+      drain();
+      buf_.shrink_to_fit();
+      buf_.reserve(kBufferBytes);
+      return;
+    }
   }
-  if (::close(fd) != 0) fail("cannot close", errno);
-  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+  buf_.append(s);
+}
+
+void AtomicFile::commit() {
+  if (fd_ < 0) throw std::logic_error("AtomicFile::commit twice or after a failure: " + path_);
+  drain();
+  if (::fsync(fd_) != 0) fail("cannot sync", errno);
+  const int rc = ::close(fd_);
+  fd_ = -1;
+  if (rc != 0) {
     const int err = errno;
-    ::unlink(tmp.c_str());
-    throw std::runtime_error("cannot rename " + tmp + " to " + path + ": " + std::strerror(err));
+    ::unlink(tmp_.c_str());
+    throw std::runtime_error(failure("cannot close", tmp_, err));
   }
-  const fs::path parent = fs::path(path).parent_path();
+  if (::rename(tmp_.c_str(), path_.c_str()) != 0) {
+    const int err = errno;
+    ::unlink(tmp_.c_str());
+    throw std::runtime_error("cannot rename " + tmp_ + " to " + path_ + ": " + std::strerror(err));
+  }
+  const fs::path parent = fs::path(path_).parent_path();
   sync_dir(parent.empty() ? "." : parent.string());
+}
+
+void write_file_atomic(const std::string& path, const std::string& content) {
+  AtomicFile f(path);
+  f.write(content);
+  f.commit();
+}
+
+std::uint64_t free_disk_bytes(const std::string& dir) {
+  struct statvfs st {};
+  if (::statvfs(dir.c_str(), &st) != 0) return std::numeric_limits<std::uint64_t>::max();
+  return static_cast<std::uint64_t>(st.f_bavail) * static_cast<std::uint64_t>(st.f_frsize);
+}
+
+std::string human_bytes(double bytes) {
+  if (bytes < 1000) return std::to_string(static_cast<long long>(bytes)) + " bytes";
+  const char* units[] = {"kB", "MB", "GB", "TB", "PB", "EB"};
+  int u = -1;
+  while (bytes >= 1000 && u < 5) {
+    bytes /= 1000;
+    ++u;
+  }
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g %s", bytes, units[u]);
+  return b;
 }
 
 void prepare_output_dir(const std::string& dir) {

@@ -126,8 +126,7 @@ std::string mechanism_plot(Gnuplot& gp, const Model& model, const PoseSample& s0
 }
 
 /// The mechanism and the paper's Figs. 4-7 (or why there are none).
-std::string plots_section(const Model& model, const std::vector<PoseSample>& samples,
-                          const EvaluateResult& r) {
+std::string plots_section(const Model& model, const EvaluateResult& r, double cfg_dt) {
   std::string h;
   if (!Gnuplot::available()) {
     h += "<p class=\"bad\">gnuplot was not found on this machine: the plots are omitted (install "
@@ -137,10 +136,6 @@ std::string plots_section(const Model& model, const std::vector<PoseSample>& sam
     const std::string file = gp.data("series.dat", series_data(r.series));
     // Drawn where the links come closest (the first sample otherwise).
     const LinkClearanceAt& at = r.ev.metrics.link_clearance_at;
-    std::size_t k0 = 0;
-    if (at.link_a >= 0)
-      for (std::size_t k = 0; k < samples.size(); ++k)
-        if (samples[k].t == at.t_s) k0 = k;
     const std::string closest =
         at.link_a >= 0
             ? ", the closest pair of links (" + std::string(link_name(at.link_a)) + " and " +
@@ -149,8 +144,8 @@ std::string plots_section(const Model& model, const std::vector<PoseSample>& sam
             : std::string();
     h += "<h2>Mechanism</h2>\n" +
          html::figure(
-             mechanism_plot(gp, model, samples[k0], at.link_a, at.link_b),
-             "The mechanism at t = " + fmtg(samples[k0].t) +
+             mechanism_plot(gp, model, r.drawn, at.link_a, at.link_b),
+             "The mechanism at t = " + fmtg(r.drawn.t) +
                  " s, projected: the nine axes through O, base axes "
                  "u_i (dashed grey), intermediate axes w_i, "
                  "platform axes v_i, proximal arcs (blue) from u_i to "
@@ -160,6 +155,14 @@ std::string plots_section(const Model& model, const std::vector<PoseSample>& sam
                                                   : std::string()) +
                  ".");
     h += "<h2>Rates, torques and conditioning (as the paper's Figs. 4-7)</h2>\n";
+    if (r.series_bucket > 1)
+      h += "<p class=\"note\">The curves are drawn from a summary of the " +
+           std::to_string(r.ev.metrics.samples) + " evaluated samples: in buckets of " +
+           std::to_string(r.series_bucket) +
+           " consecutive samples, each curve passes through its least and greatest value in "
+           "every bucket (peaks exact, their times within " +
+           fmtg(static_cast<double>(r.series_bucket) * cfg_dt, 4) +
+           " s). timeseries.csv holds every sample.</p>\n";
     h += html::figure(line_plot(gp, file, "Actuated joint rates (paper Fig. 4)", "thetadot (rad/s)",
                                 2, "thetadot"),
                       "Actuated joint rates thetadot_i = (J omega)_i.");
@@ -258,13 +261,9 @@ PaperFindings paper_findings(const EvaluateResult& r) {
   PaperFindings f;
   const Metrics& m = r.ev.metrics;
   f.smooth_and_regular = r.ev.feasible && m.serial_margin >= 0.1 && m.parallel_margin >= 0.1;
-  for (std::size_t k = 0; k < r.series.t.size(); ++k) {
-    f.peak_rate = std::max(f.peak_rate, r.series.thetadot[k].cwiseAbs().maxCoeff());
-    f.peak_accel = std::max(f.peak_accel, r.series.thetaddot[k].cwiseAbs().maxCoeff());
-    if (k > 0)
-      f.max_rate_step = std::max(
-          f.max_rate_step, (r.series.thetadot[k] - r.series.thetadot[k - 1]).cwiseAbs().maxCoeff());
-  }
+  f.peak_rate = r.peak_rate;
+  f.peak_accel = r.peak_accel;
+  f.max_rate_step = r.max_rate_step;
   if (m.split_samples > 0) {
     f.grav_over_acc = m.rms_tau_acc_Nm > 0 ? m.rms_tau_grav_Nm / m.rms_tau_acc_Nm : 0;
     f.grav_over_vel = m.rms_tau_vel_Nm > 0 ? m.rms_tau_grav_Nm / m.rms_tau_vel_Nm : 0;
@@ -275,16 +274,14 @@ PaperFindings paper_findings(const EvaluateResult& r) {
   return f;
 }
 
-std::string evaluate_report(const StudyConfig& cfg, const Model& model,
-                            const std::vector<PoseSample>& samples, const EvaluateResult& r) {
+std::string evaluate_report(const StudyConfig& cfg, const Model& model, const EvaluateResult& r) {
   const Metrics& m = r.ev.metrics;
   std::string h = html::head("spmopt report: " + cfg.name);
   h += "<h1>" + html::escape(cfg.name) + ": evaluation of one design</h1>\n";
   h += "<p>Inverse dynamics of the spherical 3-RRR over the prescribed orientation trajectory (" +
-       std::to_string(samples.size()) + " samples, t = " + fmtg(cfg.trajectory.grid.t_start) +
-       " .. " + fmtg(cfg.trajectory.grid.time(samples.size() - 1)) +
-       " s, dt = " + fmtg(cfg.trajectory.grid.dt) + " s). " +
-       "Conventions: docs/CONVENTIONS.md; choices: docs/MODEL.md.</p>\n";
+       std::to_string(r.samples) + " samples, t = " + fmtg(cfg.trajectory.grid.t_start) + " .. " +
+       fmtg(cfg.trajectory.grid.time(r.samples - 1)) + " s, dt = " + fmtg(cfg.trajectory.grid.dt) +
+       " s). " + "Conventions: docs/CONVENTIONS.md; choices: docs/MODEL.md.</p>\n";
   if (r.ev.feasible)
     h += "<p class=\"ok\">Feasible: the design follows the whole trajectory.</p>\n";
   else
@@ -300,7 +297,7 @@ std::string evaluate_report(const StudyConfig& cfg, const Model& model,
         "the "
         "split between "
         "gravity and inertial terms depends on their ratios and on the radius.</p>\n";
-  h += plots_section(model, samples, r);
+  h += plots_section(model, r, cfg.trajectory.grid.dt);
   // Paper findings: for the paper's case, or when the config asks (report.paper_findings).
   if (cfg.paper_findings) h += findings_section(r);
   h += "<h2>Metrics</h2>\n" + html::metrics_table(m, r.workspace);

@@ -21,6 +21,38 @@ void check_study_inputs(const StudyConfig& cfg, const std::string& dir) {
   }
 }
 
+std::optional<OutputEstimate> estimate_outputs(const StudyConfig& cfg, std::size_t stored) {
+  if (cfg.kind == StudyKind::Evaluate) {
+    const std::size_t n = cfg.trajectory.grid.size();
+    return OutputEstimate{kTimeseriesBytesPerSample * static_cast<double>(n),
+                          "timeseries.csv of " + plural(n, "sample") + " at about " +
+                              fmtg(kTimeseriesBytesPerSample, 3) + " bytes each"};
+  }
+  if (cfg.kind == StudyKind::Sweep) {
+    std::size_t n = 1;
+    for (const auto& ax : cfg.sweep) n *= static_cast<std::size_t>(ax.steps);
+    const std::size_t todo = n > stored ? n - stored : 0;
+    return OutputEstimate{kSweepCsvBytesPerPoint * static_cast<double>(n) +
+                              kStoreBytesPerPoint * static_cast<double>(todo),
+                          "sweep.csv of " + plural(n, "point") + " at about " +
+                              fmtg(kSweepCsvBytesPerPoint, 3) + " bytes each, and " +
+                              plural(todo, "new row") + " of study.sqlite at about " +
+                              fmtg(kStoreBytesPerPoint, 3) + " bytes each"};
+  }
+  return std::nullopt;
+}
+
+void check_disk_space(const StudyConfig& cfg, const std::string& dir, std::size_t stored) {
+  const auto est = estimate_outputs(cfg, stored);
+  if (!est) return;
+  const double free = static_cast<double>(free_disk_bytes(dir));
+  if (est->bytes > free)
+    throw StoreRefused("not enough disk space for the study's outputs: they need about " +
+                       human_bytes(est->bytes) + " (" + est->what + "), the file system of " + dir +
+                       " has " + human_bytes(free) +
+                       " free; free some space, choose another --out, or make the study smaller");
+}
+
 int run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log) {
   check_study_inputs(cfg, opts.out_dir);
   if (opts.mode != OutputMode::Fresh) {
@@ -43,6 +75,7 @@ int run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log)
     log << "spmopt: resuming the study in " << opts.out_dir << " (run " << store.run_number()
         << "): " << store.stored_at_open() << " evaluations and " << store.tasks_at_open()
         << " finished tasks stored\n";
+  check_disk_space(cfg, opts.out_dir, store.stored_at_open());
   switch (cfg.kind) {
     case StudyKind::Optimize:
       return run_optimize_study(cfg, opts, store, log);

@@ -154,6 +154,28 @@ struct Evaluation {
 /// How often evaluate_trajectory reads EvalOptions::stop: every this many samples.
 inline constexpr std::size_t kStopCheckSamples = 4096;
 
+/// Receives evaluate_trajectory's feasible samples in order, as they are evaluated: what a
+/// TimeSeries holds of each, without keeping them (a writer that streams them to a file, a
+/// bounded summary). `data` is the sample's workspace, valid during the call only; the split
+/// terms are set only where `split_defined`.
+class SampleSink {
+ public:
+  virtual ~SampleSink() = default;
+  virtual void add(const PoseSample& s, const Data& data, bool split_defined,
+                   double clearance_deg) = 0;
+};
+
+/// The sink that appends to a TimeSeries (NaN split terms where the split is undefined).
+class TimeSeriesSink final : public SampleSink {
+ public:
+  explicit TimeSeriesSink(TimeSeries& series) : series_(series) {}
+  void add(const PoseSample& s, const Data& data, bool split_defined,
+           double clearance_deg) override;
+
+ private:
+  TimeSeries& series_;
+};
+
 /// Evaluates every sample, stopping at the first infeasible one. Fills `series` if given.
 /// Each feasible sample also gets its link clearance (spm/clearance.hpp, after the IK), for
 /// link_clearance_deg, link_clearance_at and the series' link_clearance_deg.
@@ -162,5 +184,16 @@ inline constexpr std::size_t kStopCheckSamples = 4096;
 /// non_finite at the last sample; no samples at all is empty_trajectory.
 Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const PoseSample> samples,
                                const EvalOptions& opts, TimeSeries* series = nullptr);
+
+/// The same, each feasible sample given to `sink` (when not null) instead of a TimeSeries.
+Evaluation evaluate_trajectory(const Model& model, Data& data, std::span<const PoseSample> samples,
+                               const EvalOptions& opts, SampleSink* sink);
+
+/// The same evaluation of the samples of `grid` on `traj`, made a block of kStopCheckSamples at
+/// a time (GridSampler): memory of one block whatever the grid's length, and the numbers of
+/// evaluate_trajectory(model, data, sample(traj, grid), opts, sink). Throws as sample() does.
+Evaluation evaluate_trajectory(const Model& model, Data& data, const Trajectory& traj,
+                               const TimeGrid& grid, const EvalOptions& opts,
+                               SampleSink* sink = nullptr);
 
 }  // namespace spm

@@ -195,4 +195,22 @@ struct TimeGrid {
 /// trajectory's domain.
 std::vector<PoseSample> sample(const Trajectory& traj, const TimeGrid& grid);
 
+/// sample() a block at a time, in order, in memory of one block: next() fills `out` with the
+/// next at most `count` samples, the same numbers sample() gives them (it continues the angles
+/// across blocks). Throws as sample() does, on construction.
+class GridSampler {
+ public:
+  GridSampler(const Trajectory& traj, const TimeGrid& grid);
+  std::size_t size() const { return n_; }      ///< samples on the grid
+  std::size_t position() const { return k_; }  ///< samples given so far
+  /// The samples [position(), position() + count) clipped to size(); false when none are left.
+  bool next(std::size_t count, std::vector<PoseSample>& out);
+
+ private:
+  const Trajectory& traj_;
+  TimeGrid grid_;
+  std::size_t n_ = 0, k_ = 0;
+  PoseSample prev_;
+};
+
 }  // namespace spm

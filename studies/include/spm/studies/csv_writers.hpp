@@ -22,6 +22,12 @@ extern const char* const kTimeseriesHeader;
 
 /// timeseries.csv: one row per evaluated sample; the split's columns empty where undefined.
 std::string timeseries_csv(const TimeSeries& s);
+/// Appends one row of timeseries.csv (with its newline).
+void append_timeseries_row(std::string& out, double t, const Eigen::Vector3d& x,
+                           const Eigen::Vector3d& theta, const Eigen::Vector3d& thetadot,
+                           const Eigen::Vector3d& tau, const Eigen::Vector3d& tau_acc,
+                           const Eigen::Vector3d& tau_vel, const Eigen::Vector3d& tau_grav,
+                           bool split_defined, double cond, double clearance_deg);
 /// sweep.csv: one row per grid point, its axis values, the metric table's columns and why it is
 /// infeasible.
 std::string sweep_csv(const StudyConfig& cfg, const SweepResult& r);

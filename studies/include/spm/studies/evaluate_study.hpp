@@ -8,6 +8,7 @@
 
 #include "spm/evaluate.hpp"
 #include "spm/studies/config.hpp"
+#include "spm/studies/output.hpp"
 #include "spm/studies/run.hpp"
 #include "spm/studies/store.hpp"
 #include "spm/workspace.hpp"
@@ -16,9 +17,17 @@ namespace spm::studies {
 
 /// An evaluate study's results.
 struct EvaluateResult {
-  std::vector<PoseSample> samples;  ///< the trajectory, sampled once
+  std::size_t samples = 0;  ///< the trajectory's samples (the grid's size)
   Evaluation ev;
+  /// The time series for plots, bounded: every sample, or a SeriesSummary's downsampling of them
+  /// when there are more than SeriesSummary::kFullSamples (series_bucket samples per bucket).
   TimeSeries series;
+  std::size_t series_bucket = 1;  ///< 1: series holds every evaluated sample
+  /// The pose the mechanism is drawn at: where the links come closest (the first sample where
+  /// link_clearance_deg is attained), the first sample when none was evaluated.
+  PoseSample drawn;
+  /// Over every evaluated sample: peak |thetadot|, peak |thetaddot|, the largest rate step.
+  double peak_rate = 0, peak_accel = 0, max_rate_step = 0;
   std::optional<WorkspaceResult> workspace;
   /// The paper's gravity claim measured: the split's RMS at other radii (same densities).
   struct RadiusRow {
@@ -34,11 +43,17 @@ struct EvaluateResult {
 };
 
 EvaluateResult run_evaluate(const StudyConfig& cfg);
-/// An evaluate study of `design` on the config's trajectory (and workspace). It stops early
-/// (`stopped`) once a stop is requested: the trajectory's evaluation every kStopCheckSamples
-/// samples (EvalOptions::stop), and between its steps.
-EvaluateResult evaluate_design(const StudyConfig& cfg, const DesignParams& design,
-                               bool radius_scan);
+/// An evaluate study of `design` on the config's trajectory (and workspace), in memory bounded
+/// whatever the trajectory's length: the samples are made and evaluated a block at a time, and
+/// `csv` (when given) receives timeseries.csv as they come. It stops early (`stopped`) once a
+/// stop is requested: the trajectory's evaluation every kStopCheckSamples samples
+/// (EvalOptions::stop), and between its steps.
+EvaluateResult evaluate_design(const StudyConfig& cfg, const DesignParams& design, bool radius_scan,
+                               AtomicFile* csv = nullptr);
+/// The bytes timeseries.csv takes per sample, about (its rows are 23 numbers of at most 24
+/// characters; rows of the paper trajectory take 477): what a study checks the disk against up
+/// front.
+inline constexpr double kTimeseriesBytesPerSample = 500;
 
 /// Runs the study, recording its evaluation into `store` (task "evaluate"); returns 0, 128 + the
 /// signal that stopped it (the outputs then say they are partial), or kExitOutputsIncomplete.

@@ -4,10 +4,12 @@
 
 #include <functional>
 #include <iosfwd>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "spm/studies/output.hpp"
 #include "spm/studies/run.hpp"
 #include "spm/studies/store.hpp"
 
@@ -18,6 +20,10 @@ struct StudyEnd {
   /// File name in the output folder -> content, written in this order. Every content is made
   /// before the first write, so that a failure to make one leaves the folder as it was.
   std::vector<std::pair<std::string, std::string>> files;
+  /// Files streamed while the study ran (a long time series, a large sweep's table), complete
+  /// but not yet under their names: committed before `files`, in this order, and discarded
+  /// (their temporaries removed) when the study is stopped while its outputs are made.
+  std::vector<std::shared_ptr<AtomicFile>> staged;
   int signal = 0;       ///< the signal that stopped the study, 0 when it completed
   std::string partial;  ///< with a signal: what the outputs lack ("PARTIAL: ..." on the terminal)
   /// On a resume, say what the store gave ("resumed: N evaluations and M solver steps taken from

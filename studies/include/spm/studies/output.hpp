@@ -5,7 +5,9 @@
 
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "spm/validation.hpp"
@@ -41,6 +43,35 @@ bool is_tool_temporary(const std::string& name);
 /// std::runtime_error naming the file and the reason (the temporary file then removed).
 void write_file_atomic(const std::string& path, const std::string& content);
 
+/// A file written in pieces, atomically: write_file_atomic's temporary file (O_EXCL,
+/// O_NOFOLLOW), appended to through a buffer of kBufferBytes, and made `path` by commit() (fsync,
+/// rename, fsync of the folder). Destroyed uncommitted, it removes its temporary file: a reader
+/// never sees a half-written file under `path`, however long the file and however the run ends.
+/// Not thread-safe. Throws std::runtime_error naming the file and the reason.
+class AtomicFile {
+ public:
+  static constexpr std::size_t kBufferBytes = std::size_t{1} << 20;
+  explicit AtomicFile(std::string path);
+  ~AtomicFile();
+  AtomicFile(const AtomicFile&) = delete;
+  AtomicFile& operator=(const AtomicFile&) = delete;
+  void write(std::string_view s);
+  /// Flushes, syncs and renames the file to path(); afterwards nothing more can be written.
+  void commit();
+  const std::string& path() const { return path_; }
+  std::uint64_t bytes() const { return bytes_; }  ///< written so far
+ private:
+  void drain();
+  [[noreturn]] void fail(const std::string& what, int err);
+  std::string path_, tmp_, buf_;
+  int fd_ = -1;
+  std::uint64_t bytes_ = 0;
+};
+/// Bytes an unprivileged writer may still use on the file system of `dir` (statvfs); the
+/// largest value when it cannot be told.
+std::uint64_t free_disk_bytes(const std::string& dir);
+/// "512 bytes", "3.4 MB", "2.1 GB" (powers of 1000).
+std::string human_bytes(double bytes);
 /// Creates `dir` (and parents) and checks that a file can be written in it (a new file that
 /// follows no symlink, removed again). Throws std::runtime_error naming the folder and the reason.
 void prepare_output_dir(const std::string& dir);

@@ -20,8 +20,7 @@
 namespace spm::studies {
 
 /// report.html of an evaluate study (plots by gnuplot; without gnuplot, a note instead).
-std::string evaluate_report(const StudyConfig& cfg, const Model& model,
-                            const std::vector<PoseSample>& samples, const EvaluateResult& r);
+std::string evaluate_report(const StudyConfig& cfg, const Model& model, const EvaluateResult& r);
 /// report.html of a sweep study.
 std::string sweep_report(const StudyConfig& cfg, const SweepResult& r);
 

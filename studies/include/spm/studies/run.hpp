@@ -2,7 +2,9 @@
 // (evaluate_study.hpp, sweep_study.hpp, optimize_study.hpp, pareto_study.hpp).
 #pragma once
 
+#include <cstddef>
 #include <iosfwd>
+#include <optional>
 #include <string>
 
 #include "spm/studies/config.hpp"
@@ -21,6 +23,23 @@ struct RunOptions {
 /// in `dir` writes, replaces or deletes (check_inputs_outside_outputs). Call it before anything
 /// in `dir` is written or deleted (before prepare_output_dir and check_output_folder).
 void check_study_inputs(const StudyConfig& cfg, const std::string& dir);
+
+/// The disk space a study's streamed outputs take, about, and what they are.
+struct OutputEstimate {
+  double bytes = 0;
+  std::string what;
+};
+/// sweep.csv's bytes per point and study.sqlite's per stored evaluation, about (measured on
+/// the metric table's columns; rows of infeasible designs are shorter).
+inline constexpr double kSweepCsvBytesPerPoint = 900;
+inline constexpr double kStoreBytesPerPoint = 1100;
+/// The size of an evaluate study's timeseries.csv and of a sweep's sweep.csv and store rows
+/// (`stored`: the evaluations the store holds already); nothing for the other kinds, whose
+/// outputs are bounded by their budgets.
+std::optional<OutputEstimate> estimate_outputs(const StudyConfig& cfg, std::size_t stored);
+/// Refuses (StoreRefused) a study whose estimated outputs exceed the free space of `dir`'s
+/// file system, with the estimate.
+void check_disk_space(const StudyConfig& cfg, const std::string& dir, std::size_t stored);
 
 /// Runs the study and writes its outputs into opts.out_dir, recording it in the study store
 /// there; the terminal summary goes to `log`. Returns 0, or 128 + the signal that stopped it
