@@ -36,7 +36,6 @@ using json_reader::show;
 using json_reader::type_name;
 
 constexpr double kDeg = std::numbers::pi / 180.0;
-constexpr double kMaxSweepPoints = 1'000'000;
 
 using optim::design_keys;
 using optim::DesignKey;
@@ -930,7 +929,6 @@ void parse_sweep(Ctx& ctx, Obj& study, StudyConfig& cfg, json& jstudy) {
     return;
   }
   if (!vary) return;
-  double points = 1;
   json jvary = json::object();
   for (auto it = vary->begin(); it != vary->end(); ++it) {
     const std::string kpath = vpath + "/" + it.key();
@@ -948,12 +946,9 @@ void parse_sweep(Ctx& ctx, Obj& study, StudyConfig& cfg, json& jstudy) {
     if (*steps > 1 && !(*to > *from))
       ctx.error(kpath + "/to",
                 num(*to) + " must be greater than from = " + num(*from) + " when steps > 1");
-    points *= static_cast<double>(*steps);
     cfg.sweep.push_back(SweepAxis{it.key(), *from, *to, static_cast<int>(*steps)});
     jvary[it.key()] = {{"from", *from}, {"to", *to}, {"steps", *steps}};
   }
-  if (points > kMaxSweepPoints)
-    ctx.error(vpath, num(points) + " grid points exceed the limit of 1000000");
   jstudy["vary"] = jvary;
 }
 

@@ -61,40 +61,46 @@ std::string timeseries_csv(const TimeSeries& s) {
   return out;
 }
 
-std::string sweep_csv(const StudyConfig& cfg, const SweepResult& r) {
+namespace {
+/// The metric table's rows that sweep.csv has columns for.
+std::vector<const MetricDef*> sweep_columns(const StudyConfig& cfg) {
+  std::vector<const MetricDef*> cols;
+  for (const MetricDef& d : metric_table())
+    if (!d.needs_workspace || cfg.workspace) cols.push_back(&d);
+  return cols;
+}
+}  // namespace
+
+std::string sweep_csv_header(const StudyConfig& cfg) {
   std::string out;
   for (const auto& ax : cfg.sweep) out += ax.key + ",";
   out += "feasible";
-  std::vector<const MetricDef*> cols;
-  for (const MetricDef& d : metric_table()) {
-    if (d.needs_workspace && !cfg.workspace) continue;
-    cols.push_back(&d);
-    for (int i = 0; i < components(d); ++i) out += "," + component_name(d, i);
+  for (const MetricDef* d : sweep_columns(cfg))
+    for (int i = 0; i < components(*d); ++i) out += "," + component_name(*d, i);
+  return out + ",infeasible_reason,infeasible_t_s,infeasible_leg\n";
+}
+
+void append_sweep_row(std::string& row, const StudyConfig& cfg, const SweepPoint& p) {
+  const std::vector<const MetricDef*> cols = sweep_columns(cfg);
+  for (double v : p.values) row += fmt17(v) + ",";
+  const bool f = p.ev.feasible;
+  row += f ? "true" : "false";
+  const WorkspaceResult* w = p.workspace ? &*p.workspace : nullptr;
+  // Empty where undefined: a trajectory metric of an infeasible design, a split without samples.
+  for (const MetricDef* d : cols) {
+    const bool defined = (f || d->design_only) && metric_defined(*d, p.ev.metrics, w);
+    for (int i = 0; i < components(*d); ++i)
+      row += "," + (defined ? fmt17(metric_component(*d, p.ev.metrics, w, i)) : std::string());
   }
-  out += ",infeasible_reason,infeasible_t_s,infeasible_leg\n";
-  for (const auto& p : r.points) {
-    std::string row;
-    for (double v : p.values) row += fmt17(v) + ",";
-    const bool f = p.ev.feasible;
-    row += f ? "true" : "false";
-    const WorkspaceResult* w = p.workspace ? &*p.workspace : nullptr;
-    // Empty where undefined: a trajectory metric of an infeasible design, a split without samples.
-    for (const MetricDef* d : cols) {
-      const bool defined = (f || d->design_only) && metric_defined(*d, p.ev.metrics, w);
-      for (int i = 0; i < components(*d); ++i)
-        row += "," + (defined ? fmt17(metric_component(*d, p.ev.metrics, w, i)) : std::string());
-    }
-    if (f) {
-      row += ",,,";
-    } else {
-      row += std::string(",") + to_string(p.ev.infeasibility.reason) + "," +
-             fmt17(p.ev.infeasibility.t) + "," +
-             (p.ev.infeasibility.leg >= 0 ? std::to_string(p.ev.infeasibility.leg + 1)
-                                          : std::string());
-    }
-    out += row + "\n";
+  if (f) {
+    row += ",,,";
+  } else {
+    row +=
+        std::string(",") + to_string(p.ev.infeasibility.reason) + "," +
+        fmt17(p.ev.infeasibility.t) + "," +
+        (p.ev.infeasibility.leg >= 0 ? std::to_string(p.ev.infeasibility.leg + 1) : std::string());
   }
-  return out;
+  row += "\n";
 }
 
 std::string history_csv(const optim::ProblemSpec& spec, const optim::OptimizeResult& r) {

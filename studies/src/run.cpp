@@ -68,7 +68,9 @@ int run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log)
   if (cfg.pareto)
     for (const auto& v : cfg.pareto->variables) keys.push_back(v.key);
   for (const auto& ax : cfg.sweep) keys.push_back(ax.key);
-  StudyStore store(opts.out_dir, cfg, keys, opts.mode == OutputMode::Resume);
+  // A sweep's evaluations are many and each is looked up once: the store keeps none in memory.
+  StudyStore store(opts.out_dir, cfg, keys, opts.mode == OutputMode::Resume,
+                   cfg.kind != StudyKind::Sweep);
   if (!opts.quiet && opts.mode == OutputMode::Resume && !store.resumed())
     log << "spmopt: nothing to resume in " << opts.out_dir << ": starting the study\n";
   if (!opts.quiet && store.resumed())

@@ -449,16 +449,19 @@ void check_output_folder(const std::string& dir, OutputMode mode) {
 }
 
 StudyStore::StudyStore(const std::string& dir, const StudyConfig& cfg,
-                       std::vector<std::string> keys, bool resume)
+                       std::vector<std::string> keys, bool resume, bool cache)
     : path_((fs::path(dir) / kStoreFile).string()),
       hash_(config_hash(cfg)),
-      keys_(std::move(keys)) {
+      keys_(std::move(keys)),
+      cache_(cache) {
   std::error_code ec;
   const bool exists = fs::exists(path_, ec);
   if (exists && !resume)
     throw StoreRefused(path_ + " exists; use --resume to continue that study or --force");
-  if (sqlite3_open_v2(path_.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) !=
-      SQLITE_OK) {
+  // SQLITE_OPEN_NOFOLLOW: a symbolic link at study.sqlite is refused, never written through.
+  if (sqlite3_open_v2(path_.c_str(), &db_,
+                      SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOFOLLOW,
+                      nullptr) != SQLITE_OK) {
     const std::string msg = db_ ? sqlite_error(db_) : "out of memory";
     sqlite3_close(db_);
     db_ = nullptr;
@@ -803,6 +806,7 @@ void StudyStore::load() {
       optim::PointEval p;
       if (!point_of_row(st, layout_, p)) damaged_evaluation(st, 5, 6);
       ++stored_at_open_;
+      if (!cache_) continue;
       std::string key = bytes_of(p.x);  // before p is moved from
       by_x_.emplace(std::move(key), Known{std::move(p), true});
     }
@@ -818,6 +822,10 @@ void StudyStore::load() {
                                static_cast<std::size_t>(sqlite3_column_bytes(st, 2))),
                     doubles_of(sqlite3_column_blob(st, 3), sqlite3_column_bytes(st, 3)));
     }
+  }
+  {
+    Stmt st(db_, "SELECT COALESCE(MAX(id), 0) FROM evaluations", path_);
+    if (st.row()) max_id_at_open_ = sqlite3_column_int64(st, 0);
   }
   Stmt st(db_, (std::string("SELECT ") + kTaskColumns + ", checksum FROM tasks").c_str(), path_);
   while (st.row()) {
@@ -857,17 +865,65 @@ std::optional<std::pair<std::size_t, std::string>> StudyStore::task_row(const st
 
 bool StudyStore::find(const std::vector<double>& x, optim::PointEval& out) {
   std::lock_guard<std::mutex> l(m_);
-  const auto it = by_x_.find(bytes_of(x));
-  if (it == by_x_.end()) return false;
-  out = it->second.p;
-  reused_ += it->second.earlier ? 1 : 0;
+  if (cache_) {
+    const auto it = by_x_.find(bytes_of(x));
+    if (it == by_x_.end()) return false;
+    out = it->second.p;
+    reused_ += it->second.earlier ? 1 : 0;
+    return true;
+  }
+  for (auto it = pending_.rbegin(); it != pending_.rend(); ++it)
+    if (it->p.x == x) {
+      out = it->p;
+      return true;
+    }
+  // The database's index on (config_hash, x); the first row of equals, as the cache keeps it.
+  const std::string sql = "SELECT x, fault, model, seconds, config_hash, task, seq, " +
+                          eval_columns_ +
+                          ", checksum, id FROM evaluations WHERE config_hash = ? AND x = ? "
+                          "ORDER BY id LIMIT 1";
+  Stmt st(db_, sql.c_str(), path_);
+  st.text(1, hash_);
+  const std::string xb = bytes_of(x);
+  sqlite3_bind_blob(st, 2, xb.data(), static_cast<int>(xb.size()), SQLITE_TRANSIENT);
+  if (!st.row()) return false;
+  if (!intact(st, "evaluations", 7, eval_count_)) damaged_evaluation(st, 5, 6);
+  if (!point_of_row(st, layout_, out)) damaged_evaluation(st, 5, 6);
+  reused_ += sqlite3_column_int64(st, 8 + eval_count_) <= max_id_at_open_ ? 1 : 0;
   return true;
+}
+
+std::vector<std::pair<std::size_t, optim::PointEval>> StudyStore::stored_range(
+    const std::string& task, std::size_t first, std::size_t last) {
+  std::lock_guard<std::mutex> l(m_);
+  flush_locked();
+  const std::string sql = "SELECT x, fault, model, seconds, config_hash, task, seq, " +
+                          eval_columns_ +
+                          ", checksum, id FROM evaluations WHERE task = ? AND seq >= ? AND seq < "
+                          "? ORDER BY seq";
+  Stmt st(db_, sql.c_str(), path_);
+  st.text(1, task);
+  sqlite3_bind_int64(st, 2, static_cast<sqlite3_int64>(first));
+  sqlite3_bind_int64(st, 3, static_cast<sqlite3_int64>(last));
+  std::vector<std::pair<std::size_t, optim::PointEval>> out;
+  while (st.row()) {
+    if (!intact(st, "evaluations", 7, eval_count_)) damaged_evaluation(st, 5, 6);
+    if (st.column_text(4) != hash_) continue;
+    const auto seq = sqlite3_column_int64(st, 6);
+    optim::PointEval p;
+    if (st.column_text(5) != task || seq < static_cast<sqlite3_int64>(first) ||
+        seq >= static_cast<sqlite3_int64>(last) || !point_of_row(st, layout_, p))
+      damaged_evaluation(st, 5, 6);
+    reused_ += sqlite3_column_int64(st, 8 + eval_count_) <= max_id_at_open_ ? 1 : 0;
+    out.emplace_back(static_cast<std::size_t>(seq), std::move(p));
+  }
+  return out;
 }
 
 void StudyStore::record(const std::string& task, std::size_t seq, const optim::PointEval& p) {
   std::lock_guard<std::mutex> l(m_);
   pending_.push_back({task, seq, p});
-  by_x_.try_emplace(bytes_of(p.x), Known{p, false});
+  if (cache_) by_x_.try_emplace(bytes_of(p.x), Known{p, false});
   if (pending_.size() + pending_kept_.size() >= kFlushRows ||
       std::chrono::steady_clock::now() - last_flush_ > kFlushEvery)
     flush_locked();
@@ -1032,27 +1088,37 @@ std::optional<optim::TaskRecord> StudyStore::finished(const std::string& task) {
 }
 
 std::vector<optim::PointEval> StudyStore::evaluations(const std::string& task) {
+  std::vector<optim::PointEval> out;
+  each_evaluation(task, [&](const optim::PointEval& p) {
+    out.push_back(p);
+    return true;
+  });
+  return out;
+}
+
+std::size_t StudyStore::each_evaluation(const std::string& task,
+                                        const std::function<bool(const optim::PointEval&)>& fn) {
   std::lock_guard<std::mutex> l(m_);
   flush_locked();
   const std::string sql = "SELECT x, fault, model, seconds, seq, task, " + eval_columns_ +
                           ", checksum FROM evaluations WHERE task = ? ORDER BY seq";
   Stmt st(db_, sql.c_str(), path_);
   st.text(1, task);
-  std::vector<optim::PointEval> out;
+  std::size_t n = 0;
   while (st.row()) {
     if (!intact(st, "evaluations", 6, eval_count_)) damaged_evaluation(st, 5, 4);
     optim::PointEval p;
     if (st.column_text(5) != task || !point_of_row(st, layout_, p) ||
-        sqlite3_column_int64(st, 4) != static_cast<sqlite3_int64>(out.size()))
-      damaged("evaluation " + std::to_string(out.size()) + " of task " + task +
-              " is missing or damaged");
-    out.push_back(std::move(p));
+        sqlite3_column_int64(st, 4) != static_cast<sqlite3_int64>(n))
+      damaged("evaluation " + std::to_string(n) + " of task " + task + " is missing or damaged");
+    ++n;
+    if (!fn(p)) return n;
   }
   // A finished task has exactly the evaluations its record counts.
-  if (const auto row = task_row(task); row && row->first != out.size())
+  if (const auto row = task_row(task); row && row->first != n)
     damaged("task " + task + " recorded " + std::to_string(row->first) + " evaluations, " +
-            std::to_string(out.size()) + " are stored");
-  return out;
+            std::to_string(n) + " are stored");
+  return n;
 }
 
 void StudyStore::finish(const std::string& task, const optim::TaskRecord& r) {

@@ -1,9 +1,13 @@
 #include "spm/studies/sweep_study.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <limits>
+#include <memory>
 #include <ostream>
 #include <stdexcept>
 
@@ -29,108 +33,177 @@ double sweep_value(const SweepPoint& p, const MetricDef& d) {
   return metric_value(d, p.ev.metrics, p.workspace ? &*p.workspace : nullptr);
 }
 
-const SweepPoint* best_point(const SweepResult& r, const MetricDef& d) {
-  const SweepPoint* b = nullptr;
-  for (const auto& p : r.points)
-    if (p.ev.feasible && (!b || (d.higher_is_better ? sweep_value(p, d) > sweep_value(*b, d)
-                                                    : sweep_value(p, d) < sweep_value(*b, d))))
-      b = &p;
-  return b;
+SweepSummary::SweepSummary(const StudyConfig& cfg) : axes_(cfg.sweep.size()) {
+  for (const MetricDef& d : metric_table())
+    if (d.atlas && (!d.needs_workspace || cfg.workspace)) metrics_.push_back(&d);
+  best_.resize(metrics_.size());
+  const int max_cells = axes_ == 1 ? kMaxCells : kMaxCells2;
+  for (std::size_t a = 0; a < axes_ && a < 2; ++a) {
+    steps_[a] = cfg.sweep[a].steps;
+    per_cell_[a] = (steps_[a] + max_cells - 1) / max_cells;
+    cells_[a] = (steps_[a] + per_cell_[a] - 1) / per_cell_[a];
+  }
+  const auto n = static_cast<std::size_t>(cells_[0]) * static_cast<std::size_t>(cells_[1]);
+  cell_n_.assign(n, 0);
+  coord_sum_.assign(n * 2, 0.0);
+  sum_.assign(n * metrics_.size(), 0.0);
+  finite_n_.assign(n * metrics_.size(), 0);
+  shown_n_.assign(n * metrics_.size(), 0);
 }
 
-SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore* store) {
+void SweepSummary::add(std::size_t idx, const SweepPoint& p) {
+  ++points_;
+  if (p.ev.feasible)
+    ++feasible_;
+  else
+    ++reasons_[to_string(p.ev.infeasibility.reason)];
+  // The grid indices of the point, and its cell.
+  std::array<std::size_t, 2> k{0, 0};
+  if (axes_ == 1) {
+    k[0] = idx;
+  } else {
+    k[0] = idx / static_cast<std::size_t>(steps_[1]);
+    k[1] = idx % static_cast<std::size_t>(steps_[1]);
+  }
+  const std::size_t c =
+      (k[0] / static_cast<std::size_t>(per_cell_[0])) * static_cast<std::size_t>(cells_[1]) +
+      k[1] / static_cast<std::size_t>(per_cell_[1]);
+  ++cell_n_[c];
+  for (std::size_t a = 0; a < axes_ && a < 2; ++a) coord_sum_[c * 2 + a] += p.values[a];
+  for (std::size_t m = 0; m < metrics_.size(); ++m) {
+    const MetricDef& d = *metrics_[m];
+    const double v = sweep_value(p, d);
+    if (p.ev.feasible || d.design_only) {
+      ++shown_n_[c * metrics_.size() + m];
+      if (std::isfinite(v)) {
+        sum_[c * metrics_.size() + m] += v;
+        ++finite_n_[c * metrics_.size() + m];
+      }
+    }
+    Best& b = best_[m];
+    if (p.ev.feasible && (!b.found || (d.higher_is_better ? v > b.value : v < b.value))) {
+      b.found = true;
+      b.value = v;
+      b.at = p.values;
+    }
+  }
+}
+
+double SweepSummary::cell_coord(std::size_t c, int axis) const {
+  return coord_sum_[c * 2 + static_cast<std::size_t>(axis)] / static_cast<double>(cell_n_[c]);
+}
+
+double SweepSummary::cell_value(std::size_t c, std::size_t m) const {
+  const std::uint32_t n = finite_n_[c * metrics_.size() + m];
+  return n > 0 ? sum_[c * metrics_.size() + m] / n : std::numeric_limits<double>::quiet_NaN();
+}
+
+bool SweepSummary::cell_shown(std::size_t c, std::size_t m) const {
+  return shown_n_[c * metrics_.size() + m] > 0;
+}
+
+namespace {
+/// Point idx of the grid: its axis values and its design.
+std::vector<double> grid_values(const StudyConfig& cfg, std::size_t idx, DesignParams& p) {
+  std::vector<double> values(cfg.sweep.size(), 0.0);
+  std::size_t rem = idx;
+  for (std::size_t a = cfg.sweep.size(); a-- > 0;) {
+    const auto& ax = cfg.sweep[a];
+    const int k = static_cast<int>(rem % static_cast<std::size_t>(ax.steps));
+    rem /= static_cast<std::size_t>(ax.steps);
+    values[a] = ax.value(k);
+    set_design_key(p, ax.key, values[a]);
+  }
+  return values;
+}
+}  // namespace
+
+SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore& store) {
   const auto t0 = std::chrono::steady_clock::now();
   SweepResult r;
   const auto traj = make_trajectory(cfg.trajectory);
-  const auto samples = sample(*traj, cfg.trajectory.grid);
+  const TimeGrid& grid = cfg.trajectory.grid;
+  // One sampling for every point while it is small; a long trajectory is sampled per point.
+  std::vector<PoseSample> samples;
+  if (GridSampler(*traj, grid).size() <= kSweepSharedSamples) samples = sample(*traj, grid);
   std::vector<Eigen::Matrix3d> orientations;
   if (cfg.workspace) orientations = workspace_orientations(*cfg.workspace);
   std::size_t n = 1;
   for (const auto& ax : cfg.sweep) n *= static_cast<std::size_t>(ax.steps);
-  r.points.resize(n);
+  r.points = n;
   r.threads = threads <= 0 ? par::default_concurrency() : threads;
-  // With a store, a stop request also ends a point's evaluation within kStopCheckSamples
-  // samples (a long trajectory): that point is left undone.
+  // A stop request also ends a point's evaluation within kStopCheckSamples samples (a long
+  // trajectory): that point is left undone.
   EvalOptions eval = cfg.eval;
-  if (store) eval.stop = &stop_flag();
+  eval.stop = &stop_flag();
+  const bool stored_before = store.stored_at_open() > 0;
+  std::vector<char> have(kSweepChunk);
+  std::atomic<std::size_t> done{0};
   par::in_arena(r.threads, [&] {
-    par::for_each(n, [&](std::size_t idx) {
-      SweepPoint& pt = r.points[idx];
-      DesignParams p = cfg.design;
-      std::size_t rem = idx;
-      pt.values.assign(cfg.sweep.size(), 0.0);
-      for (std::size_t a = cfg.sweep.size(); a-- > 0;) {
-        const auto& ax = cfg.sweep[a];
-        const int k = static_cast<int>(rem % static_cast<std::size_t>(ax.steps));
-        rem /= static_cast<std::size_t>(ax.steps);
-        pt.values[a] = ax.value(k);
-        set_design_key(p, ax.key, pt.values[a]);
-      }
-      optim::PointEval pe;
-      if (store && store->stop_requested()) return;  // left undone: partial
-      if (!store || !store->find(pt.values, pe)) {
+    for (std::size_t b = 0; b < n && !store.stop_requested(); b += kSweepChunk) {
+      const std::size_t e = std::min(n, b + kSweepChunk);
+      std::fill(have.begin(), have.end(), 0);
+      if (stored_before)
+        for (const auto& [seq, pe] : store.stored_range("sweep", b, e)) {
+          have[seq - b] = 1;
+          done.fetch_add(1, std::memory_order_relaxed);
+        }
+      par::for_each(e - b, [&](std::size_t j) {
+        const std::size_t idx = b + j;
+        if (have[j] || store.stop_requested()) return;  // stored, or left undone: partial
+        DesignParams p = cfg.design;
+        optim::PointEval pe;
+        pe.x = grid_values(cfg, idx, p);
         const auto te = std::chrono::steady_clock::now();
-        pe.x = pt.values;
         try {
           const Model model(p);  // in range by construction of the axes
           Data data(model);
-          const Evaluation ev = evaluate_trajectory(model, data, samples, eval);
+          const Evaluation ev = samples.empty()
+                                    ? evaluate_trajectory(model, data, *traj, grid, eval)
+                                    : evaluate_trajectory(model, data, samples, eval);
           if (ev.stopped) return;  // left undone: partial
           pe.design_feasible = ev.feasible;
           pe.infeasibility = ev.infeasibility;
           pe.metrics = ev.metrics;
           if (cfg.workspace) pe.workspace = workspace_gci(model, data, orientations, cfg.eval);
-        } catch (const std::exception& e) {  // a fault of this point, not of the sweep
+        } catch (const std::exception& ex) {  // a fault of this point, not of the sweep
+          const std::vector<double> x = pe.x;
           pe = optim::PointEval{};
-          pe.x = pt.values;
-          pe.fault = std::string("exception: ") + e.what();
+          pe.x = x;
+          pe.fault = std::string("exception: ") + ex.what();
           pe.infeasibility.reason = Reason::NonFiniteInput;
         }
         pe.seconds = seconds_since(te);
-      }
-      pe.feasible = pe.design_feasible;
-      pe.objective = std::numeric_limits<double>::quiet_NaN();
-      if (store) store->record("sweep", idx, pe);
-      pt.ev.feasible = pe.design_feasible;
-      pt.ev.infeasibility = pe.infeasibility;
-      pt.ev.metrics = pe.metrics;
-      pt.workspace = pe.workspace;
-      pt.done = true;
-    });
-  });
-  r.wall_s = seconds_since(t0);
-  for (const auto& pt : r.points) r.done += pt.done ? 1 : 0;
-  if (store && r.done == n) {
-    // The outputs are made of what the store holds (a resume reads the same rows).
-    const std::vector<optim::PointEval> rows = store->evaluations("sweep");
-    if (rows.size() != n) throw std::logic_error("the store lost sweep points");
-    for (std::size_t idx = 0; idx < n; ++idx) {
-      SweepPoint& pt = r.points[idx];
-      pt.ev.feasible = rows[idx].design_feasible;
-      pt.ev.infeasibility = rows[idx].infeasibility;
-      pt.ev.metrics = rows[idx].metrics;
-      pt.workspace = rows[idx].workspace;
+        pe.feasible = pe.design_feasible;
+        pe.objective = std::numeric_limits<double>::quiet_NaN();
+        store.record("sweep", idx, pe);
+        done.fetch_add(1, std::memory_order_relaxed);
+      });
     }
-  }
+  });
+  r.done = done.load();
+  r.wall_s = seconds_since(t0);
   return r;
 }
 
 namespace {
 
-/// The outputs of a stopped sweep: summary.json and a report page that says what is missing.
+/// The outputs of a stopped sweep: summary.json and a report page that says what is missing
+/// (`why`; by default, how many points were evaluated).
 int finish_partial(const StudyConfig& cfg, const RunOptions& opts, StudyStore& store,
-                   const SweepResult& r, std::ostream& log) {
+                   const SweepResult& r, std::ostream& log, const std::string& why = "") {
   StudyEnd end;
   end.signal = stop_signal();
-  end.partial = stopped_by(end.signal) + ": " + std::to_string(r.done) + " of " +
-                std::to_string(r.points.size()) +
-                " grid points were evaluated (they are in the store); the sweep's table and plots "
-                "need them all.";
+  end.partial = !why.empty() ? why
+                             : stopped_by(end.signal) + ": " + std::to_string(r.done) + " of " +
+                                   std::to_string(r.points) +
+                                   " grid points were evaluated (they are in the store); the "
+                                   "sweep's table and plots need them all.";
   const StoreView sv = store_view(store, end.partial);
   json summary = summary_head(cfg);
   summary["partial"] = true;
   summary["interrupted_by"] = signal_name(end.signal);
-  summary["points"] = r.points.size();
+  summary["points"] = r.points;
   summary["points_done"] = r.done;
   summary.update(store_json(sv));
   summary["warnings"] = warnings_json(cfg);
@@ -142,25 +215,23 @@ int finish_partial(const StudyConfig& cfg, const RunOptions& opts, StudyStore& s
 }
 
 /// The best feasible point of each atlas metric: {"value", "at": {key: value}}.
-json best_json(const StudyConfig& cfg, const SweepResult& r) {
+json best_json(const StudyConfig& cfg, const SweepSummary& sum) {
   json best = json::object();
-  for (const MetricDef& d : metric_table()) {
-    if (!d.atlas || (d.needs_workspace && !cfg.workspace)) continue;
-    const SweepPoint* b = best_point(r, d);
-    if (!b) continue;
+  for (std::size_t m = 0; m < sum.metrics().size(); ++m) {
+    const SweepSummary::Best& b = sum.best(m);
+    if (!b.found) continue;
     json at = json::object();
-    for (std::size_t a = 0; a < cfg.sweep.size(); ++a) at[cfg.sweep[a].key] = b->values[a];
-    best[std::string(d.name)] = {{"value", sweep_value(*b, d)}, {"at", at}};
+    for (std::size_t a = 0; a < cfg.sweep.size(); ++a) at[cfg.sweep[a].key] = b.at[a];
+    best[std::string(sum.metrics()[m]->name)] = {{"value", b.value}, {"at", at}};
   }
   return best;
 }
 
 void print_summary(std::ostream& log, const StudyConfig& cfg, const SweepResult& r,
                    std::size_t feasible, const json& best) {
-  log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (sweep, " << r.points.size()
-      << " points, " << feasible << " feasible, "
-      << plural(static_cast<std::size_t>(r.threads), "thread") << ", " << fmtg(r.wall_s, 3)
-      << " s)\n";
+  log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (sweep, " << r.points << " points, "
+      << feasible << " feasible, " << plural(static_cast<std::size_t>(r.threads), "thread") << ", "
+      << fmtg(r.wall_s, 3) << " s)\n";
   std::size_t width = 0;  // the names in one column, however long the longest
   for (auto it = best.begin(); it != best.end(); ++it) width = std::max(width, it.key().size());
   for (auto it = best.begin(); it != best.end(); ++it) {
@@ -179,24 +250,51 @@ void print_summary(std::ostream& log, const StudyConfig& cfg, const SweepResult&
 int run_sweep_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore& store,
                     std::ostream& log) {
   const int threads = opts.threads >= 0 ? opts.threads : cfg.threads;
-  const SweepResult r = run_sweep(cfg, threads, &store);
-  if (r.done < r.points.size()) return finish_partial(cfg, opts, store, r, log);
-  std::size_t feasible = 0;
-  for (const auto& p : r.points) feasible += p.ev.feasible ? 1 : 0;
+  const SweepResult r = run_sweep(cfg, threads, store);
+  if (r.done < r.points) return finish_partial(cfg, opts, store, r, log);
+  // The outputs are made of what the store holds (a resume reads the same rows), a row at a
+  // time: sweep.csv streams to its temporary file, the report and summary from SweepSummary.
+  SweepSummary sum(cfg);
+  auto csv =
+      std::make_shared<AtomicFile>((std::filesystem::path(opts.out_dir) / "sweep.csv").string());
+  csv->write(sweep_csv_header(cfg));
+  std::string row;
+  SweepPoint pt;
+  std::size_t idx = 0;
+  bool cut = false;
+  const std::size_t read = store.each_evaluation("sweep", [&](const optim::PointEval& pe) {
+    if (idx % kSweepChunk == 0 && idx > 0 && stop_signal()) {
+      cut = true;
+      return false;
+    }
+    pt.values = pe.x;
+    pt.ev.feasible = pe.design_feasible;
+    pt.ev.infeasibility = pe.infeasibility;
+    pt.ev.metrics = pe.metrics;
+    pt.workspace = pe.workspace;
+    sum.add(idx++, pt);
+    row.clear();
+    append_sweep_row(row, cfg, pt);
+    csv->write(row);
+    return true;
+  });
+  if (cut) return finish_partial(cfg, opts, store, r, log, stopped_in_outputs(stop_signal()));
+  if (read != r.points) throw std::logic_error("the store lost sweep points");
   json summary = summary_head(cfg);
-  summary["points"] = r.points.size();
-  summary["feasible_points"] = feasible;
+  summary["points"] = r.points;
+  summary["feasible_points"] = sum.feasible();
   summary["threads"] = r.threads;
   summary["wall_time_s"] = r.wall_s;
-  const json best = best_json(cfg, r);
+  const json best = best_json(cfg, sum);
   summary["best"] = best;
   summary.update(store_json(store_view(store, "")));
   summary["warnings"] = warnings_json(cfg);
   summary["config"] = cfg.resolved;
   StudyEnd end;
-  end.files = {{"sweep.csv", sweep_csv(cfg, r)},
-               {"summary.json", summary.dump(2) + "\n"},
-               {"report.html", sweep_report(cfg, r)}};
+  end.staged.push_back(std::move(csv));
+  end.files = {{"summary.json", summary.dump(2) + "\n"},
+               {"report.html", sweep_report(cfg, r, sum)}};
+  const std::size_t feasible = sum.feasible();
   end.summary = [&](std::ostream& os) { print_summary(os, cfg, r, feasible, best); };
   return finish_study(store, opts, end, log);
 }

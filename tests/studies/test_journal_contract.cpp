@@ -32,34 +32,39 @@ struct MemoryFactory {
   optim::Journal& reopen() { return *j; }
 };
 
-struct StoreFactory {
+/// The study store, with its evaluations cached in memory or (a sweep's store) not.
+template <bool Cache>
+struct StoreFactoryT {
   fs::path dir = temp_dir();
   studies::StudyConfig cfg =
       studies::load_config(std::string(SPM_CONFIGS_DIR) + "/optimize_rms_torque.json");
   std::vector<std::string> keys = {"alpha1_deg", "alpha2_deg"};
   std::unique_ptr<studies::StudyStore> s;
   optim::Journal& open() {
-    s = std::make_unique<studies::StudyStore>(dir.string(), cfg, keys, false);
+    s = std::make_unique<studies::StudyStore>(dir.string(), cfg, keys, false, Cache);
     return *s;
   }
   optim::Journal& reopen() {
     s->close_run("interrupted by SIGTERM");
     s.reset();
-    s = std::make_unique<studies::StudyStore>(dir.string(), cfg, keys, true);
+    s = std::make_unique<studies::StudyStore>(dir.string(), cfg, keys, true, Cache);
     return *s;
   }
-  ~StoreFactory() {
+  ~StoreFactoryT() {
     s.reset();
     fs::remove_all(dir);
   }
 };
+
+using StoreFactory = StoreFactoryT<true>;
+using UncachedStoreFactory = StoreFactoryT<false>;
 
 template <class F>
 class JournalContract : public ::testing::Test {
  protected:
   F f;
 };
-using Factories = ::testing::Types<MemoryFactory, StoreFactory>;
+using Factories = ::testing::Types<MemoryFactory, StoreFactory, UncachedStoreFactory>;
 TYPED_TEST_SUITE(JournalContract, Factories);
 
 TYPED_TEST(JournalContract, RecordedEvaluationsAreFoundByExactDesignAndListedInOrder) {

@@ -30,7 +30,9 @@ void append_timeseries_row(std::string& out, double t, const Eigen::Vector3d& x,
                            bool split_defined, double cond, double clearance_deg);
 /// sweep.csv: one row per grid point, its axis values, the metric table's columns and why it is
 /// infeasible.
-std::string sweep_csv(const StudyConfig& cfg, const SweepResult& r);
+/// Its header line (with the newline) and one row.
+std::string sweep_csv_header(const StudyConfig& cfg);
+void append_sweep_row(std::string& out, const StudyConfig& cfg, const SweepPoint& p);
 /// history.csv: every evaluation of every start, in order.
 std::string history_csv(const optim::ProblemSpec& spec, const optim::OptimizeResult& r);
 

@@ -22,7 +22,7 @@ namespace spm::studies {
 /// report.html of an evaluate study (plots by gnuplot; without gnuplot, a note instead).
 std::string evaluate_report(const StudyConfig& cfg, const Model& model, const EvaluateResult& r);
 /// report.html of a sweep study.
-std::string sweep_report(const StudyConfig& cfg, const SweepResult& r);
+std::string sweep_report(const StudyConfig& cfg, const SweepResult& r, const SweepSummary& sum);
 
 /// The payload as the mechanism drawing shows it: the twelve edges, in the base frame at platform
 /// orientation Rp, of the uniform box with the payload's mass and its inertia about its centre

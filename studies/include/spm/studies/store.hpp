@@ -9,6 +9,7 @@
 #include <sys/types.h>
 
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -91,8 +92,13 @@ class StudyStore : public optim::Journal {
   /// one made for another config with a message listing the differences, and a damaged one
   /// (SQLite's integrity check, every row's checksum) naming what is damaged. `keys`: the design
   /// keys that vary (one column each).
+  /// `cache`: keep every evaluation in memory for find() (fast lookups; a study of bounded
+  /// evaluations). Without it the store holds in memory only what is pending (at most kFlushRows
+  /// rows): find() looks a design up in the database, and a long task is read back a range or a
+  /// row at a time (stored_range, each_evaluation): memory stays constant in the number of
+  /// evaluations (a sweep).
   StudyStore(const std::string& dir, const StudyConfig& cfg, std::vector<std::string> keys,
-             bool resume);
+             bool resume, bool cache = true);
   ~StudyStore() override;
   StudyStore(const StudyStore&) = delete;
   StudyStore& operator=(const StudyStore&) = delete;
@@ -101,6 +107,17 @@ class StudyStore : public optim::Journal {
   void record(const std::string& task, std::size_t seq, const optim::PointEval& p) override;
   std::optional<optim::TaskRecord> finished(const std::string& task) override;
   std::vector<optim::PointEval> evaluations(const std::string& task) override;
+  /// This config's stored evaluations of `task` with seq in [first, last), in seq order, each
+  /// row checked; those an earlier run recorded count as reused.
+  std::vector<std::pair<std::size_t, optim::PointEval>> stored_range(const std::string& task,
+                                                                     std::size_t first,
+                                                                     std::size_t last);
+  /// evaluations(task) a row at a time, in constant memory: `fn` gets each in seq order (a gap,
+  /// a damaged row or a count that differs from the task's record is refused as evaluations()
+  /// refuses it) and returns false to end the reading early. Returns how many rows were read.
+  /// `fn` must not call the store.
+  std::size_t each_evaluation(const std::string& task,
+                              const std::function<bool(const optim::PointEval&)>& fn);
   void finish(const std::string& task, const optim::TaskRecord& r) override;
   bool stop_requested() const override;
   bool replay(const std::string& task, const char* what, const double* z, int n,
@@ -186,6 +203,8 @@ class StudyStore : public optim::Journal {
   bool resumed_ = false;
   std::size_t stored_at_open_ = 0, tasks_at_open_ = 0, reused_ = 0, replayed_ = 0;
   int run_ = 0;
+  bool cache_ = true;
+  long long max_id_at_open_ = 0;  ///< the evaluations' largest id when the store was opened
 };
 
 }  // namespace spm::studies

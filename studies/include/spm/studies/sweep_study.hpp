@@ -2,9 +2,13 @@
 // performance atlas (report.html).
 #pragma once
 
+#include <array>
 #include <cstddef>
+#include <cstdint>
 #include <iosfwd>
+#include <map>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "spm/evaluate.hpp"
@@ -16,28 +20,83 @@
 
 namespace spm::studies {
 
+/// One grid point as the store gives it back.
 struct SweepPoint {
   std::vector<double> values;  ///< one per axis, config units
   Evaluation ev;
   std::optional<WorkspaceResult> workspace;
-  bool done = false;  ///< evaluated (false: the study was stopped first)
-};
-
-struct SweepResult {
-  std::vector<SweepPoint> points;  ///< row-major: the last axis varies fastest
-  int threads = 0;
-  double wall_s = 0;
-  std::size_t done = 0;  ///< points evaluated
 };
 
 /// A sweep point's value of a metric (NaN where undefined).
 double sweep_value(const SweepPoint& p, const MetricDef& d);
-/// The feasible point with the best value of `d` (the first of equals), or null.
-const SweepPoint* best_point(const SweepResult& r, const MetricDef& d);
 
-/// Every grid point, in parallel; with a store, each is recorded (task "sweep", its index), taken
-/// from the store when there, and left undone once a stop is requested.
-SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore* store = nullptr);
+/// What the outputs of a sweep need of its points, made a point at a time (in grid order) in
+/// memory bounded whatever the grid's size: the counts, the reasons, the best feasible point of
+/// each atlas metric (the first of equals), and the atlas binned. An axis of at most kMaxCells
+/// steps (one axis) or kMaxCells2 steps (each of two) keeps a cell per step; a longer one is
+/// binned into that many cells of cell_steps() consecutive steps. A cell holds the mean of its
+/// points' values where the metric shows (feasible, or a design-only metric) and is finite, its
+/// points' mean axis values, and whether any point of it shows the metric (else it is marked
+/// infeasible). A cell of one point is that point.
+class SweepSummary {
+ public:
+  static constexpr int kMaxCells = 2000;
+  static constexpr int kMaxCells2 = 200;
+  explicit SweepSummary(const StudyConfig& cfg);
+  /// Point `idx` of the grid (row-major: the last axis varies fastest).
+  void add(std::size_t idx, const SweepPoint& p);
+
+  struct Best {
+    bool found = false;
+    double value = 0;
+    std::vector<double> at;  ///< the axis values
+  };
+  const std::vector<const MetricDef*>& metrics() const { return metrics_; }  ///< atlas metrics
+  const Best& best(std::size_t metric) const { return best_[metric]; }
+  std::size_t points() const { return points_; }
+  std::size_t feasible() const { return feasible_; }
+  const std::map<std::string, std::size_t>& reasons() const { return reasons_; }
+  int cells(int axis) const { return cells_[static_cast<std::size_t>(axis)]; }
+  int cell_steps(int axis) const { return per_cell_[static_cast<std::size_t>(axis)]; }
+  bool binned() const { return per_cell_[0] > 1 || per_cell_[1] > 1; }
+  /// Cell c (row-major over the cells): its points' mean value of axis `axis`, the mean of
+  /// metric m where it shows (NaN where it does not or is not finite), and whether any point
+  /// shows it.
+  double cell_coord(std::size_t c, int axis) const;
+  double cell_value(std::size_t c, std::size_t m) const;
+  bool cell_shown(std::size_t c, std::size_t m) const;
+  std::size_t cell_count() const { return cell_n_.size(); }
+
+ private:
+  std::size_t axes_;
+  std::array<int, 2> steps_{1, 1}, cells_{1, 1}, per_cell_{1, 1};
+  std::vector<const MetricDef*> metrics_;
+  std::vector<Best> best_;
+  std::size_t points_ = 0, feasible_ = 0;
+  std::map<std::string, std::size_t> reasons_;
+  std::vector<std::size_t> cell_n_;                ///< points per cell
+  std::vector<double> coord_sum_;                  ///< cell x axis
+  std::vector<double> sum_;                        ///< cell x metric: finite shown values
+  std::vector<std::uint32_t> finite_n_, shown_n_;  ///< cell x metric
+};
+
+struct SweepResult {
+  std::size_t points = 0;  ///< grid points
+  std::size_t done = 0;    ///< points evaluated or taken from the store
+  int threads = 0;
+  double wall_s = 0;
+};
+
+/// Every grid point, in parallel, a chunk of kSweepChunk points at a time: each is recorded in
+/// the store (task "sweep", its index) as it is evaluated, taken from the store when an earlier
+/// run recorded it, and left undone once a stop is requested. Memory holds one chunk, never the
+/// grid: the outputs read the points back from the store (SweepSummary, sweep.csv).
+SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore& store);
+inline constexpr std::size_t kSweepChunk = 4096;
+/// A sweep evaluates every point on one sampling of the trajectory, kept in memory, when it has
+/// at most this many samples (about 250 bytes each); a longer trajectory is sampled again for
+/// each point, a block at a time.
+inline constexpr std::size_t kSweepSharedSamples = 200000;
 
 /// Runs the study, recording into `store`; returns 0, or 128 + the signal that stopped it (the
 /// outputs then say they are partial).
