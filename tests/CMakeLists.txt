@@ -63,7 +63,8 @@ spm_test(test_studies spm::studies
   studies/test_report_geometry.cpp
   studies/test_hostile_inputs.cpp
   studies/test_hostile_signals.cpp
-  studies/test_hostile_files.cpp)
+  studies/test_hostile_files.cpp
+  studies/test_constant_memory.cpp)
 add_dependencies(test_studies spmopt)
 find_package(SQLite3 REQUIRED)
 target_link_libraries(test_studies PRIVATE SQLite::SQLite3)

@@ -1,5 +1,6 @@
 #include "spm/studies/finish.hpp"
 
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -72,8 +73,15 @@ int finish_study(StudyStore& store, const RunOptions& opts, const StudyEnd& end,
   }
   if (!plot_failures.empty()) more["plot_failures"] = plot_failures;
   std::vector<std::pair<std::string, std::string>> files;
+  // What the study cost in memory (the tool's own peak, its plotting children apart), in
+  // summary.json: a study's memory is bounded whatever its size (docs/CONFIG.md, "Limits").
+  nlohmann::ordered_json summary_more = more;
+  summary_more["peak_memory_MB"] =
+      std::round(static_cast<double>(peak_memory_bytes()) / 1e4) / 100;  // 0.01 MB
   for (const auto& [name, content] : end.files) {
-    if (ends_with(name, ".json") && !more.empty())
+    if (name == "summary.json")
+      files.emplace_back(name, json_with(content, summary_more));
+    else if (ends_with(name, ".json") && !more.empty())
       files.emplace_back(name, json_with(content, more));
     else if (in_outputs && name == "report.html")
       files.emplace_back(name, report_marked_partial(content, partial));

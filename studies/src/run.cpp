@@ -69,15 +69,25 @@ int run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log)
     for (const auto& v : cfg.pareto->variables) keys.push_back(v.key);
   for (const auto& ax : cfg.sweep) keys.push_back(ax.key);
   // A sweep's evaluations are many and each is looked up once: the store keeps none in memory.
-  StudyStore store(opts.out_dir, cfg, keys, opts.mode == OutputMode::Resume,
-                   cfg.kind != StudyKind::Sweep);
+  // The disk must hold the streamed outputs: a new study is refused before its store exists, a
+  // resumed one counts what its store holds already.
+  const bool resume = opts.mode == OutputMode::Resume;
+  if (!resume) check_disk_space(cfg, opts.out_dir, 0);
+  StudyStore store(opts.out_dir, cfg, keys, resume, cfg.kind != StudyKind::Sweep);
+  if (resume) {
+    try {
+      check_disk_space(cfg, opts.out_dir, store.stored_at_open());
+    } catch (const StoreRefused&) {
+      store.close_run("refused: not enough disk space");
+      throw;
+    }
+  }
   if (!opts.quiet && opts.mode == OutputMode::Resume && !store.resumed())
     log << "spmopt: nothing to resume in " << opts.out_dir << ": starting the study\n";
   if (!opts.quiet && store.resumed())
     log << "spmopt: resuming the study in " << opts.out_dir << " (run " << store.run_number()
         << "): " << store.stored_at_open() << " evaluations and " << store.tasks_at_open()
         << " finished tasks stored\n";
-  check_disk_space(cfg, opts.out_dir, store.stored_at_open());
   switch (cfg.kind) {
     case StudyKind::Optimize:
       return run_optimize_study(cfg, opts, store, log);

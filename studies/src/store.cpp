@@ -19,6 +19,7 @@
 #include <set>
 #include <sstream>
 
+#include "spm/studies/output.hpp"
 #include "spm/studies/signals.hpp"
 
 namespace spm::studies {
@@ -36,12 +37,6 @@ constexpr std::size_t kFlushRows = 256;
 constexpr auto kFlushEvery = std::chrono::milliseconds(250);
 constexpr auto kReplayAfter = std::chrono::seconds(1);
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-/// Files a study writes into its folder (besides the store): --force removes them, a fresh run
-/// refuses a folder holding any of them.
-const char* const kOutputs[] = {"report.html", "summary.json", "timeseries.csv",
-                                "sweep.csv",   "result.json",  "history.csv",
-                                "front.csv",   "front.json",   "all_evaluations.csv"};
 
 /// What to do with a damaged store, for its messages.
 constexpr const char* kDamagedAdvice =
@@ -423,7 +418,7 @@ void check_output_folder(const std::string& dir, OutputMode mode) {
   const fs::path d(dir);
   const bool store = fs::exists(d / kStoreFile, ec);
   std::vector<std::string> present;
-  for (const char* f : kOutputs)
+  for (const char* f : kStudyOutputs)
     if (fs::exists(d / f, ec)) present.push_back(f);
   if (mode == OutputMode::Force) {
     // Only under this process's lock: a live run's store is never deleted.

@@ -4,6 +4,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -112,10 +113,13 @@ class SpmoptProcess {
   }
   pid_t pid() const { return pid_; }
   void signal(int sig) const { ::kill(pid_, sig); }
-  /// Waits for the end: the exit code, or -(signal) when a signal ended it.
-  int wait() {
+  /// Waits for the end: the exit code, or -(signal) when a signal ended it; `usage`, when given,
+  /// gets the process's resource usage (ru_maxrss: its peak resident memory, kB).
+  int wait(struct rusage* usage = nullptr) {
     int st = 0;
-    ::waitpid(pid_, &st, 0);
+    struct rusage ru {};
+    ::wait4(pid_, &st, 0, &ru);
+    if (usage) *usage = ru;
     pid_ = -1;
     return WIFEXITED(st) ? WEXITSTATUS(st) : -WTERMSIG(st);
   }

@@ -23,7 +23,7 @@ inline std::string fmt17(double v) { return std::isfinite(v) ? format_number(v, 
 inline std::string fmtg(double v, int digits = 6) { return format_number(v, digits); }
 
 /// The files a study writes into its output folder (besides the store): --force removes them, a
-/// fresh run refuses a folder holding any of them. (store.cpp keeps its own copy, kOutputs.)
+/// fresh run refuses a folder holding any of them.
 inline constexpr const char* kStudyOutputs[] = {
     "report.html", "summary.json", "timeseries.csv", "sweep.csv",          "result.json",
     "history.csv", "front.csv",    "front.json",     "all_evaluations.csv"};
@@ -70,6 +70,9 @@ class AtomicFile {
 /// Bytes an unprivileged writer may still use on the file system of `dir` (statvfs); the
 /// largest value when it cannot be told.
 std::uint64_t free_disk_bytes(const std::string& dir);
+/// The peak resident memory of this process since it started, bytes (/proc/self/status VmHWM:
+/// its own, not its children's nor, after a fork and exec, its parent's); 0 when unknown.
+std::uint64_t peak_memory_bytes();
 /// "512 bytes", "3.4 MB", "2.1 GB" (powers of 1000).
 std::string human_bytes(double bytes);
 /// Creates `dir` (and parents) and checks that a file can be written in it (a new file that

@@ -41,7 +41,7 @@ double sweep_value(const SweepPoint& p, const MetricDef& d);
 class SweepSummary {
  public:
   static constexpr int kMaxCells = 2000;
-  static constexpr int kMaxCells2 = 200;
+  static constexpr int kMaxCells2 = 100;
   explicit SweepSummary(const StudyConfig& cfg);
   /// Point `idx` of the grid (row-major: the last axis varies fastest).
   void add(std::size_t idx, const SweepPoint& p);
