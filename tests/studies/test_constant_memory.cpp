@@ -146,7 +146,8 @@ StudyConfig sweep_config(int s0, int s1) {
 }
 
 TEST(SweepSummary, CellsAreTheMeansOfTheirFeasiblePointsAndTheBestIsTheFirstOfEquals) {
-  const int s0 = 450, s1 = 3;  // 450 steps: cells of 3 (150 cells); 3 steps: one cell each
+  // 3 x kMaxCells2 steps: cells of 3 (kMaxCells2 cells); 3 steps: one cell each
+  const int s0 = 3 * SweepSummary::kMaxCells2, s1 = 3;
   const StudyConfig cfg = sweep_config(s0, s1);
   SweepSummary sum(cfg);
   const auto& ms = sum.metrics();
@@ -170,7 +171,7 @@ TEST(SweepSummary, CellsAreTheMeansOfTheirFeasiblePointsAndTheBestIsTheFirstOfEq
       sum.add(idx, p);
     }
   EXPECT_TRUE(sum.binned());
-  EXPECT_EQ(sum.cells(0), 150);
+  EXPECT_EQ(sum.cells(0), SweepSummary::kMaxCells2);
   EXPECT_EQ(sum.cells(1), 3);
   EXPECT_EQ(sum.cell_steps(0), 3);
   EXPECT_EQ(sum.points(), pts.size());
@@ -178,7 +179,7 @@ TEST(SweepSummary, CellsAreTheMeansOfTheirFeasiblePointsAndTheBestIsTheFirstOfEq
   for (const auto& p : pts) feasible += p.ev.feasible;
   EXPECT_EQ(sum.feasible(), feasible);
   EXPECT_EQ(sum.reasons().at("parallel_singularity"), pts.size() - feasible);
-  for (int ci = 0; ci < 150; ++ci)
+  for (int ci = 0; ci < SweepSummary::kMaxCells2; ++ci)
     for (int cj = 0; cj < 3; ++cj) {
       const auto c = static_cast<std::size_t>(ci * 3 + cj);
       double sum_v = 0, sum_x = 0, sum_y = 0;

@@ -190,7 +190,7 @@ TEST(HostileSignals, AStoppedEvaluateStudyResumesToTheUninterruptedOutputs) {
   json a = json::parse(slurp(out / "summary.json")),
        b = json::parse(slurp(d / "full" / "summary.json"));
   for (json* j : {&a, &b})
-    for (const char* k : {"wall_time_s", "store", "faults"}) j->erase(k);
+    for (const char* k : {"wall_time_s", "store", "faults", "peak_memory_MB"}) j->erase(k);
   EXPECT_EQ(a, b);
   EXPECT_FALSE(a.contains("partial"));
   keep_on_failure(d);

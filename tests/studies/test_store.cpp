@@ -35,7 +35,8 @@ json strip_run_facts(const json& j) {
   if (j.is_object()) {
     json o = json::object();
     for (auto it = j.begin(); it != j.end(); ++it) {
-      static const std::set<std::string> skip = {"wall_time_s", "seconds", "store"};
+      static const std::set<std::string> skip = {"wall_time_s", "seconds", "store",
+                                                 "peak_memory_MB"};
       if (!skip.count(it.key())) o[it.key()] = strip_run_facts(it.value());
     }
     return o;
