@@ -18,7 +18,7 @@ namespace {
 void put3(std::string& row, const Eigen::Vector3d& v, bool defined = true) {
   for (int i = 0; i < 3; ++i) {
     row += ',';
-    if (defined) row += fmt17(v[i]);
+    if (defined) append17(row, v[i]);
   }
 }
 
@@ -40,7 +40,7 @@ void append_timeseries_row(std::string& out, double t, const Eigen::Vector3d& x,
                            const Eigen::Vector3d& tau, const Eigen::Vector3d& tau_acc,
                            const Eigen::Vector3d& tau_vel, const Eigen::Vector3d& tau_grav,
                            bool split_defined, double cond, double clearance_deg) {
-  out += fmt17(t);
+  append17(out, t);
   put3(out, x);
   put3(out, theta);
   put3(out, thetadot);
@@ -48,7 +48,11 @@ void append_timeseries_row(std::string& out, double t, const Eigen::Vector3d& x,
   put3(out, tau_acc, split_defined);
   put3(out, tau_vel, split_defined);
   put3(out, tau_grav, split_defined);
-  out += ',' + fmt17(cond) + ',' + fmt17(clearance_deg) + '\n';
+  out += ',';
+  append17(out, cond);
+  out += ',';
+  append17(out, clearance_deg);
+  out += '\n';
 }
 
 std::string timeseries_csv(const TimeSeries& s) {
@@ -82,15 +86,20 @@ std::string sweep_csv_header(const StudyConfig& cfg) {
 
 void append_sweep_row(std::string& row, const StudyConfig& cfg, const SweepPoint& p) {
   const std::vector<const MetricDef*> cols = sweep_columns(cfg);
-  for (double v : p.values) row += fmt17(v) + ",";
+  for (double v : p.values) {
+    append17(row, v);
+    row += ',';
+  }
   const bool f = p.ev.feasible;
   row += f ? "true" : "false";
   const WorkspaceResult* w = p.workspace ? &*p.workspace : nullptr;
   // Empty where undefined: a trajectory metric of an infeasible design, a split without samples.
   for (const MetricDef* d : cols) {
     const bool defined = (f || d->design_only) && metric_defined(*d, p.ev.metrics, w);
-    for (int i = 0; i < components(*d); ++i)
-      row += "," + (defined ? fmt17(metric_component(*d, p.ev.metrics, w, i)) : std::string());
+    for (int i = 0; i < components(*d); ++i) {
+      row += ',';
+      if (defined) append17(row, metric_component(*d, p.ev.metrics, w, i));
+    }
   }
   if (f) {
     row += ",,,";

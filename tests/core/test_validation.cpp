@@ -4,9 +4,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
 #include <limits>
 #include <numbers>
+#include <random>
 #include <string>
+#include <vector>
 
 #include "spm/model.hpp"
 #include "spm/trajectory.hpp"
@@ -142,6 +147,65 @@ TEST(Validation, DesignParamsNamesEachFieldWithItsRange) {
     EXPECT_EQ(err.issues()[1].field, "rho2");
     EXPECT_EQ(err.errors()[1], e[1].str());
   }
+}
+
+}  // namespace
+}  // namespace spm
+
+namespace spm {
+namespace {
+
+/// printf's %.*g in the C locale: the reference append_number must equal.
+std::string printf_g(double v, int precision) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*g", precision, v);
+  return buf;
+}
+
+TEST(FormatNumber, AppendNumberIsPrintfsGForEveryPrecisionAndEveryKindOfDouble) {
+  std::vector<double> values = {0.0,
+                                -0.0,
+                                1.0,
+                                0.1,
+                                0.015,
+                                1e15,
+                                1e16,
+                                1e17,
+                                123456789012345678.0,
+                                0.30000000000000004,
+                                2.5,
+                                0.125,
+                                9.9999999999999995e-5,
+                                std::numeric_limits<double>::max(),
+                                std::numeric_limits<double>::min(),
+                                std::numeric_limits<double>::denorm_min(),
+                                std::numeric_limits<double>::epsilon()};
+  std::mt19937_64 rng(11);
+  for (int k = 0; k < 20000; ++k) {  // every bit pattern's kind: random finite doubles
+    const std::uint64_t bits = rng();
+    double v;
+    std::memcpy(&v, &bits, sizeof v);
+    if (std::isfinite(v)) values.push_back(v);
+  }
+  std::uniform_real_distribution<double> u(-1e3, 1e3);
+  for (int k = 0; k < 20000; ++k) values.push_back(u(rng));  // the magnitudes CSV files hold
+  for (double v : values)
+    for (int p = 1; p <= 17; ++p) {
+      std::string s;
+      append_number(s, v, p);
+      ASSERT_EQ(s, printf_g(v, p)) << "precision " << p;
+    }
+  // format_number: the shortest of 15, 16 and 17 digits that reads back, as before.
+  for (double v : values) {
+    std::string ref;
+    for (int p = 15;; ++p) {
+      ref = printf_g(v, p);
+      if (p >= 17 || std::strtod(ref.c_str(), nullptr) == v) break;
+    }
+    ASSERT_EQ(format_number(v), ref);
+  }
+  EXPECT_EQ(format_number(std::numeric_limits<double>::infinity()), "inf");
+  EXPECT_EQ(format_number(-std::numeric_limits<double>::infinity()), "-inf");
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 // JSON pointer) instead of restating the rule. Entry points call validate() themselves.
 #pragma once
 
+#include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
@@ -18,18 +19,36 @@ namespace spm {
 /// A number as a config would write it: the fewest significant digits, from 15, that read back
 /// as `v` (so 0.015, not 0.014999999999999999), no trailing zeros. With `precision`: exactly
 /// that many significant digits at most (std::ostream's default notation).
+/// Appends `v` with `precision` significant digits (printf's %.*g in the C locale, by
+/// std::to_chars: no stream, no locale, no allocation beyond `out`'s). `v` must be finite.
+inline void append_number(std::string& out, double v, int precision) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, precision);
+  if (r.ec == std::errc()) {
+    out.append(buf, r.ptr);
+    return;
+  }
+  std::ostringstream os;  // not reached for a finite double and a precision up to 40
+  os.precision(precision);
+  os << v;
+  out += os.str();
+}
+
 inline std::string format_number(double v, int precision = 0) {
-  std::ostringstream os;
-  if (precision > 0 || !std::isfinite(v)) {
-    os.precision(precision > 0 ? precision : 17);
+  if (!std::isfinite(v)) {  // "inf", "-inf", "nan" as std::ostream writes them
+    std::ostringstream os;
     os << v;
     return os.str();
   }
+  std::string s;
+  if (precision > 0) {
+    append_number(s, v, precision);
+    return s;
+  }
   for (int p = 15;; ++p) {
-    os.str("");
-    os.precision(p);
-    os << v;
-    if (p >= 17 || std::strtod(os.str().c_str(), nullptr) == v) return os.str();
+    s.clear();
+    append_number(s, v, p);
+    if (p >= 17 || std::strtod(s.c_str(), nullptr) == v) return s;
   }
 }
 

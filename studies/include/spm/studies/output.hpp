@@ -19,6 +19,10 @@ namespace spm::studies {
 
 /// 17 significant digits (round-trips every double), "" for a non-finite value.
 inline std::string fmt17(double v) { return std::isfinite(v) ? format_number(v, 17) : ""; }
+/// fmt17 appended to `out` (nothing for a non-finite value), without a temporary string.
+inline void append17(std::string& out, double v) {
+  if (std::isfinite(v)) append_number(out, v, 17);
+}
 /// Compact form for tables: `digits` significant digits.
 inline std::string fmtg(double v, int digits = 6) { return format_number(v, digits); }
 

@@ -29,10 +29,11 @@ struct OutputEstimate {
   double bytes = 0;
   std::string what;
 };
-/// sweep.csv's bytes per point and study.sqlite's per stored evaluation, about (measured on
-/// the metric table's columns; rows of infeasible designs are shorter).
-inline constexpr double kSweepCsvBytesPerPoint = 900;
-inline constexpr double kStoreBytesPerPoint = 1100;
+/// sweep.csv's bytes per point and study.sqlite's per stored evaluation, a little above what
+/// they take (502 and 704 on a 1,000,000-point sweep with a workspace; rows of infeasible
+/// designs are shorter).
+inline constexpr double kSweepCsvBytesPerPoint = 600;
+inline constexpr double kStoreBytesPerPoint = 800;
 /// The size of an evaluate study's timeseries.csv and of a sweep's sweep.csv and store rows
 /// (`stored`: the evaluations the store holds already); nothing for the other kinds, whose
 /// outputs are bounded by their budgets.
