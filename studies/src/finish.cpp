@@ -88,7 +88,7 @@ int finish_study(StudyStore& store, const RunOptions& opts, const StudyEnd& end,
     else if (!in_outputs)
       files.emplace_back(name, content);
   }
-  if (!in_outputs)
+  if (!sig)  // stopped (before or while the outputs were made): the staged files are dropped
     for (const auto& f : end.staged) f->commit();
   for (const auto& [name, content] : files) write_file_atomic((out / name).string(), content);
   const bool incomplete = !sig && !plot_failures.empty();

@@ -129,9 +129,7 @@ void AtomicFile::fail(const std::string& what, int err) {
   throw std::runtime_error(failure(what, tmp_, err));
 }
 
-void AtomicFile::drain() {
-  const char* p = buf_.data();
-  std::size_t left = buf_.size();
+void AtomicFile::put(const char* p, std::size_t left) {
   while (left > 0) {
     const ssize_t n = ::write(fd_, p, left);
     if (n < 0) {
@@ -141,6 +139,10 @@ void AtomicFile::drain() {
     p += n;
     left -= static_cast<std::size_t>(n);
   }
+}
+
+void AtomicFile::drain() {
+  put(buf_.data(), buf_.size());
   buf_.clear();
 }
 
@@ -150,10 +152,7 @@ void AtomicFile::write(std::string_view s) {
   if (buf_.size() + s.size() > kBufferBytes) {
     drain();
     if (s.size() > kBufferBytes) {  // a large piece goes straight through, not via the buffer
-      buf_.assign(s);
-      drain();
-      buf_.shrink_to_fit();
-      buf_.reserve(kBufferBytes);
+      put(s.data(), s.size());
       return;
     }
   }

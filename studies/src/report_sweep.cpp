@@ -48,10 +48,10 @@ std::string atlas_figure(Gnuplot& gp, const StudyConfig& cfg, const SweepSummary
     const auto n2 = static_cast<std::size_t>(sum.cells(1));
     for (std::size_t c = 0; c < sum.cell_count(); ++c) {
       const bool ok = sum.cell_shown(c, m);
-      data += fmt17(sum.cell_coord(c, 0)) + ' ' + fmt17(sum.cell_coord(c, 1)) + ' ' +
-              gp_num(ok ? sum.cell_value(c, m) : nan) + '\n';
+      const std::string xy = fmt17(sum.cell_center(c, 0)) + ' ' + fmt17(sum.cell_center(c, 1));
+      data += xy + ' ' + gp_num(ok ? sum.cell_value(c, m) : nan) + '\n';
       if ((c + 1) % n2 == 0) data += '\n';
-      if (!ok) bad += fmt17(sum.cell_coord(c, 0)) + ' ' + fmt17(sum.cell_coord(c, 1)) + '\n';
+      if (!ok) bad += xy + '\n';
     }
   }
   const std::string fd = gp.data(std::string(mt.key) + ".dat", data);
@@ -82,10 +82,12 @@ std::string atlas_figure(Gnuplot& gp, const StudyConfig& cfg, const SweepSummary
     binned += cfg.sweep.size() == 1 ? "point" : "cell";
     binned += " is the mean over " + std::to_string(sum.cell_steps(0));
     if (cfg.sweep.size() > 1) binned += " x " + std::to_string(sum.cell_steps(1));
-    binned += " neighbouring designs of those " +
-              std::string(always ? "whose value is finite"
-                                 : "that are feasible (marked infeasible when none is)") +
-              "; sweep.csv holds every design.";
+    binned +=
+        " neighbouring designs (fewer in the last cells where the steps do not divide "
+        "evenly) of those " +
+        std::string(always ? "whose value is finite"
+                           : "that are feasible (marked infeasible when none is)") +
+        "; sweep.csv holds every design.";
   }
   const std::string caption =
       (always ? std::string(mt.label) +

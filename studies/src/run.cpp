@@ -68,20 +68,14 @@ int run_study(const StudyConfig& cfg, const RunOptions& opts, std::ostream& log)
   if (cfg.pareto)
     for (const auto& v : cfg.pareto->variables) keys.push_back(v.key);
   for (const auto& ax : cfg.sweep) keys.push_back(ax.key);
-  // A sweep's evaluations are many and each is looked up once: the store keeps none in memory.
-  // The disk must hold the streamed outputs: a new study is refused before its store exists, a
-  // resumed one counts what its store holds already.
+  // The disk must hold the streamed outputs, checked before the store is opened (a refused
+  // study records no run): a resumed sweep counts the points its store holds already.
   const bool resume = opts.mode == OutputMode::Resume;
-  if (!resume) check_disk_space(cfg, opts.out_dir, 0);
+  check_disk_space(
+      cfg, opts.out_dir,
+      resume && cfg.kind == StudyKind::Sweep ? stored_evaluations(opts.out_dir, "sweep") : 0);
+  // A sweep's evaluations are many and each is looked up once: the store keeps none in memory.
   StudyStore store(opts.out_dir, cfg, keys, resume, cfg.kind != StudyKind::Sweep);
-  if (resume) {
-    try {
-      check_disk_space(cfg, opts.out_dir, store.stored_at_open());
-    } catch (const StoreRefused&) {
-      store.close_run("refused: not enough disk space");
-      throw;
-    }
-  }
   if (!opts.quiet && opts.mode == OutputMode::Resume && !store.resumed())
     log << "spmopt: nothing to resume in " << opts.out_dir << ": starting the study\n";
   if (!opts.quiet && store.resumed())

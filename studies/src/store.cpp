@@ -312,6 +312,27 @@ bool point_of_row(sqlite3_stmt* st, const codec::Layout& layout, optim::PointEva
 
 }  // namespace
 
+std::size_t stored_evaluations(const std::string& dir, const std::string& task) {
+  const std::string path = (fs::path(dir) / kStoreFile).string();
+  std::error_code ec;
+  if (!fs::is_regular_file(fs::symlink_status(path, ec))) return 0;
+  sqlite3* db = nullptr;
+  std::size_t n = 0;
+  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY | SQLITE_OPEN_NOFOLLOW, nullptr) ==
+      SQLITE_OK) {
+    sqlite3_stmt* st = nullptr;
+    if (sqlite3_prepare_v2(db, "SELECT COUNT(*) FROM evaluations WHERE task = ?", -1, &st,
+                           nullptr) == SQLITE_OK) {
+      sqlite3_bind_text(st, 1, task.c_str(), -1, SQLITE_TRANSIENT);
+      if (sqlite3_step(st) == SQLITE_ROW)
+        n = static_cast<std::size_t>(std::max<sqlite3_int64>(0, sqlite3_column_int64(st, 0)));
+    }
+    sqlite3_finalize(st);
+  }
+  sqlite3_close(db);
+  return n;
+}
+
 std::string config_hash(const StudyConfig& cfg) {
   std::uint64_t h = fnv1a(comparable(cfg.resolved).dump());
   if (cfg.trajectory.kind != TrajectoryConfig::Kind::Harmonic)  // a CSV file's contents
@@ -867,25 +888,28 @@ bool StudyStore::find(const std::vector<double>& x, optim::PointEval& out) {
     reused_ += it->second.earlier ? 1 : 0;
     return true;
   }
-  for (auto it = pending_.rbegin(); it != pending_.rend(); ++it)
-    if (it->p.x == x) {
-      out = it->p;
-      return true;
-    }
-  // The database's index on (config_hash, x); the first row of equals, as the cache keeps it.
+  // The first of equals, as the cache keeps it: the database's lowest id, then what is pending,
+  // compared by their bytes (the exact design vector).
+  const std::string xb = bytes_of(x);
   const std::string sql = "SELECT x, fault, model, seconds, config_hash, task, seq, " +
                           eval_columns_ +
                           ", checksum, id FROM evaluations WHERE config_hash = ? AND x = ? "
                           "ORDER BY id LIMIT 1";
   Stmt st(db_, sql.c_str(), path_);
   st.text(1, hash_);
-  const std::string xb = bytes_of(x);
   sqlite3_bind_blob(st, 2, xb.data(), static_cast<int>(xb.size()), SQLITE_TRANSIENT);
-  if (!st.row()) return false;
-  if (!intact(st, "evaluations", 7, eval_count_)) damaged_evaluation(st, 5, 6);
-  if (!point_of_row(st, layout_, out)) damaged_evaluation(st, 5, 6);
-  reused_ += sqlite3_column_int64(st, 8 + eval_count_) <= max_id_at_open_ ? 1 : 0;
-  return true;
+  if (st.row()) {
+    if (!intact(st, "evaluations", 7, eval_count_)) damaged_evaluation(st, 5, 6);
+    if (!point_of_row(st, layout_, out)) damaged_evaluation(st, 5, 6);
+    reused_ += sqlite3_column_int64(st, 8 + eval_count_) <= max_id_at_open_ ? 1 : 0;
+    return true;
+  }
+  for (const Pending& e : pending_)
+    if (bytes_of(e.p.x) == xb) {
+      out = e.p;
+      return true;
+    }
+  return false;
 }
 
 std::vector<std::pair<std::size_t, optim::PointEval>> StudyStore::stored_range(

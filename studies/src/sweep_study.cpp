@@ -40,6 +40,8 @@ SweepSummary::SweepSummary(const StudyConfig& cfg) : axes_(cfg.sweep.size()) {
   const int max_cells = axes_ == 1 ? kMaxCells : kMaxCells2;
   for (std::size_t a = 0; a < axes_ && a < 2; ++a) {
     steps_[a] = cfg.sweep[a].steps;
+    from_[a] = cfg.sweep[a].from;
+    step_[a] = steps_[a] > 1 ? (cfg.sweep[a].to - cfg.sweep[a].from) / (steps_[a] - 1) : 0.0;
     per_cell_[a] = (steps_[a] + max_cells - 1) / max_cells;
     cells_[a] = (steps_[a] + per_cell_[a] - 1) / per_cell_[a];
   }
@@ -91,6 +93,15 @@ void SweepSummary::add(std::size_t idx, const SweepPoint& p) {
 
 double SweepSummary::cell_coord(std::size_t c, int axis) const {
   return coord_sum_[c * 2 + static_cast<std::size_t>(axis)] / static_cast<double>(cell_n_[c]);
+}
+
+double SweepSummary::cell_center(std::size_t c, int axis) const {
+  const auto a = static_cast<std::size_t>(axis);
+  if (per_cell_[a] == 1) return cell_coord(c, axis);
+  const std::size_t index =
+      a == 0 ? c / static_cast<std::size_t>(cells_[1]) : c % static_cast<std::size_t>(cells_[1]);
+  const double k0 = static_cast<double>(index) * per_cell_[a];
+  return from_[a] + step_[a] * (k0 + 0.5 * (per_cell_[a] - 1));
 }
 
 double SweepSummary::cell_value(std::size_t c, std::size_t m) const {
@@ -205,6 +216,7 @@ int finish_partial(const StudyConfig& cfg, const RunOptions& opts, StudyStore& s
   summary["interrupted_by"] = signal_name(end.signal);
   summary["points"] = r.points;
   summary["points_done"] = r.done;
+  summary["partial_reason"] = end.partial;
   summary.update(store_json(sv));
   summary["warnings"] = warnings_json(cfg);
   summary["config"] = cfg.resolved;

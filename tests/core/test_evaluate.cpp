@@ -257,6 +257,9 @@ TEST(Evaluate, OverflowingMetricsAreNonFiniteNotFeasible) {
   const Evaluation ev = evaluate_trajectory(model, data, samples, EvalOptions{});
   EXPECT_FALSE(ev.feasible);
   EXPECT_EQ(ev.infeasibility.reason, Reason::NonFiniteInput);
+  // Reported at the last sample, with its pose (the sums overflow only there).
+  EXPECT_EQ(ev.infeasibility.t, samples.back().t);
+  EXPECT_EQ(ev.infeasibility.x, samples.back().x);
   // Derived constants that overflow are rejected when the model is built.
   p.rhoP = 1e308;
   p.radius = 10;

@@ -56,11 +56,17 @@ void expect_same(const TimeSeries& a, const TimeSeries& b) {
   ASSERT_EQ(a.t.size(), b.t.size());
   for (std::size_t k = 0; k < a.t.size(); ++k) {
     EXPECT_EQ(a.t[k], b.t[k]);
+    EXPECT_EQ(a.x[k], b.x[k]) << k;
     EXPECT_EQ(a.theta[k], b.theta[k]) << k;
-    EXPECT_EQ(a.tau[k], b.tau[k]) << k;
+    EXPECT_EQ(a.thetadot[k], b.thetadot[k]) << k;
     EXPECT_EQ(a.thetaddot[k], b.thetaddot[k]) << k;
+    EXPECT_EQ(a.tau[k], b.tau[k]) << k;
+    EXPECT_EQ(a.serial[k], b.serial[k]) << k;
+    EXPECT_EQ(a.parallel[k], b.parallel[k]) << k;
     EXPECT_EQ(a.split_defined[k], b.split_defined[k]) << k;
     if (a.split_defined[k]) {
+      EXPECT_EQ(a.tau_acc[k], b.tau_acc[k]) << k;
+      EXPECT_EQ(a.tau_vel[k], b.tau_vel[k]) << k;
       EXPECT_EQ(a.tau_grav[k], b.tau_grav[k]) << k;
     }
     EXPECT_EQ(a.cond[k], b.cond[k]) << k;
@@ -122,7 +128,10 @@ TEST(Streaming, GridEvaluationIsTheSampledTrajectorysBitForBit) {
   DesignParams other = paper_design();
   other.alpha1 = 1.2;
   other.beta = 0.6;
+  DesignParams heavy = paper_design();  // torques ~1e160: the sums overflow at the last sample
+  heavy.rho1 = heavy.rho2 = 1e160;
   const std::vector<Case> cases = {
+      {"overflowing sums: non_finite at the last sample", heavy, &paper, {0, 6.5, 0.0005}},
       {"paper", paper_design(), &paper, {0, 6.5, 0.0005}},  // 13001 samples, 4 blocks
       {"other design, through home", other, &home, {-2.9, 2.9, 0.0007}},
       {"infeasible", narrow, &paper, {0, 6.5, 0.0005}},

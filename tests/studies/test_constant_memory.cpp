@@ -193,8 +193,8 @@ TEST(SweepSummary, CellsAreTheMeansOfTheirFeasiblePointsAndTheBestIsTheFirstOfEq
       EXPECT_DOUBLE_EQ(sum.cell_coord(c, 0), sum_x / 3);
       EXPECT_EQ(sum.cell_coord(c, 1), sum_y / 3);  // three equal values
       EXPECT_EQ(sum.cell_shown(c, m), nf > 0) << ci << " " << cj;
-      if (nf > 0)
-        EXPECT_NEAR(sum.cell_value(c, m), sum_v / nf, 1e-15) << ci << " " << cj;
+      if (nf > 0)  // the same sums in the same order: equal to the last bit
+        EXPECT_EQ(sum.cell_value(c, m), sum_v / nf) << ci << " " << cj;
       else
         EXPECT_TRUE(std::isnan(sum.cell_value(c, m)));
     }
@@ -206,6 +206,31 @@ TEST(SweepSummary, CellsAreTheMeansOfTheirFeasiblePointsAndTheBestIsTheFirstOfEq
   ASSERT_TRUE(sum.best(m).found);
   EXPECT_EQ(sum.best(m).value, 0.5);
   EXPECT_EQ(sum.best(m).at, best->values);
+}
+
+TEST(SweepSummary, UnevenCellsAreDrawnOnARegularGrid) {
+  // 101 steps in cells of 2: 51 cells, the last of one step; a map's pixels stay evenly spaced.
+  const int s0 = SweepSummary::kMaxCells2 + 1;
+  const StudyConfig cfg = sweep_config(s0, 4);
+  SweepSummary sum(cfg);
+  ASSERT_EQ(sum.cell_steps(0), 2);
+  ASSERT_EQ(sum.cells(0), 51);
+  for (std::size_t idx = 0; idx < static_cast<std::size_t>(s0 * 4); ++idx) {
+    SweepPoint p;
+    p.values = {cfg.sweep[0].value(static_cast<int>(idx / 4)),
+                cfg.sweep[1].value(static_cast<int>(idx % 4))};
+    p.ev.feasible = true;
+    sum.add(idx, p);
+  }
+  const double h = 60.0 / (s0 - 1);
+  for (int ci = 0; ci < 51; ++ci) {
+    const auto c = static_cast<std::size_t>(ci * 4 + 1);
+    EXPECT_NEAR(sum.cell_center(c, 0), 60 + h * (2 * ci + 0.5), 1e-12) << ci;
+    EXPECT_EQ(sum.cell_center(c, 1), cfg.sweep[1].value(1));  // not binned: the point's value
+  }
+  // The last cell's points: its one step, 120; its mean is that, its centre half a step on.
+  EXPECT_EQ(sum.cell_coord(50 * 4, 0), 120.0);
+  EXPECT_NEAR(sum.cell_center(50 * 4, 0), 120 + h / 2, 1e-12);
 }
 
 TEST(SweepSummary, AnUnbinnedGridKeepsEveryPointAsItsOwnCell) {
@@ -246,7 +271,12 @@ std::pair<int, double> run_measured(const fs::path& config, const fs::path& out,
   return {rc, json::parse(slurp(out / "summary.json")).at("peak_memory_MB").get<double>()};
 }
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define SPM_TEST_SANITIZED 1  // clang
+#endif
+#endif
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__) || defined(SPM_TEST_SANITIZED)
 constexpr bool kSanitized = true;  // shadow memory and quarantine are the sanitizer's, not ours
 #else
 constexpr bool kSanitized = false;

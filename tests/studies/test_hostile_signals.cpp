@@ -53,6 +53,21 @@ std::string store_status(const fs::path& db) {
   return v;
 }
 
+/// How many evaluations the store holds (0 without a store).
+std::size_t stored_rows(const fs::path& db) {
+  sqlite3* h = nullptr;
+  std::size_t n = 0;
+  if (sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
+    sqlite3_stmt* st = nullptr;
+    if (sqlite3_prepare_v2(h, "SELECT COUNT(*) FROM evaluations", -1, &st, nullptr) == SQLITE_OK &&
+        sqlite3_step(st) == SQLITE_ROW)
+      n = static_cast<std::size_t>(sqlite3_column_int64(st, 0));
+    sqlite3_finalize(st);
+  }
+  sqlite3_close(h);
+  return n;
+}
+
 /// Waits (at most `limit`) for `p` to exist.
 bool wait_for(const fs::path& p, std::chrono::seconds limit = std::chrono::seconds(60)) {
   const auto t0 = Clock::now();
@@ -350,6 +365,43 @@ TEST(HostileSignals, APlotFolderLeftByAKilledRunIsRemovedByTheNextRun) {
   const std::vector<fs::path> now = plot_folders(tmp);
   ASSERT_EQ(now.size(), 1u);
   EXPECT_EQ(now[0].filename(), "spmopt-plot-1-recent");
+  keep_on_failure(d);
+}
+
+TEST(HostileSignals, ASweepOfSeveralChunksStoppedMidwayResumesReusingEveryStoredPoint) {
+  // 13500 points, more than three chunks of kSweepChunk: the resume reads each chunk's stored
+  // points back (stored_range), a chunk the stop cut short among them.
+  const fs::path d = temp_dir();
+  json cfg = json::parse(slurp(kConfigs + "/atlas_alpha1_alpha2.json"));
+  cfg.erase("workspace");
+  cfg["study"]["vary"]["alpha1_deg"]["steps"] = 150;
+  cfg["study"]["vary"]["alpha2_deg"]["steps"] = 90;
+  std::ofstream(d / "sweep.json") << cfg.dump(1);
+  const fs::path config = d / "sweep.json", out = d / "out";
+  std::size_t stored = 0;
+  {
+    test::SpmoptProcess p({"run", config.string(), "--out", out.string(), "--threads", "1"},
+                          d / "stopped.log");
+    const auto t0 = Clock::now();
+    while (stored_rows(out / "study.sqlite") < 5000 && seconds_since(t0) < 120)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    p.signal(SIGTERM);
+    const int rc = p.wait();
+    if (rc == 0) GTEST_SKIP() << "the sweep finished before the signal";
+    ASSERT_EQ(rc, 143) << slurp(d / "stopped.log");
+    stored = stored_rows(out / "study.sqlite");
+  }
+  ASSERT_GE(stored, 5000u);
+  ASSERT_LT(stored, 13500u);
+  const Result again =
+      spmopt("run " + config.string() + " --resume --quiet --threads 2 --out " + out.string());
+  ASSERT_EQ(again.rc, 0) << again.err;
+  const json sum = json::parse(slurp(out / "summary.json"));
+  EXPECT_EQ(sum["store"]["evaluations_reused"].get<std::size_t>(), stored);
+  EXPECT_EQ(stored_rows(out / "study.sqlite"), 13500u);
+  const Result full = spmopt("run " + config.string() + " --quiet --out " + (d / "full").string());
+  ASSERT_EQ(full.rc, 0) << full.err;
+  EXPECT_TRUE(slurp(out / "sweep.csv") == slurp(d / "full" / "sweep.csv"));
   keep_on_failure(d);
 }
 

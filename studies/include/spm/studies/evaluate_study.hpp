@@ -50,10 +50,10 @@ EvaluateResult run_evaluate(const StudyConfig& cfg);
 /// (EvalOptions::stop), and between its steps.
 EvaluateResult evaluate_design(const StudyConfig& cfg, const DesignParams& design, bool radius_scan,
                                AtomicFile* csv = nullptr);
-/// The bytes timeseries.csv takes per sample, about (its rows are 23 numbers of at most 24
-/// characters; rows of the paper trajectory take 477): what a study checks the disk against up
-/// front.
-inline constexpr double kTimeseriesBytesPerSample = 500;
+/// The bytes timeseries.csv takes per sample, about (its rows are 24 numbers of at most 24
+/// characters and their commas, 600 at most; rows of the paper trajectory take 477): what a
+/// study checks the disk against up front.
+inline constexpr double kTimeseriesBytesPerSample = 550;
 
 /// Runs the study, recording its evaluation into `store` (task "evaluate"); returns 0, 128 + the
 /// signal that stopped it (the outputs then say they are partial), or kExitOutputsIncomplete.

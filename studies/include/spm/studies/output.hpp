@@ -66,6 +66,7 @@ class AtomicFile {
   std::uint64_t bytes() const { return bytes_; }  ///< written so far
  private:
   void drain();
+  void put(const char* p, std::size_t n);  ///< writes n bytes from p, whatever the buffer holds
   [[noreturn]] void fail(const std::string& what, int err);
   std::string path_, tmp_, buf_;
   int fd_ = -1;

@@ -76,6 +76,10 @@ void check_output_folder(const std::string& dir, OutputMode mode);
 /// which changes no result) and of the trajectory file's bytes, as 16 hex digits.
 std::string config_hash(const StudyConfig& cfg);
 
+/// How many evaluations of `task` the store in `dir` holds, read without opening it for writing
+/// (no run recorded, nothing changed): for an estimate before a resume. 0 when there is no
+/// readable store; the store itself is checked when it is opened.
+std::size_t stored_evaluations(const std::string& dir, const std::string& task);
 /// Counts of failed or infeasible evaluations by reason, and the tasks whose solver failed.
 struct FaultSummary {
   std::vector<std::pair<std::string, std::size_t>> by_reason;  ///< reason, count (sorted)

@@ -63,12 +63,17 @@ class SweepSummary {
   /// metric m where it shows (NaN where it does not or is not finite), and whether any point
   /// shows it.
   double cell_coord(std::size_t c, int axis) const;
+  /// Where a map draws cell c on `axis`: its points' mean value when the axis is not binned,
+  /// else the centre of a full cell on the regular grid of cells (a map's pixels are even; the
+  /// last cell of an axis whose steps the cell size does not divide holds fewer points).
+  double cell_center(std::size_t c, int axis) const;
   double cell_value(std::size_t c, std::size_t m) const;
   bool cell_shown(std::size_t c, std::size_t m) const;
   std::size_t cell_count() const { return cell_n_.size(); }
 
  private:
   std::size_t axes_;
+  std::array<double, 2> from_{0, 0}, step_{0, 0};  ///< each axis's first value and step
   std::array<int, 2> steps_{1, 1}, cells_{1, 1}, per_cell_{1, 1};
   std::vector<const MetricDef*> metrics_;
   std::vector<Best> best_;
