@@ -31,9 +31,11 @@ jobs=$(nproc)
 # thread-count and Pareto-method tests, and test_studies' spmopt runs of sweep, optimize and
 # Pareto configs. Serial tests (core, CSV, bad-config corpus) gain nothing from TSan. The
 # default Pareto study (40 s in Release) is left to ASan: ParetoFrontIsFeasible... runs the
-# same parallel Pareto code on a smaller front.
+# same parallel Pareto code on a smaller front. So is the Pareto kill-and-resume test (355 s
+# under TSan, the slowest of the set): the store's concurrent writers are TSan's in the
+# optimize and sweep kill-and-resume tests, the parallel Pareto methods in Spmopt.ParetoFront...
 SPM_TSAN_TESTS='^(Optimize|Pareto|ParetoMethods|Faults|Journal|Store)\.|^Spmopt\.(AtlasSweep|OneParameterSweep|OptimizeStudies|OptimizeIsReproducible|StudiesWithNothingToPlot|EvaluationBudget|ParetoFront|ThreeObjectivePareto)'
-SPM_TSAN_EXCLUDE='^Spmopt\.DefaultParetoStudy'
+SPM_TSAN_EXCLUDE='^Spmopt\.DefaultParetoStudy|^Store\.ParetoResumedAfterSigkill'
 
 # spm_fuzz SECONDS: builds the libFuzzer targets with clang in build-fuzz/ and runs each for
 # SECONDS from the committed seeds (tests/fuzz/corpus/*), writing new inputs to
