@@ -812,11 +812,9 @@ void StudyStore::load() {
   std::map<std::string, std::size_t> stored_by_task;
   {
     // Every row, of whatever config, is checked; only this config's are used.
-    const std::string sql = "SELECT x, fault, model, seconds, config_hash, task, seq, " +
-                            eval_columns_ + ", checksum FROM evaluations";
-    Stmt st(db_, sql.c_str(), path_);
+    Stmt st(db_, eval_query("").c_str(), path_);
     while (st.row()) {
-      if (!intact(st, "evaluations", 7, eval_count_)) damaged_evaluation(st, 5, 6);
+      check_eval_row(st);
       if (st.column_text(4) != hash_) continue;
       ++stored_by_task[st.column_text(5)];
       optim::PointEval p;
@@ -855,6 +853,19 @@ void StudyStore::load() {
   }
 }
 
+std::string StudyStore::eval_query(const std::string& rest) const {
+  return "SELECT x, fault, model, seconds, config_hash, task, seq, " + eval_columns_ +
+         ", checksum, id FROM evaluations" + rest;
+}
+
+void StudyStore::check_eval_row(sqlite3_stmt* st) const {
+  if (!intact(st, "evaluations", 7, eval_count_)) damaged_evaluation(st, 5, 6);
+}
+
+bool StudyStore::recorded_earlier(sqlite3_stmt* st) const {
+  return sqlite3_column_int64(st, 8 + eval_count_) <= max_id_at_open_;
+}
+
 void StudyStore::damaged_evaluation(sqlite3_stmt* st, int task_col, int seq_col) const {
   damaged("table evaluations, row of task " + shown_text(st, task_col) + ", seq " +
           std::to_string(sqlite3_column_int64(st, seq_col)) +
@@ -891,17 +902,13 @@ bool StudyStore::find(const std::vector<double>& x, optim::PointEval& out) {
   // The first of equals, as the cache keeps it: the database's lowest id, then what is pending,
   // compared by their bytes (the exact design vector).
   const std::string xb = bytes_of(x);
-  const std::string sql = "SELECT x, fault, model, seconds, config_hash, task, seq, " +
-                          eval_columns_ +
-                          ", checksum, id FROM evaluations WHERE config_hash = ? AND x = ? "
-                          "ORDER BY id LIMIT 1";
-  Stmt st(db_, sql.c_str(), path_);
+  Stmt st(db_, eval_query(" WHERE config_hash = ? AND x = ? ORDER BY id LIMIT 1").c_str(), path_);
   st.text(1, hash_);
   sqlite3_bind_blob(st, 2, xb.data(), static_cast<int>(xb.size()), SQLITE_TRANSIENT);
   if (st.row()) {
-    if (!intact(st, "evaluations", 7, eval_count_)) damaged_evaluation(st, 5, 6);
+    check_eval_row(st);
     if (!point_of_row(st, layout_, out)) damaged_evaluation(st, 5, 6);
-    reused_ += sqlite3_column_int64(st, 8 + eval_count_) <= max_id_at_open_ ? 1 : 0;
+    reused_ += recorded_earlier(st) ? 1 : 0;
     return true;
   }
   for (const Pending& e : pending_)
@@ -916,24 +923,20 @@ std::vector<std::pair<std::size_t, optim::PointEval>> StudyStore::stored_range(
     const std::string& task, std::size_t first, std::size_t last) {
   std::lock_guard<std::mutex> l(m_);
   flush_locked();
-  const std::string sql = "SELECT x, fault, model, seconds, config_hash, task, seq, " +
-                          eval_columns_ +
-                          ", checksum, id FROM evaluations WHERE task = ? AND seq >= ? AND seq < "
-                          "? ORDER BY seq";
-  Stmt st(db_, sql.c_str(), path_);
+  Stmt st(db_, eval_query(" WHERE task = ? AND seq >= ? AND seq < ? ORDER BY seq").c_str(), path_);
   st.text(1, task);
   sqlite3_bind_int64(st, 2, static_cast<sqlite3_int64>(first));
   sqlite3_bind_int64(st, 3, static_cast<sqlite3_int64>(last));
   std::vector<std::pair<std::size_t, optim::PointEval>> out;
   while (st.row()) {
-    if (!intact(st, "evaluations", 7, eval_count_)) damaged_evaluation(st, 5, 6);
+    check_eval_row(st);
     if (st.column_text(4) != hash_) continue;
     const auto seq = sqlite3_column_int64(st, 6);
     optim::PointEval p;
     if (st.column_text(5) != task || seq < static_cast<sqlite3_int64>(first) ||
         seq >= static_cast<sqlite3_int64>(last) || !point_of_row(st, layout_, p))
       damaged_evaluation(st, 5, 6);
-    reused_ += sqlite3_column_int64(st, 8 + eval_count_) <= max_id_at_open_ ? 1 : 0;
+    reused_ += recorded_earlier(st) ? 1 : 0;
     out.emplace_back(static_cast<std::size_t>(seq), std::move(p));
   }
   return out;

@@ -169,6 +169,14 @@ class StudyStore : public optim::Journal {
   [[noreturn]] void damaged(const std::string& what) const;
   /// damaged() for an evaluations row whose checksum fails (its task and seq in those cells).
   [[noreturn]] void damaged_evaluation(sqlite3_stmt* st, int task_col, int seq_col) const;
+  /// The query of evaluations rows that load, find and stored_range read: x, fault, model,
+  /// seconds, config_hash (4), task (5), seq (6), the checksummed columns from 7, checksum and
+  /// id; `rest` after "FROM evaluations".
+  std::string eval_query(const std::string& rest) const;
+  /// Throws (damaged) unless such a row matches its checksum.
+  void check_eval_row(sqlite3_stmt* st) const;
+  /// Whether such a row was recorded before this store was opened (its id).
+  bool recorded_earlier(sqlite3_stmt* st) const;
   /// Throws (damaged) unless a tasks row (its columns from cell 0) matches its checksum.
   void check_task_row(sqlite3_stmt* st) const;
   /// A finished task's checked row: its evaluations count and record, or nothing.
