@@ -65,15 +65,12 @@ std::string timeseries_csv(const TimeSeries& s) {
   return out;
 }
 
-namespace {
-/// The metric table's rows that sweep.csv has columns for.
 std::vector<const MetricDef*> sweep_columns(const StudyConfig& cfg) {
   std::vector<const MetricDef*> cols;
   for (const MetricDef& d : metric_table())
     if (!d.needs_workspace || cfg.workspace) cols.push_back(&d);
   return cols;
 }
-}  // namespace
 
 std::string sweep_csv_header(const StudyConfig& cfg) {
   std::string out;
@@ -84,8 +81,8 @@ std::string sweep_csv_header(const StudyConfig& cfg) {
   return out + ",infeasible_reason,infeasible_t_s,infeasible_leg\n";
 }
 
-void append_sweep_row(std::string& row, const StudyConfig& cfg, const SweepPoint& p) {
-  const std::vector<const MetricDef*> cols = sweep_columns(cfg);
+void append_sweep_row(std::string& row, const std::vector<const MetricDef*>& cols,
+                      const SweepPoint& p) {
   for (double v : p.values) {
     append17(row, v);
     row += ',';

@@ -270,6 +270,7 @@ int run_sweep_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore& 
   auto csv =
       std::make_shared<AtomicFile>((std::filesystem::path(opts.out_dir) / "sweep.csv").string());
   csv->write(sweep_csv_header(cfg));
+  const std::vector<const MetricDef*> cols = sweep_columns(cfg);
   std::string row;
   SweepPoint pt;
   std::size_t idx = 0;
@@ -286,7 +287,7 @@ int run_sweep_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore& 
     pt.workspace = pe.workspace;
     sum.add(idx++, pt);
     row.clear();
-    append_sweep_row(row, cfg, pt);
+    append_sweep_row(row, cols, pt);
     csv->write(row);
     return true;
   });

@@ -32,7 +32,10 @@ void append_timeseries_row(std::string& out, double t, const Eigen::Vector3d& x,
 /// infeasible.
 /// Its header line (with the newline) and one row.
 std::string sweep_csv_header(const StudyConfig& cfg);
-void append_sweep_row(std::string& out, const StudyConfig& cfg, const SweepPoint& p);
+/// The metric table's rows that sweep.csv has columns for (workspace ones with a workspace).
+std::vector<const MetricDef*> sweep_columns(const StudyConfig& cfg);
+void append_sweep_row(std::string& out, const std::vector<const MetricDef*>& cols,
+                      const SweepPoint& p);
 /// history.csv: every evaluation of every start, in order.
 std::string history_csv(const optim::ProblemSpec& spec, const optim::OptimizeResult& r);
 
