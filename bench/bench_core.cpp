@@ -40,11 +40,54 @@ void run_samples(benchmark::State& state, bool split) {
 void BM_SampleTorqueAndCond(benchmark::State& state) { run_samples(state, false); }
 void BM_SampleWithSplit(benchmark::State& state) { run_samples(state, true); }
 
-void run_trajectory(benchmark::State& state, bool split, bool resample) {
+/// The vectorized kernel alone (spm/simd.hpp) over the paper samples, packed once: what
+/// evaluate_sample computes, kBlock samples per call, with the processor's best instruction set.
+void run_kernel(benchmark::State& state, bool split) {
+  const Model model(paper_design());
+  const SimdIsa isa = resolve_simd_isa(SimdIsa::Auto);
+  state.SetLabel(to_string(isa));
+  if (isa == SimdIsa::Scalar) {
+    state.SkipWithError("no vectorized kernel on this machine");
+    return;
+  }
+  const auto& samples = paper_samples();
+  // The blocks, packed as evaluate_trajectory packs them.
+  std::vector<simd::Block> blocks((samples.size() + simd::kBlock - 1) / simd::kBlock);
+  for (std::size_t k = 0; k < blocks.size() * simd::kBlock; ++k) {
+    const PoseSample& s = samples[std::min(k, samples.size() - 1)];
+    simd::Block& b = blocks[k / simd::kBlock];
+    const std::size_t j = k % simd::kBlock;
+    for (int e = 0; e < 9; ++e) b.in[simd::kRp + e][j] = s.Rp.data()[e];
+    for (int e = 0; e < 3; ++e) {
+      b.in[simd::kOmega + e][j] = s.omega[e];
+      b.in[simd::kOmegadot + e][j] = s.omegadot[e];
+      b.in[simd::kAccel + e][j] = s.accel[e];
+    }
+  }
+  simd::ModelConsts c = simd_model_consts(model, EvalOptions{});
+  for (auto _ : state) {
+    for (simd::Block& b : blocks) {
+      simd::evaluate_block(isa, c, b, simd::kBlock, split);
+      benchmark::DoNotOptimize(b.out[simd::kTau][0]);
+    }
+  }
+  const double n = static_cast<double>(blocks.size() * simd::kBlock);
+  state.counters["samples_per_s"] =
+      benchmark::Counter(n, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["time_per_sample"] = benchmark::Counter(
+      n, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+void BM_VectorizedSampleTorqueAndCond(benchmark::State& state) { run_kernel(state, false); }
+void BM_VectorizedSampleWithSplit(benchmark::State& state) { run_kernel(state, true); }
+
+void run_trajectory(benchmark::State& state, bool split, bool resample,
+                    SimdIsa isa = SimdIsa::Auto) {
   const Model model(paper_design());
   Data data(model);
   EvalOptions opts;
   opts.compute_split = split;
+  opts.simd = isa;
+  state.SetLabel(to_string(resolve_simd_isa(isa)));
   const HarmonicTrajectory traj = HarmonicTrajectory::paper();
   for (auto _ : state) {
     if (resample) {
@@ -62,6 +105,12 @@ void run_trajectory(benchmark::State& state, bool split, bool resample) {
 
 void BM_PaperTrajectory(benchmark::State& state) { run_trajectory(state, false, false); }
 void BM_PaperTrajectoryWithSplit(benchmark::State& state) { run_trajectory(state, true, false); }
+void BM_PaperTrajectoryScalar(benchmark::State& state) {
+  run_trajectory(state, false, false, SimdIsa::Scalar);
+}
+void BM_PaperTrajectoryWithSplitScalar(benchmark::State& state) {
+  run_trajectory(state, true, false, SimdIsa::Scalar);
+}
 void BM_PaperTrajectoryIncludingSampling(benchmark::State& state) {
   run_trajectory(state, true, true);
 }
@@ -92,8 +141,12 @@ void BM_ModelConstruction(benchmark::State& state) {
 
 BENCHMARK(BM_SampleTorqueAndCond);
 BENCHMARK(BM_SampleWithSplit);
+BENCHMARK(BM_VectorizedSampleTorqueAndCond);
+BENCHMARK(BM_VectorizedSampleWithSplit);
 BENCHMARK(BM_PaperTrajectory)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PaperTrajectoryWithSplit)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_PaperTrajectoryScalar)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_PaperTrajectoryWithSplitScalar)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PaperTrajectoryIncludingSampling)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PaperTrajectoryGradient)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ModelConstruction);

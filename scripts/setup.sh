@@ -5,7 +5,7 @@ set -euo pipefail
 
 SPM_PACKAGES=(
   cmake g++ make pkg-config
-  libeigen3-dev
+  libeigen3-dev libxsimd-dev
   libgtest-dev
   libbenchmark-dev
   nlohmann-json3-dev

@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <numbers>
 #include <sstream>
 
@@ -172,6 +173,46 @@ void TimeSeries::reserve(std::size_t n) {
   split_defined.reserve(n);
 }
 
+simd::ModelConsts simd_model_consts(const Model& model, const EvalOptions& opts) {
+  simd::ModelConsts c{};
+  c.c_a1 = model.c_a1;
+  c.s_a1 = model.s_a1;
+  c.c_a2 = model.c_a2;
+  c.s_a2 = model.s_a2;
+  auto put = [](double(&d)[3], const Eigen::Vector3d& v) {
+    for (int e = 0; e < 3; ++e) d[e] = v[e];
+  };
+  for (int i = 0; i < 3; ++i) {
+    put(c.u[i], model.u[i]);
+    put(c.x[i], model.x[i]);
+    put(c.y[i], model.y[i]);
+    put(c.v0[i], model.v0[i]);
+    c.mode[i] = static_cast<double>(model.mode[i]);
+    c.proximal_axial_inertia[i] = model.proximal_axial_inertia[i];
+    for (int k = 0; k < 3; ++k) c.carried_inertia[i][k] = model.carried_inertia(i, k);
+  }
+  put(c.mg_P, model.platform_mass * model.gravity);
+  put(c.mg_1, model.proximal.mass * model.gravity);
+  put(c.mg_2, model.distal.mass * model.gravity);
+  put(c.mg_L, model.payload_mass * model.gravity);
+  put(c.platform_com, model.platform_com);
+  put(c.payload_com, model.payload_com);
+  c.prox_com_e = model.proximal.com_e;
+  c.prox_com_n = model.proximal.com_n;
+  c.dist_a = model.distal.a;
+  c.dist_com_e = model.distal.com_e;
+  c.dist_com_n = model.distal.com_n;
+  c.dist_k = model.distal.k;
+  c.dist_s_ee = model.distal.s_ee;
+  c.dist_s_nn = model.distal.s_nn;
+  c.dist_s_en = model.distal.s_en;
+  c.serial_tol = opts.serial_tol;
+  c.parallel_tol = opts.parallel_tol;
+  c.sa1sa2 = model.s_a1 * model.s_a2;
+  c.sa2_cubed = model.s_a2 * model.s_a2 * model.s_a2;
+  return c;
+}
+
 namespace {
 /// What evaluate_trajectory carries from sample to sample: the running sums and the previous
 /// sample's power, time, intermediate axes and their rates, and det A.
@@ -272,15 +313,86 @@ class TrajectoryAccumulator {
   std::array<Eigen::Vector3d, 3> prev_w_, prev_wdot_;
 };
 
+/// Which samples' link clearance cannot be the trajectory's least (docs/CONVENTIONS.md section
+/// 9), from the last one computed exactly (the reference): a link is a rigid arc, so between two
+/// poses no point of it moves farther than the angle of the link's rotation, and the distance
+/// between two arcs changes by at most the sum of their two displacements (the triangle
+/// inequality on the sphere). A rotation R of angle phi has |R - I|_F = 2 sqrt(2) sin(phi/2):
+/// with the link's frame F = (e, n, e x n) (proximal: u, n_prox; distal: w, n_dist), phi = 2
+/// asin(|F_k - F_ref|_F / (2 sqrt 2)). A sample whose clearance is then provably above the least
+/// so far by a margin is excluded; the least value and its first sample, time and pair are
+/// those of computing every sample.
+class ClearanceScreen {
+ public:
+  /// Whether the clearance at `data`'s pose is provably above `least_deg` (then it need not be
+  /// computed).
+  bool excludes(const Data& data, double least_deg) const {
+    if (!have_) return false;
+    if (least_deg <= 0) return true;  // nothing is below 0; the first crossing is kept
+    const double room = ref_deg_ - least_deg - kMarginDeg;  // what the links may move, deg
+    if (!(room > 0)) return false;
+    // The two largest chord-like displacements c = |F - F_ref|_F / sqrt 2 (<= 2).
+    double c1 = 0, c2 = 0;
+    auto take = [&](double c) {
+      if (c > c1) {
+        c2 = c1;
+        c1 = c;
+      } else if (c > c2) {
+        c2 = c;
+      }
+    };
+    for (int i = 0; i < 3; ++i) {
+      take((data.n_prox[i] - n_prox_[i]).norm());  // about u_i: |dF|_F / sqrt 2 = |d n_prox|
+      const Eigen::Vector3d b = data.w[i].cross(data.n_dist[i]);
+      take(std::sqrt(((data.w[i] - w_[i]).squaredNorm() +
+                      (data.n_dist[i] - n_dist_[i]).squaredNorm() + (b - b_[i]).squaredNorm()) /
+                     2));
+    }
+    constexpr double deg = 180.0 / std::numbers::pi;
+    // 2 asin(c/2) <= (pi/2) c: the cheap bound first, then the angles themselves.
+    if (std::numbers::pi / 2 * (c1 + c2) * deg < room) return true;
+    auto angle = [](double c) { return 2 * std::asin(std::min(1.0, c / 2)); };
+    return (angle(c1) + angle(c2)) * deg < room;
+  }
+  /// The pose of `data`, whose clearance `deg` was computed, becomes the reference.
+  void reference(const Data& data, double deg) {
+    have_ = true;
+    ref_deg_ = deg;
+    for (int i = 0; i < 3; ++i) {
+      n_prox_[i] = data.n_prox[i];
+      w_[i] = data.w[i];
+      n_dist_[i] = data.n_dist[i];
+      b_[i] = data.w[i].cross(data.n_dist[i]);
+    }
+  }
+
+ private:
+  /// Far above the rounding of a clearance (about 1e-13 deg) and of the frames (1e-15).
+  static constexpr double kMarginDeg = 1e-9;
+  bool have_ = false;
+  double ref_deg_ = 0;
+  std::array<Eigen::Vector3d, 3> n_prox_, w_, n_dist_, b_;
+};
+
 /// One evaluation of a trajectory fed a block of samples at a time: the per-sample checks, the
 /// continuity checks across samples and blocks, the metrics and the sink.
 class TrajectoryRun {
  public:
   TrajectoryRun(const Model& model, Data& data, const EvalOptions& opts, SampleSink* sink)
-      : model_(model), data_(data), opts_(opts), o_(opts), sink_(sink), acc_(ev_.metrics) {
+      : model_(model),
+        data_(data),
+        opts_(opts),
+        o_(opts),
+        sink_(sink),
+        acc_(ev_.metrics),
+        isa_(resolve_simd_isa(opts.simd)) {
     throw_if_invalid(opts.validate(), "EvalOptions");
     ev_.metrics.moving_mass_kg = model.moving_mass;
     o_.compute_angles = sink != nullptr;
+    if (isa_ != SimdIsa::Scalar) {
+      consts_ = simd_model_consts(model, opts);
+      block_ = std::make_unique<simd::Block>();
+    }
   }
 
   /// The next block of samples; false once the evaluation is over (an infeasible sample, or a
@@ -292,24 +404,111 @@ class TrajectoryRun {
       done_ = true;
       return false;
     }
-    for (const PoseSample& s : block) {
-      SampleStatus st = evaluate_sample(model_, data_, s, o_);
-      std::array<Eigen::Vector3d, 3> wdot;
-      if (st.ok()) acc_.check_continuity(data_, s, k_, opts_.branch_jump_tol_rad, st, wdot);
-      if (!st.ok()) {
-        ev_.infeasibility = {st.reason, s.t, st.leg, s.x};
-        done_ = true;
-        return false;
+    if (isa_ == SimdIsa::Scalar) {
+      for (const PoseSample& s : block)
+        if (!add(s, evaluate_sample(model_, data_, s, o_))) return false;
+      return true;
+    }
+    for (std::size_t b = 0; b < block.size(); b += simd::kBlock) {
+      const int n = static_cast<int>(std::min<std::size_t>(simd::kBlock, block.size() - b));
+      const std::span<const PoseSample> part = block.subspan(b, static_cast<std::size_t>(n));
+      pack(part);
+      simd::evaluate_block(isa_, consts_, *block_, n, o_.compute_split);
+      for (int j = 0; j < n; ++j) {
+        const PoseSample& s = part[static_cast<std::size_t>(j)];
+        // A lane the kernel did not settle (or a non-finite input) is the scalar path's.
+        const SampleStatus st = block_->ok[j] == 1.0 && input_ok_[static_cast<std::size_t>(j)]
+                                    ? unpack(s, j)
+                                    : evaluate_sample(model_, data_, s, o_);
+        if (!add(s, st)) return false;
       }
-      // The link clearance (section 9) of the feasible sample: its axes are those of the IK.
-      const LinkClearance clearance = link_clearance(model_, data_);
-      const double clearance_deg = clearance.degrees();
-      acc_.add(data_, s, k_, st.split_defined, wdot, clearance, clearance_deg);
-      if (sink_) sink_->add(s, data_, st.split_defined, clearance_deg);
-      last_x_ = s.x;
-      ++k_;
     }
     return true;
+  }
+
+  /// Sample s evaluated (status st, data_ filled): the continuity checks, the clearance, the
+  /// metrics and the sink. False (and the evaluation over) when it is infeasible.
+  bool add(const PoseSample& s, SampleStatus st) {
+    std::array<Eigen::Vector3d, 3> wdot;
+    if (st.ok()) acc_.check_continuity(data_, s, k_, opts_.branch_jump_tol_rad, st, wdot);
+    if (!st.ok()) {
+      ev_.infeasibility = {st.reason, s.t, st.leg, s.x};
+      done_ = true;
+      return false;
+    }
+    // The link clearance (section 9) of the feasible sample: its axes are those of the IK.
+    // Without a sink only its least value and where it is first attained are kept, so a sample
+    // that provably cannot reach the least so far is not computed (clearance_screen).
+    LinkClearance clearance;
+    double clearance_deg = std::numeric_limits<double>::infinity();
+    if (sink_ || !screen_.excludes(data_, ev_.metrics.link_clearance_deg)) {
+      clearance = link_clearance(model_, data_);
+      clearance_deg = clearance.degrees();
+      if (!sink_) screen_.reference(data_, clearance_deg);
+    }
+    acc_.add(data_, s, k_, st.split_defined, wdot, clearance, clearance_deg);
+    if (sink_) sink_->add(s, data_, st.split_defined, clearance_deg);
+    last_x_ = s.x;
+    ++k_;
+    return true;
+  }
+
+  /// The kernel's inputs from `part` (at most kBlock samples); the columns past them repeat the
+  /// last one. Fills input_ok_ (finite inputs).
+  void pack(std::span<const PoseSample> part) {
+    simd::Block& b = *block_;
+    const int n = static_cast<int>(part.size());
+    for (int j = 0; j < simd::kBlock; ++j) {
+      const PoseSample& s = part[static_cast<std::size_t>(std::min(j, n - 1))];
+      if (j < n) input_ok_[static_cast<std::size_t>(j)] = finite(s);
+      const double* R = s.Rp.data();  // column-major
+      for (int e = 0; e < 9; ++e) b.in[simd::kRp + e][j] = R[e];
+      for (int e = 0; e < 3; ++e) {
+        b.in[simd::kOmega + e][j] = s.omega[e];
+        b.in[simd::kOmegadot + e][j] = s.omegadot[e];
+        b.in[simd::kAccel + e][j] = s.accel[e];
+      }
+    }
+  }
+
+  /// data_ from the kernel's lane j for sample s (the fields SampleSink documents), and its
+  /// status: feasible, the split where split_defined_at.
+  SampleStatus unpack(const PoseSample& s, int j) {
+    const simd::Block& b = *block_;
+    auto vec = [&](int col) {
+      return Eigen::Vector3d(b.out[col][j], b.out[col + 1][j], b.out[col + 2][j]);
+    };
+    data_.Rp = s.Rp;
+    for (int i = 0; i < 3; ++i) {
+      data_.v[i] = vec(simd::kV + 3 * i);
+      data_.w[i] = vec(simd::kW + 3 * i);
+      data_.n_prox[i] = vec(simd::kNProx + 3 * i);
+      data_.n_dist[i] = vec(simd::kNDist + 3 * i);
+      data_.uxw[i] = vec(simd::kUxw + 3 * i);
+    }
+    data_.cos_theta = vec(simd::kCosTheta);
+    data_.sin_theta = vec(simd::kSinTheta);
+    data_.Bdiag = vec(simd::kBdiag);
+    data_.serial_measure = vec(simd::kSerial);
+    data_.parallel_measure = b.out[simd::kParallel][j];
+    data_.detA = b.out[simd::kDetA][j];
+    data_.cond = b.out[simd::kCond][j];
+    data_.thetadot = vec(simd::kThetadot);
+    data_.thetaddot = vec(simd::kThetaddot);
+    data_.tau = vec(simd::kTau);
+    data_.omega = s.omega;
+    data_.omegadot = s.omegadot;
+    data_.ik_status = KinStatus::Ok;
+    data_.ik_leg = -1;
+    if (o_.compute_angles) joint_angles(model_, data_);
+    SampleStatus st;
+    if (split_defined_at(s, o_)) {
+      data_.tau_acc = vec(simd::kTauAcc);
+      data_.tau_vel = vec(simd::kTauVel);
+      data_.tau_grav = vec(simd::kTauGrav);
+      st.split_defined = true;
+    }
+    return st;
   }
 
   /// The evaluation, after the last block (`total`: the trajectory's samples).
@@ -339,6 +538,11 @@ class TrajectoryRun {
   std::size_t k_ = 0;
   bool done_ = false;
   Eigen::Vector3d last_x_ = Eigen::Vector3d::Zero();
+  ClearanceScreen screen_;
+  SimdIsa isa_;
+  simd::ModelConsts consts_{};
+  std::unique_ptr<simd::Block> block_;  // one per evaluation, not per sample
+  std::array<bool, simd::kBlock> input_ok_{};
 };
 }  // namespace
 

@@ -404,7 +404,9 @@ TEST(Clearance, MetricIsTheSmallestPerSampleClearanceAndSaysWhere) {
     const Model model = with_layers(paper_design(), layers);
     Data data(model), d(model);
     TimeSeries s;
-    const Evaluation ev = evaluate_trajectory(model, data, samples, EvalOptions{}, &s);
+    EvalOptions reference;  // the scalar path: bit for bit the per-sample pass below
+    reference.simd = SimdIsa::Scalar;
+    const Evaluation ev = evaluate_trajectory(model, data, samples, reference, &s);
     ASSERT_TRUE(ev.feasible) << ev.infeasibility.message();
     ASSERT_EQ(s.link_clearance_deg.size(), samples.size());
     double least = std::numeric_limits<double>::infinity();

@@ -284,7 +284,9 @@ TEST(Evaluate, EveryMetricMatchesAnIndependentPassOverTheSamples) {
     const Model model(p);
     Data data(model);
     TimeSeries s;
-    const Evaluation ev = evaluate_trajectory(model, data, samples, EvalOptions{}, &s);
+    EvalOptions reference;  // the scalar path: bit for bit the per-sample pass below
+    reference.simd = SimdIsa::Scalar;
+    const Evaluation ev = evaluate_trajectory(model, data, samples, reference, &s);
     if (!ev.feasible) continue;
     ++checked;
     Eigen::Vector3d peak = Eigen::Vector3d::Zero(), sq = Eigen::Vector3d::Zero();

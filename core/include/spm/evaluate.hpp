@@ -16,6 +16,7 @@
 #include "spm/dynamics.hpp"
 #include "spm/kinematics.hpp"
 #include "spm/model.hpp"
+#include "spm/simd.hpp"
 #include "spm/trajectory.hpp"
 #include "spm/validation.hpp"
 
@@ -40,6 +41,11 @@ struct EvalOptions {
   /// evaluate_sample: fill data.theta (three atan2). evaluate_trajectory sets it itself: the
   /// angles are needed only for its time series.
   bool compute_angles = true;
+  /// evaluate_trajectory: the instruction set of its vectorized kernel (spm/simd.hpp); Auto is
+  /// the processor's best (or SPM_SIMD's), Scalar the reference path of evaluate_sample alone.
+  /// Both give the same feasibility, reasons, times and legs, and metrics equal to rounding
+  /// (tests/core/test_simd.cpp); evaluate_sample is always scalar.
+  SimdIsa simd = SimdIsa::Auto;
   /// Cancellation: when set, evaluate_trajectory reads it every kStopCheckSamples samples and,
   /// once it is non-zero, returns at once with Evaluation::stopped (the results are then
   /// partial). Never read per sample; null (the default) evaluates every sample.
@@ -126,6 +132,10 @@ struct Metrics {
   LinkClearanceAt link_clearance_at;
 };
 
+/// The vectorized kernel's constants of `model` (formed as the scalar path forms them) with the
+/// tolerances of `opts`.
+simd::ModelConsts simd_model_consts(const Model& model, const EvalOptions& opts);
+
 /// True when every field is finite (every row of the metric table, spm/metric_table.hpp).
 bool all_finite(const Metrics& m);
 
@@ -157,7 +167,9 @@ inline constexpr std::size_t kStopCheckSamples = 4096;
 /// Receives evaluate_trajectory's feasible samples in order, as they are evaluated: what a
 /// TimeSeries holds of each, without keeping them (a writer that streams them to a file, a
 /// bounded summary). `data` is the sample's workspace, valid during the call only; the split
-/// terms are set only where `split_defined`.
+/// terms are set only where `split_defined`. On the vectorized path (EvalOptions::simd) only
+/// these fields of `data` are set: Rp, v, w, n_prox, n_dist, uxw, cos_theta, sin_theta, theta,
+/// Bdiag, serial_measure, parallel_measure, detA, cond, thetadot, thetaddot, tau and the split.
 class SampleSink {
  public:
   virtual ~SampleSink() = default;
