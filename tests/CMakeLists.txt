@@ -50,7 +50,8 @@ spm_test(test_core spm::core
   core/test_split_terms.cpp
   core/test_payload.cpp
   core/test_clearance.cpp
-  core/test_streaming.cpp)
+  core/test_streaming.cpp
+  core/test_gradient.cpp)
 
 spm_test(test_studies spm::studies
   studies/test_config_errors.cpp

@@ -11,6 +11,21 @@
 
 namespace spm::ad {
 
+namespace detail {
+/// 8 doubles as one GCC vector (one AVX-512 register where the code is compiled for it, four
+/// SSE2 registers in the baseline build), alignment 8 so that it can sit anywhere in memory.
+using Lanes8 = double __attribute__((vector_size(64), aligned(8)));
+
+/// Whether Dual<T, N>'s derivative part is computed as one Lanes8.
+template <class T, int N>
+inline constexpr bool kLanes8 = std::is_same_v<T, double>&& N == 8;
+
+/// Loads 8 derivatives into a vector (a plain unaligned load once inlined).
+inline void load(Lanes8& x, const std::array<double, 8>& a) { __builtin_memcpy(&x, a.data(), 64); }
+/// Stores a vector into 8 derivatives.
+inline void store(std::array<double, 8>& a, const Lanes8& x) { __builtin_memcpy(a.data(), &x, 64); }
+}  // namespace detail
+
 template <class T, int N>
 struct Dual {
   T v{};
@@ -37,31 +52,65 @@ struct Dual {
   friend Dual operator-(const Dual& a) {
     Dual r;
     r.v = -a.v;
-    for (int k = 0; k < N; ++k) r.d[k] = -a.d[k];
+    if constexpr (detail::kLanes8<T, N>) {
+      detail::Lanes8 x;
+      detail::load(x, a.d);
+      detail::store(r.d, -x);
+    } else {
+      for (int k = 0; k < N; ++k) r.d[k] = -a.d[k];
+    }
     return r;
   }
   friend Dual operator+(const Dual& a, const Dual& b) {
     Dual r;
     r.v = a.v + b.v;
-    for (int k = 0; k < N; ++k) r.d[k] = a.d[k] + b.d[k];
+    if constexpr (detail::kLanes8<T, N>) {
+      detail::Lanes8 x, y;
+      detail::load(x, a.d);
+      detail::load(y, b.d);
+      detail::store(r.d, x + y);
+    } else {
+      for (int k = 0; k < N; ++k) r.d[k] = a.d[k] + b.d[k];
+    }
     return r;
   }
   friend Dual operator-(const Dual& a, const Dual& b) {
     Dual r;
     r.v = a.v - b.v;
-    for (int k = 0; k < N; ++k) r.d[k] = a.d[k] - b.d[k];
+    if constexpr (detail::kLanes8<T, N>) {
+      detail::Lanes8 x, y;
+      detail::load(x, a.d);
+      detail::load(y, b.d);
+      detail::store(r.d, x - y);
+    } else {
+      for (int k = 0; k < N; ++k) r.d[k] = a.d[k] - b.d[k];
+    }
     return r;
   }
   friend Dual operator*(const Dual& a, const Dual& b) {
     Dual r;
     r.v = a.v * b.v;
-    for (int k = 0; k < N; ++k) r.d[k] = a.d[k] * b.v + a.v * b.d[k];
+    if constexpr (detail::kLanes8<T, N>) {
+      detail::Lanes8 x, y;
+      detail::load(x, a.d);
+      detail::load(y, b.d);
+      detail::store(r.d, x * b.v + a.v * y);
+    } else {
+      for (int k = 0; k < N; ++k) r.d[k] = a.d[k] * b.v + a.v * b.d[k];
+    }
     return r;
   }
   friend Dual operator/(const Dual& a, const Dual& b) {
     Dual r;
     r.v = a.v / b.v;
-    for (int k = 0; k < N; ++k) r.d[k] = (a.d[k] - r.v * b.d[k]) / b.v;
+    if constexpr (detail::kLanes8<T, N>) {
+      detail::Lanes8 x, y;
+      detail::load(x, a.d);
+      detail::load(y, b.d);
+      detail::store(r.d, (x - r.v * y) / b.v);
+    } else {
+      for (int k = 0; k < N; ++k) r.d[k] = (a.d[k] - r.v * b.d[k]) / b.v;
+    }
     return r;
   }
   friend bool operator<(const Dual& a, const Dual& b) { return a.v < b.v; }
@@ -75,7 +124,13 @@ struct Dual {
   static Dual chain(const Dual& a, const T& fv, const T& dfv) {
     Dual r;
     r.v = fv;
-    for (int k = 0; k < N; ++k) r.d[k] = dfv * a.d[k];
+    if constexpr (detail::kLanes8<T, N>) {
+      detail::Lanes8 x;
+      detail::load(x, a.d);
+      detail::store(r.d, dfv * x);
+    } else {
+      for (int k = 0; k < N; ++k) r.d[k] = dfv * a.d[k];
+    }
     return r;
   }
 
@@ -123,7 +178,14 @@ struct Dual {
     Dual r;
     r.v = atan2(y.v, x.v);
     const T den = x.v * x.v + y.v * y.v;
-    for (int k = 0; k < N; ++k) r.d[k] = (x.v * y.d[k] - y.v * x.d[k]) / den;
+    if constexpr (detail::kLanes8<T, N>) {
+      detail::Lanes8 xd, yd;
+      detail::load(xd, x.d);
+      detail::load(yd, y.d);
+      detail::store(r.d, (x.v * yd - y.v * xd) / den);
+    } else {
+      for (int k = 0; k < N; ++k) r.d[k] = (x.v * y.d[k] - y.v * x.d[k]) / den;
+    }
     return r;
   }
   friend Dual abs(const Dual& a) { return a.v < T(0) ? -a : a; }

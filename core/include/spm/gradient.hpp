@@ -30,59 +30,65 @@ struct TrajectoryGradient {
   /// Link clearance per sample, deg (docs/CONVENTIONS.md section 9): the active pair's distance
   /// (the pair of the smallest one), 0 with derivative 0 where links cross.
   std::vector<DesignDual> link_clearance_deg;
+  /// Per sample: the mechanical power sum |tau_i thetadot_i| and the split terms (0 where the
+  /// split is not defined, split[k] = 0).
+  std::vector<DesignDual> power;
+  std::vector<Eigen::Matrix<DesignDual, 3, 1>> tau_acc, tau_vel, tau_grav;
+  std::vector<char> split;
   DesignDual rms_torque, mean_inverse_cond, energy, moving_mass;
   /// Over the split samples.
   DesignDual rms_tau_acc, rms_tau_vel, rms_tau_grav, rms_tau_split, gravity_rms_share;
 };
 
+/// The instruction set the per-sample gradient code runs with: the baseline build (x86-64 SSE2)
+/// or a copy compiled for AVX-512 (its 8 derivative lanes fill one register), picked at run time
+/// where the CPU and the OS support it. Both give the same numbers to the bit.
+enum class GradientIsa { Baseline, Avx512 };
+
+/// The fastest GradientIsa this CPU runs (Avx512 where __builtin_cpu_supports says so).
+GradientIsa best_gradient_isa();
+
+/// One sample of trajectory_gradient: fills out's per-sample entries k (tau, serial, thetadot,
+/// cond, parallel, link_clearance_deg, power, tau_acc, tau_vel, tau_grav, split; the split terms
+/// 0 where split_defined_at is false). Throws std::invalid_argument for Avx512 on a CPU without.
+void trajectory_gradient_sample(const ModelTpl<DesignDual>& model, const PoseSample& s,
+                                const EvalOptions& opts, TrajectoryGradient& out, std::size_t k,
+                                GradientIsa isa);
+
 /// Gradients of the metrics of a trajectory that evaluate_trajectory() found feasible, with
 /// `params` seeded (directions set on the parameters that vary). The values (`.v`) equal the
 /// double path's. Samples are processed in parallel by the caller-provided `for_each`
 /// (signature void(size_t n, F f) calling f(k) for every k), then reduced in sample order, so the
-/// result does not depend on the thread count.
+/// result does not depend on the thread count (nor on `isa`).
 template <class ForEach>
 void trajectory_gradient(const DesignParamsTpl<DesignDual>& params,
                          std::span<const PoseSample> samples, const EvalOptions& opts,
-                         TrajectoryGradient& out, ForEach&& for_each) {
+                         TrajectoryGradient& out, ForEach&& for_each,
+                         GradientIsa isa = best_gradient_isa()) {
   throw_if_invalid(opts.validate(), "EvalOptions");
   using S = DesignDual;
-  using V3 = Eigen::Matrix<S, 3, 1>;
   const ModelTpl<S> model(params, true);
   const std::size_t n = samples.size();
-  out.tau.assign(n, V3::Zero());
-  out.serial.assign(n, V3::Zero());
-  out.thetadot.assign(n, V3::Zero());
-  out.cond.assign(n, S(0));
-  out.parallel.assign(n, S(0));
-  out.link_clearance_deg.assign(n, S(0));
-  std::vector<V3> acc(n, V3::Zero()), vel(n, V3::Zero()), grav(n, V3::Zero());
-  std::vector<S> power(n, S(0));
-  std::vector<char> split(n, 0);
-  for_each(n, [&](std::size_t k) {
-    const PoseSample& s = samples[k];
-    DataTpl<S> d(model);
-    inverse_kinematics_axes(model, d, s.Rp.template cast<S>());
-    out.link_clearance_deg[k] = link_clearance(model, d).degrees();
-    jacobian(model, d);
-    condition_number(model, d);
-    rates(model, d, s.omega.template cast<S>(), s.omegadot.template cast<S>());
-    inverse_dynamics(model, d);
-    out.tau[k] = d.tau;
-    out.serial[k] = d.serial_measure;
-    out.thetadot[k] = d.thetadot;
-    out.cond[k] = d.cond;
-    out.parallel[k] = d.parallel_measure;
-    S p(0);
-    for (int i = 0; i < 3; ++i) p += abs(d.tau[i] * d.thetadot[i]);
-    power[k] = p;
-    if (split_defined_at(s, opts)) {
-      dynamics_split(model, d, s.accel.template cast<S>());
-      acc[k] = d.tau_acc;
-      vel[k] = d.tau_vel;
-      grav[k] = d.tau_grav;
-      split[k] = 1;
-    }
-  });
+  // Every entry is written by trajectory_gradient_sample: resize keeps the storage of earlier
+  // calls (no new pages per call).
+  out.tau.resize(n);
+  out.serial.resize(n);
+  out.thetadot.resize(n);
+  out.cond.resize(n);
+  out.parallel.resize(n);
+  out.link_clearance_deg.resize(n);
+  out.power.resize(n);
+  out.tau_acc.resize(n);
+  out.tau_vel.resize(n);
+  out.tau_grav.resize(n);
+  out.split.resize(n);
+  for_each(
+      n, [&](std::size_t k) { trajectory_gradient_sample(model, samples[k], opts, out, k, isa); });
+  const auto& acc = out.tau_acc;
+  const auto& vel = out.tau_vel;
+  const auto& grav = out.tau_grav;
+  const auto& power = out.power;
+  const auto& split = out.split;
   S sum_sq(0), inv(0), energy(0), sa(0), sv(0), sg(0), st(0);
   std::size_t ns = 0;
   for (std::size_t k = 0; k < n; ++k) {
