@@ -5,9 +5,11 @@
 // the out-of-line template instances this file emits are baseline code like every other file's,
 // so the linker can merge them safely.
 //
-// No contraction into fused multiply-adds (which AVX-512 has and C++ allows by default): the
-// values must be the double path's to the bit, and both copies the same numbers.
-#pragma GCC optimize("fp-contract=off")
+// No contraction into fused multiply-adds (which AVX-512 has and GCC's C++ allows by default),
+// and no SLP vectorization, whose add-sub pattern makes fused ones even so (GCC 12, seen in
+// Eigen's eigensolver): both copies must give the same numbers to the bit, and the values the
+// double path's. The derivative lanes are explicit vectors (spm/ad.hpp), not the vectorizer's.
+#pragma GCC optimize("fp-contract=off", "no-tree-slp-vectorize")
 
 #include <stdexcept>
 
