@@ -1,5 +1,4 @@
 add_library(spm_core STATIC src/model.cpp src/trajectory.cpp src/evaluate.cpp src/workspace.cpp
-add_library(spm_core STATIC src/model.cpp src/trajectory.cpp src/evaluate.cpp src/workspace.cpp
                             src/paper.cpp src/metric_table.cpp src/simd.cpp src/gradient.cpp)
 add_library(spm::core ALIAS spm_core)
 target_include_directories(spm_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -51,7 +51,6 @@ spm_test(test_core spm::core
   core/test_payload.cpp
   core/test_clearance.cpp
   core/test_streaming.cpp
-  core/test_streaming.cpp
   core/test_simd.cpp
   core/test_gradient.cpp)
 
