@@ -80,7 +80,8 @@ spm_test(test_optim spm::optim
   optim/test_faults.cpp
   optim/test_home_pose.cpp
   optim/test_journal.cpp
-  optim/test_metric_rows.cpp)
+  optim/test_metric_rows.cpp
+  optim/test_exchange.cpp)
 
 # The sanitizer environment on every discovered test, and the longest tests first (COST: on a
 # fresh build ctest has no timings yet and would start them last, the suite then taking their

@@ -48,11 +48,15 @@ DesignProblem::DesignProblem(const ProblemSpec& spec, Formulation form, double f
 void DesignProblem::build_rows() {
   const std::size_t ns = spec_.samples->size();
   // One row per sample (and joint or leg) of the metric's quantity.
+  int families = 0;
   auto per_sample_rows = [&](const std::string& metric, int side, double scale, int tvar) {
     const SampleQuantity q = find_optimizable(metric)->sample;
     for (std::size_t k = 0; k < ns; ++k)
-      for (int i = 0; i < per_sample(q); ++i)
+      for (int i = 0; i < per_sample(q); ++i) {
         rows_.push_back(Row{Row::Sample, -1, side, k, i, scale, tvar, q});
+        rows_.back().family = families + i;
+      }
+    families += per_sample(q);
   };
   for (std::size_t c = 0; c < spec_.constraints.size(); ++c) {
     const Bound& b = spec_.constraints[c];
@@ -96,6 +100,25 @@ void DesignProblem::constraint_bounds(double* g_lo, double* g_hi) const {
     g_lo[r] = -kInf;
     g_hi[r] = 0;
   }
+}
+
+bool DesignProblem::depends(int r, int j) const {
+  const Row& w = rows_[static_cast<std::size_t>(r)];
+  const int nv = static_cast<int>(spec_.variables.size());
+  if (w.kind != Row::Linear) return j < nv || j == w.tvar;
+  // A scalarization row: sum_m coef[m] * (the metric, or lin_scale * its epigraph variable).
+  const LinearForm& form = spec_.lin_constraints[static_cast<std::size_t>(w.bound)];
+  for (std::size_t m = 0; m < lin_tvar_.size(); ++m) {
+    if (form.coef[m] == 0) continue;
+    if (lin_tvar_[m] >= 0 ? j == lin_tvar_[m] : j < nv) return true;
+  }
+  return false;
+}
+
+int DesignProblem::row_family(int r, std::size_t& index) const {
+  const Row& w = rows_[static_cast<std::size_t>(r)];
+  index = w.sample;
+  return w.kind == Row::Sample ? w.family : -1;
 }
 
 std::vector<double> DesignProblem::x_of(const double* z) const {

@@ -1,4 +1,5 @@
-// Ipopt adapter: dense Jacobian, limited-memory Hessian, a global lock so that no two Ipopt
+// Ipopt adapter: the Jacobian's structural nonzeros, the exchange over per-sample rows
+// (exchange.hpp), limited-memory Hessian, a global lock so that no two Ipopt
 // solves ever run at once in this process (Ipopt 3.11's sequential MUMPS is not thread-safe),
 // no exception across a callback.
 #include <IpIpoptApplication.hpp>
@@ -12,6 +13,7 @@
 #include <stdexcept>
 
 #include "cached_nlp.hpp"
+#include "exchange.hpp"
 #include "spm/optim/nlp.hpp"
 
 namespace spm::optim {
@@ -68,35 +70,42 @@ const char* status_name(Ipopt::ApplicationReturnStatus s) {
   return "Unknown_Status";
 }
 
+/// One solve's view of the problem: the rows `rows` of g (all of them, or the exchange's
+/// active set) with their structural nonzeros, over the evaluation cache all rounds share.
 class Adapter : public Ipopt::TNLP {
  public:
-  Adapter(NlpProblem& p, const std::vector<double>& z0, int max_evals)
-      : c(p, max_evals, nullptr), n_(p.n()), m_(p.m()), z0_(z0) {}
+  Adapter(detail::CachedNlp& cache, const std::vector<int>& rows,
+          const std::vector<std::vector<int>>& cols, const std::vector<double>& z0)
+      : c(cache), rows_(rows), z0_(z0) {
+    for (int r : rows_)
+      for (int j : cols[static_cast<std::size_t>(r)]) nz_.push_back({r, j});
+  }
 
   bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac_g,
                     Ipopt::Index& nnz_h_lag, IndexStyleEnum& index_style) override {
-    n = n_;
-    m = m_;
-    nnz_jac_g = n_ * m_;
+    n = c.n;
+    m = static_cast<Ipopt::Index>(rows_.size());
+    nnz_jac_g = static_cast<Ipopt::Index>(nz_.size());
     nnz_h_lag = 0;
     index_style = C_STYLE;
     return true;
   }
-  bool get_bounds_info(Ipopt::Index n, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index m,
+  bool get_bounds_info(Ipopt::Index, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index m,
                        Ipopt::Number* g_l, Ipopt::Number* g_u) override {
     c.p.bounds(x_l, x_u);
-    if (m > 0) c.p.constraint_bounds(g_l, g_u);
-    for (Ipopt::Index r = 0; r < m; ++r) {
-      if (!std::isfinite(g_l[r])) g_l[r] = -2e19;
-      if (!std::isfinite(g_u[r])) g_u[r] = 2e19;
+    std::vector<double> lo(static_cast<std::size_t>(c.m)), hi(lo.size());
+    if (c.m > 0) c.p.constraint_bounds(lo.data(), hi.data());
+    for (Ipopt::Index i = 0; i < m; ++i) {
+      const std::size_t r = static_cast<std::size_t>(rows_[static_cast<std::size_t>(i)]);
+      g_l[i] = std::isfinite(lo[r]) ? lo[r] : -2e19;
+      g_u[i] = std::isfinite(hi[r]) ? hi[r] : 2e19;
     }
-    (void)n;
     return true;
   }
   bool get_starting_point(Ipopt::Index n, bool init_x, Ipopt::Number* x, bool, Ipopt::Number*,
                           Ipopt::Number*, Ipopt::Index, bool, Ipopt::Number*) override {
     if (init_x)
-      for (Ipopt::Index j = 0; j < n; ++j) x[j] = z0_[j];
+      for (Ipopt::Index j = 0; j < n; ++j) x[j] = z0_[static_cast<std::size_t>(j)];
     return true;
   }
   bool eval_f(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Number& obj) override {
@@ -106,29 +115,34 @@ class Adapter : public Ipopt::TNLP {
   }
   bool eval_grad_f(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number* grad) override {
     if (!c.gradients(x)) return false;
-    for (Ipopt::Index j = 0; j < n; ++j) grad[j] = c.grad_f[j];
+    for (Ipopt::Index j = 0; j < n; ++j) grad[j] = c.grad_f[static_cast<std::size_t>(j)];
     return true;
   }
   bool eval_g(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Index m,
               Ipopt::Number* g) override {
     if (!c.values(x)) return false;
-    for (Ipopt::Index r = 0; r < m; ++r) g[r] = c.g[r];
+    for (Ipopt::Index i = 0; i < m; ++i)
+      g[i] = c.g[static_cast<std::size_t>(rows_[static_cast<std::size_t>(i)])];
     return true;
   }
-  bool eval_jac_g(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Index m, Ipopt::Index,
+  bool eval_jac_g(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Index, Ipopt::Index,
                   Ipopt::Index* iRow, Ipopt::Index* jCol, Ipopt::Number* values) override {
-    if (!values) {  // dense structure, row-major
-      Ipopt::Index k = 0;
-      for (Ipopt::Index r = 0; r < m; ++r)
-        for (Ipopt::Index j = 0; j < n; ++j) {
-          iRow[k] = r;
-          jCol[k] = j;
-          ++k;
-        }
+    if (!values) {  // the structure: row i of this solve is row rows_[i] of the problem
+      Ipopt::Index i = -1, k = 0;
+      int last = -1;
+      for (const auto& [r, j] : nz_) {
+        if (r != last) ++i, last = r;
+        iRow[k] = i;
+        jCol[k] = j;
+        ++k;
+      }
       return true;
     }
     if (!c.gradients(x)) return false;
-    for (std::size_t k = 0; k < c.jac.size(); ++k) values[k] = c.jac[k];
+    const std::size_t n = static_cast<std::size_t>(c.n);
+    for (std::size_t k = 0; k < nz_.size(); ++k)
+      values[k] = c.jac[static_cast<std::size_t>(nz_[k].first) * n +
+                        static_cast<std::size_t>(nz_[k].second)];
     return true;
   }
   void finalize_solution(Ipopt::SolverReturn, Ipopt::Index n, const Ipopt::Number* x,
@@ -145,14 +159,24 @@ class Adapter : public Ipopt::TNLP {
     return !c.stopped();  // the cap or an exception ends the solve (User_Requested_Stop)
   }
 
-  detail::CachedNlp c;
+  detail::CachedNlp& c;
   std::vector<double> z_final_;
   double f_final_ = 0;
 
  private:
-  int n_, m_;
+  std::vector<int> rows_;
+  std::vector<std::pair<int, int>> nz_;  ///< (row of the problem, variable), row by row
   std::vector<double> z0_;
 };
+
+/// Each row's structural nonzeros (NlpProblem::depends).
+std::vector<std::vector<int>> structure(const NlpProblem& p) {
+  std::vector<std::vector<int>> cols(static_cast<std::size_t>(p.m()));
+  for (int r = 0; r < p.m(); ++r)
+    for (int j = 0; j < p.n(); ++j)
+      if (p.depends(r, j)) cols[static_cast<std::size_t>(r)].push_back(j);
+  return cols;
+}
 
 }  // namespace
 
@@ -186,7 +210,6 @@ SolveResult solve_ipopt(NlpProblem& p, const std::vector<double>& z0, const Solv
   o->SetNumericValue("tol", opts.ipopt.tol);
   o->SetIntegerValue("max_iter", opts.ipopt.max_iter);
   o->SetStringValue("hessian_approximation", opts.ipopt.hessian_approximation);
-  if (opts.maxtime > 0) o->SetNumericValue("max_cpu_time", opts.maxtime);
   for (const auto& [name, v] : opts.extra) {
     bool ok = false;
     if (const double* d = std::get_if<double>(&v)) ok = o->SetNumericValue(name, *d);
@@ -201,17 +224,37 @@ SolveResult solve_ipopt(NlpProblem& p, const std::vector<double>& z0, const Solv
   }
   if (app->Initialize() != Ipopt::Solve_Succeeded)
     throw std::runtime_error("Ipopt failed to initialize");
-  Adapter* raw = new Adapter(p, z0, opts.max_evals);
-  Ipopt::SmartPtr<Ipopt::TNLP> tnlp = raw;
-  const Ipopt::ApplicationReturnStatus st = app->OptimizeTNLP(tnlp);
-  if (raw->c.error) std::rethrow_exception(raw->c.error);
+  detail::CachedNlp c(p, opts.max_evals, nullptr);
+  detail::RowExchange ex(p, opts.exchange_keep, opts.exchange);
+  const std::vector<std::vector<int>> cols = structure(p);
   SolveResult res;
   res.used = "ipopt";
-  res.z = raw->z_final_.empty() ? z0 : raw->z_final_;
-  res.f = raw->f_final_;
-  res.evals = raw->c.evals;
-  res.gradient_evals = raw->c.grad_evals;
-  if (raw->c.capped) {
+  res.z = z0;
+  Ipopt::ApplicationReturnStatus st = Ipopt::Solve_Succeeded;
+  detail::run_exchange(
+      c, ex, res.z, res, [&](const std::vector<int>& rows, std::vector<double>& z) {
+        if (opts.maxtime > 0) {  // the time left of the whole solve
+          const double used =
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          if (used >= opts.maxtime) return false;
+          o->SetNumericValue("max_cpu_time", opts.maxtime - used);
+        }
+        Adapter* raw = new Adapter(c, rows, cols, z);
+        Ipopt::SmartPtr<Ipopt::TNLP> tnlp = raw;
+        st = app->OptimizeTNLP(tnlp);
+        if (!raw->z_final_.empty()) {
+          z = raw->z_final_;
+          res.f = raw->f_final_;
+        }
+        // An answer the solver itself does not stand by is not refined further.
+        return !c.error && !c.capped &&
+               (st == Ipopt::Solve_Succeeded || st == Ipopt::Solved_To_Acceptable_Level ||
+                st == Ipopt::Feasible_Point_Found);
+      });
+  if (c.error) std::rethrow_exception(c.error);
+  res.evals = c.evals;
+  res.gradient_evals = c.grad_evals;
+  if (c.capped) {
     res.status = "Maximum_Evaluations_Reached (User_Requested_Stop)";
     res.success = true;
   } else {

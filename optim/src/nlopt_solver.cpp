@@ -1,5 +1,6 @@
 // NLopt adapter (C API): bounds, inequality and equality rows, AUGLAG for the algorithms that
-// take no nonlinear constraints, a hard evaluation cap, no exception across a callback.
+// take no nonlinear constraints, the exchange over per-sample rows for LD_MMA (exchange.hpp), a
+// hard evaluation cap, no exception across a callback.
 #include <nlopt.h>
 
 #include <chrono>
@@ -9,14 +10,15 @@
 #include <stdexcept>
 
 #include "cached_nlp.hpp"
+#include "exchange.hpp"
 #include "spm/optim/nlp.hpp"
 
 namespace spm::optim {
 
 namespace {
 
-/// The NLopt view of the problem: its rows split into inequalities and equalities, over the
-/// shared evaluation cache.
+/// The NLopt view of the problem: the rows a solve is given (all of them, or the exchange's
+/// active set) split into inequalities and equalities, over the shared evaluation cache.
 struct Ctx : detail::CachedNlp {
   std::vector<double> g_lo, g_hi;
   // NLopt rows: (row of g, +1: g - hi <= 0, -1: lo - g <= 0); equalities g - lo = 0.
@@ -31,7 +33,12 @@ struct Ctx : detail::CachedNlp {
     g_lo.resize(m);
     g_hi.resize(m);
     if (m > 0) p.constraint_bounds(g_lo.data(), g_hi.data());
-    for (int r = 0; r < m; ++r) {
+  }
+  /// The rows the next solve is given.
+  void set_rows(const std::vector<int>& rows) {
+    ineq.clear();
+    eq.clear();
+    for (int r : rows) {
       if (g_lo[r] == g_hi[r]) {
         eq.push_back(r);
         continue;
@@ -81,6 +88,8 @@ void equalities(unsigned mr, double* result, unsigned n, const double* z, double
   }
 }
 
+constexpr double kMmaDualMaxeval = 1000;
+
 struct OptDeleter {
   void operator()(nlopt_opt o) const { nlopt_destroy(o); }
 };
@@ -101,6 +110,13 @@ void configure(nlopt_opt o, const SolverOptions& opts, const std::vector<double>
   if (opts.maxtime > 0) check(nlopt_set_maxtime(o, opts.maxtime), "maxtime");
   if (opts.nlopt.population > 0)
     check(nlopt_set_population(o, static_cast<unsigned>(opts.nlopt.population)), "population");
+  if (extra && nlopt_get_algorithm(o) == NLOPT_LD_MMA) {
+    // MMA solves its dual subproblem to 100000 evaluations by default, which costs far more
+    // than the model per iteration; 1000 unless the options say otherwise.
+    bool given = false;
+    for (const auto& kv : opts.extra) given = given || kv.first == "dual_maxeval";
+    if (!given) check(nlopt_set_param(o, "dual_maxeval", kMmaDualMaxeval), "dual_maxeval");
+  }
   if (extra)
     for (const auto& [name, v] : opts.extra) {
       const double* d = std::get_if<double>(&v);
@@ -123,46 +139,67 @@ SolveResult solve_nlopt(NlpProblem& p, const std::vector<double>& z0, const Solv
   const unsigned n = static_cast<unsigned>(c.n);
   std::vector<double> lo(n), hi(n);
   p.bounds(lo.data(), hi.data());
-  const bool rows = !c.ineq.empty() || !c.eq.empty();
-  const bool mma_eq = base == NLOPT_LD_MMA && !c.eq.empty();
-  const bool wrap = rows && (!info->constraints || mma_eq);
-  OptPtr local;
-  OptPtr outer;
+  // MMA's dual subproblem grows with every row: it gets the exchange over per-sample rows.
+  detail::RowExchange ex(p, opts.exchange_keep, opts.exchange && base == NLOPT_LD_MMA);
   SolveResult res;
-  if (wrap) {
-    outer.reset(nlopt_create(mma_eq ? NLOPT_AUGLAG_EQ : NLOPT_AUGLAG, n));
-    local.reset(nlopt_create(base, n));
-    configure(local.get(), opts, lo, hi, true);
-    configure(outer.get(), opts, lo, hi, false);
-    check(nlopt_set_local_optimizer(outer.get(), local.get()), "the AUGLAG subsidiary " + name);
-    res.used = std::string(mma_eq ? "NLOPT_AUGLAG_EQ" : "NLOPT_AUGLAG") + " + " + name;
-  } else {
-    outer.reset(nlopt_create(base, n));
-    configure(outer.get(), opts, lo, hi, true);
-    res.used = name;
-  }
-  c.outer = outer.get();
-  check(nlopt_set_min_objective(outer.get(), objective, &c), "the objective");
-  if (!c.ineq.empty()) {
-    const std::vector<double> tol(c.ineq.size(), 1e-8);
-    check(nlopt_add_inequality_mconstraint(outer.get(), static_cast<unsigned>(c.ineq.size()),
-                                           inequalities, &c, tol.data()),
-          "inequality constraints for " + name);
-  }
-  if (!c.eq.empty()) {
-    const std::vector<double> tol(c.eq.size(), 1e-8);
-    check(nlopt_add_equality_mconstraint(outer.get(), static_cast<unsigned>(c.eq.size()),
-                                         equalities, &c, tol.data()),
-          "equality constraints for " + name);
-  }
-  // NLopt's random numbers are per thread: seed here, in the thread that solves.
-  nlopt_srand(static_cast<unsigned long>(opts.nlopt.seed));
   std::vector<double> z = z0;
   for (unsigned j = 0; j < n; ++j) z[j] = std::min(std::max(z[j], lo[j]), hi[j]);
-  double f = 0;
-  const nlopt_result r = nlopt_optimize(outer.get(), z.data(), &f);
-  if (c.error) std::rethrow_exception(c.error);
   res.z = z;
+  nlopt_result r = NLOPT_SUCCESS;
+  double f = 0;
+  detail::run_exchange(
+      c, ex, res.z, res, [&](const std::vector<int>& active, std::vector<double>& zr) {
+        c.set_rows(active);
+        const bool rows = !c.ineq.empty() || !c.eq.empty();
+        const bool mma_eq = base == NLOPT_LD_MMA && !c.eq.empty();
+        const bool wrap = rows && (!info->constraints || mma_eq);
+        SolverOptions round = opts;  // the evaluations and time left of the whole solve
+        round.max_evals = std::max(1, opts.max_evals - c.evals);
+        if (opts.maxtime > 0) {
+          const double used =
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          if (used >= opts.maxtime) return false;
+          round.maxtime = opts.maxtime - used;
+        }
+        OptPtr local;
+        OptPtr outer;
+        if (wrap) {
+          outer.reset(nlopt_create(mma_eq ? NLOPT_AUGLAG_EQ : NLOPT_AUGLAG, n));
+          local.reset(nlopt_create(base, n));
+          configure(local.get(), round, lo, hi, true);
+          configure(outer.get(), round, lo, hi, false);
+          check(nlopt_set_local_optimizer(outer.get(), local.get()),
+                "the AUGLAG subsidiary " + name);
+          res.used = std::string(mma_eq ? "NLOPT_AUGLAG_EQ" : "NLOPT_AUGLAG") + " + " + name;
+        } else {
+          outer.reset(nlopt_create(base, n));
+          configure(outer.get(), round, lo, hi, true);
+          res.used = name;
+        }
+        c.outer = outer.get();
+        check(nlopt_set_min_objective(outer.get(), objective, &c), "the objective");
+        if (!c.ineq.empty()) {
+          const std::vector<double> tol(c.ineq.size(), 1e-8);
+          check(nlopt_add_inequality_mconstraint(outer.get(), static_cast<unsigned>(c.ineq.size()),
+                                                 inequalities, &c, tol.data()),
+                "inequality constraints for " + name);
+        }
+        if (!c.eq.empty()) {
+          const std::vector<double> tol(c.eq.size(), 1e-8);
+          check(nlopt_add_equality_mconstraint(outer.get(), static_cast<unsigned>(c.eq.size()),
+                                               equalities, &c, tol.data()),
+                "equality constraints for " + name);
+        }
+        // NLopt's random numbers are per thread: seed here, in the thread that solves.
+        nlopt_srand(static_cast<unsigned long>(opts.nlopt.seed));
+        r = nlopt_optimize(outer.get(), zr.data(), &f);
+        c.outer = nullptr;
+        // Refined further only from an answer the solver converged to.
+        return !c.error && !c.capped &&
+               (r == NLOPT_SUCCESS || r == NLOPT_FTOL_REACHED || r == NLOPT_XTOL_REACHED ||
+                r == NLOPT_STOPVAL_REACHED);
+      });
+  if (c.error) std::rethrow_exception(c.error);
   res.f = f;
   res.evals = c.evals;
   res.gradient_evals = c.grad_evals;

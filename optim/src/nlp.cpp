@@ -44,6 +44,7 @@ std::vector<FieldIssue> SolverOptions::validate() const {
     e.push_back({"algorithm", "unknown algorithm \"" + algorithm + "\""});
   integer("max_evals", max_evals, 1, kMaxEvals);
   range("maxtime", maxtime, {0, std::numeric_limits<double>::infinity()});
+  range("exchange_keep", exchange_keep, {0, std::numeric_limits<double>::infinity()});
   if (is_ipopt()) {
     range("ipopt.tol", ipopt.tol, {0, 1, true, false});
     integer("ipopt.max_iter", ipopt.max_iter, 0, kMaxEvals);

@@ -45,6 +45,20 @@ class NlpProblem {
   /// True once the problem's own evaluation budget is spent (eval then returns false without
   /// evaluating): the adapters stop the solver as at their own cap (MAXEVAL_REACHED).
   virtual bool capped() const { return false; }
+  /// Whether row r of g may depend on z_j: the Jacobian's structural nonzeros, given to Ipopt
+  /// (a superset of the entries that can be nonzero). Every pair by default.
+  virtual bool depends(int r, int j) const {
+    (void)r, (void)j;
+    return true;
+  }
+  /// Row r's place in a semi-infinite family (one row per sample of a trajectory, in sample
+  /// order `index`): such rows may be left out of a solve while they are far from active (the
+  /// exchange: optim/src/exchange.hpp). -1: an ordinary row, always given to the solver.
+  virtual int row_family(int r, std::size_t& index) const {
+    (void)r;
+    index = 0;
+    return -1;
+  }
 };
 
 using OptionValue = std::variant<double, long long, std::string>;
@@ -74,6 +88,14 @@ struct SolverOptions {
   std::string algorithm = "nlopt:LN_COBYLA";  ///< "nlopt:<NAME>" or "ipopt" (see algorithms())
   int max_evals = 1000;  ///< hard cap on objective evaluations (NLopt maxeval; Ipopt stops too)
   double maxtime = 0;    ///< s, NLopt maxtime / Ipopt max_cpu_time (0: off)
+  /// Solve over an active set of the per-sample rows (the exchange: Ipopt, NLopt's LD_MMA and
+  /// LD_SLSQP) instead of all of them; false: every row in every iteration (the reference).
+  bool exchange = true;
+  /// The exchange: each solve keeps the rows earlier answers violated most (the peaks of the
+  /// violation), each family's local maxima over the samples and its rows within this of the
+  /// family's largest violation. 0: the maxima alone (a wider band keeps many near-active rows of a
+  /// fine trajectory, and costs more per iteration than the rounds it saves).
+  double exchange_keep = 0;
   NloptSettings nlopt;
   IpoptSettings ipopt;
   /// Passed through by name: NLopt algorithm parameters (nlopt_set_param) or Ipopt options
@@ -104,6 +126,8 @@ struct SolveResult {
   std::string used;      ///< what ran, e.g. "NLOPT_AUGLAG + LN_BOBYQA"
   int evals = 0, gradient_evals = 0;
   double seconds = 0;
+  /// The exchange: solves run (1 without it), rows in the last one, rows of the problem.
+  int rounds = 0, rows_kept = 0, rows_total = 0;
 };
 
 /// Whether Ipopt takes option `name` with value `v` (checked on a fresh, silent application).

@@ -145,6 +145,11 @@ class DesignProblem : public NlpProblem {
   void constraint_bounds(double* g_lo, double* g_hi) const override;
   bool eval(const double* z, double& f, double* g) override;
   bool gradient(const double* z, double* grad_f, double* jac_g) override;
+  /// A row depends on the design variables (a scalarization row: if it weighs a smooth metric)
+  /// and on its own epigraph variable(s), no other.
+  bool depends(int r, int j) const override;
+  /// Epigraph rows: one family per metric and joint or leg, in sample order.
+  int row_family(int r, std::size_t& index) const override;
 
   /// z of x; the epigraph t (if any) from `at_x`, the evaluation at x.
   std::vector<double> z_of(const std::vector<double>& x, const PointEval& at_x) const;
@@ -177,6 +182,7 @@ class DesignProblem : public NlpProblem {
     double scale = 1;                         ///< bound value B (or s for epigraph rows)
     int tvar = -1;                            ///< an epigraph row: the index in z of its variable t
     SampleQuantity q = SampleQuantity::None;  ///< Sample rows: the quantity
+    int family = -1;                          ///< Sample rows: metric and joint or leg
   };
   void build_rows();
   const ProblemSpec& spec_;
