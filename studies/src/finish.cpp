@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <ostream>
 
+#include "spm/simd.hpp"
 #include "spm/studies/output.hpp"
 #include "spm/studies/plot.hpp"
 #include "spm/studies/report.hpp"
@@ -78,6 +79,8 @@ int finish_study(StudyStore& store, const RunOptions& opts, const StudyEnd& end,
   nlohmann::ordered_json summary_more = more;
   summary_more["peak_memory_MB"] =
       std::round(static_cast<double>(peak_memory_bytes()) / 1e4) / 100;  // 0.01 MB
+  // The vectorized kernel's instruction set the evaluations ran with (spm/simd.hpp).
+  summary_more["simd_isa"] = to_string(resolve_simd_isa(SimdIsa::Auto));
   for (const auto& [name, content] : end.files) {
     if (name == "summary.json")
       files.emplace_back(name, json_with(content, summary_more));
