@@ -9,7 +9,9 @@
 // and no SLP vectorization, whose add-sub pattern makes fused ones even so (GCC 12, seen in
 // Eigen's eigensolver): both copies must give the same numbers to the bit, and the values the
 // double path's. The derivative lanes are explicit vectors (spm/ad.hpp), not the vectorizer's.
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC optimize("fp-contract=off", "no-tree-slp-vectorize")
+#endif
 
 #include <stdexcept>
 
