@@ -54,6 +54,15 @@ spm_test(test_core spm::core
   core/test_simd.cpp
   core/test_gradient.cpp)
 
+# The vectorized kernels call no function the linker could merge across instruction
+# sets (core/CMakeLists.txt builds them where xsimd is found on x86-64).
+if(XSIMD_INCLUDE_DIR AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+  add_test(NAME KernelObjects.CallNoSharedFunction
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_kernel_symbols.sh
+                   $<TARGET_OBJECTS:spm_core>
+           COMMAND_EXPAND_LISTS)
+endif()
+
 spm_test(test_studies spm::studies
   studies/test_config_errors.cpp
   studies/test_csv_trajectory.cpp

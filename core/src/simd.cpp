@@ -28,7 +28,10 @@ const std::vector<SimdIsa>& available_simd_isas() {
     __builtin_cpu_init();
     r.push_back(SimdIsa::Sse2);  // the x86-64 baseline
     if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) r.push_back(SimdIsa::Avx2);
-    if (__builtin_cpu_supports("avx512f")) r.push_back(SimdIsa::Avx512);
+    // simd_avx512.cpp is compiled with -mavx512f -mavx2 -mfma.
+    if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx2") &&
+        __builtin_cpu_supports("fma"))
+      r.push_back(SimdIsa::Avx512);
 #endif
     return r;
   }();

@@ -2,15 +2,26 @@
 // batch of doubles). Included by simd_sse2.cpp, simd_avx2.cpp and simd_avx512.cpp, each compiled
 // with its instruction set's flags, inside a namespace of its own (SPM_SIMD_NS): no function
 // here is shared between them, so the linker cannot hand AVX-512 code to a baseline caller.
-// Every formula is the scalar one of kinematics.hpp and dynamics.hpp in the same order of
-// operations; no Eigen here (its inline functions would be compiled with these flags).
-#include <xsimd/xsimd.hpp>
-
-#include "spm/simd.hpp"
-
+// Every formula is the scalar one of kinematics.hpp and dynamics.hpp, written in the same order
+// (Eigen's products may still associate differently: the lanes agree with the scalar path to
+// rounding, not to the bit); no Eigen here (its inline functions would be compiled with these
+// flags).
 #ifndef SPM_SIMD_NS
 #error "define SPM_SIMD_NS and SPM_SIMD_ARCH before including simd_kernel.hpp"
 #endif
+
+// xsimd 8.1's two non-template inline functions (cos's argument reduction) would be emitted by
+// each kernel file with its own flags and merged by the linker: renamed per file (evaluate()
+// below is flattened besides).
+#define SPM_SIMD_CAT2(a, b) a##b
+#define SPM_SIMD_CAT(a, b) SPM_SIMD_CAT2(a, b)
+#define __ieee754_rem_pio2 SPM_SIMD_CAT(__ieee754_rem_pio2_, SPM_SIMD_NS)
+#define __kernel_rem_pio2 SPM_SIMD_CAT(__kernel_rem_pio2_, SPM_SIMD_NS)
+#include <xsimd/xsimd.hpp>
+#undef __ieee754_rem_pio2
+#undef __kernel_rem_pio2
+
+#include "spm/simd.hpp"
 
 namespace spm::simd::SPM_SIMD_NS {
 namespace {
@@ -23,9 +34,14 @@ static_assert(kBlock % kLanes == 0);
 /// A near-double largest eigenvalue: the scalar path takes its eigensolver below -1 + 1e-6;
 /// lanes below this (a superset) go to the scalar path.
 constexpr double kNearDoubleFallback = 2e-6;
-/// A measure within this relative margin of its tolerance, or an IK discriminant this small
-/// relative to its terms, is left to the scalar path (the lanes' rounding differs from it).
+/// The lanes' numbers differ from the scalar path's by rounding (a few ulp of the terms that
+/// make them). Left to the scalar path: an IK discriminant within kMargin of its terms of its
+/// threshold (for the serial measure: sqrt(disc) / (s_a1 s_a2) >= tol, i.e. disc >= (tol s_a1
+/// s_a2)^2, whose rounding is that of disc), a parallel measure within kMargin relative plus
+/// kAbsMargin absolute of its tolerance (|det A| / s_a2^3 is a triple product of vectors of
+/// length s_a2: its rounding is about 10 eps absolute, whatever the tolerance).
 constexpr double kMargin = 1e-9;
+constexpr double kAbsMargin = 1e-12;
 
 struct V3 {
   B x, y, z;
@@ -169,7 +185,10 @@ inline void lanes(const Consts& C, Block& b, int k, bool split) {
     const B c = C.c_a1 * dot(C.u[i], L.v[i]) - C.c_a2;
     const B r2 = a * a + bb * bb;
     const B disc = r2 - c * c;
-    const M certain = disc > B(kMargin) * (r2 + c * c);
+    const B slack = B(kMargin) * (r2 + c * c);
+    const B serial_edge = C.serial_tol * C.sa1sa2;
+    // Certainly a root (disc > 0) and certainly above the serial tolerance.
+    const M certain = disc > slack && disc > serial_edge * serial_edge + slack;
     bad = bad || !certain;
     const B s = xsimd::sqrt(xsimd::select(certain, disc, B(1.0)));
     const B m = C.mode[i];
@@ -195,7 +214,7 @@ inline void lanes(const Consts& C, Block& b, int k, bool split) {
   L.c[1] = c1 / L.detA;
   L.c[2] = c2 / L.detA;
   const B parallel = xsimd::abs(L.detA) / C.sa2_cubed;
-  bad = bad || !(parallel > C.parallel_tol * B(1.0 + kMargin) && parallel > B(0.0));
+  bad = bad || !(parallel > C.parallel_tol * B(1.0 + kMargin) + B(kAbsMargin));
   // condition_number
   B JJt[3][3], JJti[3][3];
   for (int i = 0; i < 3; ++i)
@@ -307,8 +326,11 @@ inline void lanes(const Consts& C, Block& b, int k, bool split) {
 
 }  // namespace
 
-/// The kernel over the first n columns (rounded up to whole lane groups).
-void evaluate(const ModelConsts& m, Block& b, int n, bool split) {
+/// The kernel over the first n columns (rounded up to whole lane groups). Flattened: every
+/// function it calls is inlined into it, so it calls no out-of-line copy that another kernel
+/// file (another instruction set) could also emit and the linker keep instead (checked by
+/// KernelObjects.CallNoSharedFunction).
+[[gnu::flatten]] void evaluate(const ModelConsts& m, Block& b, int n, bool split) {
   const Consts C(m);
   for (int k = 0; k < n; k += kLanes) lanes(C, b, k, split);
 }

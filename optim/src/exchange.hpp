@@ -85,6 +85,17 @@ class RowExchange {
     });
     return added;
   }
+  /// How many rows left out of the set are violated at g by more than max(kTol, the kept rows'
+  /// largest violation) (add_violated's test, without adding).
+  int count_violated(const double* g) {
+    const double tol = std::max(kTol, kept_violation(g));
+    int n = 0;
+    for_each_family(g, [&](const std::vector<int>& rows, const std::vector<double>& s, double) {
+      for (std::size_t i = 0; i < rows.size(); ++i)
+        if (!in_[rows[i]] && s[i] > tol) ++n;
+    });
+    return n;
+  }
   void add_all() {
     for (int r = 0; r < m_; ++r) add(r);
   }
@@ -147,8 +158,18 @@ void run_exchange(CachedNlp& c, RowExchange& ex, std::vector<double>& z, SolveRe
   for (int round = 1;; ++round) {
     res.rounds = round;
     res.rows_kept = ex.size();
-    if (c.stopped() || !solve(ex.active(), z) || ex.all()) return;
-    if (!c.values(z.data())) return;  // the answer cannot be checked: the solver's word stands
+    if (c.stopped() || !solve(ex.active(), z)) {
+      // Ended by a limit, an error or a stop before its answer was accepted: with rows left
+      // out, that answer is unverified unless it can still be checked (and meets every row).
+      res.rows_verified =
+          ex.all() || (!c.stopped() && c.values(z.data()) && ex.count_violated(c.g.data()) == 0);
+      return;
+    }
+    if (ex.all()) return;
+    if (!c.values(z.data())) {  // the answer cannot be checked: the solver's word stands
+      res.rows_verified = false;
+      return;
+    }
     if (ex.add_violated(c.g.data()) == 0) return;  // every row met: accepted
     ex.add_near_active(c.g.data());
     if (round + 1 >= RowExchange::kMaxRounds) ex.add_all();

@@ -77,8 +77,11 @@ class Adapter : public Ipopt::TNLP {
   Adapter(detail::CachedNlp& cache, const std::vector<int>& rows,
           const std::vector<std::vector<int>>& cols, const std::vector<double>& z0)
       : c(cache), rows_(rows), z0_(z0) {
-    for (int r : rows_)
-      for (int j : cols[static_cast<std::size_t>(r)]) nz_.push_back({r, j});
+    // Each nonzero keeps its row of this solve: a row without any (a scalarization row whose
+    // coefficients are all 0) still takes its index.
+    for (std::size_t i = 0; i < rows_.size(); ++i)
+      for (int j : cols[static_cast<std::size_t>(rows_[i])])
+        nz_.push_back({static_cast<Ipopt::Index>(i), rows_[i], j});
   }
 
   bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac_g,
@@ -128,21 +131,17 @@ class Adapter : public Ipopt::TNLP {
   bool eval_jac_g(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Index, Ipopt::Index,
                   Ipopt::Index* iRow, Ipopt::Index* jCol, Ipopt::Number* values) override {
     if (!values) {  // the structure: row i of this solve is row rows_[i] of the problem
-      Ipopt::Index i = -1, k = 0;
-      int last = -1;
-      for (const auto& [r, j] : nz_) {
-        if (r != last) ++i, last = r;
-        iRow[k] = i;
-        jCol[k] = j;
-        ++k;
+      for (std::size_t k = 0; k < nz_.size(); ++k) {
+        iRow[k] = nz_[k].i;
+        jCol[k] = nz_[k].j;
       }
       return true;
     }
     if (!c.gradients(x)) return false;
     const std::size_t n = static_cast<std::size_t>(c.n);
     for (std::size_t k = 0; k < nz_.size(); ++k)
-      values[k] = c.jac[static_cast<std::size_t>(nz_[k].first) * n +
-                        static_cast<std::size_t>(nz_[k].second)];
+      values[k] =
+          c.jac[static_cast<std::size_t>(nz_[k].r) * n + static_cast<std::size_t>(nz_[k].j)];
     return true;
   }
   void finalize_solution(Ipopt::SolverReturn, Ipopt::Index n, const Ipopt::Number* x,
@@ -165,7 +164,11 @@ class Adapter : public Ipopt::TNLP {
 
  private:
   std::vector<int> rows_;
-  std::vector<std::pair<int, int>> nz_;  ///< (row of the problem, variable), row by row
+  struct Nonzero {
+    Ipopt::Index i;  ///< row of this solve
+    int r, j;        ///< row of the problem, variable
+  };
+  std::vector<Nonzero> nz_;  ///< row by row
   std::vector<double> z0_;
 };
 

@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <map>
+#include <memory>
 #include <random>
 
 #include "../test_util.hpp"
@@ -173,6 +174,64 @@ TEST(Simd, PaperCaseEqualsTheScalarPath) {
   EXPECT_TRUE(ref.feasible);
 }
 
+TEST(Simd, TheKernelSettlesRegularSamplesItselfWithTheScalarPathsNumbers) {
+  // The comparisons above would pass for a kernel that sends every lane to the scalar path:
+  // here the kernel alone, lane by lane against evaluate_sample's Data.
+  const Model model(paper_design());
+  const std::vector<PoseSample> samples = sample(HarmonicTrajectory::paper(), paper_time_grid());
+  const simd::ModelConsts c = simd_model_consts(model, EvalOptions{});
+  Data d(model);
+  for (SimdIsa isa : vector_isas()) {
+    SCOPED_TRACE(to_string(isa));
+    auto b = std::make_unique<simd::Block>();
+    std::size_t settled = 0;
+    for (std::size_t k = 0; k < samples.size(); ++k) {
+      const PoseSample& s = samples[k];
+      const int j = static_cast<int>(k % simd::kBlock);
+      for (int e = 0; e < 9; ++e) b->in[simd::kRp + e][j] = s.Rp.data()[e];
+      for (int e = 0; e < 3; ++e) {
+        b->in[simd::kOmega + e][j] = s.omega[e];
+        b->in[simd::kOmegadot + e][j] = s.omegadot[e];
+        b->in[simd::kAccel + e][j] = s.accel[e];
+      }
+      if (j + 1 < simd::kBlock) continue;
+      simd::evaluate_block(isa, c, *b, simd::kBlock, true);
+      for (int l = 0; l < simd::kBlock; ++l) {
+        const std::size_t n = k + 1 - simd::kBlock + static_cast<std::size_t>(l);
+        ASSERT_TRUE(evaluate_sample(model, d, samples[n], EvalOptions{}).ok());
+        if (b->ok[l] != 1.0) continue;
+        ++settled;
+        auto expect_vec = [&](int col, const Eigen::Vector3d& ref, const char* what) {
+          const double scale = std::max(1e-300, ref.cwiseAbs().maxCoeff());
+          for (int e = 0; e < 3; ++e)
+            EXPECT_TRUE(close(b->out[col + e][l], ref[e], scale, what, n));
+        };
+        for (int i = 0; i < 3; ++i) {
+          expect_vec(simd::kV + 3 * i, d.v[i], "v");
+          expect_vec(simd::kW + 3 * i, d.w[i], "w");
+          expect_vec(simd::kNProx + 3 * i, d.n_prox[i], "n_prox");
+          expect_vec(simd::kNDist + 3 * i, d.n_dist[i], "n_dist");
+          expect_vec(simd::kUxw + 3 * i, d.uxw[i], "uxw");
+        }
+        expect_vec(simd::kBdiag, d.Bdiag, "Bdiag");
+        expect_vec(simd::kSerial, d.serial_measure, "serial");
+        expect_vec(simd::kThetadot, d.thetadot, "thetadot");
+        expect_vec(simd::kThetaddot, d.thetaddot, "thetaddot");
+        expect_vec(simd::kTau, d.tau, "tau");
+        expect_vec(simd::kTauAcc, d.tau_acc, "tau_acc");
+        expect_vec(simd::kTauVel, d.tau_vel, "tau_vel");
+        expect_vec(simd::kTauGrav, d.tau_grav, "tau_grav");
+        EXPECT_TRUE(close(b->out[simd::kCond][l], d.cond, 1, "cond", n));
+        EXPECT_TRUE(close(b->out[simd::kDetA][l], d.detA, 1e-300, "detA", n));
+        EXPECT_TRUE(close(b->out[simd::kParallel][l], d.parallel_measure, 1e-300, "parallel", n));
+        if (HasFailure()) return;
+      }
+    }
+    // The paper's path is regular: every whole block's lane is the kernel's own.
+    EXPECT_EQ(settled, samples.size() / simd::kBlock * simd::kBlock);
+  }
+}
+
 TEST(Simd, RandomDesignsAndMotionsFeasibleOrNotEqualTheScalarPath) {
   std::mt19937_64 rng(20261218);
   int feasible = 0, infeasible = 0;
@@ -250,7 +309,7 @@ TEST(Simd, TolerancesAtTheMarginGoToTheScalarPath) {
   const std::vector<PoseSample> samples = sample(HarmonicTrajectory::paper(), paper_time_grid());
   const Evaluation free = compare_all(model, samples);
   ASSERT_TRUE(free.feasible);
-  for (double f : {1 - 1e-15, 1.0, 1 + 1e-15, 1 + 1e-12}) {
+  for (double f : {1 - 1e-7, 1 - 1e-9, 1 - 1e-15, 1.0, 1 + 1e-15, 1 + 1e-12, 1 + 1e-9, 1 + 1e-7}) {
     EvalOptions o;
     o.serial_tol = free.metrics.serial_margin * f;
     compare_all(model, samples, o);

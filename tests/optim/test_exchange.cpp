@@ -72,6 +72,85 @@ TEST(Exchange, AddsTheRowsItsAnswerViolatesUntilEveryRowIsMet) {
   }
 }
 
+/// Chebyshev behind a first row that depends on no variable (g_0 = 0 in [-1, 1], as a
+/// scalarization row whose coefficients are all 0): Ipopt's structure must still give every
+/// later row its own index. Before the fix the rows after it were reported one row too high,
+/// so Ipopt saw the constraints' derivatives on the wrong rows.
+class ChebyshevBehindAnEmptyRow final : public NlpProblem {
+ public:
+  int n() const override { return 2; }
+  int m() const override { return Chebyshev::kN + 1; }
+  void bounds(double* lo, double* hi) const override { inner_.bounds(lo, hi); }
+  void constraint_bounds(double* lo, double* hi) const override {
+    lo[0] = -1, hi[0] = 1;
+    inner_.constraint_bounds(lo + 1, hi + 1);
+  }
+  bool eval(const double* z, double& f, double* g) override {
+    g[0] = 0;
+    return inner_.eval(z, f, g + 1);
+  }
+  bool gradient(const double* z, double* gf, double* J) override {
+    J[0] = J[1] = 0;
+    return inner_.gradient(z, gf, J + 2);
+  }
+  bool depends(int r, int /*j*/) const override { return r != 0; }
+  int row_family(int r, std::size_t& index) const override {
+    if (r == 0) return -1;
+    index = static_cast<std::size_t>(r - 1);
+    return 0;
+  }
+
+ private:
+  mutable Chebyshev inner_;
+};
+
+TEST(Exchange, IpoptKeepsEachRowsIndexBehindARowWithoutNonzeros) {
+  for (bool exchange : {true, false}) {
+    SCOPED_TRACE(exchange);
+    SolverOptions o;
+    o.algorithm = "ipopt";
+    o.max_evals = 2000;
+    o.ipopt.tol = 1e-10;
+    o.exchange = exchange;
+    ChebyshevBehindAnEmptyRow p;
+    const SolveResult r = solve(p, {0.0, 1.5}, o);
+    EXPECT_TRUE(r.success) << r.status;
+    EXPECT_TRUE(r.rows_verified);
+    // As Chebyshev alone (tolerances as there).
+    EXPECT_NEAR(r.z[0], 0.5, 1e-6);
+    EXPECT_NEAR(r.z[1], 0.25, 1e-6);
+  }
+}
+
+TEST(Exchange, AnAnswerEndedByTheCapIsCheckedOnEveryRow) {
+  // Capped after its first round (whose answer x = 1 violates the row c = 0 it left out): the
+  // answer is returned as it is, and marked unverified.
+  SolverOptions o;
+  o.algorithm = "ipopt";
+  o.ipopt.tol = 1e-10;
+  Chebyshev p;
+  o.max_evals = 2000;
+  const int first_round = solve(p, {0.0, 1.5}, o).evals;  // the whole exchange, to size the cap
+  ASSERT_GT(first_round, 10);
+  bool unverified = false;
+  for (int cap = 5; cap < first_round; cap += 3) {
+    o.max_evals = cap;
+    const SolveResult r = solve(p, {0.0, 1.5}, o);
+    if (r.rounds != 1) continue;  // capped in a later round
+    // x far from 0.5 leaves the row c = 0 or c = 1 violated unless t covers it.
+    double worst = -1e300;
+    for (int k = 0; k < Chebyshev::kN; ++k)
+      worst = std::max(worst, std::pow(r.z[0] - Chebyshev::c(k), 2) - r.z[1]);
+    if (worst > 1e-6) {
+      EXPECT_FALSE(r.rows_verified) << cap;
+      unverified = true;
+    } else {
+      EXPECT_TRUE(r.rows_verified) << cap;
+    }
+  }
+  EXPECT_TRUE(unverified);
+}
+
 /// phi = 0.3 sin(1.5 t) on [0, 2] s: through the home pose phi = 0 at t = 0
 /// (tests/optim/test_home_pose.cpp's trajectory).
 HarmonicTrajectory through_home() {

@@ -88,8 +88,8 @@ struct SolverOptions {
   std::string algorithm = "nlopt:LN_COBYLA";  ///< "nlopt:<NAME>" or "ipopt" (see algorithms())
   int max_evals = 1000;  ///< hard cap on objective evaluations (NLopt maxeval; Ipopt stops too)
   double maxtime = 0;    ///< s, NLopt maxtime / Ipopt max_cpu_time (0: off)
-  /// Solve over an active set of the per-sample rows (the exchange: Ipopt, NLopt's LD_MMA and
-  /// LD_SLSQP) instead of all of them; false: every row in every iteration (the reference).
+  /// Solve over an active set of the per-sample rows (the exchange: Ipopt and NLopt's LD_MMA)
+  /// instead of all of them; false: every row in every iteration (the reference).
   bool exchange = true;
   /// The exchange: each solve keeps the rows earlier answers violated most (the peaks of the
   /// violation), each family's local maxima over the samples and its rows within this of the
@@ -128,6 +128,10 @@ struct SolveResult {
   double seconds = 0;
   /// The exchange: solves run (1 without it), rows in the last one, rows of the problem.
   int rounds = 0, rows_kept = 0, rows_total = 0;
+  /// False when the exchange ended (by a limit, an error or a stop) before its answer was
+  /// checked on every row and that answer could not be checked or violates a row left out. The
+  /// studies judge every end point on the whole trajectory anyway (multistart re-evaluates it).
+  bool rows_verified = true;
 };
 
 /// Whether Ipopt takes option `name` with value `v` (checked on a fresh, silent application).
