@@ -17,6 +17,7 @@ SPM_PACKAGES=(
   libpagmo-dev
   libsqlite3-dev
   clang libclang-rt-14-dev
+  python3
 )
 
 spm_missing_packages() {

@@ -351,7 +351,8 @@ bool DesignProblem::derivatives(const double* z, double* grad_f, double* jac) {
     seed.d[j] = (spec_.variables[j].hi - spec_.variables[j].lo) * k->scale;
     set_design_value(pd, k->index, seed);
   }
-  TrajectoryGradient tg;
+  if (!tg_) tg_ = std::make_shared<TrajectoryGradient>();
+  TrajectoryGradient& tg = *tg_;
   trajectory_gradient(pd, *spec_.samples, spec_.eval, tg, ParallelForEach{});
   std::optional<DesignDual> gci;
   auto metric_dual = [&](const std::string& name) -> DesignDual {

@@ -19,20 +19,27 @@ bool dominates(const ObjectiveVector& a, const ObjectiveVector& b) {
 }
 
 std::vector<std::size_t> non_dominated(const std::vector<ObjectiveVector>& f) {
-  std::vector<char> finite(f.size(), 1);
+  // In lexicographic order a point's dominators all come before it, and a dominated dominator
+  // has a kept one before it that dominates both: each point is compared with the kept points
+  // only (O(n log n + n * front) instead of O(n^2)). The stable sort keeps the first of equal
+  // points, by index, as the one kept.
+  std::vector<std::size_t> order;
   for (std::size_t i = 0; i < f.size(); ++i)
-    for (double v : f[i]) finite[i] = finite[i] && std::isfinite(v);
+    if (std::all_of(f[i].begin(), f[i].end(), [](double v) { return std::isfinite(v); }))
+      order.push_back(i);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return f[a] < f[b]; });
   std::vector<std::size_t> out;
-  for (std::size_t i = 0; i < f.size(); ++i) {
-    if (!finite[i]) continue;
+  for (std::size_t i : order) {
     bool keep = true;
-    for (std::size_t j = 0; j < f.size() && keep; ++j) {
-      if (j == i || !finite[j]) continue;
-      if (dominates(f[j], f[i])) keep = false;
-      if (j < i && f[j] == f[i]) keep = false;  // a duplicate of an earlier point
-    }
+    for (std::size_t j : out)
+      if (f[j] == f[i] || dominates(f[j], f[i])) {
+        keep = false;
+        break;
+      }
     if (keep) out.push_back(i);
   }
+  std::sort(out.begin(), out.end());
   return out;
 }
 

@@ -875,7 +875,74 @@ ParetoConfig parse_pareto(Ctx& ctx, Obj& study, json& jstudy) {
   } else {
     study.get("reference_point", false);
   }
+  if (const auto f = study.string("reference_front", false)) pc.reference_front_file = *f;
   return pc;
+}
+
+/// study.reference_front: reads the file (relative to the config's folder) into
+/// pc.reference_front, one point per row, the objectives' columns by their metric names.
+void load_reference_front(Ctx& ctx, const std::string& base_dir, ParetoConfig& pc, json& jstudy) {
+  const std::string key = "/study/reference_front";
+  fs::path p(pc.reference_front_file);
+  if (p.is_relative()) p = fs::path(base_dir) / p;
+  pc.reference_front_file = p.lexically_normal().string();
+  if (!input::valid_utf8(pc.reference_front_file)) {
+    ctx.error(key, "the reference front's path " + input::printable(pc.reference_front_file) +
+                       " is not valid UTF-8 (it is written into the result files)");
+    return;
+  }
+  jstudy["reference_front"] = pc.reference_front_file;
+  std::ifstream in(pc.reference_front_file);
+  if (!in) {
+    ctx.error(key, "cannot open " + pc.reference_front_file + ": " + std::strerror(errno));
+    return;
+  }
+  std::string line;
+  auto cells = [](const std::string& l) {
+    std::vector<std::string> c;
+    std::stringstream ss(l);
+    std::string x;
+    while (std::getline(ss, x, ',')) c.push_back(x);
+    return c;
+  };
+  if (!std::getline(in, line)) {
+    ctx.error(key, pc.reference_front_file + " is empty: expected a header line of column names");
+    return;
+  }
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  const std::vector<std::string> header = cells(line);
+  std::vector<std::size_t> col;
+  for (const auto& o : pc.objectives) {
+    const auto it = std::find(header.begin(), header.end(), o.metric);
+    if (it == header.end()) {
+      ctx.error(key, pc.reference_front_file + " has no column \"" + o.metric +
+                         "\" (an objective of this study); its header is " +
+                         input::printable(line.substr(0, 200)));
+      return;
+    }
+    col.push_back(static_cast<std::size_t>(it - header.begin()));
+  }
+  for (std::size_t row = 2; std::getline(in, line); ++row) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty()) continue;
+    const std::vector<std::string> c = cells(line);
+    std::vector<double> pt;
+    for (std::size_t i = 0; i < col.size(); ++i) {
+      const std::string cell = col[i] < c.size() ? c[col[i]] : "";
+      char* end = nullptr;
+      const double v = std::strtod(cell.c_str(), &end);
+      if (cell.empty() || end != cell.c_str() + cell.size() || !std::isfinite(v)) {
+        ctx.error(key, pc.reference_front_file + " line " + std::to_string(row) + ", column \"" +
+                           pc.objectives[i].metric + "\": expected a finite number, got \"" +
+                           input::printable(cell.substr(0, 60)) + "\"");
+        return;
+      }
+      pt.push_back(v);
+    }
+    pc.reference_front.push_back(std::move(pt));
+  }
+  if (pc.reference_front.empty())
+    ctx.error(key, pc.reference_front_file + " has no point: expected one row per front point");
 }
 
 void check_pareto(Ctx& ctx, const StudyConfig& cfg) {
@@ -1146,6 +1213,8 @@ StudyConfig parse_config(const json& doc, const std::string& config_path,
   if (!root.ok()) throw ConfigError(config_path, ctx.issues);
   json resolved = json::object();
   resolved["study"] = parse_study(ctx, root, cfg);
+  if (cfg.pareto && !cfg.pareto->reference_front_file.empty())
+    load_reference_front(ctx, base_dir, *cfg.pareto, resolved["study"]);
   parse_design_and_gravity(ctx, root, cfg, resolved);
   Obj tr(ctx, root.get("trajectory", true), "/trajectory");
   json jtr;

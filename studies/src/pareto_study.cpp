@@ -140,7 +140,10 @@ struct MergedFront {
   std::vector<FrontPoint> front;  ///< re-evaluated, sorted by objectives
   optim::ObjectiveVector ref;     ///< reference point, minimized coordinates (empty: none)
   double hv_merged = 0;
-  optim::PointEval base;  ///< the design block's design
+  /// study.reference_front's hypervolume against ref (0: no reference front).
+  double hv_reference = 0;
+  std::string ref_source;  ///< where ref comes from
+  optim::PointEval base;   ///< the design block's design
   optim::ObjectiveVector base_f;
   std::vector<std::size_t> dominating;  ///< front indices that dominate the design block
   long knee = -1;
@@ -162,16 +165,32 @@ MergedFront merge_fronts(const ParetoConfig& pc, const optim::ProblemSpec& spec,
   const std::vector<std::size_t> merged = optim::non_dominated(all);
   std::vector<optim::ObjectiveVector> merged_f;
   for (std::size_t i : merged) merged_f.push_back(all[i]);
-  // Reference point (minimized coordinates): the config's, or the merged front's nadir + 10%.
+  // Reference point (minimized coordinates): the config's, or the reference front's nadir + 10%,
+  // or the merged front's.
+  std::vector<optim::ObjectiveVector> ref_front;
+  for (const auto& p : pc.reference_front) {
+    optim::ObjectiveVector v(p);
+    for (std::size_t i = 0; i < m; ++i)
+      if (pc.objectives[i].maximize) v[i] = -v[i];
+    ref_front.push_back(v);
+  }
   if (pc.reference_point) {
     mf.ref = *pc.reference_point;
     for (std::size_t i = 0; i < m; ++i)
       if (pc.objectives[i].maximize) mf.ref[i] = -mf.ref[i];
+    mf.ref_source = "config";
+  } else if (!ref_front.empty()) {
+    std::vector<optim::ObjectiveVector> nd;
+    for (std::size_t i : optim::non_dominated(ref_front)) nd.push_back(ref_front[i]);
+    mf.ref = optim::padded_nadir(nd, 0.1);
+    mf.ref_source = "nadir of the reference front padded by 10%";
   } else if (!merged_f.empty()) {
     mf.ref = optim::padded_nadir(merged_f, 0.1);
+    mf.ref_source = "nadir of the merged front padded by 10%";
   }
   if (!mf.ref.empty()) {
     mf.hv_merged = optim::hypervolume(merged_f, mf.ref);
+    if (!ref_front.empty()) mf.hv_reference = optim::hypervolume(ref_front, mf.ref);
     for (auto& o : outs) {
       std::vector<optim::ObjectiveVector> fr;
       for (std::size_t i : o.front) fr.push_back(o.run.candidates[i].f);
@@ -218,7 +237,8 @@ std::vector<json> front_designs(const StudyConfig& cfg, const optim::ProblemSpec
   return designs;
 }
 
-json methods_json(const std::vector<MethodOutcome>& outs, double hv_merged) {
+json methods_json(const std::vector<MethodOutcome>& outs, double hv_merged,
+                  double hv_reference = 0) {
   json jmethods = json::array();
   for (const auto& o : outs)
     jmethods.push_back(
@@ -229,6 +249,9 @@ json methods_json(const std::vector<MethodOutcome>& outs, double hv_merged) {
          {"hypervolume", o.hypervolume},
          {"hypervolume_ratio_to_merged",
           hv_merged > 0 && o.warning.empty() ? json(o.hypervolume / hv_merged) : json(nullptr)},
+         {"hypervolume_share_of_reference", hv_reference > 0 && o.warning.empty()
+                                                ? json(o.hypervolume / hv_reference)
+                                                : json(nullptr)},
          {"faults", o.faults},
          {"solver_runs", o.solver_runs},
          {"failed_solver_runs", o.failed_runs},
@@ -259,35 +282,45 @@ json front_json(const StudyConfig& cfg, const std::vector<MethodOutcome>& outs,
                                                        k) != mf.dominating.end()},
                       {"knee", static_cast<long>(k) == mf.knee}});
   }
-  json jf = {{"tool", tool_json()},
-             {"objectives", cfg.resolved["study"]["objectives"]},
-             {"reference_point", mf.ref.empty() ? json(nullptr) : json(natural(mf.ref))},
-             {"reference_point_source",
-              pc.reference_point ? "config" : "nadir of the merged front padded by 10%"},
-             {"hypervolume_merged", mf.hv_merged},
-             {"methods", methods_json(outs, mf.hv_merged)},
-             {"front", jfront},
-             {"baseline",
-              {{"design", cfg.resolved["design"]},
-               {"objectives", mf.base.design_feasible ? json(natural(mf.base_f)) : json(nullptr)},
-               {"dominated_by", mf.dominating}}},
-             {"knee", mf.knee},
-             {"wall_time_s", seconds},
-             {"partial", !sv.partial.empty()},
-             {"warnings", warnings_json(cfg)},
-             {"config", cfg.resolved}};
+  json jf = {
+      {"tool", tool_json()},
+      {"objectives", cfg.resolved["study"]["objectives"]},
+      {"reference_point", mf.ref.empty() ? json(nullptr) : json(natural(mf.ref))},
+      {"reference_point_source", mf.ref_source.empty() ? json(nullptr) : json(mf.ref_source)},
+      {"hypervolume_merged", mf.hv_merged},
+      {"reference_front",
+       pc.reference_front.empty()
+           ? json(nullptr)
+           : json{{"file", pc.reference_front_file},
+                  {"points", pc.reference_front.size()},
+                  {"hypervolume", mf.hv_reference},
+                  {"merged_share",
+                   mf.hv_reference > 0 ? json(mf.hv_merged / mf.hv_reference) : json(nullptr)}}},
+      {"methods", methods_json(outs, mf.hv_merged, mf.hv_reference)},
+      {"front", jfront},
+      {"baseline",
+       {{"design", cfg.resolved["design"]},
+        {"objectives", mf.base.design_feasible ? json(natural(mf.base_f)) : json(nullptr)},
+        {"dominated_by", mf.dominating}}},
+      {"knee", mf.knee},
+      {"wall_time_s", seconds},
+      {"partial", !sv.partial.empty()},
+      {"warnings", warnings_json(cfg)},
+      {"config", cfg.resolved}};
   if (sig) jf["interrupted_by"] = signal_name(sig);
   jf.update(store_json(sv));
   return jf;
 }
 
-ParetoMethodView method_view(const ParetoConfig& pc, const MethodOutcome& o, double hv_merged) {
+ParetoMethodView method_view(const ParetoConfig& pc, const MethodOutcome& o, double hv_merged,
+                             double hv_reference) {
   ParetoMethodView v;
   v.name = o.name;
   v.error = o.error;
   v.evaluations = o.run.candidates.size();
   v.hypervolume = o.hypervolume;
   v.ratio = hv_merged > 0 ? o.hypervolume / hv_merged : 0.0;
+  v.reference_share = hv_reference > 0 ? o.hypervolume / hv_reference : -1.0;
   v.faults = o.faults;
   v.solver_runs = o.solver_runs;
   v.failed_runs = o.failed_runs;
@@ -314,6 +347,10 @@ ParetoFrontView front_view(const ParetoConfig& pc, const std::vector<MethodOutco
   fv.knee = mf.knee;
   fv.reference = mf.ref.empty() ? optim::ObjectiveVector{} : natural(mf.ref);
   fv.hv_merged = mf.hv_merged;
+  fv.hv_reference = mf.hv_reference;
+  fv.reference_source = mf.ref_source;
+  fv.reference_front_file = pc.reference_front_file;
+  fv.reference_front_points = pc.reference_front.size();
   return fv;
 }
 
@@ -502,13 +539,21 @@ void print_comparison(std::ostream& log, const ParetoConfig& pc, const Compariso
 void print_summary(std::ostream& log, const ParetoConfig& pc,
                    const std::vector<MethodOutcome>& outs, const MergedFront& mf, double seconds) {
   log << "  merged front: " << mf.front.size() << " designs, hypervolume " << fmtg(mf.hv_merged, 8)
-      << " (reference " << (pc.reference_point ? "from the config" : "nadir + 10%") << "), "
-      << mf.dominating.size() << " dominate the design block; " << fmtg(seconds, 4) << " s\n";
+      << " (reference point: " << mf.ref_source << "), " << mf.dominating.size()
+      << " dominate the design block; " << fmtg(seconds, 4) << " s\n";
+  if (mf.hv_reference > 0)
+    log << "  reference front (" << pc.reference_front.size() << " points, "
+        << pc.reference_front_file << "): hypervolume " << fmtg(mf.hv_reference, 8)
+        << "; the merged front reaches " << fmtg(100 * mf.hv_merged / mf.hv_reference, 5)
+        << "% of it\n";
   for (const auto& o : outs) {
     log << "    " << o.name << ": hypervolume " << fmtg(o.hypervolume, 8);
     if (o.warning.empty())
       log << " = " << fmtg(mf.hv_merged > 0 ? 100 * o.hypervolume / mf.hv_merged : 0, 5)
-          << "% of the merged front's";
+          << "% of the merged front's"
+          << (mf.hv_reference > 0
+                  ? ", " + fmtg(100 * o.hypervolume / mf.hv_reference, 5) + "% of the reference's"
+                  : std::string());
     else
       log << " (share not shown: " << o.warning << ")";
     log << ", " << plural(o.run.candidates.size(), "evaluation") << "\n";
@@ -600,8 +645,9 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
   ParetoFrontView fv = front_view(pc, outs, mf);
   if (cmp) fv.comparison = comparison_view(pc, *cmp);
   const std::string html = pareto_report(
-      cfg, spec, outs.size(), [&](std::size_t k) { return method_view(pc, outs[k], mf.hv_merged); },
-      fv, sv);
+      cfg, spec, outs.size(),
+      [&](std::size_t k) { return method_view(pc, outs[k], mf.hv_merged, mf.hv_reference); }, fv,
+      sv);
   end.files = {
       {"front.csv", front_csv(cfg.resolved["design"], spec, front_rows)},
       {"all_evaluations.csv", all_evaluations_csv(spec.variables, pc.objectives, evaluations)},

@@ -41,10 +41,14 @@ std::string problem_paragraph(const ParetoConfig& pc, const optim::ProblemSpec& 
 
 /// Each method's evaluations, faults, front and hypervolume; the untrusted ones.
 std::string methods_section(const std::vector<ParetoMethodView>& views) {
+  bool reference = false;
+  for (const auto& v : views) reference = reference || v.reference_share >= 0;
   std::string h =
       "<h2>Methods</h2>\n<table><tr><th class=\"l\">method</th><th>evaluations</th>"
       "<th>faults</th><th>failed solver runs</th><th>front points</th>"
-      "<th>hypervolume</th><th>of the merged front</th><th>spacing</th><th>time (s)</th></tr>\n";
+      "<th>hypervolume</th><th>of the merged front</th>" +
+      std::string(reference ? "<th>of the reference front</th>" : "") +
+      "<th>spacing</th><th>time (s)</th></tr>\n";
   std::string warnings;
   for (const auto& v : views) {
     h += "<tr><td class=\"l\">" + v.name +
@@ -58,6 +62,10 @@ std::string methods_section(const std::vector<ParetoMethodView>& views) {
          "</td><td>" +
          (v.warning.empty() ? fmtg(100 * v.ratio, 5) + "%"
                             : std::string("<span class=\"bad\">not shown</span>")) +
+         (reference ? "</td><td>" + (v.warning.empty() && v.reference_share >= 0
+                                         ? fmtg(100 * v.reference_share, 5) + "%"
+                                         : std::string("<span class=\"bad\">not shown</span>"))
+                    : std::string()) +
          "</td><td>" + fmtg(v.spacing, 4) + "</td><td>" + fmtg(v.seconds, 4) + "</td></tr>\n";
     if (!v.warning.empty())
       warnings += "<li><b>" + html::escape(v.name) + "</b>: " + html::escape(v.warning) + "</li>";
@@ -80,7 +88,15 @@ std::string hypervolume_paragraph(const ParetoFrontView& fv) {
     h += "<p>Hypervolume against the reference point (";
     for (std::size_t i = 0; i < fv.reference.size(); ++i)
       h += (i ? ", " : "") + fmtg(fv.reference[i], 8);
-    h += "), the same for every method; merged front: " + fmtg(fv.hv_merged, 8) + ". nnc:";
+    h += ", " + html::escape(fv.reference_source) +
+         "), the same for every method; merged front: " + fmtg(fv.hv_merged, 8) + ". ";
+    if (fv.hv_reference > 0)
+      h += "The reference front (" + std::to_string(fv.reference_front_points) + " points, " +
+           html::escape(fv.reference_front_file) +
+           ", made once with many more evaluations) has a hypervolume of " +
+           fmtg(fv.hv_reference, 8) + ": the merged front reaches <b>" +
+           fmtg(100 * fv.hv_merged / fv.hv_reference, 5) + "%</b> of it. ";
+    h += "nnc:";
   }
   h += " normalized normal constraint (Messac 2003); epsilon_constraint: the first objective "
        "minimized "

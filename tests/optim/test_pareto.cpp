@@ -1,6 +1,8 @@
 // Dominance, non-dominated filtering, hypervolume, spacing and knee against hand-computed cases.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "spm/optim/pareto.hpp"
@@ -20,6 +22,33 @@ TEST(Pareto, DominanceAndTheNonDominatedSetWithDuplicatesRemoved) {
   // Three objectives.
   const std::vector<ObjectiveVector> g = {{1, 1, 1}, {0, 2, 2}, {1, 1, 2}, {2, 0, 0}};
   EXPECT_EQ(non_dominated(g), (std::vector<std::size_t>{0, 1, 3}));
+}
+
+TEST(Pareto, NonDominatedEqualsTheDefinitionOnRandomSets) {
+  // The definition, pair by pair: kept when finite, dominated by no finite point and equal to no
+  // earlier finite point. Coordinates on a coarse grid so that ties and duplicates are common.
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> grid(0, 6), size(0, 60);
+  for (int trial = 0; trial < 200; ++trial) {
+    const std::size_t m = trial % 2 ? 3 : 2;
+    std::vector<ObjectiveVector> f(static_cast<std::size_t>(size(rng)));
+    for (auto& p : f) {
+      p.resize(m);
+      for (double& v : p) v = grid(rng) == 0 ? std::nan("") : static_cast<double>(grid(rng));
+    }
+    auto finite = [](const ObjectiveVector& p) {
+      return std::all_of(p.begin(), p.end(), [](double v) { return std::isfinite(v); });
+    };
+    std::vector<std::size_t> expected;
+    for (std::size_t i = 0; i < f.size(); ++i) {
+      bool keep = finite(f[i]);
+      for (std::size_t j = 0; j < f.size() && keep; ++j)
+        if (j != i && finite(f[j]) && (dominates(f[j], f[i]) || (j < i && f[j] == f[i])))
+          keep = false;
+      if (keep) expected.push_back(i);
+    }
+    EXPECT_EQ(non_dominated(f), expected) << "trial " << trial;
+  }
 }
 
 TEST(Pareto, HypervolumeOfHandComputedCases) {

@@ -3,6 +3,9 @@
 // spm::validate(DesignParams), EvalOptions validate()), mapped to the config's keys and units.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <numbers>
@@ -66,6 +69,62 @@ FieldIssue library_issue(const std::vector<FieldIssue>& issues, const std::strin
 TEST(ConfigErrors, TheBaseConfigsAreValid) {
   EXPECT_TRUE(config_issues(read_config("paper_baseline.json")).empty());
   EXPECT_TRUE(config_issues(read_config("optimize_rms_torque.json")).empty());
+}
+
+TEST(ConfigErrors, ReferenceFrontIsReadByItsObjectivesColumnsAndEachProblemNamesTheFile) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("spm_reference_front_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  auto with_file = [&](const std::string& name, const std::string& text) {
+    json cfg = read_config("paper_pareto.json");
+    const std::string path = (dir / name).string();
+    if (!text.empty()) std::ofstream(path) << text;
+    cfg["study"]["reference_front"] = path;
+    return std::make_pair(cfg, path);
+  };
+  const std::string key = "/study/reference_front";
+  // The shipped one: configs/paper_pareto.json names bench/reference/paper_pareto_front.csv.
+  const StudyConfig shipped =
+      parse_config_text(read_config("paper_pareto.json").dump(), "in_process.json", kConfigs);
+  EXPECT_GT(shipped.pareto->reference_front.size(), 1000u);
+  // Accepted: the objectives' columns by name, in any order, other columns ignored.
+  {
+    const auto [cfg, path] =
+        with_file("ok.csv", "mean_inverse_cond,x,peak_torque_Nm\n0.5,a b,3.25\n0.25,c,1.5\r\n");
+    const StudyConfig c = parse_config_text(cfg.dump(), "in_process.json", kConfigs);
+    EXPECT_EQ(c.pareto->reference_front,
+              (std::vector<std::vector<double>>{{3.25, 0.5}, {1.5, 0.25}}));
+    EXPECT_EQ(c.resolved["study"]["reference_front"], path);
+  }
+  {
+    const auto [cfg, path] = with_file("absent.csv", "");
+    const std::string m = message_at(cfg, key);
+    EXPECT_NE(m.find("cannot open " + path), std::string::npos) << m;
+  }
+  {
+    const auto [cfg, path] = with_file("col.csv", "peak_torque_Nm,min_cond\n1,2\n");
+    const std::string m = message_at(cfg, key);
+    EXPECT_NE(m.find(path + " has no column \"mean_inverse_cond\""), std::string::npos) << m;
+  }
+  {
+    const auto [cfg, path] =
+        with_file("num.csv", "peak_torque_Nm,mean_inverse_cond\n1,0.5\nabc,0.25\n");
+    const std::string m = message_at(cfg, key);
+    EXPECT_NE(m.find(path + " line 3, column \"peak_torque_Nm\": expected a finite number, got "
+                            "\"abc\""),
+              std::string::npos)
+        << m;
+  }
+  {
+    const auto [cfg, path] = with_file("inf.csv", "peak_torque_Nm,mean_inverse_cond\n1,inf\n");
+    EXPECT_NE(message_at(cfg, key).find("expected a finite number, got \"inf\""),
+              std::string::npos);
+  }
+  {
+    const auto [cfg, path] = with_file("empty.csv", "peak_torque_Nm,mean_inverse_cond\n");
+    EXPECT_NE(message_at(cfg, key).find(path + " has no point"), std::string::npos);
+  }
+  std::filesystem::remove_all(dir);
 }
 
 // ---- the time grid: TimeGrid::validate ---------------------------------------------------

@@ -107,6 +107,7 @@ TEST(Outcomes, AParetoMethodOfMostlyFaultsIsFlaggedAndItsShareIsNotShown) {
   // objectives is sound.
   const fs::path d = temp_dir();
   json cfg = json::parse(slurp(kConfigs + "/paper_pareto.json"));
+  cfg["study"].erase("reference_front");  // a path relative to configs/, of another problem
   cfg["trajectory"]["dt_s"] = 0.05;
   cfg["trajectory"]["phi"]["amplitude_rad"] = 0.0;
   cfg["study"]["objectives"] = {{{"metric", "rms_tau_grav_Nm"}, {"sense", "min"}},
@@ -137,6 +138,7 @@ TEST(Outcomes, AParetoMethodOfMostlyFaultsIsFlaggedAndItsShareIsNotShown) {
 TEST(Outcomes, AnchorStartsAreConfigurableAndMaxEvalsIsAHardCap) {
   const fs::path d = temp_dir();
   json cfg = json::parse(slurp(kConfigs + "/paper_pareto.json"));
+  cfg["study"].erase("reference_front");  // a path relative to configs/, of another problem
   cfg["trajectory"]["dt_s"] = 0.05;
   const int cap = 25;
   cfg["study"]["methods"] =

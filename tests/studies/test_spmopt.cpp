@@ -529,6 +529,7 @@ TEST(Spmopt, EvaluationBudgetIsExactAndCsvWithByteOrderMarkIsRead) {
 
 json small_pareto() {
   json cfg = json::parse(slurp(kConfigs + "/paper_pareto.json"));
+  cfg["study"].erase("reference_front");  // a path relative to configs/, of another problem
   cfg["trajectory"]["dt_s"] = 0.05;
   cfg["study"]["methods"] =
       json::array({{{"name", "nnc"},
@@ -612,8 +613,8 @@ TEST(Spmopt, ParetoFrontIsFeasibleNonDominatedAndReproducible) {
 }
 
 TEST(Spmopt, DefaultParetoStudyFrontIsFeasibleNonDominatedAndReproducesExactly) {
-  // The default job itself (configs/paper_pareto.json, about 45 s here; its speed is
-  // bench material, not a test's).
+  // The default job itself (configs/paper_pareto.json, about 10 s here; its speed and its share
+  // of the reference front are bench material, scripts/bench.sh, not a test's).
   const fs::path d = temp_dir();
   const Result r = spmopt("run " + kConfigs + "/paper_pareto.json --out " + (d / "a").string());
   ASSERT_EQ(r.rc, 0) << r.err;
@@ -651,6 +652,47 @@ TEST(Spmopt, DefaultParetoStudyFrontIsFeasibleNonDominatedAndReproducesExactly) 
   for (const auto& m : f["methods"])
     best = std::max(best, m["hypervolume_ratio_to_merged"].get<double>());
   EXPECT_GT(best, 0.995);
+  // The dense reference front (study.reference_front): its hypervolume under the reported
+  // reference point (the reference front's nadir padded by 10%), computed here independently as
+  // a two-objective staircase, and every share reported of it. 1e-12: pagmo sums the same boxes
+  // in another order.
+  std::vector<std::pair<double, double>> pts;  // minimized: (peak torque, -mean 1/kappa)
+  {
+    std::ifstream in(kConfigs + "/../bench/reference/paper_pareto_front.csv");
+    std::string line;
+    std::getline(in, line);
+    ASSERT_EQ(line, "peak_torque_Nm,mean_inverse_cond");
+    while (std::getline(in, line)) {
+      const std::size_t c = line.find(',');
+      pts.push_back({std::stod(line.substr(0, c)), -std::stod(line.substr(c + 1))});
+    }
+  }
+  ASSERT_GT(pts.size(), 1000u);
+  double hi0 = -1e300, hi1 = -1e300, lo0 = 1e300, lo1 = 1e300;
+  for (const auto& [a, b] : pts) {
+    hi0 = std::max(hi0, a), hi1 = std::max(hi1, b), lo0 = std::min(lo0, a), lo1 = std::min(lo1, b);
+  }
+  const double r0 = hi0 + 0.1 * (hi0 - lo0), r1 = hi1 + 0.1 * (hi1 - lo1);
+  ASSERT_EQ(f["reference_point_source"], "nadir of the reference front padded by 10%");
+  EXPECT_NEAR(f["reference_point"][0].get<double>(), r0, 1e-12 * r0);
+  EXPECT_NEAR(-f["reference_point"][1].get<double>(), r1, 1e-12 * std::abs(r1));
+  std::sort(pts.begin(), pts.end());
+  double hv = 0, level = r1;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    level = std::min(level, pts[i].second);
+    const double next = i + 1 < pts.size() ? pts[i + 1].first : r0;
+    hv += (next - pts[i].first) * (r1 - level);
+  }
+  const json& rf = f["reference_front"];
+  EXPECT_EQ(rf["points"].get<std::size_t>(), pts.size());
+  EXPECT_NEAR(rf["hypervolume"].get<double>(), hv, 1e-12 * hv);
+  const double merged = f["hypervolume_merged"].get<double>();
+  EXPECT_DOUBLE_EQ(rf["merged_share"].get<double>(), merged / rf["hypervolume"].get<double>());
+  EXPECT_LE(merged, hv * (1 + 1e-12));  // the study does not beat the dense front
+  for (const auto& m : f["methods"])
+    EXPECT_DOUBLE_EQ(m["hypervolume_share_of_reference"].get<double>(),
+                     m["hypervolume"].get<double>() / rf["hypervolume"].get<double>());
+  EXPECT_NE(slurp(d / "a" / "report.html").find("of the reference front"), std::string::npos);
   fs::remove_all(d);
 }
 

@@ -70,6 +70,7 @@ fs::path optimize_config(const fs::path& d) {
 /// gradient-based ones (epigraph form, recomputed on resume), Ipopt's (one at a time), NSGA-II.
 fs::path pareto_config(const fs::path& d) {
   json cfg = json::parse(slurp(kConfigs + "/paper_pareto.json"));
+  cfg["study"].erase("reference_front");  // a path relative to configs/, of another problem
   cfg["study"]["methods"] = json::array(
       {{{"name", "epsilon_constraint"},
         {"points", 9},

@@ -25,6 +25,10 @@
 #include "spm/trajectory.hpp"
 #include "spm/workspace.hpp"
 
+namespace spm {
+struct TrajectoryGradient;
+}
+
 namespace spm::optim {
 
 /// The metrics an objective or a bound can name: the scalar rows of the metric table
@@ -200,6 +204,9 @@ class DesignProblem : public NlpProblem {
   PointEval last_;
   TimeSeries series_;
   bool series_fresh_ = false;  ///< series_ is last_'s (not a stored evaluation's stale one)
+  /// derivatives()'s per-sample duals, kept between calls (about 140 KB on the paper path: a new
+  /// one per call cost a page fault per page). Shared only for the incomplete type.
+  std::shared_ptr<TrajectoryGradient> tg_;
   /// eval; `keep`: keep the result for a resume's replay (a journal, the epigraph form).
   bool values(const double* z, double& f, double* g, bool keep);
   bool rows(const double* z, double& f, double* g);

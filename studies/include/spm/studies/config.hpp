@@ -78,6 +78,12 @@ struct ParetoConfig {
   std::vector<optim::Bound> constraints;
   std::vector<ParetoMethodConfig> methods;
   std::optional<std::vector<double>> reference_point;  ///< natural units, one per objective
+  /// study.reference_front: a dense front of the same problem made once with many more
+  /// evaluations (a CSV file with a column per objective metric), against which each method's and
+  /// the merged front's hypervolume share is reported. Its nadir padded by 10% is the reference
+  /// point unless reference_point is given.
+  std::string reference_front_file;                  ///< resolved path (empty: none)
+  std::vector<std::vector<double>> reference_front;  ///< its points, natural units
   double constraint_tol = 1e-6;
   /// study.compare_without: metrics of `constraints` whose bounds a second run of the same
   /// methods drops, to report what they cost (empty: no comparison).

@@ -64,7 +64,8 @@ struct ParetoMethodView {
   std::string name, error;
   std::size_t evaluations = 0, faults = 0, solver_runs = 0, failed_runs = 0;
   double hypervolume = 0, ratio = 0, spacing = 0, seconds = 0;
-  std::string warning;  ///< why its front is not to be trusted; its share is then not shown
+  double reference_share = -1;  ///< of study.reference_front's hypervolume (negative: none)
+  std::string warning;          ///< why its front is not to be trusted; its share is then not shown
   std::vector<std::vector<double>> front;
 };
 /// study.compare_without: the same methods run again with the listed constraints dropped, and
@@ -98,6 +99,9 @@ struct ParetoFrontView {
   std::vector<std::size_t> dominating;
   long knee = -1;
   double hv_merged = 0;
+  double hv_reference = 0;  ///< study.reference_front's (0: none)
+  std::string reference_source, reference_front_file;
+  std::size_t reference_front_points = 0;
   std::optional<ParetoComparisonView> comparison;
 };
 std::string pareto_report(const StudyConfig& cfg, const optim::ProblemSpec& spec,
