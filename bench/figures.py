@@ -60,9 +60,11 @@ def bench_core(build, extra):
     exe = os.path.join(build, "bench", "bench_core")
     out = subprocess.run([exe, "--benchmark_format=json"] + extra, capture_output=True,
                          text=True, check=True).stdout
+    # Nanoseconds: per sample where the benchmark counts samples (its time_per_sample counter, an
+    # inverted rate, in seconds), else per iteration (CPU time).
     scale = {"ns": 1.0, "us": 1e3, "ms": 1e6, "s": 1e9}
-    return {b["name"]: b["cpu_time"] * scale[b["time_unit"]]
-            for b in json.loads(out)["benchmarks"]}
+    return {b["name"]: b["time_per_sample"] * 1e9 if "time_per_sample" in b
+            else b["cpu_time"] * scale[b["time_unit"]] for b in json.loads(out)["benchmarks"]}
 
 
 def run_study(build, config, out, threads=None):
@@ -146,6 +148,29 @@ def main():
     if slsqp and ipopt:
         row("Ipopt per evaluation / SLSQP per evaluation (same problem)", "<= 2x",
             f"{ipopt:.2f} / {slsqp:.2f} ms = {ipopt / slsqp:.2f}x", ipopt / slsqp <= 2, cmd1)
+
+    # Gradient solvers on one epigraph problem: cost per evaluation (their starts' seconds over
+    # their evaluations, one thread).
+    base_cfg = os.path.join(ROOT, "bench", "optimize_peak_torque.json")
+    with open(base_cfg) as f:
+        ocfg = json.load(f)
+    per = {}
+    for alg in ["nlopt:LD_SLSQP", "nlopt:LD_MMA", "ipopt"]:
+        ocfg["study"]["algorithm"]["name"] = alg
+        path = os.path.join(tmp, alg.replace(":", "_") + ".json")
+        with open(path, "w") as f:
+            json.dump(ocfg, f)
+        run_study(args.build, path, os.path.join(tmp, "opt_" + alg.replace(":", "_")), threads=1)
+        with open(os.path.join(tmp, "opt_" + alg.replace(":", "_"), "result.json")) as f:
+            res = json.load(f)
+        secs = sum(s["seconds"] for s in res["starts"])
+        evals = sum(s["evaluations"] for s in res["starts"])
+        per[alg] = 1e3 * secs / max(1, evals)
+    cmdo = "spmopt run bench/optimize_peak_torque.json --threads 1, algorithm replaced"
+    for alg in ["nlopt:LD_MMA", "ipopt"]:
+        r = per[alg] / per["nlopt:LD_SLSQP"]
+        row(f"epigraph problem: {alg} per evaluation / LD_SLSQP's", "<= 2x",
+            f"{per[alg]:.2f} / {per['nlopt:LD_SLSQP']:.2f} ms = {r:.2f}x", r <= 2, cmdo)
 
     if not args.no_sweep:
         sw = os.path.join(ROOT, "bench", "sweep_60x60.json")
