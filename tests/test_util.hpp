@@ -6,6 +6,7 @@
 #include <limits>
 #include <numbers>
 #include <random>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -13,6 +14,7 @@
 #include "spm/euler.hpp"
 #include "spm/evaluate.hpp"
 #include "spm/kinematics.hpp"
+#include "spm/metric_table.hpp"
 #include "spm/model.hpp"
 #include "spm/trajectory.hpp"
 
@@ -22,6 +24,20 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 
 inline double uniform(std::mt19937_64& rng, double lo, double hi) {
   return std::uniform_real_distribution<double>(lo, hi)(rng);
+}
+
+/// Every trajectory metric the metric table names, by name: its scalars, and each joint of its
+/// vectors ("name[i]"). Tests that compare two evaluations compare all of them, so a metric added
+/// to the table is compared too.
+inline std::vector<std::pair<std::string, double>> metric_values(const Metrics& m) {
+  std::vector<std::pair<std::string, double>> out;
+  for (const MetricDef& d : metric_table()) {
+    if (d.field) out.emplace_back(std::string(d.name), m.*(d.field));
+    if (d.vec)
+      for (int i = 0; i < 3; ++i)
+        out.emplace_back(std::string(d.name) + "[" + std::to_string(i) + "]", (m.*(d.vec))[i]);
+  }
+  return out;
 }
 
 /// A random design away from the edges of the ranges.

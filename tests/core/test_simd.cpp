@@ -66,19 +66,9 @@ void expect_close(const Evaluation& a, const Evaluation& b) {
   const Metrics &m = a.metrics, &n = b.metrics;
   EXPECT_EQ(m.samples, n.samples);
   EXPECT_EQ(m.split_samples, n.split_samples);
-  for (auto f :
-       {&Metrics::peak_torque_Nm, &Metrics::rms_torque_Nm, &Metrics::max_cond, &Metrics::min_cond,
-        &Metrics::mean_inverse_cond, &Metrics::energy_J, &Metrics::serial_margin,
-        &Metrics::parallel_margin, &Metrics::rms_tau_acc_Nm, &Metrics::rms_tau_vel_Nm,
-        &Metrics::rms_tau_grav_Nm, &Metrics::rms_tau_split_Nm, &Metrics::gravity_rms_share,
-        &Metrics::peak_thetadot_rad_per_s, &Metrics::link_clearance_deg, &Metrics::moving_mass_kg})
-    EXPECT_TRUE(close(m.*f, n.*f, 1e-300, "metric", 0));
-  for (int i = 0; i < 3; ++i) {
-    EXPECT_TRUE(close(m.peak_torque_per_joint_Nm[i], n.peak_torque_per_joint_Nm[i], 1e-300,
-                      "peak_torque_per_joint_Nm", 0));
-    EXPECT_TRUE(close(m.rms_torque_per_joint_Nm[i], n.rms_torque_per_joint_Nm[i], 1e-300,
-                      "rms_torque_per_joint_Nm", 0));
-  }
+  const auto mv = test::metric_values(m), nv = test::metric_values(n);
+  for (std::size_t i = 0; i < mv.size(); ++i)
+    EXPECT_TRUE(close(mv[i].second, nv[i].second, 1e-300, mv[i].first.c_str(), 0));
   EXPECT_EQ(m.link_clearance_at.link_a, n.link_clearance_at.link_a);
   EXPECT_EQ(m.link_clearance_at.link_b, n.link_clearance_at.link_b);
 }

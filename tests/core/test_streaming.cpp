@@ -39,15 +39,9 @@ void expect_same(const Evaluation& a, const Evaluation& b) {
   const Metrics &m = a.metrics, &n = b.metrics;
   EXPECT_EQ(m.samples, n.samples);
   EXPECT_EQ(m.split_samples, n.split_samples);
-  for (auto f :
-       {&Metrics::peak_torque_Nm, &Metrics::rms_torque_Nm, &Metrics::max_cond, &Metrics::min_cond,
-        &Metrics::mean_inverse_cond, &Metrics::energy_J, &Metrics::serial_margin,
-        &Metrics::parallel_margin, &Metrics::rms_tau_acc_Nm, &Metrics::rms_tau_vel_Nm,
-        &Metrics::rms_tau_grav_Nm, &Metrics::rms_tau_split_Nm, &Metrics::gravity_rms_share,
-        &Metrics::peak_thetadot_rad_per_s, &Metrics::link_clearance_deg, &Metrics::moving_mass_kg})
-    EXPECT_TRUE(same_bits(m.*f, n.*f));
-  EXPECT_EQ(m.peak_torque_per_joint_Nm, n.peak_torque_per_joint_Nm);
-  EXPECT_EQ(m.rms_torque_per_joint_Nm, n.rms_torque_per_joint_Nm);
+  const auto mv = test::metric_values(m), nv = test::metric_values(n);
+  for (std::size_t i = 0; i < mv.size(); ++i)
+    EXPECT_TRUE(same_bits(mv[i].second, nv[i].second)) << mv[i].first;
   EXPECT_TRUE(same_bits(m.link_clearance_at.t_s, n.link_clearance_at.t_s));
   EXPECT_EQ(m.link_clearance_at.link_a, n.link_clearance_at.link_a);
 }

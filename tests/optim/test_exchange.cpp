@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "fd_check.hpp"
+#include "paper_problem.hpp"
 #include "spm/optim/multistart.hpp"
 #include "spm/optim/problem.hpp"
 #include "spm/paper.hpp"
@@ -166,14 +167,7 @@ struct Case {
 
 std::vector<Case> cases() {
   std::vector<Case> v;
-  ProblemSpec s;  // the paper's design and trajectory: the default study's first objective
-  s.base = paper_design();
-  s.samples = std::make_shared<const std::vector<PoseSample>>(
-      sample(HarmonicTrajectory::paper(), TimeGrid{0, 6.5, 0.05}));
-  s.variables = {{"alpha1_deg", 45, 120},
-                 {"alpha2_deg", 45, 120},
-                 {"beta_deg", 15, 80},
-                 {"gamma_deg", 15, 80}};
+  ProblemSpec s = test::paper_problem();  // the default study's first objective
   s.objective = "peak_torque_Nm";
   s.constraints = {{"serial_margin", 0.1, std::nullopt}};
   v.push_back({"paper", s});

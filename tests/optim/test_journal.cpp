@@ -10,6 +10,7 @@
 #include <mutex>
 
 #include "memory_journal.hpp"
+#include "paper_problem.hpp"
 #include "spm/optim/multistart.hpp"
 #include "spm/paper.hpp"
 
@@ -19,11 +20,8 @@ namespace {
 using test::MemoryJournal;
 
 TEST(Journal, AStoppedMultiStartResumesWithoutComputingAnythingAgain) {
-  ProblemSpec s;
-  s.base = paper_design();
-  s.samples = std::make_shared<const std::vector<PoseSample>>(
-      sample(HarmonicTrajectory::paper(), TimeGrid{0, 6.5, 0.05}));
-  s.variables = {{"alpha1_deg", 45, 120}, {"alpha2_deg", 45, 120}, {"beta_deg", 15, 80}};
+  ProblemSpec s = optim::test::paper_problem();
+  s.variables.pop_back();          // three angles
   s.objective = "peak_torque_Nm";  // epigraph form: per-sample rows and their derivatives
   s.constraints = {{"serial_margin", 0.1, std::nullopt}};
   for (const char* algo : {"nlopt:LD_SLSQP", "ipopt", "nlopt:LN_COBYLA"}) {

@@ -2,6 +2,7 @@
 // NLopt and Ipopt on a smooth problem, determinism across thread counts, infeasible regions.
 #include <gtest/gtest.h>
 
+#include "paper_problem.hpp"
 #include "spm/optim/multistart.hpp"
 #include "spm/paper.hpp"
 
@@ -9,14 +10,7 @@ namespace spm::optim {
 namespace {
 
 ProblemSpec smooth_spec() {
-  ProblemSpec s;
-  s.base = paper_design();
-  s.samples = std::make_shared<const std::vector<PoseSample>>(
-      sample(HarmonicTrajectory::paper(), TimeGrid{0, 6.5, 0.05}));
-  s.variables = {{"alpha1_deg", 45, 120},
-                 {"alpha2_deg", 45, 120},
-                 {"beta_deg", 15, 80},
-                 {"gamma_deg", 15, 80}};
+  ProblemSpec s = test::paper_problem();
   s.objective = "rms_torque_Nm";
   s.constraints = {{"mean_inverse_cond", 0.5, std::nullopt}, {"serial_margin", 0.2, std::nullopt}};
   return s;
