@@ -145,6 +145,11 @@ def main():
     row("default study, one thread, wall time", "", f"{wall1:.2f} s", None, cmd1)
     for k, v in pe.items():
         row(f"  cost per evaluation: {k}", "", f"{v:.3f} ms", None, cmd1)
+    nsga = next((v for k, v in pe.items() if k == "nsga2"), None)
+    if nsga:
+        row("NSGA-II population: cost per evaluation (1 thread) / the benchmark's trajectory",
+            "<= 1.3x", f"{nsga * 1e3:.0f} us / {trs / 1e3:.0f} us = {nsga * 1e6 / trs:.2f}x",
+            nsga * 1e6 / trs <= 1.3, cmd1 + "; " + bc + ": BM_PaperTrajectoryWithSplit")
     if slsqp and ipopt:
         row("Ipopt per evaluation / SLSQP per evaluation (same problem)", "<= 2x",
             f"{ipopt:.2f} / {slsqp:.2f} ms = {ipopt / slsqp:.2f}x", ipopt / slsqp <= 2, cmd1)
