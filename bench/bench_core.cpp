@@ -2,9 +2,12 @@
 // us per whole paper trajectory. Run: build/bench/bench_core
 #include <benchmark/benchmark.h>
 
+#include <numbers>
+
 #include "spm/evaluate.hpp"
 #include "spm/gradient.hpp"
 #include "spm/paper.hpp"
+#include "spm/workspace.hpp"
 
 namespace {
 
@@ -132,6 +135,49 @@ void BM_PaperTrajectoryGradient(benchmark::State& state) {
       benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
 }
 
+/// What a sweep (studies/src/sweep_study.cpp, run_sweep) computes per design, one design per
+/// iteration in turn over the grid of configs/atlas_alpha1_alpha2.json at 60 x 60 steps (alpha1,
+/// alpha2 from 60 to 120 deg, visited with a stride of 2227 points, about 3600 / golden ratio
+/// and coprime to 3600, so that any run of iterations spreads over the grid; beta 45, gamma 30 deg,
+/// radius 0.15 m, densities 0.432, 0.432 kg/m and 2700 kg/m^3): the model and its workspace, the
+/// paper trajectory (651 samples, with the split; sampled once, as the sweep samples a short
+/// trajectory once) up to its first infeasible sample, and the workspace GCI, reachable share and
+/// link clearance over 500 orientations (tilt up to 30 deg, torsion +-30 deg), default EvalOptions
+/// as the config's. Not the store's row nor the outputs. Compare its time with the sweep's wall
+/// time per design on one thread.
+void BM_SweepDesign(benchmark::State& state) {
+  constexpr double deg = std::numbers::pi / 180.0;
+  constexpr int kSteps = 60;
+  DesignParams p = paper_design();
+  p.radius = 0.15;
+  p.rho1 = p.rho2 = 0.432;
+  p.rhoP = 2700;
+  const EvalOptions opts;
+  WorkspaceRegion region;
+  region.tilt_max = 30 * deg;
+  region.torsion_lo = -30 * deg;
+  region.torsion_hi = 30 * deg;
+  region.samples = 500;
+  const std::vector<Eigen::Matrix3d> orientations = workspace_orientations(region);
+  const auto& samples = paper_samples();
+  state.SetLabel(to_string(resolve_simd_isa(opts.simd)));
+  std::size_t idx = 0;
+  for (auto _ : state) {
+    const int k1 = static_cast<int>(idx / kSteps), k2 = static_cast<int>(idx % kSteps);
+    idx = (idx + 2227) % (kSteps * kSteps);
+    p.alpha1 = (60.0 + 60.0 * k1 / (kSteps - 1)) * deg;  // as SweepAxis::value and its degrees
+    p.alpha2 = (60.0 + 60.0 * k2 / (kSteps - 1)) * deg;
+    const Model model(p);
+    Data data(model);
+    benchmark::DoNotOptimize(evaluate_trajectory(model, data, samples, opts));
+    benchmark::DoNotOptimize(workspace_gci(model, data, orientations, opts));
+  }
+  state.counters["designs_per_s"] =
+      benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["time_per_design"] = benchmark::Counter(
+      1, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+
 void BM_ModelConstruction(benchmark::State& state) {
   const DesignParams p = paper_design();
   for (auto _ : state) benchmark::DoNotOptimize(Model(p));
@@ -149,5 +195,6 @@ BENCHMARK(BM_PaperTrajectoryScalar)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PaperTrajectoryWithSplitScalar)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PaperTrajectoryIncludingSampling)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PaperTrajectoryGradient)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SweepDesign)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_ModelConstruction);
 BENCHMARK_MAIN();

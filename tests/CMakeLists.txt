@@ -52,6 +52,7 @@ spm_test(test_core spm::core
   core/test_clearance.cpp
   core/test_streaming.cpp
   core/test_simd.cpp
+  core/test_workspace.cpp
   core/test_gradient.cpp)
 
 # The vectorized kernels call no function the linker could merge across instruction

@@ -1,14 +1,20 @@
 #include "spm/workspace.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
 #include <limits>
+#include <memory>
 #include <numbers>
+#include <span>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "spm/clearance.hpp"
 #include "spm/halton.hpp"
+#include "spm/simd.hpp"
 #include "spm/validation.hpp"
 
 namespace spm {
@@ -61,9 +67,134 @@ std::vector<Eigen::Matrix3d> workspace_orientations(const WorkspaceRegion& regio
   return out;
 }
 
-WorkspaceResult workspace_gci(const Model& model, Data& data,
-                              const std::vector<Eigen::Matrix3d>& orientations,
-                              const EvalOptions& opts) {
+namespace {
+
+/// The chunk size of workspace_visit_order and of workspace_gci's fast path.
+constexpr std::size_t kChunk = kWorkspaceOrderChunk;
+
+/// The frames of the six links at one pose, as evaluate.cpp's ClearanceScreen takes them: the
+/// proximal link's (u_i, n_prox_i, u_i x n_prox_i) moves as n_prox_i does, the distal link's is
+/// (w_i, n_dist_i, b_i = w_i x n_dist_i).
+struct LinkFrames {
+  std::array<Eigen::Vector3d, 3> n_prox, w, n_dist, b;
+};
+
+/// The frames of `data` after inverse_kinematics_axes.
+LinkFrames frames_of(const Data& data) {
+  LinkFrames f;
+  for (int i = 0; i < 3; ++i) {
+    f.n_prox[i] = data.n_prox[i];
+    f.w[i] = data.w[i];
+    f.n_dist[i] = data.n_dist[i];
+    f.b[i] = data.w[i].cross(data.n_dist[i]);
+  }
+  return f;
+}
+
+/// The axes of `data` after inverse_kinematics_axes, as WorkspaceClearanceScreen reads them.
+struct DataAxes {
+  const Data& d;
+  Eigen::Vector3d n_prox(int i) const { return d.n_prox[i]; }
+  Eigen::Vector3d w(int i) const { return d.w[i]; }
+  Eigen::Vector3d n_dist(int i) const { return d.n_dist[i]; }
+};
+
+/// The axes of lane j of a block the kernel evaluated.
+struct LaneAxes {
+  const simd::Block& b;
+  int j;
+  Eigen::Vector3d col(int c) const { return {b.out[c][j], b.out[c + 1][j], b.out[c + 2][j]}; }
+  Eigen::Vector3d n_prox(int i) const { return col(simd::kNProx + 3 * i); }
+  Eigen::Vector3d w(int i) const { return col(simd::kW + 3 * i); }
+  Eigen::Vector3d n_dist(int i) const { return col(simd::kNDist + 3 * i); }
+};
+
+/// Which orientations' link clearance cannot be below the least so far, from the last one
+/// computed exactly (the reference): the argument of evaluate.cpp's ClearanceScreen (a link is a
+/// rigid arc; between two poses none of its points moves farther than the angle of its
+/// rotation, 2 asin(|F - F_ref|_F / (2 sqrt 2)), and the distance of two arcs changes by at most
+/// the sum of their two displacements). Only the least value is kept (a minimum, whatever the
+/// order), so an orientation provably above it by a margin need not be computed. The frames
+/// of an orientation may come from the kernel (equal to the scalar ones to rounding, far below
+/// the margin).
+class WorkspaceClearanceScreen {
+ public:
+  /// Whether the clearance at the pose of axes `f` (DataAxes or LaneAxes) is provably above
+  /// `least_deg`.
+  template <class Axes>
+  bool excludes(const Axes& f, double least_deg) const {
+    if (!have_) return false;
+    if (least_deg <= 0) return true;                        // nothing is below 0
+    const double room = ref_deg_ - least_deg - kMarginDeg;  // what the links may move, deg
+    if (!(room > 0)) return false;
+    // The two largest chord-like displacements c = |F - F_ref|_F / sqrt 2 (<= 2), ranked by
+    // their squares.
+    double s1 = 0, s2 = 0;
+    auto take = [&](double sq) {
+      if (sq > s1) {
+        s2 = s1;
+        s1 = sq;
+      } else if (sq > s2) {
+        s2 = sq;
+      }
+    };
+    for (int i = 0; i < 3; ++i) {
+      take((f.n_prox(i) - ref_.n_prox[i]).squaredNorm());  // |dF|_F / sqrt 2 = |d n_prox|
+      const Eigen::Vector3d w = f.w(i), n = f.n_dist(i);
+      take(((w - ref_.w[i]).squaredNorm() + (n - ref_.n_dist[i]).squaredNorm() +
+            (w.cross(n) - ref_.b[i]).squaredNorm()) /
+           2);
+    }
+    const double c1 = std::sqrt(s1), c2 = std::sqrt(s2);
+    constexpr double deg = 180.0 / std::numbers::pi;
+    // 2 asin(c/2) <= (pi/2) c: the cheap bound first, then the angles themselves.
+    if (std::numbers::pi / 2 * (c1 + c2) * deg < room) return true;
+    auto angle = [](double c) { return 2 * std::asin(std::min(1.0, c / 2)); };
+    return (angle(c1) + angle(c2)) * deg < room;
+  }
+  /// The pose of frames `f`, whose clearance `deg` was computed, becomes the reference.
+  void reference(const LinkFrames& f, double deg) {
+    have_ = true;
+    ref_deg_ = deg;
+    ref_ = f;
+  }
+
+ private:
+  /// Far above the rounding of a clearance (about 1e-13 deg) and of the frames (1e-15).
+  static constexpr double kMarginDeg = 1e-9;
+  bool have_ = false;
+  double ref_deg_ = 0;
+  LinkFrames ref_;
+};
+
+/// Throws std::invalid_argument unless `order` is empty or permutes the indices of
+/// `n` orientations within each chunk of kChunk.
+void check_order(std::span<const std::uint32_t> order, std::size_t n) {
+  if (order.empty()) return;
+  if (order.size() != n)
+    throw std::invalid_argument("workspace_gci: the visiting order has " +
+                                std::to_string(order.size()) + " entries for " + std::to_string(n) +
+                                " orientations");
+  std::vector<char> seen(std::min(n, kChunk));
+  for (std::size_t c0 = 0; c0 < n; c0 += kChunk) {
+    const std::size_t c1 = std::min(n, c0 + kChunk);
+    std::fill(seen.begin(), seen.end(), 0);
+    for (std::size_t k = c0; k < c1; ++k) {
+      const std::size_t i = order[k];
+      if (i < c0 || i >= c1 || seen[i - c0])
+        throw std::invalid_argument(
+            "workspace_gci: the visiting order is not a permutation within chunks of " +
+            std::to_string(kChunk) + " (entry " + std::to_string(k) + " is " + std::to_string(i) +
+            ")");
+      seen[i - c0] = 1;
+    }
+  }
+}
+
+/// The reference path: every orientation with the scalar functions, every clearance computed.
+WorkspaceResult workspace_gci_scalar(const Model& model, Data& data,
+                                     const std::vector<Eigen::Matrix3d>& orientations,
+                                     const EvalOptions& opts) {
   WorkspaceResult r;
   r.samples = orientations.size();
   double sum = 0;
@@ -86,6 +217,137 @@ WorkspaceResult workspace_gci(const Model& model, Data& data,
   }
   r.link_clearance_deg = reachable > 0 ? clearance_deg : 0.0;
   return r;
+}
+
+/// The fast path: the kernel's lanes (the scalar path for a lane it does not settle), the
+/// clearance screened, 1/kappa summed in the orientations' order as the reference sums it.
+WorkspaceResult workspace_gci_fast(const Model& model, Data& data,
+                                   const std::vector<Eigen::Matrix3d>& orientations,
+                                   const EvalOptions& opts, std::span<const std::uint32_t> order,
+                                   SimdIsa isa) {
+  WorkspaceResult r;
+  const std::size_t n = orientations.size();
+  r.samples = n;
+  if (n == 0) return r;
+  const simd::ModelConsts consts = simd_model_consts(model, opts);
+  auto blk = std::make_unique<simd::Block>();
+  for (auto& row : blk->in) std::fill(std::begin(row), std::end(row), 0.0);  // rates: 0
+  std::vector<double> inv_kappa(std::min(n, kChunk));  // per orientation of the chunk
+  std::array<std::uint32_t, simd::kBlock> lane_k{};
+  WorkspaceClearanceScreen screen;
+  double sum = 0;
+  std::size_t reachable = 0;
+  double clearance_deg = std::numeric_limits<double>::infinity();
+  // The reference path's steps for orientation k (scalar IK, clearance, Jacobian, kappa).
+  auto scalar = [&](std::size_t k, std::size_t c0) {
+    if (inverse_kinematics_axes(model, data, orientations[k]) != KinStatus::Ok) return;
+    ++reachable;
+    if (!screen.excludes(DataAxes{data}, clearance_deg)) {
+      const double c = link_clearance(model, data).degrees();
+      clearance_deg = std::min(clearance_deg, c);
+      screen.reference(frames_of(data), c);
+    }
+    jacobian(model, data);
+    if (data.serial_measure.minCoeff() < opts.serial_tol || data.serial_measure.minCoeff() == 0 ||
+        data.parallel_measure < opts.parallel_tol || data.parallel_measure == 0)
+      return;  // singular: 1/kappa = 0
+    const double kappa = condition_number(model, data);
+    if (std::isfinite(kappa)) inv_kappa[k - c0] = 1.0 / kappa;
+  };
+  for (std::size_t c0 = 0; c0 < n; c0 += kChunk) {
+    const std::size_t len = std::min(n, c0 + kChunk) - c0;
+    std::fill(inv_kappa.begin(), inv_kappa.begin() + static_cast<std::ptrdiff_t>(len), 0.0);
+    for (std::size_t b = 0; b < len; b += simd::kBlock) {
+      const int m = static_cast<int>(std::min<std::size_t>(simd::kBlock, len - b));
+      for (int j = 0; j < simd::kBlock; ++j) {  // the columns past m repeat the last one
+        const std::size_t v = c0 + b + static_cast<std::size_t>(std::min(j, m - 1));
+        const std::uint32_t k = order.empty() ? static_cast<std::uint32_t>(v) : order[v];
+        lane_k[static_cast<std::size_t>(j)] = k;
+        const double* R = orientations[k].data();  // column-major
+        for (int e = 0; e < 9; ++e) blk->in[simd::kRp + e][j] = R[e];
+      }
+      simd::evaluate_block(isa, consts, *blk, m, false);
+      for (int j = 0; j < m; ++j) {
+        const std::size_t k = lane_k[static_cast<std::size_t>(j)];
+        if (blk->ok[j] != 1.0 || !orientations[k].allFinite()) {
+          scalar(k, c0);  // a lane the kernel did not settle is the scalar path's
+          continue;
+        }
+        // Settled: a regular pose (a root on every leg, measures above their tolerances).
+        if (!screen.excludes(LaneAxes{*blk, j}, clearance_deg)) {
+          // The exact clearance, of the scalar path's axes.
+          if (inverse_kinematics_axes(model, data, orientations[k]) != KinStatus::Ok) {
+            scalar(k, c0);
+            continue;
+          }
+          const double c = link_clearance(model, data).degrees();
+          clearance_deg = std::min(clearance_deg, c);
+          screen.reference(frames_of(data), c);
+        }
+        ++reachable;
+        inv_kappa[k - c0] = 1.0 / blk->out[simd::kCond][j];
+      }
+    }
+    for (std::size_t i = 0; i < len; ++i) sum += inv_kappa[i];  // in the orientations' order
+  }
+  r.gci = sum / static_cast<double>(n);
+  r.reachable_share = static_cast<double>(reachable) / static_cast<double>(n);
+  r.link_clearance_deg = reachable > 0 ? clearance_deg : 0.0;
+  return r;
+}
+
+/// Interleaves the low 10 bits of a, b and c (a Morton code).
+std::uint64_t morton3(std::uint32_t a, std::uint32_t b, std::uint32_t c) {
+  std::uint64_t m = 0;
+  for (int bit = 9; bit >= 0; --bit)
+    m = (m << 3) | (((a >> bit) & 1u) << 2) | (((b >> bit) & 1u) << 1) | ((c >> bit) & 1u);
+  return m;
+}
+
+}  // namespace
+
+std::vector<std::uint32_t> workspace_visit_order(const std::vector<Eigen::Matrix3d>& orientations) {
+  const std::size_t n = orientations.size();
+  if (n > std::numeric_limits<std::uint32_t>::max())
+    throw std::invalid_argument("workspace_visit_order: too many orientations");
+  std::vector<std::uint32_t> order(n);
+  std::vector<std::array<double, 3>> key(std::min(n, kChunk));
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> code(std::min(n, kChunk));
+  for (std::size_t c0 = 0; c0 < n; c0 += kChunk) {
+    const std::size_t len = std::min(n, c0 + kChunk) - c0;
+    // The platform axis's x and y and the twist about z, scaled to the chunk's bounding box.
+    std::array<double, 3> lo, hi;
+    lo.fill(std::numeric_limits<double>::infinity());
+    hi.fill(-std::numeric_limits<double>::infinity());
+    for (std::size_t i = 0; i < len; ++i) {
+      const Eigen::Matrix3d& R = orientations[c0 + i];
+      key[i] = {R(0, 2), R(1, 2), 2 * std::atan2(R(1, 0) - R(0, 1), 1 + R.trace())};
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::min(lo[a], key[i][a]);
+        hi[a] = std::max(hi[a], key[i][a]);
+      }
+    }
+    for (std::size_t i = 0; i < len; ++i) {
+      std::array<std::uint32_t, 3> q{};
+      for (int a = 0; a < 3; ++a) {
+        const double t = hi[a] > lo[a] ? (key[i][a] - lo[a]) / (hi[a] - lo[a]) : 0.0;
+        q[a] = std::isfinite(t) ? static_cast<std::uint32_t>(std::clamp(t, 0.0, 1.0) * 1023) : 0;
+      }
+      code[i] = {morton3(q[0], q[1], q[2]), static_cast<std::uint32_t>(c0 + i)};
+    }
+    std::sort(code.begin(), code.begin() + static_cast<std::ptrdiff_t>(len));
+    for (std::size_t i = 0; i < len; ++i) order[c0 + i] = code[i].second;
+  }
+  return order;
+}
+
+WorkspaceResult workspace_gci(const Model& model, Data& data,
+                              const std::vector<Eigen::Matrix3d>& orientations,
+                              const EvalOptions& opts, std::span<const std::uint32_t> order) {
+  check_order(order, orientations.size());
+  const SimdIsa isa = resolve_simd_isa(opts.simd);
+  if (isa == SimdIsa::Scalar) return workspace_gci_scalar(model, data, orientations, opts);
+  return workspace_gci_fast(model, data, orientations, opts, order, isa);
 }
 
 }  // namespace spm

@@ -5,7 +5,9 @@
 
 #include <Eigen/Core>
 #include <cstddef>
+#include <cstdint>
 #include <numbers>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -45,10 +47,29 @@ struct WorkspaceResult {
   double link_clearance_deg = 0;
 };
 
+/// workspace_visit_order permutes the orientations' indices within consecutive chunks of this
+/// many (workspace_gci sums 1/kappa a chunk at a time, in the orientations' order).
+inline constexpr std::size_t kWorkspaceOrderChunk = 4096;
+
+/// An order to visit `orientations` in (a permutation of each chunk of kWorkspaceOrderChunk
+/// indices) where consecutive ones are near each other: sorted by a Morton code of the platform
+/// axis's x, y and the twist about z. It depends on the orientations alone: compute it once for
+/// many designs and give it to workspace_gci, whose clearance screen then excludes more.
+std::vector<std::uint32_t> workspace_visit_order(const std::vector<Eigen::Matrix3d>& orientations);
+
 /// GCI, reachable share and link clearance of `model` over `orientations` (serial/parallel
-/// tolerances from `opts`).
+/// tolerances from `opts`). With opts.simd resolving to Scalar, the reference path: each
+/// orientation with the scalar functions, every clearance computed. Otherwise the vectorized
+/// kernel (spm/simd.hpp) evaluates the orientations a block at a time (the scalar path takes
+/// the lanes it does not settle), and an orientation's link clearance is computed (from the
+/// scalar axes) only where it could be below the least so far (the argument of the trajectory's
+/// screen, docs/CONVENTIONS.md section 9); 1/kappa is summed in the orientations' order. Both
+/// give the same reachable share and link clearance, and a GCI equal to rounding (the kernel's
+/// kappa). `order`: empty (the orientations' order), or workspace_visit_order's, which gives
+/// the same results faster; anything else that is not a permutation within chunks throws
+/// std::invalid_argument.
 WorkspaceResult workspace_gci(const Model& model, Data& data,
                               const std::vector<Eigen::Matrix3d>& orientations,
-                              const EvalOptions& opts);
+                              const EvalOptions& opts, std::span<const std::uint32_t> order = {});
 
 }  // namespace spm
