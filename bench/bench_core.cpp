@@ -159,6 +159,7 @@ void BM_SweepDesign(benchmark::State& state) {
   region.torsion_hi = 30 * deg;
   region.samples = 500;
   const std::vector<Eigen::Matrix3d> orientations = workspace_orientations(region);
+  const std::vector<std::uint32_t> order = workspace_visit_order(orientations);  // as the sweep
   const auto& samples = paper_samples();
   state.SetLabel(to_string(resolve_simd_isa(opts.simd)));
   std::size_t idx = 0;
@@ -170,7 +171,7 @@ void BM_SweepDesign(benchmark::State& state) {
     const Model model(p);
     Data data(model);
     benchmark::DoNotOptimize(evaluate_trajectory(model, data, samples, opts));
-    benchmark::DoNotOptimize(workspace_gci(model, data, orientations, opts));
+    benchmark::DoNotOptimize(workspace_gci(model, data, orientations, opts, order));
   }
   state.counters["designs_per_s"] =
       benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);

@@ -4,12 +4,17 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <ostream>
 #include <stdexcept>
+#include <thread>
+#include <utility>
 
 #include "spm/optim/parallel.hpp"
 #include "spm/studies/csv_writers.hpp"
@@ -114,6 +119,82 @@ bool SweepSummary::cell_shown(std::size_t c, std::size_t m) const {
 }
 
 namespace {
+/// Records the sweep's points in the store on a thread of its own, so that the evaluating
+/// threads never wait for the store: they hand each point over (a short lock, no I/O) and the
+/// writer records them (the store writes them a transaction of many rows at a time). The
+/// store's first error stops the writer; failed() tells the evaluating threads to stop and
+/// finish() rethrows it.
+class StoreWriter {
+ public:
+  explicit StoreWriter(StudyStore& store) : store_(store), thread_([this] { run(); }) {}
+  StoreWriter(const StoreWriter&) = delete;
+  StoreWriter& operator=(const StoreWriter&) = delete;
+  ~StoreWriter() {
+    try {
+      finish();
+    } catch (...) {  // the error was the caller's to get from finish()
+    }
+  }
+
+  /// Point `seq`, to be recorded. Waits while kMaxQueued points are (the store is slower than
+  /// the evaluations: memory stays bounded).
+  void push(std::size_t seq, optim::PointEval&& pe) {
+    {
+      std::unique_lock<std::mutex> l(m_);
+      room_.wait(l, [&] { return queue_.size() < kMaxQueued || failed(); });
+      queue_.emplace_back(seq, std::move(pe));
+    }
+    cv_.notify_one();
+  }
+  /// True once recording failed (finish() rethrows why).
+  bool failed() const { return failed_.load(std::memory_order_relaxed); }
+  /// Records what is still queued, ends the thread and rethrows the store's error if any.
+  void finish() {
+    {
+      std::lock_guard<std::mutex> l(m_);
+      done_ = true;
+    }
+    cv_.notify_one();
+    if (thread_.joinable()) thread_.join();
+    if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
+  }
+
+ private:
+  void run() {
+    std::vector<std::pair<std::size_t, optim::PointEval>> batch;
+    for (;;) {
+      {
+        std::unique_lock<std::mutex> l(m_);
+        cv_.wait(l, [&] { return done_ || !queue_.empty(); });
+        if (queue_.empty()) return;  // done, and nothing left
+        batch.swap(queue_);
+      }
+      room_.notify_all();
+      try {
+        for (auto& [seq, pe] : batch) store_.record("sweep", seq, pe);
+      } catch (...) {
+        std::lock_guard<std::mutex> l(m_);
+        error_ = std::current_exception();
+        failed_.store(true, std::memory_order_relaxed);
+        room_.notify_all();
+        return;
+      }
+      batch.clear();
+    }
+  }
+
+  /// At most this many points wait for the writer (a few of the store's transactions).
+  static constexpr std::size_t kMaxQueued = 1024;
+  StudyStore& store_;
+  std::mutex m_;
+  std::condition_variable cv_, room_;
+  std::vector<std::pair<std::size_t, optim::PointEval>> queue_;
+  bool done_ = false;
+  std::atomic<bool> failed_{false};
+  std::exception_ptr error_;
+  std::thread thread_;  // last: started once the members it uses are
+};
+
 /// Point idx of the grid: its axis values and its design.
 std::vector<double> grid_values(const StudyConfig& cfg, std::size_t idx, DesignParams& p) {
   std::vector<double> values(cfg.sweep.size(), 0.0);
@@ -138,7 +219,11 @@ SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore& store) {
   std::vector<PoseSample> samples;
   if (GridSampler(*traj, grid).size() <= kSweepSharedSamples) samples = sample(*traj, grid);
   std::vector<Eigen::Matrix3d> orientations;
-  if (cfg.workspace) orientations = workspace_orientations(*cfg.workspace);
+  std::vector<std::uint32_t> visit;  // one visiting order for every design's workspace
+  if (cfg.workspace) {
+    orientations = workspace_orientations(*cfg.workspace);
+    visit = workspace_visit_order(orientations);
+  }
   std::size_t n = 1;
   for (const auto& ax : cfg.sweep) n *= static_cast<std::size_t>(ax.steps);
   r.points = n;
@@ -150,6 +235,7 @@ SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore& store) {
   const bool stored_before = store.stored_at_open() > 0;
   std::vector<char> have(kSweepChunk);
   std::atomic<std::size_t> done{0};
+  StoreWriter writer(store);
   par::in_arena(r.threads, [&] {
     for (std::size_t b = 0; b < n && !store.stop_requested(); b += kSweepChunk) {
       const std::size_t e = std::min(n, b + kSweepChunk);
@@ -161,7 +247,8 @@ SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore& store) {
         }
       par::for_each(e - b, [&](std::size_t j) {
         const std::size_t idx = b + j;
-        if (have[j] || store.stop_requested()) return;  // stored, or left undone: partial
+        // Stored, or left undone (a stop, or the store failing): partial.
+        if (have[j] || store.stop_requested() || writer.failed()) return;
         DesignParams p = cfg.design;
         optim::PointEval pe;
         pe.x = grid_values(cfg, idx, p);
@@ -176,7 +263,8 @@ SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore& store) {
           pe.design_feasible = ev.feasible;
           pe.infeasibility = ev.infeasibility;
           pe.metrics = ev.metrics;
-          if (cfg.workspace) pe.workspace = workspace_gci(model, data, orientations, cfg.eval);
+          if (cfg.workspace)
+            pe.workspace = workspace_gci(model, data, orientations, cfg.eval, visit);
         } catch (const std::exception& ex) {  // a fault of this point, not of the sweep
           const std::vector<double> x = pe.x;
           pe = optim::PointEval{};
@@ -187,11 +275,12 @@ SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore& store) {
         pe.seconds = seconds_since(te);
         pe.feasible = pe.design_feasible;
         pe.objective = std::numeric_limits<double>::quiet_NaN();
-        store.record("sweep", idx, pe);
+        writer.push(idx, std::move(pe));
         done.fetch_add(1, std::memory_order_relaxed);
       });
     }
   });
+  writer.finish();  // every point evaluated is in the store (or its error is thrown)
   r.done = done.load();
   r.wall_s = seconds_since(t0);
   return r;
