@@ -237,7 +237,8 @@ SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore& store) {
   std::atomic<std::size_t> done{0};
   StoreWriter writer(store);
   par::in_arena(r.threads, [&] {
-    for (std::size_t b = 0; b < n && !store.stop_requested(); b += kSweepChunk) {
+    for (std::size_t b = 0; b < n && !store.stop_requested() && !writer.failed();
+         b += kSweepChunk) {
       const std::size_t e = std::min(n, b + kSweepChunk);
       std::fill(have.begin(), have.end(), 0);
       if (stored_before)
