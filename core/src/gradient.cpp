@@ -20,18 +20,169 @@
 namespace spm {
 namespace {
 
+using S = DesignDual;
+using V3 = Eigen::Matrix<S, 3, 1>;
+using M3 = Eigen::Matrix<S, 3, 3>;
+
+// The sample's data (orientation, rates, accelerations) carry no design derivative: products
+// with them scale the derivatives (one vector operation) instead of the product rule's three.
+// Each sum is in Eigen's order for the dual expressions it replaces (left to right), so the
+// values are those of the templated kinematics.hpp and dynamics.hpp code.
+
+/// R x for a plain matrix R.
+inline V3 mul(const Eigen::Matrix3d& R, const V3& x) {
+  V3 r;
+  for (int i = 0; i < 3; ++i) r[i] = R(i, 0) * x[0] + R(i, 1) * x[1] + R(i, 2) * x[2];
+  return r;
+}
+/// C x for a plain vector x.
+inline V3 mul(const M3& C, const Eigen::Vector3d& x) {
+  V3 r;
+  for (int i = 0; i < 3; ++i) r[i] = C(i, 0) * x[0] + C(i, 1) * x[1] + C(i, 2) * x[2];
+  return r;
+}
+/// a . b for a plain vector b.
+inline S dot(const V3& a, const Eigen::Vector3d& b) {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+/// a x b for a plain vector a (Eigen's cross: the same terms).
+inline V3 cross(const Eigen::Vector3d& a, const V3& b) {
+  return V3(a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]);
+}
+
+/// inverse_kinematics_axes for a plain orientation (fills v, w, n_prox, n_dist, cos_theta,
+/// sin_theta, Bdiag, ik_status, ik_leg; not Rp).
+inline void ik_axes(const ModelTpl<S>& model, DataTpl<S>& d, const Eigen::Matrix3d& Rp) {
+  for (int i = 0; i < 3; ++i) d.v[i] = mul(Rp, model.v0[i]);
+  d.ik_status = KinStatus::Ok;
+  d.ik_leg = -1;
+  for (int i = 0; i < 3; ++i) {
+    const KinStatus st =
+        leg_ik(model, i, d.v[i], model.mode[i], d.cos_theta[i], d.sin_theta[i], d.Bdiag[i]);
+    if (st != KinStatus::Ok) {
+      d.ik_status = st;
+      d.ik_leg = i;
+      return;
+    }
+    d.n_prox[i] = d.cos_theta[i] * model.x[i] + d.sin_theta[i] * model.y[i];
+    d.w[i] = model.c_a1 * model.u[i] + model.s_a1 * d.n_prox[i];
+    d.n_dist[i] = (d.v[i] - model.c_a2 * d.w[i]) / model.s_a2;
+  }
+}
+
+/// What rates() leaves for the dynamics: omega x v_i and phi2dot_i thetadot_i per leg.
+struct RateTerms {
+  std::array<V3, 3> omega_x_v;
+  std::array<S, 3> transport;  ///< phi2dot_i thetadot_i
+};
+
+/// rates() for plain omega and omegadot (fills thetadot, phi2dot, phi3dot, thetaddot, phi2ddot,
+/// phi3ddot; not omega, omegadot).
+inline void rates_plain(DataTpl<S>& d, const Eigen::Vector3d& omega,
+                        const Eigen::Vector3d& omegadot, RateTerms& rt) {
+  for (int i = 0; i < 3; ++i) {
+    const S invB = S(1) / d.Bdiag[i];
+    const V3 a = d.A.row(i).transpose();
+    d.thetadot[i] = dot(a, omega) * invB;
+    d.phi2dot[i] = dot(d.vxu[i], omega) * invB;
+    d.phi3dot[i] = dot(d.uxw[i], omega) * invB;
+    rt.transport[i] = d.phi2dot[i] * d.thetadot[i];
+    rt.omega_x_v[i] = cross(omega, d.v[i]);
+    V3 b;
+    for (int c = 0; c < 3; ++c)
+      b[c] = (S(omegadot[c]) - rt.transport[i] * d.uxw[i][c]) - d.phi3dot[i] * rt.omega_x_v[i][c];
+    d.thetaddot[i] = a.dot(b) * invB;
+    d.phi2ddot[i] = d.vxu[i].dot(b) * invB;
+    d.phi3ddot[i] = d.uxw[i].dot(b) * invB;
+  }
+}
+
+/// inverse_dynamics and, when `split`, dynamics_split, for a plain orientation, rates and
+/// accelerations, with the terms both share computed once (the gravity moments and tau_grav's
+/// projection's inputs, the platform's gyroscopic moment, the distal links' rates and their
+/// inertia times them). Fills tau (and tau_acc, tau_vel, tau_grav).
+inline void dynamics_plain(const ModelTpl<S>& model, DataTpl<S>& d, const PoseSample& s,
+                           const RateTerms& rt, bool split) {
+  const Eigen::Matrix3d& Rp = s.Rp;
+  const M3& CI = model.carried_inertia;
+  // detail::gravity_moments
+  V3 g_P, g_p;
+  std::array<V3, 3> g_d;
+  {
+    const V3 mg_P = model.platform_mass * model.gravity;
+    const V3 mg_1 = model.proximal.mass * model.gravity;
+    const V3 mg_2 = model.distal.mass * model.gravity;
+    const V3 mg_L = model.payload_mass * model.gravity;
+    g_P = mg_P.cross(mul(Rp, model.platform_com)) + mg_L.cross(mul(Rp, model.payload_com));
+    for (int i = 0; i < 3; ++i) {
+      g_d[i] = mg_2.cross(model.distal.com(d.w[i], d.n_dist[i]));
+      g_p[i] = model.u[i].dot(mg_1.cross(model.proximal.com(model.u[i], d.n_prox[i])));
+    }
+  }
+  // detail::platform_gyroscopic
+  const Eigen::Vector3d Omega = Rp.transpose() * s.omega;
+  const V3 gyro = cross(Omega, mul(CI, Omega));
+  // inverse_dynamics
+  const Eigen::Vector3d Omegadot = Rp.transpose() * s.omegadot;
+  const V3 h_P = mul(Rp, V3(mul(CI, Omegadot) + gyro)) + g_P;
+  std::array<V3, 3> h_d, om2, I_om2;
+  V3 p;
+  for (int i = 0; i < 3; ++i) {
+    const V3& u = model.u[i];
+    const V3& w = d.w[i];
+    om2[i] = d.thetadot[i] * u + d.phi2dot[i] * w;
+    const V3 om2dot = d.thetaddot[i] * u + d.phi2ddot[i] * w + rt.transport[i] * d.uxw[i];
+    I_om2[i] = model.distal.inertia_times(w, d.n_dist[i], om2[i]);
+    h_d[i] = model.distal.inertia_times(w, d.n_dist[i], om2dot) + om2[i].cross(I_om2[i]) + g_d[i];
+    p[i] = model.proximal_axial_inertia[i] * d.thetaddot[i] + g_p[i];
+  }
+  d.tau = detail::project(d, h_P, h_d, p);
+  if (!split) return;
+  // dynamics_split: gravity
+  d.tau_grav = detail::project(d, g_P, g_d, g_p);
+  // acceleration
+  const Eigen::Vector3d& accel = s.accel;
+  V3 a_P = mul(Rp, mul(CI, Eigen::Vector3d(Rp.transpose() * accel)));
+  for (int i = 0; i < 3; ++i) {
+    const S invB = S(1) / d.Bdiag[i];
+    const S th = dot(V3(d.A.row(i).transpose()), accel) * invB;
+    const S ph2 = dot(d.vxu[i], accel) * invB;
+    h_d[i] = model.distal.inertia_times(d.w[i], d.n_dist[i], V3(th * model.u[i] + ph2 * d.w[i]));
+    p[i] = model.proximal_axial_inertia[i] * th;
+  }
+  d.tau_acc = detail::project(d, a_P, h_d, p);
+  // velocity
+  const Eigen::Vector3d omegadot_vel = s.omegadot - accel;
+  const V3 v_P = mul(Rp, V3(mul(CI, Eigen::Vector3d(Rp.transpose() * omegadot_vel)) + gyro));
+  for (int i = 0; i < 3; ++i) {
+    const S invB = S(1) / d.Bdiag[i];
+    const V3& u = model.u[i];
+    const V3& w = d.w[i];
+    const V3 tr = rt.transport[i] * d.uxw[i];
+    V3 b;
+    for (int c = 0; c < 3; ++c)
+      b[c] = (S(omegadot_vel[c]) - tr[c]) - d.phi3dot[i] * rt.omega_x_v[i][c];
+    const S th = d.A.row(i).dot(b) * invB;
+    const S ph2 = d.vxu[i].dot(b) * invB;
+    const V3 om2dot = th * u + ph2 * w + tr;
+    h_d[i] = model.distal.inertia_times(w, d.n_dist[i], om2dot) + om2[i].cross(I_om2[i]);
+    p[i] = model.proximal_axial_inertia[i] * th;
+  }
+  d.tau_vel = detail::project(d, v_P, h_d, p);
+}
+
 /// The body shared by both copies: as the double path's evaluate_sample, in design duals.
 inline void sample_body(const ModelTpl<DesignDual>& model, const PoseSample& s,
                         const EvalOptions& opts, TrajectoryGradient& out, std::size_t k) {
-  using S = DesignDual;
-  using V3 = Eigen::Matrix<S, 3, 1>;
   DataTpl<S> d(model);
-  inverse_kinematics_axes(model, d, s.Rp.template cast<S>());
+  ik_axes(model, d, s.Rp);
   out.link_clearance_deg[k] = link_clearance(model, d).degrees();
   jacobian(model, d);
   condition_number(model, d);
-  rates(model, d, s.omega.template cast<S>(), s.omegadot.template cast<S>());
-  inverse_dynamics(model, d);
+  RateTerms rt;
+  rates_plain(d, s.omega, s.omegadot, rt);
+  const bool split = split_defined_at(s, opts);
+  dynamics_plain(model, d, s, rt, split);
   out.tau[k] = d.tau;
   out.serial[k] = d.serial_measure;
   out.thetadot[k] = d.thetadot;
@@ -40,8 +191,7 @@ inline void sample_body(const ModelTpl<DesignDual>& model, const PoseSample& s,
   S p(0);
   for (int i = 0; i < 3; ++i) p += abs(d.tau[i] * d.thetadot[i]);
   out.power[k] = p;
-  if (split_defined_at(s, opts)) {
-    dynamics_split(model, d, s.accel.template cast<S>());
+  if (split) {
     out.tau_acc[k] = d.tau_acc;
     out.tau_vel[k] = d.tau_vel;
     out.tau_grav[k] = d.tau_grav;

@@ -113,6 +113,36 @@ struct Dual {
     }
     return r;
   }
+  /// A dual times a constant (a plain number): the derivatives scale, no product rule.
+  template <class A, std::enable_if_t<std::is_arithmetic_v<A>, int> = 0>
+  friend Dual operator*(const Dual& a, A b) {
+    Dual r;
+    const T c = T(b);
+    r.v = a.v * c;
+    if constexpr (detail::kLanes8<T, N>) {
+      detail::Lanes8 x;
+      detail::load(x, a.d);
+      detail::store(r.d, x * c);
+    } else {
+      for (int k = 0; k < N; ++k) r.d[k] = a.d[k] * c;
+    }
+    return r;
+  }
+  /// A constant times a dual.
+  template <class A, std::enable_if_t<std::is_arithmetic_v<A>, int> = 0>
+  friend Dual operator*(A b, const Dual& a) {
+    Dual r;
+    const T c = T(b);
+    r.v = c * a.v;
+    if constexpr (detail::kLanes8<T, N>) {
+      detail::Lanes8 x;
+      detail::load(x, a.d);
+      detail::store(r.d, c * x);
+    } else {
+      for (int k = 0; k < N; ++k) r.d[k] = c * a.d[k];
+    }
+    return r;
+  }
   friend bool operator<(const Dual& a, const Dual& b) { return a.v < b.v; }
   friend bool operator>(const Dual& a, const Dual& b) { return a.v > b.v; }
   friend bool operator<=(const Dual& a, const Dual& b) { return a.v <= b.v; }
