@@ -13,6 +13,8 @@
 #pragma GCC optimize("fp-contract=off", "no-tree-slp-vectorize")
 #endif
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 #include "spm/gradient.hpp"
@@ -68,6 +70,88 @@ inline void ik_axes(const ModelTpl<S>& model, DataTpl<S>& d, const Eigen::Matrix
     d.w[i] = model.c_a1 * model.u[i] + model.s_a1 * d.n_prox[i];
     d.n_dist[i] = (d.v[i] - model.c_a2 * d.w[i]) / model.s_a2;
   }
+}
+
+/// jacobian() without J (which nothing here reads): fills A, Ainv, detA, uxw, vxu,
+/// serial_measure, parallel_measure.
+inline void jacobian_no_j(const ModelTpl<S>& model, DataTpl<S>& d) {
+  for (int i = 0; i < 3; ++i) {
+    d.A.row(i) = d.w[i].cross(d.v[i]).transpose();
+    d.uxw[i] = model.u[i].cross(d.w[i]);
+    d.vxu[i] = d.v[i].cross(model.u[i]);
+    d.serial_measure[i] = abs(d.Bdiag[i]) / (model.s_a1 * model.s_a2);
+  }
+  const V3 a0 = d.A.row(0), a1 = d.A.row(1), a2 = d.A.row(2);
+  d.Ainv.col(0) = a1.cross(a2);
+  d.Ainv.col(1) = a2.cross(a0);
+  d.Ainv.col(2) = a0.cross(a1);
+  d.detA = a0.dot(d.Ainv.col(0));
+  d.Ainv /= d.detA;
+  d.parallel_measure = abs(d.detA) / (model.s_a2 * model.s_a2 * model.s_a2);
+}
+
+/// sum_ij (v_i dM_ij) v_j for every direction at once: kinematics.hpp's per-direction sum, lane
+/// by lane in the same order (the same bits).
+inline void directional(const M3& M, const Eigen::Vector3d& v, ad::detail::Lanes8& acc) {
+  acc = ad::detail::Lanes8{0, 0, 0, 0, 0, 0, 0, 0};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      ad::detail::Lanes8 m;
+      ad::detail::load(m, M(i, j).d);
+      acc = acc + (v[i] * m) * v[j];
+    }
+}
+
+/// largest_eigenvalue_sym3 of design duals (kinematics.hpp), its v^T dM v sums over the 8
+/// directions as vectors: the same numbers.
+inline S largest_eigenvalue(const M3& M) {
+  Eigen::Matrix3d V;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) V(i, j) = M(i, j).v;
+  const double lambda = largest_eigenvalue_sym3<double>(V);
+  S r(lambda);
+  Eigen::Matrix3d A = V;
+  A.diagonal().array() -= lambda;
+  const Eigen::Vector3d c[3] = {A.row(0).cross(A.row(1)), A.row(0).cross(A.row(2)),
+                                A.row(1).cross(A.row(2))};
+  int best = 0;
+  for (int i = 1; i < 3; ++i)
+    if (c[i].squaredNorm() > c[best].squaredNorm()) best = i;
+  constexpr double kSeparated = 1e-6;
+  const double scale = V.squaredNorm();
+  if (c[best].norm() > kSeparated * scale) {
+    ad::detail::Lanes8 d;
+    directional(M, c[best].normalized(), d);
+    ad::detail::store(r.d, d);
+    return r;
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(V);  // eigenvalues ascending
+  const Eigen::Vector3d& lam = es.eigenvalues();
+  constexpr double kRepeatedRel = 1e-9;
+  const double tol = kRepeatedRel * std::max(std::abs(lam[0]), std::abs(lam[2]));
+  int first = 2;
+  while (first > 0 && lam[2] - lam[first - 1] <= tol) --first;
+  const double share = 1.0 / static_cast<double>(3 - first);
+  ad::detail::Lanes8 d = {0, 0, 0, 0, 0, 0, 0, 0};
+  for (int col = first; col < 3; ++col) {
+    ad::detail::Lanes8 t;
+    directional(M, es.eigenvectors().col(col), t);
+    d = d + t;
+  }
+  ad::detail::store(r.d, share * d);
+  return r;
+}
+
+/// condition_number() with largest_eigenvalue above. Fills cond.
+inline void condition_number_lanes(DataTpl<S>& d) {
+  M3 JJt, JJt_inv;
+  for (int i = 0; i < 3; ++i)
+    for (int j = i; j < 3; ++j) {
+      JJt(i, j) = JJt(j, i) = d.A.row(i).dot(d.A.row(j)) / (d.Bdiag[i] * d.Bdiag[j]);
+      JJt_inv(i, j) = JJt_inv(j, i) = d.Ainv.col(i).dot(d.Ainv.col(j)) * (d.Bdiag[i] * d.Bdiag[j]);
+    }
+  d.cond = sqrt(largest_eigenvalue(JJt) * largest_eigenvalue(JJt_inv));
+  if (d.cond < S(1)) d.cond = S(1);
 }
 
 /// What rates() leaves for the dynamics: omega x v_i and phi2dot_i thetadot_i per leg.
@@ -177,8 +261,8 @@ inline void sample_body(const ModelTpl<DesignDual>& model, const PoseSample& s,
   DataTpl<S> d(model);
   ik_axes(model, d, s.Rp);
   out.link_clearance_deg[k] = link_clearance(model, d).degrees();
-  jacobian(model, d);
-  condition_number(model, d);
+  jacobian_no_j(model, d);
+  condition_number_lanes(d);
   RateTerms rt;
   rates_plain(d, s.omega, s.omegadot, rt);
   const bool split = split_defined_at(s, opts);
