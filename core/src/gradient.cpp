@@ -257,15 +257,18 @@ inline void dynamics_plain(const ModelTpl<S>& model, DataTpl<S>& d, const PoseSa
 
 /// The body shared by both copies: as the double path's evaluate_sample, in design duals.
 inline void sample_body(const ModelTpl<DesignDual>& model, const PoseSample& s,
-                        const EvalOptions& opts, TrajectoryGradient& out, std::size_t k) {
-  DataTpl<S> d(model);
+                        const EvalOptions& opts, TrajectoryGradient& out, std::size_t k,
+                        const GradientRequest& want) {
+  // One workspace per thread, kept between samples: a fresh DataTpl zero-fills about 150 duals
+  // (10 kB) per sample. Every field read below is written first for this sample.
+  thread_local DataTpl<S> d(model);
   ik_axes(model, d, s.Rp);
-  out.link_clearance_deg[k] = link_clearance(model, d).degrees();
+  out.link_clearance_deg[k] = want.clearance ? link_clearance(model, d).degrees() : nan_dual();
   jacobian_no_j(model, d);
   condition_number_lanes(d);
   RateTerms rt;
   rates_plain(d, s.omega, s.omegadot, rt);
-  const bool split = split_defined_at(s, opts);
+  const bool split = want.split && split_defined_at(s, opts);
   dynamics_plain(model, d, s, rt, split);
   out.tau[k] = d.tau;
   out.serial[k] = d.serial_measure;
@@ -281,7 +284,8 @@ inline void sample_body(const ModelTpl<DesignDual>& model, const PoseSample& s,
     out.tau_grav[k] = d.tau_grav;
     out.split[k] = 1;
   } else {
-    out.tau_acc[k] = out.tau_vel[k] = out.tau_grav[k] = V3::Zero();
+    const S none = want.split ? S(0) : nan_dual();
+    out.tau_acc[k] = out.tau_vel[k] = out.tau_grav[k] = V3::Constant(none);
     out.split[k] = 0;
   }
 }
@@ -289,15 +293,15 @@ inline void sample_body(const ModelTpl<DesignDual>& model, const PoseSample& s,
 /// The baseline copy, everything inlined.
 [[gnu::flatten]] void sample_baseline(const ModelTpl<DesignDual>& model, const PoseSample& s,
                                       const EvalOptions& opts, TrajectoryGradient& out,
-                                      std::size_t k) {
-  sample_body(model, s, opts, out, k);
+                                      std::size_t k, const GradientRequest& want) {
+  sample_body(model, s, opts, out, k, want);
 }
 
 /// The AVX-512 copy, everything inlined (so no AVX-512 code leaves this function).
 [[gnu::flatten, gnu::target("avx512f,avx512dq,avx512vl,avx512bw")]] void sample_avx512(
     const ModelTpl<DesignDual>& model, const PoseSample& s, const EvalOptions& opts,
-    TrajectoryGradient& out, std::size_t k) {
-  sample_body(model, s, opts, out, k);
+    TrajectoryGradient& out, std::size_t k, const GradientRequest& want) {
+  sample_body(model, s, opts, out, k, want);
 }
 
 /// Whether this CPU (and its OS) runs AVX-512F, DQ, VL and BW code.
@@ -315,14 +319,14 @@ GradientIsa best_gradient_isa() {
 
 void trajectory_gradient_sample(const ModelTpl<DesignDual>& model, const PoseSample& s,
                                 const EvalOptions& opts, TrajectoryGradient& out, std::size_t k,
-                                GradientIsa isa) {
+                                GradientIsa isa, const GradientRequest& want) {
   if (isa == GradientIsa::Avx512) {
     if (!has_avx512())
       throw std::invalid_argument(
           "trajectory_gradient: GradientIsa::Avx512 on a CPU without AVX-512");
-    sample_avx512(model, s, opts, out, k);
+    sample_avx512(model, s, opts, out, k, want);
   } else {
-    sample_baseline(model, s, opts, out, k);
+    sample_baseline(model, s, opts, out, k, want);
   }
 }
 

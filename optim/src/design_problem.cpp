@@ -351,8 +351,21 @@ bool DesignProblem::derivatives(const double* z, double* grad_f, double* jac) {
     seed.d[j] = (spec_.variables[j].hi - spec_.variables[j].lo) * k->scale;
     set_design_value(pd, k->index, seed);
   }
+  // Only the parts the problem's metrics read: the link clearance for its metric, the split for
+  // the split's metrics (the others come out NaN, never read).
+  GradientRequest want{false, false};
+  auto need = [&](const std::string& name) {
+    if (const MetricDef* d = find_optimizable(name)) {
+      want.clearance = want.clearance || d->sample == SampleQuantity::Clearance;
+      want.split = want.split || d->needs_split;
+    }
+  };
+  if (!lin_) need(spec_.objective);
+  for (const Bound& b : spec_.constraints) need(b.metric);
+  for (const std::string& m : spec_.lin_metrics) need(m);
   TrajectoryGradient tg;
-  trajectory_gradient(pd, *spec_.samples, spec_.eval, tg, ParallelForEach{});
+  trajectory_gradient(pd, *spec_.samples, spec_.eval, tg, ParallelForEach{}, best_gradient_isa(),
+                      want);
   std::optional<DesignDual> gci;
   auto metric_dual = [&](const std::string& name) -> DesignDual {
     const MetricDef* d = find_optimizable(name);

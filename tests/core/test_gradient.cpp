@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -144,6 +145,184 @@ TEST(GradientIsa, ValuesAreTheDoublePaths) {
       EXPECT_VALUE(g.energy, e.metrics.energy_J);
       EXPECT_VALUE(g.mean_inverse_cond, e.metrics.mean_inverse_cond);
     }
+}
+
+/// Equal in value and every derivative (0 and -0 equal, NaN equal to NaN).
+void expect_equal(const DesignDual& a, const DesignDual& b, const std::string& what) {
+  auto eq = [](double x, double y) { return x == y || (std::isnan(x) && std::isnan(y)); };
+  EXPECT_TRUE(eq(a.v, b.v)) << what << ": " << a.v << " vs " << b.v;
+  for (int j = 0; j < kMaxDesignDirections; ++j)
+    EXPECT_TRUE(eq(a.d[j], b.d[j])) << what << " d" << j << ": " << a.d[j] << " vs " << b.d[j];
+}
+
+/// NaN in the value and every derivative.
+bool all_nan(const DesignDual& a) {
+  if (!std::isnan(a.v)) return false;
+  for (double x : a.d)
+    if (!std::isnan(x)) return false;
+  return true;
+}
+
+/// A tilt about a fixed horizontal axis through the home pose (phi = 0 at t = 0, where the
+/// split is not defined), with its rates.
+std::vector<PoseSample> through_home() {
+  std::vector<PoseSample> out;
+  const Eigen::Vector3d axis(std::cos(0.4), std::sin(0.4), 0);
+  for (int k = -20; k <= 20; ++k) {
+    const double t = 0.05 * k, phi = 0.4 * std::sin(t), phid = 0.4 * std::cos(t);
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(phi, axis).toRotationMatrix();
+    out.push_back(pose_from_rotation(t, R, phid * axis, -phi * axis));
+  }
+  return out;
+}
+
+/// The ISAs this CPU runs.
+std::vector<GradientIsa> isas() {
+  std::vector<GradientIsa> v{GradientIsa::Baseline};
+  if (best_gradient_isa() == GradientIsa::Avx512) v.push_back(GradientIsa::Avx512);
+  return v;
+}
+
+TEST(GradientSample, MatchesTheTemplatedKinematicsAndDynamics) {
+  // gradient.cpp's own per-sample code (plain sample data, shared dynamics terms, vectorized
+  // eigenvalue derivatives) against kinematics.hpp, clearance.hpp and dynamics.hpp in duals:
+  // the same numbers, value and derivatives, on the paper's trajectory and one through phi = 0.
+  const auto paper = sample(HarmonicTrajectory::paper(), TimeGrid{0, 6.5, 0.01});
+  const auto home = through_home();
+  ASSERT_EQ(home[20].sin_phi, 0.0);
+  const auto ds = designs(paper);
+  ASSERT_EQ(ds.size(), 3u);
+  for (const auto* samples : {&paper, &home})
+    for (const DesignParams& p : ds) {
+      {
+        const Model model(p);
+        Data data(model);
+        ASSERT_TRUE(evaluate_trajectory(model, data, *samples, EvalOptions{}).feasible);
+      }
+      const ModelTpl<DesignDual> model(seeded(p), true);
+      for (const GradientIsa isa : isas()) {
+        TrajectoryGradient g;
+        trajectory_gradient(seeded(p), *samples, EvalOptions{}, g, Serial{}, isa);
+        for (std::size_t k = 0; k < samples->size(); ++k) {
+          const PoseSample& s = (*samples)[k];
+          const std::string at = " at sample " + std::to_string(k);
+          DataTpl<DesignDual> d(model);
+          ASSERT_EQ(inverse_kinematics_axes(model, d, s.Rp.cast<DesignDual>()), KinStatus::Ok);
+          expect_equal(g.link_clearance_deg[k], link_clearance(model, d).degrees(), "clr" + at);
+          jacobian(model, d);
+          condition_number(model, d);
+          rates(model, d, s.omega.cast<DesignDual>(), s.omegadot.cast<DesignDual>());
+          inverse_dynamics(model, d);
+          expect_equal(g.cond[k], d.cond, "cond" + at);
+          expect_equal(g.parallel[k], d.parallel_measure, "parallel" + at);
+          for (int i = 0; i < 3; ++i) {
+            const std::string ai = at + " [" + std::to_string(i) + "]";
+            expect_equal(g.tau[k][i], d.tau[i], "tau" + ai);
+            expect_equal(g.serial[k][i], d.serial_measure[i], "serial" + ai);
+            expect_equal(g.thetadot[k][i], d.thetadot[i], "thetadot" + ai);
+          }
+          ASSERT_EQ(g.split[k] != 0, split_defined_at(s, EvalOptions{})) << at;
+          if (!g.split[k]) continue;
+          dynamics_split(model, d, s.accel.cast<DesignDual>());
+          for (int i = 0; i < 3; ++i) {
+            const std::string ai = at + " [" + std::to_string(i) + "]";
+            expect_equal(g.tau_acc[k][i], d.tau_acc[i], "tau_acc" + ai);
+            expect_equal(g.tau_vel[k][i], d.tau_vel[i], "tau_vel" + ai);
+            expect_equal(g.tau_grav[k][i], d.tau_grav[i], "tau_grav" + ai);
+          }
+        }
+      }
+    }
+}
+
+TEST(GradientRequest, PartsTurnedOffLeaveTheRestBitForBit) {
+  // Without the clearance, the split or both: every other per-sample entry and metric has the
+  // full computation's bits; the parts turned off are NaN throughout (never a silent 0).
+  const auto paper = sample(HarmonicTrajectory::paper(), TimeGrid{0, 6.5, 0.01});
+  const auto home = through_home();
+  const auto ds = designs(paper);
+  ASSERT_EQ(ds.size(), 3u);
+  for (const auto* samples : {&paper, &home})
+    for (const DesignParams& p : ds)
+      for (const GradientIsa isa : isas()) {
+        TrajectoryGradient full;
+        trajectory_gradient(seeded(p), *samples, EvalOptions{}, full, Serial{}, isa);
+        for (const GradientRequest want :
+             {GradientRequest{false, true}, GradientRequest{true, false},
+              GradientRequest{false, false}}) {
+          TrajectoryGradient g;
+          trajectory_gradient(seeded(p), *samples, EvalOptions{}, g, Serial{}, isa, want);
+          for (std::size_t k = 0; k < samples->size(); ++k) {
+            const std::string at = " at sample " + std::to_string(k);
+            expect_same(g.tau[k], full.tau[k], "tau" + at);
+            expect_same(g.serial[k], full.serial[k], "serial" + at);
+            expect_same(g.thetadot[k], full.thetadot[k], "thetadot" + at);
+            expect_same(g.cond[k], full.cond[k], "cond" + at);
+            expect_same(g.parallel[k], full.parallel[k], "parallel" + at);
+            expect_same(g.power[k], full.power[k], "power" + at);
+            if (want.clearance)
+              expect_same(g.link_clearance_deg[k], full.link_clearance_deg[k], "clr" + at);
+            else
+              EXPECT_TRUE(all_nan(g.link_clearance_deg[k])) << at;
+            if (want.split) {
+              EXPECT_EQ(g.split[k], full.split[k]) << at;
+              expect_same(g.tau_acc[k], full.tau_acc[k], "tau_acc" + at);
+              expect_same(g.tau_vel[k], full.tau_vel[k], "tau_vel" + at);
+              expect_same(g.tau_grav[k], full.tau_grav[k], "tau_grav" + at);
+            } else {
+              EXPECT_EQ(g.split[k], 0) << at;
+              for (int i = 0; i < 3; ++i)
+                EXPECT_TRUE(all_nan(g.tau_acc[k][i]) && all_nan(g.tau_vel[k][i]) &&
+                            all_nan(g.tau_grav[k][i]))
+                    << at;
+            }
+          }
+          expect_same(g.rms_torque, full.rms_torque, "rms_torque");
+          expect_same(g.energy, full.energy, "energy");
+          expect_same(g.mean_inverse_cond, full.mean_inverse_cond, "mean_inverse_cond");
+          expect_same(g.moving_mass, full.moving_mass, "moving_mass");
+          for (const DesignDual TrajectoryGradient::*m :
+               {&TrajectoryGradient::rms_tau_acc, &TrajectoryGradient::rms_tau_vel,
+                &TrajectoryGradient::rms_tau_grav, &TrajectoryGradient::rms_tau_split,
+                &TrajectoryGradient::gravity_rms_share}) {
+            if (want.split)
+              expect_same(g.*m, full.*m, "split metric");
+            else
+              EXPECT_TRUE(all_nan(g.*m));
+          }
+        }
+      }
+}
+
+TEST(GradientRequest, SplitMetricsWithoutSplitSamplesAreZeroInAReusedResult) {
+  // A result reused for a call whose split has no sample (compute_split off) gets the split
+  // metrics of a fresh one (0), not the earlier call's numbers.
+  const auto paper = sample(HarmonicTrajectory::paper(), TimeGrid{0, 6.5, 0.01});
+  TrajectoryGradient g;
+  trajectory_gradient(seeded(paper_design()), paper, EvalOptions{}, g, Serial{});
+  ASSERT_GT(g.rms_tau_acc.v, 0);
+  EvalOptions no_split;
+  no_split.compute_split = false;
+  trajectory_gradient(seeded(paper_design()), paper, no_split, g, Serial{});
+  const TrajectoryGradient fresh;
+  expect_same(g.rms_tau_acc, fresh.rms_tau_acc, "rms_tau_acc");
+  expect_same(g.rms_tau_vel, fresh.rms_tau_vel, "rms_tau_vel");
+  expect_same(g.rms_tau_grav, fresh.rms_tau_grav, "rms_tau_grav");
+  expect_same(g.rms_tau_split, fresh.rms_tau_split, "rms_tau_split");
+  expect_same(g.gravity_rms_share, fresh.gravity_rms_share, "gravity_rms_share");
+}
+
+TEST(DualArithmetic, TimesAPlainNumberScalesTheDerivatives) {
+  // Dual * double: the product rule's value and derivatives, without the 0 * value term (a
+  // derivative stays finite where the value is infinite).
+  DesignDual a = DesignDual::variable(-1.5, 2);
+  a.d[5] = 0.25;
+  const DesignDual b = a * 3.0, c = 3 * a, ref = a * DesignDual(3.0);
+  expect_same(b, ref, "a * 3.0");
+  expect_same(c, ref, "3 * a");
+  DesignDual inf = DesignDual::variable(std::numeric_limits<double>::infinity(), 0);
+  EXPECT_EQ((inf * 2.0).d[0], 2.0);
+  EXPECT_EQ((inf * 2.0).d[1], 0.0);
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <limits>
 #include <span>
 #include <vector>
 
@@ -40,6 +41,24 @@ struct TrajectoryGradient {
   DesignDual rms_tau_acc, rms_tau_vel, rms_tau_grav, rms_tau_split, gravity_rms_share;
 };
 
+/// What trajectory_gradient computes besides the torques, rates, conditioning, measures, power
+/// and the smooth metrics of those (each on by default). A consumer that names no metric of a
+/// part turns it off: its per-sample entries and metrics are then NaN (value and derivatives),
+/// so that a use of them shows as a non-finite number, never as a silent zero.
+struct GradientRequest {
+  bool clearance = true;  ///< link_clearance_deg per sample (about a fifth of the cost)
+  /// The split (where opts.compute_split and split_defined_at): tau_acc, tau_vel, tau_grav per
+  /// sample and rms_tau_acc, rms_tau_vel, rms_tau_grav, rms_tau_split, gravity_rms_share.
+  bool split = true;
+};
+
+/// NaN in the value and every derivative: what GradientRequest turned off.
+inline DesignDual nan_dual() {
+  DesignDual r(std::numeric_limits<double>::quiet_NaN());
+  r.d.fill(std::numeric_limits<double>::quiet_NaN());
+  return r;
+}
+
 /// The instruction set the per-sample gradient code runs with: the baseline build (x86-64 SSE2)
 /// or a copy compiled for AVX-512 (its 8 derivative lanes fill one register), picked at run time
 /// where the CPU and the OS support it. Both give the same numbers to the bit.
@@ -50,21 +69,24 @@ GradientIsa best_gradient_isa();
 
 /// One sample of trajectory_gradient: fills out's per-sample entries k (tau, serial, thetadot,
 /// cond, parallel, link_clearance_deg, power, tau_acc, tau_vel, tau_grav, split; the split terms
-/// 0 where split_defined_at is false). Throws std::invalid_argument for Avx512 on a CPU without.
+/// 0 where split_defined_at is false, NaN where `want` turns them off, split[k] 0 then; the
+/// clearance NaN where `want` turns it off). Throws std::invalid_argument for Avx512 on a CPU
+/// without.
 void trajectory_gradient_sample(const ModelTpl<DesignDual>& model, const PoseSample& s,
                                 const EvalOptions& opts, TrajectoryGradient& out, std::size_t k,
-                                GradientIsa isa);
+                                GradientIsa isa, const GradientRequest& want = {});
 
 /// Gradients of the metrics of a trajectory that evaluate_trajectory() found feasible, with
 /// `params` seeded (directions set on the parameters that vary). The values (`.v`) equal the
 /// double path's. Samples are processed in parallel by the caller-provided `for_each`
 /// (signature void(size_t n, F f) calling f(k) for every k), then reduced in sample order, so the
-/// result does not depend on the thread count (nor on `isa`).
+/// result does not depend on the thread count (nor on `isa`). `want` turns parts off
+/// (GradientRequest); what it keeps is the same to the bit either way.
 template <class ForEach>
 void trajectory_gradient(const DesignParamsTpl<DesignDual>& params,
                          std::span<const PoseSample> samples, const EvalOptions& opts,
                          TrajectoryGradient& out, ForEach&& for_each,
-                         GradientIsa isa = best_gradient_isa()) {
+                         GradientIsa isa = best_gradient_isa(), const GradientRequest& want = {}) {
   throw_if_invalid(opts.validate(), "EvalOptions");
   using S = DesignDual;
   const ModelTpl<S> model(params, true);
@@ -82,8 +104,9 @@ void trajectory_gradient(const DesignParamsTpl<DesignDual>& params,
   out.tau_vel.resize(n);
   out.tau_grav.resize(n);
   out.split.resize(n);
-  for_each(
-      n, [&](std::size_t k) { trajectory_gradient_sample(model, samples[k], opts, out, k, isa); });
+  for_each(n, [&](std::size_t k) {
+    trajectory_gradient_sample(model, samples[k], opts, out, k, isa, want);
+  });
   const auto& acc = out.tau_acc;
   const auto& vel = out.tau_vel;
   const auto& grav = out.tau_grav;
@@ -111,7 +134,13 @@ void trajectory_gradient(const DesignParamsTpl<DesignDual>& params,
   out.mean_inverse_cond = inv / S(N);
   out.energy = energy;
   out.moving_mass = model.moving_mass;
-  if (ns > 0) {
+  if (!want.split) {
+    out.rms_tau_acc = out.rms_tau_vel = out.rms_tau_grav = out.rms_tau_split = nan_dual();
+    out.gravity_rms_share = nan_dual();
+  } else if (ns == 0) {  // as a fresh TrajectoryGradient (not an earlier call's numbers)
+    out.rms_tau_acc = out.rms_tau_vel = out.rms_tau_grav = out.rms_tau_split = S(0);
+    out.gravity_rms_share = S(0);
+  } else {
     const double n3 = 3.0 * static_cast<double>(ns);
     out.rms_tau_acc = root(sa / S(n3));
     out.rms_tau_vel = root(sv / S(n3));
