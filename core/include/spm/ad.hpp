@@ -31,10 +31,20 @@ struct Dual {
   T v{};
   std::array<T, N> d{};
 
-  Dual() { d.fill(T(0)); }
-  Dual(const T& value) : v(value) { d.fill(T(0)); }  // NOLINT: implicit, a constant
+  Dual() { zero(); }
+  Dual(const T& value) : v(value) { zero(); }  // NOLINT: implicit, a constant
   template <class A, std::enable_if_t<std::is_arithmetic_v<A> && !std::is_same_v<A, T>, int> = 0>
   Dual(A value) : Dual(T(value)) {}  // NOLINT: implicit, a constant
+
+  /// Every derivative 0 (for 8 double lanes one vector store, which keeps GCC from splitting d
+  /// into its elements and storing later vectors lane by lane).
+  void zero() {
+    if constexpr (detail::kLanes8<T, N>) {
+      detail::store(d, detail::Lanes8{0, 0, 0, 0, 0, 0, 0, 0});
+    } else {
+      d.fill(T(0));
+    }
+  }
 
   /// A variable: value `value`, derivative 1 along direction `k`.
   static Dual variable(const T& value, int k) {
