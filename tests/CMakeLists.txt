@@ -72,6 +72,7 @@ spm_test(test_studies spm::studies
   studies/test_store.cpp
   studies/test_store_codec.cpp
   studies/test_journal_contract.cpp
+  studies/test_plot.cpp
   studies/test_report_geometry.cpp
   studies/test_hostile_inputs.cpp
   studies/test_hostile_signals.cpp

@@ -7,6 +7,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
 #include <cctype>
 #include <cerrno>
 #include <chrono>
@@ -28,6 +30,13 @@ extern char** environ;
 namespace spm::studies {
 
 namespace fs = std::filesystem;
+
+/// How gnuplot's run ended.
+struct GnuplotRun {
+  bool stopped = false;  ///< a stop was requested: it was ended
+  std::string error;     ///< why it could not run or what ended it; empty when it exited
+  int status = 0;        ///< its exit status when it exited
+};
 
 namespace {
 
@@ -127,13 +136,6 @@ bool nothing_finite(const std::string& err) {
          e.find("no valid points") != std::string::npos;
 }
 
-/// How gnuplot's run ended.
-struct GnuplotRun {
-  bool stopped = false;  ///< a stop was requested: it was ended
-  std::string error;     ///< why it could not run or what ended it; empty when it exited
-  int status = 0;        ///< its exit status when it exited
-};
-
 /// Runs `gnuplot script` without a shell, stdin and stdout /dev/null, stderr to `err`, in its own
 /// process group with the default dispositions of SIGINT, SIGTERM and SIGPIPE; waits for it,
 /// ending it (SIGKILL) once a stop is requested.
@@ -181,7 +183,7 @@ GnuplotRun run_gnuplot(const std::string& script, const std::string& err) {
       if (::kill(-pid, SIGKILL) != 0) ::kill(pid, SIGKILL);  // its group: what it started too
     }
     std::this_thread::sleep_for(nap);
-    nap = std::min(nap * 2, std::chrono::microseconds(20000));
+    nap = std::min(nap * 2, std::chrono::microseconds(4000));  // a plot takes about 0.1 s
   }
   if (r.stopped) return r;
   if (WIFSIGNALED(st))
@@ -267,6 +269,49 @@ std::string Gnuplot::failed(int n, const std::string& script, const std::string&
 
 std::string Gnuplot::svg(const std::string& script, int width, int height, bool enhanced) {
   const int n = ++count_;
+  std::string note = prepare(n, script, width, height, enhanced);
+  if (!note.empty()) return note;
+  const std::string base = (fs::path(dir_) / ("plot" + std::to_string(n))).string();
+  return collect(n, script, run_gnuplot(base + ".gp", base + ".err"));
+}
+
+std::string Gnuplot::svg_later(const std::string& script, int width, int height, bool enhanced) {
+  const int n = ++count_;
+  std::string note = prepare(n, script, width, height, enhanced);
+  if (!note.empty()) return note;
+  pending_.push_back({n, script});
+  return "\x01plot" + std::to_string(n) + "\x01";
+}
+
+std::string Gnuplot::draw_pending(std::string html, int jobs) {
+  std::vector<Pending> todo;
+  todo.swap(pending_);
+  std::vector<GnuplotRun> runs(todo.size());
+  std::atomic<std::size_t> next{0};
+  auto work = [&] {
+    for (std::size_t i; (i = next.fetch_add(1)) < todo.size();) {
+      const std::string base = (fs::path(dir_) / ("plot" + std::to_string(todo[i].n))).string();
+      runs[i] = run_gnuplot(base + ".gp", base + ".err");
+    }
+  };
+  const std::size_t nt =
+      std::min<std::size_t>(todo.size(), static_cast<std::size_t>(std::max(1, jobs)));
+  std::vector<std::thread> threads;
+  for (std::size_t t = 1; t < nt; ++t) threads.emplace_back(work);
+  work();
+  for (auto& t : threads) t.join();
+  // Collected in plot order: the failures are recorded in that order whatever ran first.
+  for (std::size_t i = 0; i < todo.size(); ++i) {
+    const std::string token = "\x01plot" + std::to_string(todo[i].n) + "\x01";
+    const std::size_t at = html.find(token);
+    const std::string svg = collect(todo[i].n, todo[i].script, runs[i]);
+    if (at != std::string::npos) html.replace(at, token.size(), svg);
+  }
+  return html;
+}
+
+std::string Gnuplot::prepare(int n, const std::string& script, int width, int height,
+                             bool enhanced) {
   if (stop_signal()) return "<p class=\"note\">Plot not drawn: the study was stopped.</p>";
   if (!error_.empty()) return failed(n, script, error_);
   const std::string base = (fs::path(dir_) / ("plot" + std::to_string(n))).string();
@@ -282,7 +327,11 @@ std::string Gnuplot::svg(const std::string& script, int width, int height, bool 
       return failed(n, script,
                     "cannot write the plot script " + base + ".gp: " + std::strerror(errno));
   }
-  const GnuplotRun run = run_gnuplot(base + ".gp", base + ".err");
+  return "";
+}
+
+std::string Gnuplot::collect(int n, const std::string& script, const GnuplotRun& run) {
+  const std::string base = (fs::path(dir_) / ("plot" + std::to_string(n))).string();
   if (run.stopped) return "<p class=\"note\">Plot not drawn: the study was stopped.</p>";
   if (!run.error.empty()) return failed(n, script, run.error);
   std::string svg = read_all(base + ".svg");

@@ -97,7 +97,7 @@ std::string atlas_figure(Gnuplot& gp, const StudyConfig& cfg, const SweepSummary
                                              ? "; infeasible designs marked on the axis."
                                              : "; grey cells with crosses: infeasible designs.")) +
       binned;
-  return html::figure(gp.svg(s, 760, cfg.sweep.size() == 1 ? 360 : 520), caption);
+  return html::figure(gp.svg_later(s, 760, cfg.sweep.size() == 1 ? 360 : 520), caption);
 }
 
 /// The best feasible point of each atlas metric.
@@ -155,7 +155,11 @@ std::string sweep_report(const StudyConfig& cfg, const SweepResult& r, const Swe
   } else {
     Gnuplot gp;
     h += "<h2>Performance atlas</h2>\n";
-    for (std::size_t m = 0; m < metrics.size(); ++m) h += atlas_figure(gp, cfg, sum, m, metrics[m]);
+    // The atlas' plots drawn side by side (one gnuplot process per thread of the study).
+    std::string figs;
+    for (std::size_t m = 0; m < metrics.size(); ++m)
+      figs += atlas_figure(gp, cfg, sum, m, metrics[m]);
+    h += gp.draw_pending(std::move(figs), std::max(1, r.threads));
   }
   return h + best_table(cfg, sum, metrics) + reasons_table(sum) + html::footer(cfg);
 }

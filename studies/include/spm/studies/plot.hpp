@@ -11,6 +11,8 @@
 
 namespace spm::studies {
 
+struct GnuplotRun;  ///< how one gnuplot run ended (plot.cpp)
+
 class Gnuplot {
  public:
   /// A private temporary folder for data and scripts: $TMPDIR/spmopt-plot-<pid>-XXXXXX (mkdtemp;
@@ -36,8 +38,25 @@ class Gnuplot {
   /// is requested (signals.hpp) no plot is drawn and a running gnuplot is ended.
   std::string svg(const std::string& script, int width = 760, int height = 380,
                   bool enhanced = false);
+  /// The same plot, drawn later by draw_pending: returns a placeholder for the <svg> (or the
+  /// note, at once, where svg() would not run gnuplot).
+  std::string svg_later(const std::string& script, int width = 760, int height = 380,
+                        bool enhanced = false);
+  /// Draws every svg_later plot, up to `jobs` gnuplot processes at once, and returns `html` with
+  /// each placeholder replaced by what svg() would have returned (the same ids, the same failure
+  /// records in the same order).
+  std::string draw_pending(std::string html, int jobs);
 
  private:
+  struct Pending {
+    int n;
+    std::string script;
+  };
+  /// Writes plot n's script; a note instead when the plot is not to be drawn, else empty.
+  std::string prepare(int n, const std::string& script, int width, int height, bool enhanced);
+  /// Plot n's <svg> (or note) after its gnuplot run.
+  std::string collect(int n, const std::string& script, const GnuplotRun& run);
+  std::vector<Pending> pending_;
   /// The note for a failed plot; records "plot N (title): why" for take_plot_failures().
   std::string failed(int n, const std::string& script, const std::string& why);
   std::string dir_;
