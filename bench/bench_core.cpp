@@ -60,12 +60,7 @@ void run_kernel(benchmark::State& state, bool split) {
     const PoseSample& s = samples[std::min(k, samples.size() - 1)];
     simd::Block& b = blocks[k / simd::kBlock];
     const std::size_t j = k % simd::kBlock;
-    for (int e = 0; e < 9; ++e) b.in[simd::kRp + e][j] = s.Rp.data()[e];
-    for (int e = 0; e < 3; ++e) {
-      b.in[simd::kOmega + e][j] = s.omega[e];
-      b.in[simd::kOmegadot + e][j] = s.omegadot[e];
-      b.in[simd::kAccel + e][j] = s.accel[e];
-    }
+    simd_pack_sample(b, static_cast<int>(j), s);
   }
   simd::ModelConsts c = simd_model_consts(model, EvalOptions{});
   for (auto _ : state) {

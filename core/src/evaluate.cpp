@@ -461,13 +461,7 @@ class TrajectoryRun {
     for (int j = 0; j < simd::kBlock; ++j) {
       const PoseSample& s = part[static_cast<std::size_t>(std::min(j, n - 1))];
       if (j < n) input_ok_[static_cast<std::size_t>(j)] = finite(s);
-      const double* R = s.Rp.data();  // column-major
-      for (int e = 0; e < 9; ++e) b.in[simd::kRp + e][j] = R[e];
-      for (int e = 0; e < 3; ++e) {
-        b.in[simd::kOmega + e][j] = s.omega[e];
-        b.in[simd::kOmegadot + e][j] = s.omegadot[e];
-        b.in[simd::kAccel + e][j] = s.accel[e];
-      }
+      simd_pack_sample(b, j, s);
     }
   }
 

@@ -263,8 +263,7 @@ WorkspaceResult workspace_gci_fast(const Model& model, Data& data,
         const std::size_t v = c0 + b + static_cast<std::size_t>(std::min(j, m - 1));
         const std::uint32_t k = order.empty() ? static_cast<std::uint32_t>(v) : order[v];
         lane_k[static_cast<std::size_t>(j)] = k;
-        const double* R = orientations[k].data();  // column-major
-        for (int e = 0; e < 9; ++e) blk->in[simd::kRp + e][j] = R[e];
+        simd_pack_orientation(*blk, j, orientations[k]);
       }
       simd::evaluate_block(isa, consts, *blk, m, false);
       for (int j = 0; j < m; ++j) {

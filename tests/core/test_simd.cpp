@@ -178,12 +178,7 @@ TEST(Simd, TheKernelSettlesRegularSamplesItselfWithTheScalarPathsNumbers) {
     for (std::size_t k = 0; k < samples.size(); ++k) {
       const PoseSample& s = samples[k];
       const int j = static_cast<int>(k % simd::kBlock);
-      for (int e = 0; e < 9; ++e) b->in[simd::kRp + e][j] = s.Rp.data()[e];
-      for (int e = 0; e < 3; ++e) {
-        b->in[simd::kOmega + e][j] = s.omega[e];
-        b->in[simd::kOmegadot + e][j] = s.omegadot[e];
-        b->in[simd::kAccel + e][j] = s.accel[e];
-      }
+      simd_pack_sample(*b, j, s);
       if (j + 1 < simd::kBlock) continue;
       simd::evaluate_block(isa, c, *b, simd::kBlock, true);
       for (int l = 0; l < simd::kBlock; ++l) {

@@ -136,6 +136,24 @@ struct Metrics {
 /// tolerances of `opts`.
 simd::ModelConsts simd_model_consts(const Model& model, const EvalOptions& opts);
 
+/// Column j of the kernel's inputs: the orientation R (a pose of the workspace; the rates and
+/// accelerations are left as they are).
+inline void simd_pack_orientation(simd::Block& b, int j, const Eigen::Matrix3d& R) {
+  const double* r = R.data();  // column-major, as the kernel reads it
+  for (int e = 0; e < 9; ++e) b.in[simd::kRp + e][j] = r[e];
+}
+
+/// Column j of the kernel's inputs: sample s's orientation, omega, omegadot and accel (the
+/// acceleration term's share of omegadot).
+inline void simd_pack_sample(simd::Block& b, int j, const PoseSample& s) {
+  simd_pack_orientation(b, j, s.Rp);
+  for (int e = 0; e < 3; ++e) {
+    b.in[simd::kOmega + e][j] = s.omega[e];
+    b.in[simd::kOmegadot + e][j] = s.omegadot[e];
+    b.in[simd::kAccel + e][j] = s.accel[e];
+  }
+}
+
 /// True when every field is finite (every row of the metric table, spm/metric_table.hpp).
 bool all_finite(const Metrics& m);
 
