@@ -184,6 +184,14 @@ def main():
         cmdw = "spmopt run bench/sweep_60x60.json --threads 1 | 2"
         row("60 x 60 sweep, 2 threads / 1 thread", ">= 1.85x",
             f"{t1:.2f} s / {t2:.2f} s = {t1 / t2:.2f}x", t1 / t2 >= 1.85, cmdw)
+        # The evaluation loop alone (summary.json's wall_time_s): the sweep without its fixed
+        # costs (start, sweep.csv, the report's plots, the store's close).
+        def loop(d):
+            with open(os.path.join(tmp, d, "summary.json")) as f:
+                return json.load(f)["wall_time_s"]
+        l1, l2 = loop("sweep1"), loop("sweep2")
+        row("  its evaluation loop alone (summary.json wall_time_s), 2 threads / 1", ">= 1.85x",
+            f"{l1:.3f} s / {l2:.3f} s = {l1 / l2:.2f}x", l1 / l2 >= 1.85, cmdw)
         per = t1 / 3600 * 1e9
         base = b.get("BM_SweepDesign")
         name = "BM_SweepDesign (the same work per design)"
@@ -192,6 +200,10 @@ def main():
         row("sweep's cost per design (1 thread) / the benchmark's", "<= 1.3x",
             f"{per / 1e3:.0f} us / {base / 1e3:.0f} us = {per / base:.2f}x", per / base <= 1.3,
             cmdw + "; " + bc + ": " + name)
+        pl = l1 / 3600 * 1e9
+        row("  its evaluation loop's cost per design / the benchmark's", "<= 1.3x",
+            f"{pl / 1e3:.0f} us / {base / 1e3:.0f} us = {pl / base:.2f}x", pl / base <= 1.3,
+            cmdw + "; summary.json wall_time_s")
 
     print(f"# spmopt speed figures, {m['date']}, revision {m['revision']}")
     print(f"Machine: {m['cpu']}, {m['cpus']} CPUs ({m['threads_per_core']} thread(s) per core), "
