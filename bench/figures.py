@@ -62,9 +62,13 @@ def bench_core(build, extra):
                          text=True, check=True).stdout
     # Nanoseconds: per sample where the benchmark counts samples (its time_per_sample counter, an
     # inverted rate, in seconds), else per iteration (CPU time).
+    # With --benchmark_repetitions, each benchmark's median.
     scale = {"ns": 1.0, "us": 1e3, "ms": 1e6, "s": 1e9}
-    return {b["name"]: b["time_per_sample"] * 1e9 if "time_per_sample" in b
-            else b["cpu_time"] * scale[b["time_unit"]] for b in json.loads(out)["benchmarks"]}
+    runs = json.loads(out)["benchmarks"]
+    if any(b.get("run_type") == "aggregate" for b in runs):
+        runs = [b for b in runs if b.get("aggregate_name") == "median"]
+    return {b.get("run_name", b["name"]): b["time_per_sample"] * 1e9 if "time_per_sample" in b
+            else b["cpu_time"] * scale[b["time_unit"]] for b in runs}
 
 
 def run_study(build, config, out, threads=None):
@@ -190,9 +194,11 @@ def main():
             with open(os.path.join(tmp, d, "summary.json")) as f:
                 return json.load(f)["wall_time_s"]
         l1, l2 = loop("sweep1"), loop("sweep2")
+        with open(os.path.join(tmp, "sweep1", "summary.json")) as f:
+            points = json.load(f)["points"]
         row("  its evaluation loop alone (summary.json wall_time_s), 2 threads / 1", ">= 1.85x",
             f"{l1:.3f} s / {l2:.3f} s = {l1 / l2:.2f}x", l1 / l2 >= 1.85, cmdw)
-        per = t1 / 3600 * 1e9
+        per = t1 / points * 1e9
         base = b.get("BM_SweepDesign")
         name = "BM_SweepDesign (the same work per design)"
         if base is None:
@@ -200,7 +206,7 @@ def main():
         row("sweep's cost per design (1 thread) / the benchmark's", "<= 1.3x",
             f"{per / 1e3:.0f} us / {base / 1e3:.0f} us = {per / base:.2f}x", per / base <= 1.3,
             cmdw + "; " + bc + ": " + name)
-        pl = l1 / 3600 * 1e9
+        pl = l1 / points * 1e9
         row("  its evaluation loop's cost per design / the benchmark's", "<= 1.3x",
             f"{pl / 1e3:.0f} us / {base / 1e3:.0f} us = {pl / base:.2f}x", pl / base <= 1.3,
             cmdw + "; summary.json wall_time_s")

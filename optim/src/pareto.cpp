@@ -30,6 +30,15 @@ std::vector<std::size_t> non_dominated(const std::vector<ObjectiveVector>& f) {
   std::stable_sort(order.begin(), order.end(),
                    [&](std::size_t a, std::size_t b) { return f[a] < f[b]; });
   std::vector<std::size_t> out;
+  if (!order.empty() && f[order[0]].size() == 2) {
+    // Two objectives: in lexicographic order a point is kept exactly when its second objective
+    // is below every kept one's (a kept point with a smaller first objective and a second one
+    // not above it dominates it or, equal, makes it a duplicate).
+    for (std::size_t i : order)
+      if (out.empty() || f[i][1] < f[out.back()][1]) out.push_back(i);
+    std::sort(out.begin(), out.end());
+    return out;
+  }
   for (std::size_t i : order) {
     bool keep = true;
     for (std::size_t j : out)

@@ -905,24 +905,36 @@ void load_reference_front(Ctx& ctx, const std::string& base_dir, ParetoConfig& p
     while (std::getline(ss, x, ',')) c.push_back(x);
     return c;
   };
-  if (!std::getline(in, line)) {
+  // Comment lines first ("# problem_hash: H" records the problem the front was made for).
+  bool header = false;
+  std::size_t lineno = 0;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty() || line[0] != '#') {
+      header = true;
+      break;
+    }
+    const std::string tag = "# problem_hash: ";
+    if (line.rfind(tag, 0) == 0) pc.reference_front_hash = line.substr(tag.size());
+  }
+  if (!header) {
     ctx.error(key, pc.reference_front_file + " is empty: expected a header line of column names");
     return;
   }
-  if (!line.empty() && line.back() == '\r') line.pop_back();
-  const std::vector<std::string> header = cells(line);
+  const std::vector<std::string> columns = cells(line);
   std::vector<std::size_t> col;
   for (const auto& o : pc.objectives) {
-    const auto it = std::find(header.begin(), header.end(), o.metric);
-    if (it == header.end()) {
+    const auto it = std::find(columns.begin(), columns.end(), o.metric);
+    if (it == columns.end()) {
       ctx.error(key, pc.reference_front_file + " has no column \"" + o.metric +
                          "\" (an objective of this study); its header is " +
                          input::printable(line.substr(0, 200)));
       return;
     }
-    col.push_back(static_cast<std::size_t>(it - header.begin()));
+    col.push_back(static_cast<std::size_t>(it - columns.begin()));
   }
-  for (std::size_t row = 2; std::getline(in, line); ++row) {
+  for (std::size_t row = lineno + 1; std::getline(in, line); ++row) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) continue;
     const std::vector<std::string> c = cells(line);

@@ -143,7 +143,9 @@ struct MergedFront {
   /// study.reference_front's hypervolume against ref (0: no reference front).
   double hv_reference = 0;
   std::string ref_source;  ///< where ref comes from
-  optim::PointEval base;   ///< the design block's design
+  /// Why study.reference_front is not used (made for another problem), or empty.
+  std::string ref_warning;
+  optim::PointEval base;  ///< the design block's design
   optim::ObjectiveVector base_f;
   std::vector<std::size_t> dominating;  ///< front indices that dominate the design block
   long knee = -1;
@@ -152,9 +154,10 @@ struct MergedFront {
 /// Every feasible evaluation of every method, non-dominated, duplicates once; each method's
 /// hypervolume and spacing against the same reference point.
 MergedFront merge_fronts(const ParetoConfig& pc, const optim::ProblemSpec& spec,
-                         std::vector<MethodOutcome>& outs) {
+                         std::vector<MethodOutcome>& outs, const std::string& ref_warning = "") {
   const std::size_t m = pc.objectives.size();
   MergedFront mf;
+  mf.ref_warning = ref_warning;
   std::vector<optim::ObjectiveVector> all;
   std::vector<std::pair<std::size_t, std::size_t>> where;
   for (std::size_t k = 0; k < outs.size(); ++k)
@@ -168,7 +171,8 @@ MergedFront merge_fronts(const ParetoConfig& pc, const optim::ProblemSpec& spec,
   // Reference point (minimized coordinates): the config's, or the reference front's nadir + 10%,
   // or the merged front's.
   std::vector<optim::ObjectiveVector> ref_front;
-  for (const auto& p : pc.reference_front) {
+  for (const auto& p :
+       ref_warning.empty() ? pc.reference_front : std::vector<std::vector<double>>{}) {
     optim::ObjectiveVector v(p);
     for (std::size_t i = 0; i < m; ++i)
       if (pc.objectives[i].maximize) v[i] = -v[i];
@@ -287,11 +291,15 @@ json front_json(const StudyConfig& cfg, const std::vector<MethodOutcome>& outs,
       {"objectives", cfg.resolved["study"]["objectives"]},
       {"reference_point", mf.ref.empty() ? json(nullptr) : json(natural(mf.ref))},
       {"reference_point_source", mf.ref_source.empty() ? json(nullptr) : json(mf.ref_source)},
+      {"problem_hash", problem_hash(cfg)},
       {"hypervolume_merged", mf.hv_merged},
       {"reference_front",
        pc.reference_front.empty()
            ? json(nullptr)
            : json{{"file", pc.reference_front_file},
+                  {"problem_hash",
+                   pc.reference_front_hash.empty() ? json(nullptr) : json(pc.reference_front_hash)},
+                  {"warning", mf.ref_warning.empty() ? json(nullptr) : json(mf.ref_warning)},
                   {"points", pc.reference_front.size()},
                   {"hypervolume", mf.hv_reference},
                   {"merged_share",
@@ -351,6 +359,7 @@ ParetoFrontView front_view(const ParetoConfig& pc, const std::vector<MethodOutco
   fv.reference_source = mf.ref_source;
   fv.reference_front_file = pc.reference_front_file;
   fv.reference_front_points = pc.reference_front.size();
+  fv.reference_warning = mf.ref_warning;
   return fv;
 }
 
@@ -541,6 +550,7 @@ void print_summary(std::ostream& log, const ParetoConfig& pc,
   log << "  merged front: " << mf.front.size() << " designs, hypervolume " << fmtg(mf.hv_merged, 8)
       << " (reference point: " << mf.ref_source << "), " << mf.dominating.size()
       << " dominate the design block; " << fmtg(seconds, 4) << " s\n";
+  if (!mf.ref_warning.empty()) log << "  WARNING: " << mf.ref_warning << "\n";
   if (mf.hv_reference > 0)
     log << "  reference front (" << pc.reference_front.size() << " points, "
         << pc.reference_front_file << "): hypervolume " << fmtg(mf.hv_reference, 8)
@@ -625,7 +635,14 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
       cmp = std::move(c);
     }
   }
-  const MergedFront mf = merge_fronts(pc, spec, outs);
+  // A reference front made for another problem measures nothing here.
+  std::string ref_warning;
+  if (!pc.reference_front_hash.empty() && pc.reference_front_hash != problem_hash(cfg))
+    ref_warning = "the reference front " + pc.reference_front_file +
+                  " was made for another problem (its problem_hash " + pc.reference_front_hash +
+                  ", this study's " + problem_hash(cfg) +
+                  "): it gives no reference point and no share of it is shown";
+  const MergedFront mf = merge_fronts(pc, spec, outs, ref_warning);
   if (cmp) {
     cmp->mf = merge_fronts(pc, spec_without, cmp->outs);
     compare_fronts(pc, spec, mf, outs, *cmp);

@@ -20,6 +20,7 @@
 #include <fstream>
 #include <mutex>
 #include <sstream>
+#include <system_error>
 #include <thread>
 
 #include "spm/studies/output.hpp"
@@ -136,6 +137,17 @@ bool nothing_finite(const std::string& err) {
          e.find("no valid points") != std::string::npos;
 }
 
+/// strerror and strsignal are not thread-safe (draw_pending runs gnuplot from several threads):
+/// glibc's descriptions (static strings), or the number.
+std::string error_text(int e) {
+  const char* d = ::strerrordesc_np(e);
+  return d ? std::string(d) : "error " + std::to_string(e);
+}
+std::string signal_text(int sig) {
+  const char* d = ::sigdescr_np(sig);
+  return d ? std::string(d) : "signal " + std::to_string(sig);
+}
+
 /// Runs `gnuplot script` without a shell, stdin and stdout /dev/null, stderr to `err`, in its own
 /// process group with the default dispositions of SIGINT, SIGTERM and SIGPIPE; waits for it,
 /// ending it (SIGKILL) once a stop is requested.
@@ -166,7 +178,7 @@ GnuplotRun run_gnuplot(const std::string& script, const std::string& err) {
   posix_spawn_file_actions_destroy(&fa);
   posix_spawnattr_destroy(&at);
   if (rc != 0) {
-    r.error = std::string("gnuplot could not be run: ") + std::strerror(rc);
+    r.error = std::string("gnuplot could not be run: ") + error_text(rc);
     return r;
   }
   int st = 0;
@@ -175,7 +187,7 @@ GnuplotRun run_gnuplot(const std::string& script, const std::string& err) {
     const pid_t w = ::waitpid(pid, &st, WNOHANG);
     if (w == pid) break;
     if (w < 0 && errno != EINTR) {
-      r.error = std::string("waiting for gnuplot failed: ") + std::strerror(errno);
+      r.error = std::string("waiting for gnuplot failed: ") + error_text(errno);
       return r;
     }
     if (stop_signal() && !r.stopped) {
@@ -188,7 +200,7 @@ GnuplotRun run_gnuplot(const std::string& script, const std::string& err) {
   if (r.stopped) return r;
   if (WIFSIGNALED(st))
     r.error = std::string("gnuplot was killed by signal ") + std::to_string(WTERMSIG(st)) + " (" +
-              strsignal(WTERMSIG(st)) + ")";
+              signal_text(WTERMSIG(st)) + ")";
   else
     r.status = WEXITSTATUS(st);
   return r;
@@ -288,18 +300,32 @@ std::string Gnuplot::draw_pending(std::string html, int jobs) {
   todo.swap(pending_);
   std::vector<GnuplotRun> runs(todo.size());
   std::atomic<std::size_t> next{0};
-  auto work = [&] {
+  // No exception leaves a thread (each plot's becomes its failure), and a thread that cannot be
+  // started leaves its plots to the others.
+  auto work = [&]() noexcept {
     for (std::size_t i; (i = next.fetch_add(1)) < todo.size();) {
-      const std::string base = (fs::path(dir_) / ("plot" + std::to_string(todo[i].n))).string();
-      runs[i] = run_gnuplot(base + ".gp", base + ".err");
+      if (stop_signal()) {
+        runs[i].stopped = true;
+        continue;
+      }
+      try {
+        const std::string base = (fs::path(dir_) / ("plot" + std::to_string(todo[i].n))).string();
+        runs[i] = run_gnuplot(base + ".gp", base + ".err");
+      } catch (const std::exception& e) {
+        runs[i].error = std::string("drawing the plot failed: ") + e.what();
+      }
     }
   };
   const std::size_t nt =
       std::min<std::size_t>(todo.size(), static_cast<std::size_t>(std::max(1, jobs)));
-  std::vector<std::thread> threads;
-  for (std::size_t t = 1; t < nt; ++t) threads.emplace_back(work);
+  std::vector<std::jthread> threads;
+  for (std::size_t t = 1; t < nt; ++t) try {
+      threads.emplace_back(work);
+    } catch (const std::system_error&) {
+      break;  // the calling thread and those started draw every plot
+    }
   work();
-  for (auto& t : threads) t.join();
+  threads.clear();  // joins
   // Collected in plot order: the failures are recorded in that order whatever ran first.
   for (std::size_t i = 0; i < todo.size(); ++i) {
     const std::string token = "\x01plot" + std::to_string(todo[i].n) + "\x01";

@@ -96,6 +96,9 @@ std::string hypervolume_paragraph(const ParetoFrontView& fv) {
            ", made once with many more evaluations) has a hypervolume of " +
            fmtg(fv.hv_reference, 8) + ": the merged front reaches <b>" +
            fmtg(100 * fv.hv_merged / fv.hv_reference, 5) + "%</b> of it. ";
+    if (!fv.reference_warning.empty())
+      h +=
+          "<span class=\"bad\"><b>Warning:</b> " + html::escape(fv.reference_warning) + ".</span> ";
     h += "nnc:";
   }
   h += " normalized normal constraint (Messac 2003); epsilon_constraint: the first objective "

@@ -333,6 +333,23 @@ std::size_t stored_evaluations(const std::string& dir, const std::string& task) 
   return n;
 }
 
+std::string problem_hash(const StudyConfig& cfg) {
+  const json& r = cfg.resolved;
+  json p = json::object();
+  for (const char* k : {"design", "gravity_m_per_s2", "trajectory", "evaluation", "workspace"})
+    if (r.contains(k)) p[k] = r[k];
+  if (p.contains("trajectory") && p["trajectory"].is_object()) p["trajectory"].erase("file");
+  if (r.contains("study") && r["study"].is_object())
+    for (const char* k : {"variables", "objectives", "constraints", "constraint_tol"})
+      if (r["study"].contains(k)) p["study"][k] = r["study"][k];
+  std::uint64_t h = fnv1a(p.dump());
+  if (cfg.trajectory.kind != TrajectoryConfig::Kind::Harmonic)
+    h = fnv1a(file_bytes(cfg.trajectory.csv_file), h);
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
 std::string config_hash(const StudyConfig& cfg) {
   std::uint64_t h = fnv1a(comparable(cfg.resolved).dump());
   if (cfg.trajectory.kind != TrajectoryConfig::Kind::Harmonic)  // a CSV file's contents

@@ -15,6 +15,7 @@
 
 #include "spm/gradient.hpp"
 #include "spm/studies/config.hpp"
+#include "spm/studies/store.hpp"
 
 namespace spm::studies {
 namespace {
@@ -87,14 +88,38 @@ TEST(ConfigErrors, ReferenceFrontIsReadByItsObjectivesColumnsAndEachProblemNames
   const StudyConfig shipped =
       parse_config_text(read_config("paper_pareto.json").dump(), "in_process.json", kConfigs);
   EXPECT_GT(shipped.pareto->reference_front.size(), 1000u);
-  // Accepted: the objectives' columns by name, in any order, other columns ignored.
+  // The shipped front was made for the default study's problem by the dense config, whose
+  // problem is the same (only its methods differ): the same problem_hash, recorded in the file.
+  const StudyConfig dense =
+      parse_config_text(read_config("../bench/reference/paper_pareto_dense.json").dump(),
+                        "in_process.json", kConfigs + "/../bench/reference");
+  EXPECT_EQ(problem_hash(dense), problem_hash(shipped));
+  EXPECT_EQ(shipped.pareto->reference_front_hash, problem_hash(shipped));
+  // Another problem (a bound changed) has another hash.
+  {
+    json other = read_config("paper_pareto.json");
+    other["study"]["constraints"][0]["min"] = 0.2;
+    EXPECT_NE(problem_hash(parse_config_text(other.dump(), "in_process.json", kConfigs)),
+              problem_hash(shipped));
+  }
+  // Accepted: the objectives' columns by name, in any order, other columns ignored; comment lines
+  // before the header, the problem_hash among them; the line numbers count them.
   {
     const auto [cfg, path] =
-        with_file("ok.csv", "mean_inverse_cond,x,peak_torque_Nm\n0.5,a b,3.25\n0.25,c,1.5\r\n");
+        with_file("ok.csv",
+                  "# made by hand\n# problem_hash: 0123456789abcdef\n"
+                  "mean_inverse_cond,x,peak_torque_Nm\n0.5,a b,3.25\n0.25,c,1.5\r\n");
     const StudyConfig c = parse_config_text(cfg.dump(), "in_process.json", kConfigs);
     EXPECT_EQ(c.pareto->reference_front,
               (std::vector<std::vector<double>>{{3.25, 0.5}, {1.5, 0.25}}));
+    EXPECT_EQ(c.pareto->reference_front_hash, "0123456789abcdef");
     EXPECT_EQ(c.resolved["study"]["reference_front"], path);
+  }
+  {
+    const auto [cfg, path] = with_file(
+        "num2.csv", "# problem_hash: 0\npeak_torque_Nm,mean_inverse_cond\n1,0.5\nabc,0.25\n");
+    EXPECT_NE(message_at(cfg, key).find(path + " line 4, column \"peak_torque_Nm\""),
+              std::string::npos);
   }
   {
     const auto [cfg, path] = with_file("absent.csv", "");

@@ -661,6 +661,8 @@ TEST(Spmopt, DefaultParetoStudyFrontIsFeasibleNonDominatedAndReproducesExactly) 
     std::ifstream in(kConfigs + "/../bench/reference/paper_pareto_front.csv");
     std::string line;
     std::getline(in, line);
+    ASSERT_EQ(line, "# problem_hash: " + f["problem_hash"].get<std::string>());
+    std::getline(in, line);
     ASSERT_EQ(line, "peak_torque_Nm,mean_inverse_cond");
     while (std::getline(in, line)) {
       const std::size_t c = line.find(',');
@@ -684,6 +686,8 @@ TEST(Spmopt, DefaultParetoStudyFrontIsFeasibleNonDominatedAndReproducesExactly) 
     hv += (next - pts[i].first) * (r1 - level);
   }
   const json& rf = f["reference_front"];
+  EXPECT_TRUE(rf["warning"].is_null());
+  EXPECT_EQ(rf["problem_hash"], f["problem_hash"]);
   EXPECT_EQ(rf["points"].get<std::size_t>(), pts.size());
   EXPECT_NEAR(rf["hypervolume"].get<double>(), hv, 1e-12 * hv);
   const double merged = f["hypervolume_merged"].get<double>();
@@ -693,6 +697,41 @@ TEST(Spmopt, DefaultParetoStudyFrontIsFeasibleNonDominatedAndReproducesExactly) 
     EXPECT_DOUBLE_EQ(m["hypervolume_share_of_reference"].get<double>(),
                      m["hypervolume"].get<double>() / rf["hypervolume"].get<double>());
   EXPECT_NE(slurp(d / "a" / "report.html").find("of the reference front"), std::string::npos);
+  fs::remove_all(d);
+}
+
+TEST(Spmopt, AReferenceFrontOfAnotherProblemGivesNoShareAndSaysWhy) {
+  // A small study with a reference front stamped with another problem's hash: a warning in the
+  // log, front.json and the report; the reference point is the merged front's padded nadir and
+  // no share of the reference is given. The same file without the stamp is used.
+  const fs::path d = temp_dir();
+  const std::string rows = "peak_torque_Nm,mean_inverse_cond\n3,0.45\n20,0.7\n";
+  std::ofstream(d / "other.csv") << "# problem_hash: 0000000000000000\n" << rows;
+  std::ofstream(d / "plain.csv") << rows;
+  json cfg = small_pareto();
+  cfg["study"]["reference_front"] = (d / "other.csv").string();
+  std::ofstream(d / "other.json") << cfg.dump(1);
+  cfg["study"]["reference_front"] = (d / "plain.csv").string();
+  std::ofstream(d / "plain.json") << cfg.dump(1);
+  const Result r = spmopt("run " + (d / "other.json").string() + " --out " + (d / "a").string());
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("WARNING: the reference front " + (d / "other.csv").string() +
+                       " was made for another problem (its problem_hash 0000000000000000"),
+            std::string::npos)
+      << r.out;
+  const json f = json::parse(slurp(d / "a" / "front.json"));
+  EXPECT_EQ(f["reference_point_source"], "nadir of the merged front padded by 10%");
+  EXPECT_FALSE(f["reference_front"]["warning"].is_null());
+  EXPECT_TRUE(f["reference_front"]["merged_share"].is_null());
+  for (const auto& m : f["methods"]) EXPECT_TRUE(m["hypervolume_share_of_reference"].is_null());
+  EXPECT_NE(slurp(d / "a" / "report.html").find("was made for another problem"), std::string::npos);
+  const Result p = spmopt("run " + (d / "plain.json").string() + " --out " + (d / "b").string());
+  ASSERT_EQ(p.rc, 0) << p.err;
+  const json g = json::parse(slurp(d / "b" / "front.json"));
+  EXPECT_EQ(g["reference_point_source"], "nadir of the reference front padded by 10%");
+  EXPECT_TRUE(g["reference_front"]["warning"].is_null());
+  EXPECT_TRUE(g["reference_front"]["problem_hash"].is_null());
+  EXPECT_GT(g["reference_front"]["merged_share"].get<double>(), 0.0);
   fs::remove_all(d);
 }
 

@@ -84,6 +84,8 @@ struct ParetoConfig {
   /// point unless reference_point is given.
   std::string reference_front_file;                  ///< resolved path (empty: none)
   std::vector<std::vector<double>> reference_front;  ///< its points, natural units
+  /// The file's "# problem_hash: H" line (problem_hash of the problem it was made for), or empty.
+  std::string reference_front_hash;
   double constraint_tol = 1e-6;
   /// study.compare_without: metrics of `constraints` whose bounds a second run of the same
   /// methods drops, to report what they cost (empty: no comparison).

@@ -102,6 +102,7 @@ struct ParetoFrontView {
   double hv_reference = 0;  ///< study.reference_front's (0: none)
   std::string reference_source, reference_front_file;
   std::size_t reference_front_points = 0;
+  std::string reference_warning;  ///< why the reference front is not used, or empty
   std::optional<ParetoComparisonView> comparison;
 };
 std::string pareto_report(const StudyConfig& cfg, const optim::ProblemSpec& spec,

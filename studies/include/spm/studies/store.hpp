@@ -76,6 +76,12 @@ void check_output_folder(const std::string& dir, OutputMode mode);
 /// which changes no result) and of the trajectory file's bytes, as 16 hex digits.
 std::string config_hash(const StudyConfig& cfg);
 
+/// The problem's identity, whatever the methods, budgets, names and threads: FNV-1a 64 of the
+/// resolved design, gravity, trajectory (a CSV file's bytes, not its path), evaluation and
+/// workspace blocks and of the study's variables, objectives and constraints, as 16 hex digits.
+/// A reference front (study.reference_front) records the hash of the problem it was made for.
+std::string problem_hash(const StudyConfig& cfg);
+
 /// How many evaluations of `task` the store in `dir` holds, read without opening it for writing
 /// (no run recorded, nothing changed): for an estimate before a resume. 0 when there is no
 /// readable store; the store itself is checked when it is opened.
