@@ -4,8 +4,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <pagmo/utils/hypervolume.hpp>
 #include <stdexcept>
+
+#include "pagmo_module.hpp"
 
 namespace spm::optim {
 
@@ -53,7 +54,7 @@ std::vector<std::size_t> non_dominated(const std::vector<ObjectiveVector>& f) {
 }
 
 double hypervolume(const std::vector<ObjectiveVector>& f, const ObjectiveVector& ref) {
-  std::vector<pagmo::vector_double> pts;
+  std::vector<std::vector<double>> pts;
   for (const auto& p : f) {
     bool inside = p.size() == ref.size();
     for (std::size_t i = 0; inside && i < p.size(); ++i)
@@ -61,8 +62,7 @@ double hypervolume(const std::vector<ObjectiveVector>& f, const ObjectiveVector&
     if (inside) pts.push_back(p);
   }
   if (pts.empty()) return 0.0;
-  const pagmo::hypervolume hv(pts, false);
-  return hv.compute(ref);
+  return detail::pagmo_api().hypervolume(pts, ref);
 }
 
 ObjectiveVector padded_nadir(const std::vector<ObjectiveVector>& front, double pad) {

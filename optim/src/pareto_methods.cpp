@@ -6,11 +6,9 @@
 #include <limits>
 #include <memory>
 #include <mutex>
-#include <pagmo/algorithms/nsga2.hpp>
-#include <pagmo/population.hpp>
-#include <pagmo/problem.hpp>
 #include <stdexcept>
 
+#include "pagmo_module.hpp"
 #include "spm/optim/multistart.hpp"
 #include "spm/optim/parallel.hpp"
 
@@ -19,34 +17,6 @@ namespace spm::optim {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-/// pagmo's view of a MultiObjectiveProblem. Constraints (NSGA-II takes box bounds only) by a
-/// death penalty: a point that is infeasible gets every objective 1e10 (1 + index of its
-/// evaluation order is irrelevant), so any feasible point dominates it.
-struct PagmoAdapter {
-  MultiObjectiveProblem* p = nullptr;
-  std::shared_ptr<std::vector<Candidate>> log;
-  std::shared_ptr<std::mutex> mutex;
-  pagmo::vector_double fitness(const pagmo::vector_double& x) const {
-    Candidate c = p->evaluate(x);
-    pagmo::vector_double f = c.f;
-    bool finite = true;
-    for (double v : f) finite = finite && std::isfinite(v);
-    if (!c.feasible || !finite) f.assign(static_cast<std::size_t>(p->objectives()), 1e10);
-    {
-      std::lock_guard<std::mutex> l(*mutex);
-      log->push_back(std::move(c));
-    }
-    return f;
-  }
-  std::pair<pagmo::vector_double, pagmo::vector_double> get_bounds() const {
-    return {p->lower(), p->upper()};
-  }
-  pagmo::vector_double::size_type get_nobj() const {
-    return static_cast<pagmo::vector_double::size_type>(p->objectives());
-  }
-  std::string get_name() const { return "spmopt design problem"; }
-};
 
 ObjectiveVector unit(int m, int i) {
   ObjectiveVector e(static_cast<std::size_t>(m), 0.0);
@@ -65,19 +35,33 @@ void run_nsga2(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads,
     run.candidates = std::move(*done);
     return;
   }
-  PagmoAdapter a{&p, std::make_shared<std::vector<Candidate>>(), std::make_shared<std::mutex>()};
-  const pagmo::problem prob{a};
+  std::vector<Candidate> log;
+  std::mutex mutex;
+  detail::Nsga2Call call;
+  call.lower = p.lower();
+  call.upper = p.upper();
+  call.objectives = static_cast<std::uint64_t>(p.objectives());
   // NSGA-II needs a population that is a multiple of 4, at least 8.
-  const int pop = std::max(8, (opts.points + 3) / 4 * 4);
-  par::in_arena(threads, [&] {
-    pagmo::population popu{prob, static_cast<pagmo::population::size_type>(pop),
-                           static_cast<unsigned>(opts.seed)};
-    const pagmo::algorithm algo{pagmo::nsga2(static_cast<unsigned>(opts.generations), 0.95, 10.,
-                                             0.01, 50., static_cast<unsigned>(opts.seed))};
-    popu = algo.evolve(popu);
-  });
-  // The adapter was copied into pagmo's problem: read the log through the shared pointer.
-  run.candidates = *a.log;
+  call.population = static_cast<unsigned>(std::max(8, (opts.points + 3) / 4 * 4));
+  call.generations = static_cast<unsigned>(opts.generations);
+  call.seed = static_cast<unsigned>(opts.seed);
+  // Constraints (NSGA-II takes box bounds only) by a death penalty: a point that is infeasible
+  // gets every objective 1e10, so any feasible point dominates it.
+  call.fitness = [&](const std::vector<double>& x) {
+    Candidate c = p.evaluate(x);
+    std::vector<double> f = c.f;
+    bool finite = true;
+    for (double v : f) finite = finite && std::isfinite(v);
+    if (!c.feasible || !finite) f.assign(static_cast<std::size_t>(p.objectives()), 1e10);
+    {
+      std::lock_guard<std::mutex> l(mutex);
+      log.push_back(std::move(c));
+    }
+    return f;
+  };
+  const detail::PagmoApi& pagmo = detail::pagmo_api();
+  par::in_arena(threads, [&] { pagmo.nsga2(call); });
+  run.candidates = std::move(log);
   p.evaluations_finished();
   // With a journal, the candidates are read back from it, as a resume reads them.
   if (auto stored = p.finished_evaluations()) run.candidates = std::move(*stored);

@@ -126,6 +126,38 @@ std::string last_message(const std::string& err) {
   return best;
 }
 
+/// What gnuplot's SVG terminal carries from one plot of a session to the next, taken out of a
+/// plot's SVG so that it is the same bytes drawn alone or after others in a batch: its empty
+/// groups (no-ops whose attributes follow the previous plot's colours) and the hover titles of
+/// its plot groups (the previous plot's last key text; alone, "gnuplot_plot_N").
+void normalize_svg(std::string& svg) {
+  std::string out;
+  out.reserve(svg.size());
+  std::size_t p = 0;
+  for (std::size_t g; (g = svg.find("<g ", p)) != std::string::npos;) {
+    const std::size_t gt = svg.find('>', g);
+    if (gt == std::string::npos) break;
+    if (svg.compare(gt + 1, 5, "\n</g>") == 0) {  // an empty group: dropped
+      out.append(svg, p, g - p);
+      p = gt + 6;
+      if (p < svg.size() && svg[p] == '\n') ++p;
+    } else {
+      out.append(svg, p, gt + 1 - p);
+      p = gt + 1;
+    }
+  }
+  out.append(svg, p);
+  const std::string tag = "<g id=\"gnuplot_plot_";
+  for (std::size_t at = out.find(tag); at != std::string::npos; at = out.find(tag, at + 1)) {
+    const std::size_t gt = out.find('>', at);
+    if (gt == std::string::npos) break;
+    if (out.compare(gt + 1, 7, "<title>") != 0) continue;
+    const std::size_t e = out.find("</title>", gt);
+    if (e != std::string::npos) out.erase(gt + 1, e + 8 - (gt + 1));
+  }
+  svg.swap(out);
+}
+
 /// gnuplot's messages for a plot without a single finite point (every value NaN): not a
 /// failure of the tool, a property of the data.
 bool nothing_finite(const std::string& err) {
@@ -148,10 +180,10 @@ std::string signal_text(int sig) {
   return d ? std::string(d) : "signal " + std::to_string(sig);
 }
 
-/// Runs `gnuplot script` without a shell, stdin and stdout /dev/null, stderr to `err`, in its own
-/// process group with the default dispositions of SIGINT, SIGTERM and SIGPIPE; waits for it,
-/// ending it (SIGKILL) once a stop is requested.
-GnuplotRun run_gnuplot(const std::string& script, const std::string& err) {
+/// Runs `gnuplot script...` (the scripts in turn, in one gnuplot session) without a shell, stdin
+/// and stdout /dev/null, stderr to `err`, in its own process group with the default dispositions
+/// of SIGINT, SIGTERM and SIGPIPE; waits for it, ending it (SIGKILL) once a stop is requested.
+GnuplotRun run_gnuplot(const std::vector<std::string>& scripts, const std::string& err) {
   GnuplotRun r;
   posix_spawn_file_actions_t fa;
   posix_spawnattr_t at;
@@ -171,10 +203,13 @@ GnuplotRun run_gnuplot(const std::string& script, const std::string& err) {
   posix_spawnattr_setpgroup(&at, 0);
   posix_spawnattr_setflags(&at,
                            POSIX_SPAWN_SETSIGDEF | POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETPGROUP);
-  std::string prog = "gnuplot", arg = script;
-  char* argv[] = {prog.data(), arg.data(), nullptr};
+  std::string prog = "gnuplot";
+  std::vector<std::string> args(scripts);
+  std::vector<char*> argv{prog.data()};
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
   pid_t pid = -1;
-  const int rc = posix_spawnp(&pid, "gnuplot", &fa, &at, argv, environ);
+  const int rc = posix_spawnp(&pid, "gnuplot", &fa, &at, argv.data(), environ);
   posix_spawn_file_actions_destroy(&fa);
   posix_spawnattr_destroy(&at);
   if (rc != 0) {
@@ -251,6 +286,11 @@ bool Gnuplot::available() {
   return false;
 }
 
+int plot_jobs(int threads) {
+  if (threads > 0) return threads;
+  return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+}
+
 std::string gp_quote(const std::string& path) {
   std::string q = "'";
   for (char c : path) q += c == '\'' ? std::string("''") : std::string(1, c);
@@ -280,11 +320,15 @@ std::string Gnuplot::failed(int n, const std::string& script, const std::string&
 }
 
 std::string Gnuplot::svg(const std::string& script, int width, int height, bool enhanced) {
-  const int n = ++count_;
-  std::string note = prepare(n, script, width, height, enhanced);
-  if (!note.empty()) return note;
-  const std::string base = (fs::path(dir_) / ("plot" + std::to_string(n))).string();
-  return collect(n, script, run_gnuplot(base + ".gp", base + ".err"));
+  // Drawn now, alone: the plots waiting for draw_pending wait on.
+  std::vector<Pending> waiting;
+  waiting.swap(pending_);
+  struct Restore {
+    std::vector<Pending>& to;
+    std::vector<Pending>& from;
+    ~Restore() { to = std::move(from); }
+  } restore{pending_, waiting};
+  return draw_pending(svg_later(script, width, height, enhanced), 1);
 }
 
 std::string Gnuplot::svg_later(const std::string& script, int width, int height, bool enhanced) {
@@ -298,31 +342,61 @@ std::string Gnuplot::svg_later(const std::string& script, int width, int height,
 std::string Gnuplot::draw_pending(std::string html, int jobs) {
   std::vector<Pending> todo;
   todo.swap(pending_);
+  if (todo.empty()) return html;
+  // The plots in `jobs` batches of consecutive plots, one gnuplot process each: gnuplot's start
+  // (about 30 ms: its 80 shared libraries) is paid once per batch, not once per plot. Each
+  // process first draws warm.gp's throwaway plot, so that every plot follows one (the SVG
+  // terminal writes its first plot slightly differently): a plot's SVG is the same bytes
+  // whatever the batches. A batch that fails is drawn again one plot at a time, so that each
+  // plot's outcome (its SVG, its note, its failure) is its own.
+  const std::size_t nt =
+      std::min<std::size_t>(todo.size(), static_cast<std::size_t>(std::max(1, jobs)));
   std::vector<GnuplotRun> runs(todo.size());
+  std::vector<char> ran(todo.size(), 0);
+  const std::string warm = (fs::path(dir_) / "warm.gp").string();
+  auto base = [&](std::size_t i) {
+    return (fs::path(dir_) / ("plot" + std::to_string(todo[i].n))).string();
+  };
   std::atomic<std::size_t> next{0};
   // No exception leaves a thread (each plot's becomes its failure), and a thread that cannot be
-  // started leaves its plots to the others.
+  // started leaves its batches to the others.
   auto work = [&]() noexcept {
-    for (std::size_t i; (i = next.fetch_add(1)) < todo.size();) {
-      if (stop_signal()) {
-        runs[i].stopped = true;
-        continue;
-      }
+    for (std::size_t b; (b = next.fetch_add(1)) < nt;) {
+      const std::size_t lo = b * todo.size() / nt, hi = (b + 1) * todo.size() / nt;
       try {
-        const std::string base = (fs::path(dir_) / ("plot" + std::to_string(todo[i].n))).string();
-        runs[i] = run_gnuplot(base + ".gp", base + ".err");
+        if (!stop_signal()) {
+          std::vector<std::string> scripts{warm};
+          for (std::size_t i = lo; i < hi; ++i) scripts.push_back(base(i) + ".gp");
+          const GnuplotRun batch = run_gnuplot(scripts, base(lo) + ".err");
+          if (hi - lo == 1 || batch.stopped || (batch.error.empty() && batch.status == 0))
+            for (std::size_t i = lo; i < hi; ++i) {
+              runs[i] = batch;
+              ran[i] = 1;
+            }
+        }
+        for (std::size_t i = lo; i < hi; ++i) {
+          if (ran[i]) continue;
+          if (stop_signal()) {
+            runs[i].stopped = true;
+          } else {
+            runs[i] = run_gnuplot({warm, base(i) + ".gp"}, base(i) + ".err");
+          }
+          ran[i] = 1;
+        }
       } catch (const std::exception& e) {
-        runs[i].error = std::string("drawing the plot failed: ") + e.what();
+        for (std::size_t i = lo; i < hi; ++i)
+          if (!ran[i]) {
+            runs[i].error = std::string("drawing the plot failed: ") + e.what();
+            ran[i] = 1;
+          }
       }
     }
   };
-  const std::size_t nt =
-      std::min<std::size_t>(todo.size(), static_cast<std::size_t>(std::max(1, jobs)));
   std::vector<std::jthread> threads;
   for (std::size_t t = 1; t < nt; ++t) try {
       threads.emplace_back(work);
     } catch (const std::system_error&) {
-      break;  // the calling thread and those started draw every plot
+      break;  // the calling thread and those started draw every batch
     }
   work();
   threads.clear();  // joins
@@ -341,9 +415,21 @@ std::string Gnuplot::prepare(int n, const std::string& script, int width, int he
   if (stop_signal()) return "<p class=\"note\">Plot not drawn: the study was stopped.</p>";
   if (!error_.empty()) return failed(n, script, error_);
   const std::string base = (fs::path(dir_) / ("plot" + std::to_string(n))).string();
+  if (!warm_written_) {
+    std::ofstream w((fs::path(dir_) / "warm.gp").string());
+    w << "set terminal svg size 760,380 dynamic noenhanced font 'Helvetica,13' background rgb "
+         "'white'\nset output '/dev/null'\nplot [0:1] x notitle\nunset output\n";
+    w.close();
+    if (!w)
+      return failed(n, script,
+                    "cannot write the plot script " + dir_ + "/warm.gp: " + std::strerror(errno));
+    warm_written_ = true;
+  }
   {
     std::ofstream gp(base + ".gp");
-    gp << "set terminal svg size " << width << "," << height << " dynamic "
+    // A batch's plots share one gnuplot session: each starts from gnuplot's defaults.
+    gp << "reset session\n"
+       << "set terminal svg size " << width << "," << height << " dynamic "
        << (enhanced ? "enhanced" : "noenhanced") << " font 'Helvetica,13' background rgb 'white'\n"
        << "set output " << gp_quote(base + ".svg") << "\n"
        << "set encoding utf8\n"
@@ -375,6 +461,7 @@ std::string Gnuplot::collect(int n, const std::string& script, const GnuplotRun&
     return failed(n, script, why);
   }
   svg = svg.substr(svg.find("<svg"));
+  normalize_svg(svg);
   // Ids unique per plot: several SVGs share one HTML document.
   const std::string pre = "p" + std::to_string(n) + "_";
   replace_all(svg, "id='", "id='" + pre);
@@ -417,7 +504,7 @@ std::string line_plot(Gnuplot& gp, const std::string& file, const std::string& t
       s += ", " + gp_quote(file) + " using 1:" + std::to_string(dashed_first_col + i) +
            " with lines lw 2 dt 2 lc rgb '" + kJointColors[i] + "' title " +
            gp_quote(dashed_name + std::to_string(i + 1));
-  return gp.svg(s);
+  return gp.svg_later(s);
 }
 
 }  // namespace spm::studies

@@ -122,11 +122,11 @@ std::string mechanism_plot(Gnuplot& gp, const Model& model, const PoseSample& s0
   if (!payload.empty())
     s += ", " + gp_quote(gp.data("mech_payload.dat", payload)) +
          " with points pt 7 ps 2 lc rgb '#ff7f0e' title 'payload centre of mass'";
-  return gp.svg(s, 760, 560, true);
+  return gp.svg_later(s, 760, 560, true);
 }
 
 /// The mechanism and the paper's Figs. 4-7 (or why there are none).
-std::string plots_section(const Model& model, const EvaluateResult& r, double cfg_dt) {
+std::string plots_section(const Model& model, const EvaluateResult& r, double cfg_dt, int jobs) {
   std::string h;
   if (!Gnuplot::available()) {
     h += "<p class=\"bad\">gnuplot was not found on this machine: the plots are omitted (install "
@@ -177,18 +177,20 @@ std::string plots_section(const Model& model, const EvaluateResult& r, double cf
                   5, "tau", 14, "tau_grav"),
         "Total actuator torques tau_i (solid) and their gravity terms (J_x^T)^-1 F(x) (dashed).");
     h += html::figure(
-        gp.svg("set title 'Condition number of J = B^-1 A'\nset xlabel 'time t (s)'\nset "
-               "ylabel 'kappa(J) (2-norm)'\n"
-               "set grid\nunset key\nplot " +
-               gp_quote(file) + " using 1:17 with lines lw 2 lc rgb '#444444'"),
+        gp.svg_later("set title 'Condition number of J = B^-1 A'\nset xlabel 'time t (s)'\nset "
+                     "ylabel 'kappa(J) (2-norm)'\n"
+                     "set grid\nunset key\nplot " +
+                     gp_quote(file) + " using 1:17 with lines lw 2 lc rgb '#444444'"),
         "2-norm condition number of the Jacobian over time (1 is isotropic).");
     h += html::figure(
-        gp.svg("set title 'Link clearance (" + std::string(to_string(model.params().link_layers)) +
-               " layers)'\nset xlabel 'time t (s)'\nset ylabel 'clearance (deg)'\nset grid\n"
-               "unset key\nplot " +
-               gp_quote(file) + " using 1:18 with lines lw 2 lc rgb '#000000'"),
+        gp.svg_later("set title 'Link clearance (" +
+                     std::string(to_string(model.params().link_layers)) +
+                     " layers)'\nset xlabel 'time t (s)'\nset ylabel 'clearance (deg)'\nset grid\n"
+                     "unset key\nplot " +
+                     gp_quote(file) + " using 1:18 with lines lw 2 lc rgb '#000000'"),
         "The smallest geodesic distance between two links of different legs over time "
         "(docs/CONVENTIONS.md section 9; 0 where links pass through each other).");
+    h = gp.draw_pending(std::move(h), jobs);
   }
   return h;
 }
@@ -297,7 +299,7 @@ std::string evaluate_report(const StudyConfig& cfg, const Model& model, const Ev
         "the "
         "split between "
         "gravity and inertial terms depends on their ratios and on the radius.</p>\n";
-  h += plots_section(model, r, cfg.trajectory.grid.dt);
+  h += plots_section(model, r, cfg.trajectory.grid.dt, plot_jobs(cfg.threads));
   // Paper findings: for the paper's case, or when the config asks (report.paper_findings).
   if (cfg.paper_findings) h += findings_section(r);
   h += "<h2>Metrics</h2>\n" + html::metrics_table(m, r.workspace);

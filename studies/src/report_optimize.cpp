@@ -29,7 +29,7 @@ std::string pair_plot(Gnuplot& gp, const std::string& fa, const std::string& fb,
          " with lines lw 1.5 dt 2 lc rgb '" + kJointColors[i] + "' title " +
          gp_quote(name + n + " design block");
   }
-  return gp.svg(s);
+  return gp.svg_later(s);
 }
 
 /// A value in a table: 8 digits, a dash where undefined.
@@ -177,13 +177,14 @@ std::string plots_section(const StudyConfig& cfg, const optim::OptimizeResult& r
   const std::string fc = gp.data("convergence.dat", conv);
   h += "<h2>Convergence</h2>\n" +
        html::figure(
-           gp.svg("set title " + gp_quote("Best feasible " + oc.objective + " so far, per start") +
-                      "\nset xlabel 'evaluation of the model (within the start)'\nset ylabel " +
-                      gp_quote(oc.objective) +
-                      "\nset logscale x\nset grid\nset key outside right top\nplot for [i=0:" +
-                      std::to_string(r.starts.size() - 1) + "] " + gp_quote(fc) +
-                      " index i using 1:2 with lines lw 1.5 title sprintf('start %d', i)",
-                  760, 420),
+           gp.svg_later(
+               "set title " + gp_quote("Best feasible " + oc.objective + " so far, per start") +
+                   "\nset xlabel 'evaluation of the model (within the start)'\nset ylabel " +
+                   gp_quote(oc.objective) +
+                   "\nset logscale x\nset grid\nset key outside right top\nplot for [i=0:" +
+                   std::to_string(r.starts.size() - 1) + "] " + gp_quote(fc) +
+                   " index i using 1:2 with lines lw 1.5 title sprintf('start %d', i)",
+               760, 420),
            "Each start's best feasible objective after each evaluation (gaps: no feasible point "
            "yet).");
   if (!ref.series.t.empty() && !best.series.t.empty()) {
@@ -197,7 +198,7 @@ std::string plots_section(const StudyConfig& cfg, const optim::OptimizeResult& r
     h += html::figure(pair_plot(gp, fa, fb, "Condition number of J", "kappa(J)", 17, 1, "kappa"),
                       "Condition number.");
   }
-  return h;
+  return gp.draw_pending(std::move(h), std::max(1, r.threads));
 }
 
 /// Every start: status, evaluations, time, where it ended.

@@ -194,7 +194,7 @@ std::string front_figure(Gnuplot& gp, const ParetoConfig& pc,
   if (!dc.empty())
     caption += "; red crosses: front designs whose links come closer than " + fmtg(width_deg) +
                " deg (report.clearance_width_deg)";
-  return html::figure(gp.svg(s, 800, 480), caption + ".");
+  return html::figure(gp.svg_later(s, 800, 480), caption + ".");
 }
 
 /// The torques of the design block, the knee and the best design of each objective.
@@ -386,6 +386,7 @@ std::string pareto_report(const StudyConfig& cfg, const optim::ProblemSpec& spec
     for (const auto& [a, b] : pairs)
       h += front_figure(gp, pc, views, fv, cfg.clearance_width_deg, a, b);
     h += torque_figures(gp, cfg, spec, fv);
+    h = gp.draw_pending(std::move(h), plot_jobs(cfg.threads));
   }
   h += comparison_section(pc, fv);
   h += front_table(cfg, spec, fv) + store_section(sv);

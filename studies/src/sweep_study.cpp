@@ -139,12 +139,14 @@ class StoreWriter {
   /// Point `seq`, to be recorded. Waits while kMaxQueued points are (the store is slower than
   /// the evaluations: memory stays bounded).
   void push(std::size_t seq, optim::PointEval&& pe) {
+    bool wake = false;
     {
       std::unique_lock<std::mutex> l(m_);
       room_.wait(l, [&] { return queue_.size() < kMaxQueued || failed(); });
       queue_.emplace_back(seq, std::move(pe));
+      wake = queue_.size() == kWakeAt;  // the writer sleeps until kWakeAt points wait (or done)
     }
-    cv_.notify_one();
+    if (wake) cv_.notify_one();
   }
   /// True once recording failed (finish() rethrows why).
   bool failed() const { return failed_.load(std::memory_order_relaxed); }
@@ -165,7 +167,7 @@ class StoreWriter {
     for (;;) {
       {
         std::unique_lock<std::mutex> l(m_);
-        cv_.wait(l, [&] { return done_ || !queue_.empty(); });
+        cv_.wait(l, [&] { return done_ || queue_.size() >= kWakeAt; });
         if (queue_.empty()) return;  // done, and nothing left
         batch.swap(queue_);
       }
@@ -185,6 +187,9 @@ class StoreWriter {
 
   /// At most this many points wait for the writer (a few of the store's transactions).
   static constexpr std::size_t kMaxQueued = 1024;
+  /// The writer is woken once this many points wait, not for each (a futex call per point, about
+  /// a tenth of a sweep's time on one thread, was the evaluating threads' cost).
+  static constexpr std::size_t kWakeAt = 64;
   StudyStore& store_;
   std::mutex m_;
   std::condition_variable cv_, room_;

@@ -3,7 +3,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <fstream>
 #include <random>
+#include <string>
 
 #include "spm/optim/pareto.hpp"
 
@@ -49,6 +52,29 @@ TEST(Pareto, NonDominatedEqualsTheDefinitionOnRandomSets) {
     }
     EXPECT_EQ(non_dominated(f), expected) << "trial " << trial;
   }
+}
+
+/// True if libpagmo is mapped into this process.
+bool pagmo_loaded() {
+  std::ifstream maps("/proc/self/maps");
+  for (std::string line; std::getline(maps, line);)
+    if (line.find("libpagmo") != std::string::npos) return true;
+  return false;
+}
+
+TEST(Pareto, PagmoIsLoadedOnlyWhenFirstNeeded) {
+  // pagmo costs a process about 60 ms at start (optim/src/pagmo_module.hpp): a process that never
+  // asks for a hypervolume or NSGA-II does not load it. In a fresh process (the death test's
+  // style "threadsafe" runs this test alone in a new one): not mapped until the first
+  // hypervolume, then mapped, and that hypervolume right.
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  EXPECT_EXIT(
+      {
+        if (pagmo_loaded()) std::_Exit(1);
+        if (hypervolume({{1, 1}}, {2, 3}) != 2.0) std::_Exit(2);
+        std::_Exit(pagmo_loaded() ? 0 : 3);
+      },
+      ::testing::ExitedWithCode(0), "");
 }
 
 TEST(Pareto, HypervolumeOfHandComputedCases) {

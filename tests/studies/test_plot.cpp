@@ -32,17 +32,45 @@ TEST(Plots, DrawnSideBySideAreTheSameAsDrawnOneAtATime) {
   }
   std::vector<std::string> failures_at_once = take_plot_failures();
   for (auto& f : failures_at_once) f = same_folder(f);
+  // In one batch (one gnuplot for all five: the failing ones make it draw them again one at a
+  // time), in batches of 2 and 3 plots, in batches of one plot: the same text.
   std::string later;
+  for (int jobs : {1, 2, 5}) {
+    SCOPED_TRACE(jobs);
+    {
+      Gnuplot gp;
+      later.clear();
+      for (const auto& s : scripts) later += "<div>" + gp.svg_later(s) + "</div>\n";
+      EXPECT_EQ(later.find("<svg"), std::string::npos);  // nothing drawn yet
+      later = gp.draw_pending(later, jobs);
+    }
+    EXPECT_TRUE(same_folder(later) == same_folder(at_once));  // (not printed: about 40 kB)
+    std::vector<std::string> failures_later = take_plot_failures();
+    for (auto& f : failures_later) f = same_folder(f);
+    EXPECT_EQ(failures_later, failures_at_once);
+  }
+  // Plots that all draw, in one batch and alone, each after plots that set other options (a
+  // log scale, a map view, another size and text mode): the same SVG bytes.
+  const std::vector<std::string> good = {
+      "set title 'log'\nset logscale y\nset view map\nsplot x*y with pm3d",
+      "set title 'sine'\nplot sin(x) title 'a'", "set title 'two'\nplot x, x*x",
+      "set title 'keys'\nset key outside\nplot sin(x) title 'first', cos(x) lc rgb '#ff0000' "
+      "title 'second', x notitle, x*x dt 2 title 'fourth'",
+      "set title 'after'\nset xrange [0:2]\nplot x**3 with points"};
+  std::string alone, batched;
   {
     Gnuplot gp;
-    for (const auto& s : scripts) later += "<div>" + gp.svg_later(s) + "</div>\n";
-    EXPECT_EQ(later.find("<svg"), std::string::npos);  // nothing drawn yet
-    later = gp.draw_pending(later, 3);
+    for (std::size_t i = 0; i < good.size(); ++i)
+      alone += gp.svg(good[i], i == 0 ? 500 : 760, 380, i == 0) + "\n";
   }
-  EXPECT_TRUE(same_folder(later) == same_folder(at_once));  // (not printed: about 40 kB)
-  std::vector<std::string> failures_later = take_plot_failures();
-  for (auto& f : failures_later) f = same_folder(f);
-  EXPECT_EQ(failures_later, failures_at_once);
+  {
+    Gnuplot gp;
+    for (std::size_t i = 0; i < good.size(); ++i)
+      batched += gp.svg_later(good[i], i == 0 ? 500 : 760, 380, i == 0) + "\n";
+    batched = gp.draw_pending(batched, 1);
+  }
+  EXPECT_TRUE(alone == batched);
+  EXPECT_TRUE(take_plot_failures().empty());
   ASSERT_EQ(failures_at_once.size(), 2u);
   EXPECT_EQ(failures_at_once[0].rfind("plot 2 (none): ", 0), 0u) << failures_at_once[0];
   EXPECT_EQ(failures_at_once[1].rfind("plot 3 (bad): ", 0), 0u) << failures_at_once[1];

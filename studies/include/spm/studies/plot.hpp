@@ -42,9 +42,9 @@ class Gnuplot {
   /// note, at once, where svg() would not run gnuplot).
   std::string svg_later(const std::string& script, int width = 760, int height = 380,
                         bool enhanced = false);
-  /// Draws every svg_later plot, up to `jobs` gnuplot processes at once, and returns `html` with
-  /// each placeholder replaced by what svg() would have returned (the same ids, the same failure
-  /// records in the same order).
+  /// Draws every svg_later plot, in up to `jobs` gnuplot processes at once (each drawing a batch
+  /// of plots), and returns `html` with each placeholder replaced by what svg() would have
+  /// returned (the same bytes, ids and notes, the same failure records in the same order).
   std::string draw_pending(std::string html, int jobs);
 
  private:
@@ -62,10 +62,15 @@ class Gnuplot {
   std::string dir_;
   std::string error_;  ///< why no plot can be drawn (the folder or a data file), or empty
   int count_ = 0;
+  bool warm_written_ = false;  ///< warm.gp, which every gnuplot run draws first, is written
 };
 
 /// The plots that failed since the last call (each "plot N (title): why"), and forgets them.
 std::vector<std::string> take_plot_failures();
+
+/// How many gnuplot processes a report's draw_pending runs at once: the study's threads
+/// (`threads` <= 0: the machine's).
+int plot_jobs(int threads);
 
 /// Quotes a path for a gnuplot script ('...').
 std::string gp_quote(const std::string& path);
@@ -79,7 +84,7 @@ std::string series_data(const TimeSeries& s);
 /// The colour of each joint's line.
 extern const char* const kJointColors[3];
 /// The three joints' columns first_col.. of `file` against time, solid; with dashed_first_col,
-/// three more columns dashed.
+/// three more columns dashed. Drawn later (svg_later): the caller's draw_pending draws it.
 std::string line_plot(Gnuplot& gp, const std::string& file, const std::string& title,
                       const std::string& ylabel, int first_col, const std::string& name,
                       int dashed_first_col = 0, const std::string& dashed_name = "");
