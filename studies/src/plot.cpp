@@ -18,8 +18,10 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <sstream>
+#include <string_view>
 #include <system_error>
 #include <thread>
 
@@ -81,9 +83,33 @@ std::string read_all(const std::string& path) {
   return ss.str();
 }
 
-void replace_all(std::string& s, const std::string& from, const std::string& to) {
-  for (std::size_t p = s.find(from); p != std::string::npos; p = s.find(from, p + to.size()))
-    s.replace(p, from.size(), to);
+/// `svg` with `pre` after every id=' , id=", href='#, href="# and url(# (the ids made unique
+/// to one plot of a page), in one pass.
+std::string with_id_prefix(const std::string& svg, const std::string& pre) {
+  static constexpr std::string_view kAt[] = {"id='", "id=\"", "href='#", "href=\"#", "url(#"};
+  std::string out;
+  out.reserve(svg.size() + svg.size() / 16);
+  std::size_t from = 0;
+  for (std::size_t i = 0; i < svg.size();) {
+    const char c = svg[i];
+    std::size_t hit = 0;
+    if (c == 'i' || c == 'h' || c == 'u')
+      for (std::string_view p : kAt)
+        if (svg.compare(i, p.size(), p) == 0) {
+          hit = p.size();
+          break;
+        }
+    if (!hit) {
+      ++i;
+      continue;
+    }
+    out.append(svg, from, i + hit - from);
+    out += pre;
+    i += hit;
+    from = i;
+  }
+  out.append(svg, from);
+  return out;
 }
 
 std::string html_escape(const std::string& s) {
@@ -401,13 +427,26 @@ std::string Gnuplot::draw_pending(std::string html, int jobs) {
   work();
   threads.clear();  // joins
   // Collected in plot order: the failures are recorded in that order whatever ran first.
-  for (std::size_t i = 0; i < todo.size(); ++i) {
-    const std::string token = "\x01plot" + std::to_string(todo[i].n) + "\x01";
-    const std::size_t at = html.find(token);
-    const std::string svg = collect(todo[i].n, todo[i].script, runs[i]);
-    if (at != std::string::npos) html.replace(at, token.size(), svg);
+  std::map<int, std::string> svgs;
+  for (std::size_t i = 0; i < todo.size(); ++i)
+    svgs[todo[i].n] = collect(todo[i].n, todo[i].script, runs[i]);
+  // Each placeholder replaced, in one pass over the page.
+  std::string out;
+  out.reserve(html.size());
+  std::size_t from = 0;
+  for (std::size_t at; (at = html.find("\x01plot", from)) != std::string::npos;) {
+    const std::size_t end = html.find('\x01', at + 5);
+    if (end == std::string::npos) break;
+    const auto it = svgs.find(std::atoi(html.c_str() + at + 5));
+    out.append(html, from, at - from);
+    if (it != svgs.end())
+      out += it->second;
+    else
+      out.append(html, at, end + 1 - at);  // another Gnuplot's placeholder: left as it is
+    from = end + 1;
   }
-  return html;
+  out.append(html, from);
+  return out;
 }
 
 std::string Gnuplot::prepare(int n, const std::string& script, int width, int height,
@@ -464,12 +503,7 @@ std::string Gnuplot::collect(int n, const std::string& script, const GnuplotRun&
   normalize_svg(svg);
   // Ids unique per plot: several SVGs share one HTML document.
   const std::string pre = "p" + std::to_string(n) + "_";
-  replace_all(svg, "id='", "id='" + pre);
-  replace_all(svg, "id=\"", "id=\"" + pre);
-  replace_all(svg, "href='#", "href='#" + pre);
-  replace_all(svg, "href=\"#", "href=\"#" + pre);
-  replace_all(svg, "url(#", "url(#" + pre);
-  return svg;
+  return with_id_prefix(svg, pre);
 }
 
 std::string gp_num(double v) { return std::isfinite(v) ? fmt17(v) : std::string("NaN"); }
