@@ -1,5 +1,7 @@
 #include "spm/evaluate.hpp"
 
+#include "clearance_screen.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -313,67 +315,6 @@ class TrajectoryAccumulator {
   std::array<Eigen::Vector3d, 3> prev_w_, prev_wdot_;
 };
 
-/// Which samples' link clearance cannot be the trajectory's least (docs/CONVENTIONS.md section
-/// 9), from the last one computed exactly (the reference): a link is a rigid arc, so between two
-/// poses no point of it moves farther than the angle of the link's rotation, and the distance
-/// between two arcs changes by at most the sum of their two displacements (the triangle
-/// inequality on the sphere). A rotation R of angle phi has |R - I|_F = 2 sqrt(2) sin(phi/2):
-/// with the link's frame F = (e, n, e x n) (proximal: u, n_prox; distal: w, n_dist), phi = 2
-/// asin(|F_k - F_ref|_F / (2 sqrt 2)). A sample whose clearance is then provably above the least
-/// so far by a margin is excluded; the least value and its first sample, time and pair are
-/// those of computing every sample.
-class ClearanceScreen {
- public:
-  /// Whether the clearance at `data`'s pose is provably above `least_deg` (then it need not be
-  /// computed).
-  bool excludes(const Data& data, double least_deg) const {
-    if (!have_) return false;
-    if (least_deg <= 0) return true;  // nothing is below 0; the first crossing is kept
-    const double room = ref_deg_ - least_deg - kMarginDeg;  // what the links may move, deg
-    if (!(room > 0)) return false;
-    // The two largest chord-like displacements c = |F - F_ref|_F / sqrt 2 (<= 2).
-    double c1 = 0, c2 = 0;
-    auto take = [&](double c) {
-      if (c > c1) {
-        c2 = c1;
-        c1 = c;
-      } else if (c > c2) {
-        c2 = c;
-      }
-    };
-    for (int i = 0; i < 3; ++i) {
-      take((data.n_prox[i] - n_prox_[i]).norm());  // about u_i: |dF|_F / sqrt 2 = |d n_prox|
-      const Eigen::Vector3d b = data.w[i].cross(data.n_dist[i]);
-      take(std::sqrt(((data.w[i] - w_[i]).squaredNorm() +
-                      (data.n_dist[i] - n_dist_[i]).squaredNorm() + (b - b_[i]).squaredNorm()) /
-                     2));
-    }
-    constexpr double deg = 180.0 / std::numbers::pi;
-    // 2 asin(c/2) <= (pi/2) c: the cheap bound first, then the angles themselves.
-    if (std::numbers::pi / 2 * (c1 + c2) * deg < room) return true;
-    auto angle = [](double c) { return 2 * std::asin(std::min(1.0, c / 2)); };
-    return (angle(c1) + angle(c2)) * deg < room;
-  }
-  /// The pose of `data`, whose clearance `deg` was computed, becomes the reference.
-  void reference(const Data& data, double deg) {
-    have_ = true;
-    ref_deg_ = deg;
-    for (int i = 0; i < 3; ++i) {
-      n_prox_[i] = data.n_prox[i];
-      w_[i] = data.w[i];
-      n_dist_[i] = data.n_dist[i];
-      b_[i] = data.w[i].cross(data.n_dist[i]);
-    }
-  }
-
- private:
-  /// Far above the rounding of a clearance (about 1e-13 deg) and of the frames (1e-15).
-  static constexpr double kMarginDeg = 1e-9;
-  bool have_ = false;
-  double ref_deg_ = 0;
-  std::array<Eigen::Vector3d, 3> n_prox_, w_, n_dist_, b_;
-};
-
 /// One evaluation of a trajectory fed a block of samples at a time: the per-sample checks, the
 /// continuity checks across samples and blocks, the metrics and the sink.
 class TrajectoryRun {
@@ -441,10 +382,10 @@ class TrajectoryRun {
     // that provably cannot reach the least so far is not computed (clearance_screen).
     LinkClearance clearance;
     double clearance_deg = std::numeric_limits<double>::infinity();
-    if (sink_ || !screen_.excludes(data_, ev_.metrics.link_clearance_deg)) {
+    if (sink_ || !screen_.excludes(DataAxes{data_}, ev_.metrics.link_clearance_deg)) {
       clearance = link_clearance(model_, data_);
       clearance_deg = clearance.degrees();
-      if (!sink_) screen_.reference(data_, clearance_deg);
+      if (!sink_) screen_.reference(frames_of(data_), clearance_deg);
     }
     acc_.add(data_, s, k_, st.split_defined, wdot, clearance, clearance_deg);
     if (sink_) sink_->add(s, data_, st.split_defined, clearance_deg);

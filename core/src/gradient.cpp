@@ -110,35 +110,20 @@ inline S largest_eigenvalue(const M3& M) {
     for (int j = 0; j < 3; ++j) V(i, j) = M(i, j).v;
   const double lambda = largest_eigenvalue_sym3<double>(V);
   S r(lambda);
-  Eigen::Matrix3d A = V;
-  A.diagonal().array() -= lambda;
-  const Eigen::Vector3d c[3] = {A.row(0).cross(A.row(1)), A.row(0).cross(A.row(2)),
-                                A.row(1).cross(A.row(2))};
-  int best = 0;
-  for (int i = 1; i < 3; ++i)
-    if (c[i].squaredNorm() > c[best].squaredNorm()) best = i;
-  constexpr double kSeparated = 1e-6;
-  const double scale = V.squaredNorm();
-  if (c[best].norm() > kSeparated * scale) {
+  const LargestEigenDirections e = largest_eigen_directions(V, lambda);
+  if (e.separated) {
     ad::detail::Lanes8 d;
-    directional(M, c[best].normalized(), d);
+    directional(M, e.v[0], d);
     ad::detail::store(r.d, d);
     return r;
   }
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(V);  // eigenvalues ascending
-  const Eigen::Vector3d& lam = es.eigenvalues();
-  constexpr double kRepeatedRel = 1e-9;
-  const double tol = kRepeatedRel * std::max(std::abs(lam[0]), std::abs(lam[2]));
-  int first = 2;
-  while (first > 0 && lam[2] - lam[first - 1] <= tol) --first;
-  const double share = 1.0 / static_cast<double>(3 - first);
   ad::detail::Lanes8 d = {0, 0, 0, 0, 0, 0, 0, 0};
-  for (int col = first; col < 3; ++col) {
+  for (int j = 0; j < e.count; ++j) {
     ad::detail::Lanes8 t;
-    directional(M, es.eigenvectors().col(col), t);
+    directional(M, e.v[static_cast<std::size_t>(j)], t);
     d = d + t;
   }
-  ad::detail::store(r.d, share * d);
+  ad::detail::store(r.d, e.share * d);
   return r;
 }
 

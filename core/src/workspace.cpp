@@ -1,5 +1,7 @@
 #include "spm/workspace.hpp"
 
+#include "clearance_screen.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -72,33 +74,6 @@ namespace {
 /// The chunk size of workspace_visit_order and of workspace_gci's fast path.
 constexpr std::size_t kChunk = kWorkspaceOrderChunk;
 
-/// The frames of the six links at one pose, as evaluate.cpp's ClearanceScreen takes them: the
-/// proximal link's (u_i, n_prox_i, u_i x n_prox_i) moves as n_prox_i does, the distal link's is
-/// (w_i, n_dist_i, b_i = w_i x n_dist_i).
-struct LinkFrames {
-  std::array<Eigen::Vector3d, 3> n_prox, w, n_dist, b;
-};
-
-/// The frames of `data` after inverse_kinematics_axes.
-LinkFrames frames_of(const Data& data) {
-  LinkFrames f;
-  for (int i = 0; i < 3; ++i) {
-    f.n_prox[i] = data.n_prox[i];
-    f.w[i] = data.w[i];
-    f.n_dist[i] = data.n_dist[i];
-    f.b[i] = data.w[i].cross(data.n_dist[i]);
-  }
-  return f;
-}
-
-/// The axes of `data` after inverse_kinematics_axes, as WorkspaceClearanceScreen reads them.
-struct DataAxes {
-  const Data& d;
-  Eigen::Vector3d n_prox(int i) const { return d.n_prox[i]; }
-  Eigen::Vector3d w(int i) const { return d.w[i]; }
-  Eigen::Vector3d n_dist(int i) const { return d.n_dist[i]; }
-};
-
 /// The axes of lane j of a block the kernel evaluated.
 struct LaneAxes {
   const simd::Block& b;
@@ -107,64 +82,6 @@ struct LaneAxes {
   Eigen::Vector3d n_prox(int i) const { return col(simd::kNProx + 3 * i); }
   Eigen::Vector3d w(int i) const { return col(simd::kW + 3 * i); }
   Eigen::Vector3d n_dist(int i) const { return col(simd::kNDist + 3 * i); }
-};
-
-/// Which orientations' link clearance cannot be below the least so far, from the last one
-/// computed exactly (the reference): the argument of evaluate.cpp's ClearanceScreen (a link is a
-/// rigid arc; between two poses none of its points moves farther than the angle of its
-/// rotation, 2 asin(|F - F_ref|_F / (2 sqrt 2)), and the distance of two arcs changes by at most
-/// the sum of their two displacements). Only the least value is kept (a minimum, whatever the
-/// order), so an orientation provably above it by a margin need not be computed. The frames
-/// of an orientation may come from the kernel (equal to the scalar ones to rounding, far below
-/// the margin).
-class WorkspaceClearanceScreen {
- public:
-  /// Whether the clearance at the pose of axes `f` (DataAxes or LaneAxes) is provably above
-  /// `least_deg`.
-  template <class Axes>
-  bool excludes(const Axes& f, double least_deg) const {
-    if (!have_) return false;
-    if (least_deg <= 0) return true;                        // nothing is below 0
-    const double room = ref_deg_ - least_deg - kMarginDeg;  // what the links may move, deg
-    if (!(room > 0)) return false;
-    // The two largest chord-like displacements c = |F - F_ref|_F / sqrt 2 (<= 2), ranked by
-    // their squares.
-    double s1 = 0, s2 = 0;
-    auto take = [&](double sq) {
-      if (sq > s1) {
-        s2 = s1;
-        s1 = sq;
-      } else if (sq > s2) {
-        s2 = sq;
-      }
-    };
-    for (int i = 0; i < 3; ++i) {
-      take((f.n_prox(i) - ref_.n_prox[i]).squaredNorm());  // |dF|_F / sqrt 2 = |d n_prox|
-      const Eigen::Vector3d w = f.w(i), n = f.n_dist(i);
-      take(((w - ref_.w[i]).squaredNorm() + (n - ref_.n_dist[i]).squaredNorm() +
-            (w.cross(n) - ref_.b[i]).squaredNorm()) /
-           2);
-    }
-    const double c1 = std::sqrt(s1), c2 = std::sqrt(s2);
-    constexpr double deg = 180.0 / std::numbers::pi;
-    // 2 asin(c/2) <= (pi/2) c: the cheap bound first, then the angles themselves.
-    if (std::numbers::pi / 2 * (c1 + c2) * deg < room) return true;
-    auto angle = [](double c) { return 2 * std::asin(std::min(1.0, c / 2)); };
-    return (angle(c1) + angle(c2)) * deg < room;
-  }
-  /// The pose of frames `f`, whose clearance `deg` was computed, becomes the reference.
-  void reference(const LinkFrames& f, double deg) {
-    have_ = true;
-    ref_deg_ = deg;
-    ref_ = f;
-  }
-
- private:
-  /// Far above the rounding of a clearance (about 1e-13 deg) and of the frames (1e-15).
-  static constexpr double kMarginDeg = 1e-9;
-  bool have_ = false;
-  double ref_deg_ = 0;
-  LinkFrames ref_;
 };
 
 /// Throws std::invalid_argument unless `order` is empty or permutes the indices of
@@ -234,7 +151,7 @@ WorkspaceResult workspace_gci_fast(const Model& model, Data& data,
   for (auto& row : blk->in) std::fill(std::begin(row), std::end(row), 0.0);  // rates: 0
   std::vector<double> inv_kappa(std::min(n, kChunk));  // per orientation of the chunk
   std::array<std::uint32_t, simd::kBlock> lane_k{};
-  WorkspaceClearanceScreen screen;
+  ClearanceScreen screen;
   double sum = 0;
   std::size_t reachable = 0;
   double clearance_deg = std::numeric_limits<double>::infinity();

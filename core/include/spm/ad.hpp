@@ -123,35 +123,16 @@ struct Dual {
     }
     return r;
   }
-  /// A dual times a constant (a plain number): the derivatives scale, no product rule.
+  /// A dual times a constant (a plain number): the derivatives scale, no product rule (the
+  /// chain rule with f' = c; a product of two doubles is the same either way round).
   template <class A, std::enable_if_t<std::is_arithmetic_v<A>, int> = 0>
   friend Dual operator*(const Dual& a, A b) {
-    Dual r;
-    const T c = T(b);
-    r.v = a.v * c;
-    if constexpr (detail::kLanes8<T, N>) {
-      detail::Lanes8 x;
-      detail::load(x, a.d);
-      detail::store(r.d, x * c);
-    } else {
-      for (int k = 0; k < N; ++k) r.d[k] = a.d[k] * c;
-    }
-    return r;
+    return chain(a, a.v * T(b), T(b));
   }
   /// A constant times a dual.
   template <class A, std::enable_if_t<std::is_arithmetic_v<A>, int> = 0>
   friend Dual operator*(A b, const Dual& a) {
-    Dual r;
-    const T c = T(b);
-    r.v = c * a.v;
-    if constexpr (detail::kLanes8<T, N>) {
-      detail::Lanes8 x;
-      detail::load(x, a.d);
-      detail::store(r.d, c * x);
-    } else {
-      for (int k = 0; k < N; ++k) r.d[k] = c * a.d[k];
-    }
-    return r;
+    return chain(a, T(b) * a.v, T(b));
   }
   friend bool operator<(const Dual& a, const Dual& b) { return a.v < b.v; }
   friend bool operator>(const Dual& a, const Dual& b) { return a.v > b.v; }

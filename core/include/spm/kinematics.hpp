@@ -85,16 +85,58 @@ S largest_eigenvalue_sym3(const Eigen::Matrix<S, 3, 3>& M) {
   return q + S(2) * p * cos(acos(r) / S(3));
 }
 
+/// The unit vectors v whose v^T dM v give the derivative of the largest eigenvalue `lambda` of
+/// the symmetric V (largest_eigenvalue_sym3 of duals below, and gradient.cpp's lane copy): one
+/// for a well separated eigenvalue, the largest column of adj(V - lambda I) (cross products of
+/// its rows, |column| ~ the product of the two gaps); otherwise the eigensolver's eigenvectors
+/// of the largest eigenvalue, with `share` = 1 / their count (a repeated eigenvalue's
+/// derivative is the mean over its eigenspace).
+struct LargestEigenDirections {
+  std::array<Eigen::Vector3d, 3> v;
+  int count = 1;
+  bool separated = true;  ///< one direction, from the adjugate: the derivative is v^T dM v
+  double share = 1;       ///< else the derivative is share * sum of v^T dM v
+};
+inline LargestEigenDirections largest_eigen_directions(const Eigen::Matrix3d& V, double lambda) {
+  LargestEigenDirections e;
+  // Cross products of the rows of V - lambda I: columns of its adjugate, parallel to v.
+  Eigen::Matrix3d A = V;
+  A.diagonal().array() -= lambda;
+  const Eigen::Vector3d c[3] = {A.row(0).cross(A.row(1)), A.row(0).cross(A.row(2)),
+                                A.row(1).cross(A.row(2))};
+  int best = 0;
+  for (int i = 1; i < 3; ++i)
+    if (c[i].squaredNorm() > c[best].squaredNorm()) best = i;
+  // v's error ~ eps ||M||^2 / |c|: below 1e-10 when |c| > 1e-6 ||M||^2.
+  constexpr double kSeparated = 1e-6;
+  const double scale = V.squaredNorm();
+  if (c[best].norm() > kSeparated * scale) {
+    e.v[0] = c[best].normalized();
+    return e;
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(V);  // eigenvalues ascending
+  const Eigen::Vector3d& lam = es.eigenvalues();
+  constexpr double kRepeatedRel = 1e-9;  // eigenvector accuracy ~ eps / gap stays <= 1e-7
+  const double tol = kRepeatedRel * std::max(std::abs(lam[0]), std::abs(lam[2]));
+  int first = 2;
+  while (first > 0 && lam[2] - lam[first - 1] <= tol) --first;
+  e.separated = false;
+  e.count = 3 - first;
+  e.share = 1.0 / static_cast<double>(e.count);
+  for (int j = 0; j < e.count; ++j)
+    e.v[static_cast<std::size_t>(j)] = es.eigenvectors().col(first + j);
+  return e;
+}
+
 /// The same eigenvalue of a matrix of design duals: the value from the closed form above (so it
 /// equals the double path's to the bit), the derivatives from first-order perturbation theory,
-/// d lambda = v^T dM v. The closed form's derivative, through acos at r = +-1, is infinite or
-/// cut to 0 wherever two eigenvalues coincide, which a symmetric mechanism's Jacobian does at
-/// the home pose (phi = 0: one axial and a double transverse eigenvalue). A well separated
-/// eigenvalue's v is the largest column of adj(M - lambda I) (cross products of its rows,
-/// |column| ~ the product of the two gaps); otherwise the eigensolver's. Where the largest
-/// eigenvalue is repeated (to a relative 1e-9), the derivative is the mean of v^T dM v over
-/// its eigenspace: exact for perturbations that keep the multiplicity, as design changes do at
-/// the home pose (three identical legs: dM is a multiple of the identity on the eigenspace).
+/// d lambda = v^T dM v with largest_eigen_directions' v. The closed form's derivative, through
+/// acos at r = +-1, is infinite or cut to 0 wherever two eigenvalues coincide, which a
+/// symmetric mechanism's Jacobian does at the home pose (phi = 0: one axial and a double
+/// transverse eigenvalue). Where the largest eigenvalue is repeated (to a relative 1e-9), the
+/// derivative is the mean of v^T dM v over its eigenspace: exact for perturbations that keep
+/// the multiplicity, as design changes do at the home pose (three identical legs: dM is a
+/// multiple of the identity on the eigenspace).
 template <int N>
 ad::Dual<double, N> largest_eigenvalue_sym3(const Eigen::Matrix<ad::Dual<double, N>, 3, 3>& M) {
   Eigen::Matrix3d V;
@@ -108,33 +150,15 @@ ad::Dual<double, N> largest_eigenvalue_sym3(const Eigen::Matrix<ad::Dual<double,
       for (int j = 0; j < 3; ++j) d += v[i] * M(i, j).d[static_cast<std::size_t>(k)] * v[j];
     return d;
   };
-  // Cross products of the rows of V - lambda I: columns of its adjugate, parallel to v.
-  Eigen::Matrix3d A = V;
-  A.diagonal().array() -= lambda;
-  const Eigen::Vector3d c[3] = {A.row(0).cross(A.row(1)), A.row(0).cross(A.row(2)),
-                                A.row(1).cross(A.row(2))};
-  int best = 0;
-  for (int i = 1; i < 3; ++i)
-    if (c[i].squaredNorm() > c[best].squaredNorm()) best = i;
-  // v's error ~ eps ||M||^2 / |c|: below 1e-10 when |c| > 1e-6 ||M||^2.
-  constexpr double kSeparated = 1e-6;
-  const double scale = V.squaredNorm();
-  if (c[best].norm() > kSeparated * scale) {
-    const Eigen::Vector3d v = c[best].normalized();
-    for (int k = 0; k < N; ++k) r.d[static_cast<std::size_t>(k)] = directional(v, k);
-    return r;
-  }
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(V);  // eigenvalues ascending
-  const Eigen::Vector3d& lam = es.eigenvalues();
-  constexpr double kRepeatedRel = 1e-9;  // eigenvector accuracy ~ eps / gap stays <= 1e-7
-  const double tol = kRepeatedRel * std::max(std::abs(lam[0]), std::abs(lam[2]));
-  int first = 2;
-  while (first > 0 && lam[2] - lam[first - 1] <= tol) --first;
-  const double share = 1.0 / static_cast<double>(3 - first);
+  const LargestEigenDirections e = largest_eigen_directions(V, lambda);
   for (int k = 0; k < N; ++k) {
+    if (e.separated) {
+      r.d[static_cast<std::size_t>(k)] = directional(e.v[0], k);
+      continue;
+    }
     double d = 0;
-    for (int col = first; col < 3; ++col) d += directional(es.eigenvectors().col(col), k);
-    r.d[static_cast<std::size_t>(k)] = share * d;
+    for (int j = 0; j < e.count; ++j) d += directional(e.v[static_cast<std::size_t>(j)], k);
+    r.d[static_cast<std::size_t>(k)] = e.share * d;
   }
   return r;
 }
