@@ -248,6 +248,16 @@ inline void sample_body(const ModelTpl<DesignDual>& model, const PoseSample& s,
   // (10 kB) per sample. Every field read below is written first for this sample.
   thread_local DataTpl<S> d(model);
   ik_axes(model, d, s.Rp);
+  if (d.ik_status != KinStatus::Ok) {
+    // Outside the precondition (a trajectory evaluate_trajectory found feasible): NaN in every
+    // entry of the sample, never the axes an earlier sample left in d.
+    const S nan = nan_dual();
+    out.tau[k] = out.serial[k] = out.thetadot[k] = V3::Constant(nan);
+    out.tau_acc[k] = out.tau_vel[k] = out.tau_grav[k] = V3::Constant(nan);
+    out.cond[k] = out.parallel[k] = out.link_clearance_deg[k] = out.power[k] = nan;
+    out.split[k] = 0;
+    return;
+  }
   out.link_clearance_deg[k] = want.clearance ? link_clearance(model, d).degrees() : nan_dual();
   jacobian_no_j(model, d);
   condition_number_lanes(d);

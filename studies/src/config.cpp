@@ -892,69 +892,26 @@ void load_reference_front(Ctx& ctx, const std::string& base_dir, ParetoConfig& p
     return;
   }
   jstudy["reference_front"] = pc.reference_front_file;
-  std::ifstream in(pc.reference_front_file);
-  if (!in) {
-    ctx.error(key, "cannot open " + pc.reference_front_file + ": " + std::strerror(errno));
-    return;
-  }
-  std::string line;
-  auto cells = [](const std::string& l) {
-    std::vector<std::string> c;
-    std::stringstream ss(l);
-    std::string x;
-    while (std::getline(ss, x, ',')) c.push_back(x);
-    return c;
-  };
-  // Comment lines first ("# problem_hash: H" records the problem the front was made for).
-  bool header = false;
-  std::size_t lineno = 0;
-  while (std::getline(in, line)) {
-    ++lineno;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty() || line[0] != '#') {
-      header = true;
-      break;
-    }
-    const std::string tag = "# problem_hash: ";
-    if (line.rfind(tag, 0) == 0) pc.reference_front_hash = line.substr(tag.size());
-  }
-  if (!header) {
-    ctx.error(key, pc.reference_front_file + " is empty: expected a header line of column names");
-    return;
-  }
-  const std::vector<std::string> columns = cells(line);
-  std::vector<std::size_t> col;
-  for (const auto& o : pc.objectives) {
-    const auto it = std::find(columns.begin(), columns.end(), o.metric);
-    if (it == columns.end()) {
-      ctx.error(key, pc.reference_front_file + " has no column \"" + o.metric +
-                         "\" (an objective of this study); its header is " +
-                         input::printable(line.substr(0, 200)));
-      return;
-    }
-    col.push_back(static_cast<std::size_t>(it - columns.begin()));
-  }
-  for (std::size_t row = lineno + 1; std::getline(in, line); ++row) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty()) continue;
-    const std::vector<std::string> c = cells(line);
-    std::vector<double> pt;
-    for (std::size_t i = 0; i < col.size(); ++i) {
-      const std::string cell = col[i] < c.size() ? c[col[i]] : "";
-      char* end = nullptr;
-      const double v = std::strtod(cell.c_str(), &end);
-      if (cell.empty() || end != cell.c_str() + cell.size() || !std::isfinite(v)) {
-        ctx.error(key, pc.reference_front_file + " line " + std::to_string(row) + ", column \"" +
-                           pc.objectives[i].metric + "\": expected a finite number, got \"" +
-                           input::printable(cell.substr(0, 60)) + "\"");
-        return;
+  // The trajectory files' reader: the objectives' columns by their metric names; a comment line
+  // "# problem_hash: H" records the problem the front was made for.
+  std::vector<std::string> names;
+  for (const auto& o : pc.objectives) names.push_back(o.metric);
+  try {
+    CsvColumns tab = read_csv_columns(pc.reference_front_file, names, 1);
+    const std::string tag = "problem_hash:";
+    for (const std::string& c : tab.comments)
+      if (c.rfind(tag, 0) == 0 && pc.reference_front_hash.empty()) {
+        const auto b = c.find_first_not_of(" \t", tag.size());
+        pc.reference_front_hash = b == std::string::npos ? "" : c.substr(b);
       }
-      pt.push_back(v);
+    for (std::size_t r = 0; r < tab.lines.size(); ++r) {
+      std::vector<double> pt;
+      for (const auto& col : tab.cols) pt.push_back(col[r]);
+      pc.reference_front.push_back(std::move(pt));
     }
-    pc.reference_front.push_back(std::move(pt));
+  } catch (const CsvError& e) {
+    ctx.error(key, std::string("the reference front ") + e.what());
   }
-  if (pc.reference_front.empty())
-    ctx.error(key, pc.reference_front_file + " has no point: expected one row per front point");
 }
 
 void check_pareto(Ctx& ctx, const StudyConfig& cfg) {

@@ -104,14 +104,11 @@ bool next_line(std::istream& in, std::string& line, std::vector<char>& buf, std:
 /// A cell as a message quotes it: at most 60 bytes.
 std::string quote_cell(const std::string& s) { return input::truncated(s, 60); }
 
-/// The named columns of a CSV file, names[0] being the time (strictly increasing).
-struct Table {
-  std::vector<std::vector<double>> cols;  // one per name
-  std::vector<std::size_t> lines;         // each row's line number
-};
+/// The named columns of a CSV file, names[0] being the time (strictly increasing) when `time`.
+using Table = CsvColumns;
 
 Table read_table(std::istream& in, const std::string& path, const std::vector<std::string>& names,
-                 std::size_t min_rows) {
+                 std::size_t min_rows, bool time = true) {
   const std::size_t nn = names.size();
   std::string expected;
   for (std::size_t k = 0; k < nn; ++k) expected += (k ? "," : "") + names[k];
@@ -129,7 +126,13 @@ Table read_table(std::istream& in, const std::string& path, const std::vector<st
     ++lineno;
     if (lineno == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0)
       line.erase(0, 3);  // UTF-8 byte-order mark
-    if (blank(line) || line.front() == '#') continue;
+    if (blank(line)) continue;
+    if (line.front() == '#') {
+      const auto b = line.find_first_not_of(" \t", 1);
+      const auto e = line.find_last_not_of(" \t\r");
+      out.comments.push_back(b == std::string::npos ? "" : line.substr(b, e - b + 1));
+      continue;
+    }
     const auto cells = split(line);
     if (!header) {
       ncols = cells.size();
@@ -163,7 +166,7 @@ Table read_table(std::istream& in, const std::string& path, const std::vector<st
       if (!std::isfinite(v[k]))
         throw CsvError(path, lineno, names[k] + " = " + quote_cell(s) + " is not finite");
     }
-    if (!out.cols[0].empty() && !(v[0] > out.cols[0].back()))
+    if (time && !out.cols[0].empty() && !(v[0] > out.cols[0].back()))
       throw CsvError(path, lineno,
                      names[0] + " = " + format_number(v[0], 17) +
                          " is not greater than the previous " + names[0] + " = " +
@@ -179,6 +182,12 @@ Table read_table(std::istream& in, const std::string& path, const std::vector<st
   return out;
 }
 }  // namespace
+
+CsvColumns read_csv_columns(const std::string& path, const std::vector<std::string>& names,
+                            std::size_t min_rows) {
+  CsvInput in(path);
+  return read_table(in.stream(), path, names, min_rows, false);
+}
 
 EulerSamples read_euler_csv(const std::string& path) {
   CsvInput in(path);

@@ -241,6 +241,13 @@ std::vector<json> front_designs(const StudyConfig& cfg, const optim::ProblemSpec
   return designs;
 }
 
+/// hv_share in front.json: null where there is no share, or where the method's front is not to
+/// be trusted (`warning`).
+json share_json(double hv, double whole, const std::string& warning = "") {
+  const std::optional<double> s = hv_share(hv, whole);
+  return s && warning.empty() ? json(*s) : json(nullptr);
+}
+
 json methods_json(const std::vector<MethodOutcome>& outs, double hv_merged,
                   double hv_reference = 0) {
   json jmethods = json::array();
@@ -251,11 +258,8 @@ json methods_json(const std::vector<MethodOutcome>& outs, double hv_merged,
          {"subproblems", o.run.subproblems},
          {"front_points", o.front.size()},
          {"hypervolume", o.hypervolume},
-         {"hypervolume_ratio_to_merged",
-          hv_merged > 0 && o.warning.empty() ? json(o.hypervolume / hv_merged) : json(nullptr)},
-         {"hypervolume_share_of_reference", hv_reference > 0 && o.warning.empty()
-                                                ? json(o.hypervolume / hv_reference)
-                                                : json(nullptr)},
+         {"hypervolume_ratio_to_merged", share_json(o.hypervolume, hv_merged, o.warning)},
+         {"hypervolume_share_of_reference", share_json(o.hypervolume, hv_reference, o.warning)},
          {"faults", o.faults},
          {"solver_runs", o.solver_runs},
          {"failed_solver_runs", o.failed_runs},
@@ -302,8 +306,7 @@ json front_json(const StudyConfig& cfg, const std::vector<MethodOutcome>& outs,
                   {"warning", mf.ref_warning.empty() ? json(nullptr) : json(mf.ref_warning)},
                   {"points", pc.reference_front.size()},
                   {"hypervolume", mf.hv_reference},
-                  {"merged_share",
-                   mf.hv_reference > 0 ? json(mf.hv_merged / mf.hv_reference) : json(nullptr)}}},
+                  {"merged_share", share_json(mf.hv_merged, mf.hv_reference)}}},
       {"methods", methods_json(outs, mf.hv_merged, mf.hv_reference)},
       {"front", jfront},
       {"baseline",
@@ -327,8 +330,8 @@ ParetoMethodView method_view(const ParetoConfig& pc, const MethodOutcome& o, dou
   v.error = o.error;
   v.evaluations = o.run.candidates.size();
   v.hypervolume = o.hypervolume;
-  v.ratio = hv_merged > 0 ? o.hypervolume / hv_merged : 0.0;
-  v.reference_share = hv_reference > 0 ? o.hypervolume / hv_reference : -1.0;
+  v.ratio = hv_share(o.hypervolume, hv_merged).value_or(0.0);
+  v.reference_share = hv_share(o.hypervolume, hv_reference).value_or(-1.0);
   v.faults = o.faults;
   v.solver_runs = o.solver_runs;
   v.failed_runs = o.failed_runs;
@@ -554,15 +557,16 @@ void print_summary(std::ostream& log, const ParetoConfig& pc,
   if (mf.hv_reference > 0)
     log << "  reference front (" << pc.reference_front.size() << " points, "
         << pc.reference_front_file << "): hypervolume " << fmtg(mf.hv_reference, 8)
-        << "; the merged front reaches " << fmtg(100 * mf.hv_merged / mf.hv_reference, 5)
-        << "% of it\n";
+        << "; the merged front reaches "
+        << fmtg(100 * hv_share(mf.hv_merged, mf.hv_reference).value_or(0), 5) << "% of it\n";
   for (const auto& o : outs) {
     log << "    " << o.name << ": hypervolume " << fmtg(o.hypervolume, 8);
     if (o.warning.empty())
-      log << " = " << fmtg(mf.hv_merged > 0 ? 100 * o.hypervolume / mf.hv_merged : 0, 5)
+      log << " = " << fmtg(100 * hv_share(o.hypervolume, mf.hv_merged).value_or(0), 5)
           << "% of the merged front's"
-          << (mf.hv_reference > 0
-                  ? ", " + fmtg(100 * o.hypervolume / mf.hv_reference, 5) + "% of the reference's"
+          << (hv_share(o.hypervolume, mf.hv_reference)
+                  ? ", " + fmtg(100 * *hv_share(o.hypervolume, mf.hv_reference), 5) +
+                        "% of the reference's"
                   : std::string());
     else
       log << " (share not shown: " << o.warning << ")";

@@ -95,7 +95,7 @@ std::string hypervolume_paragraph(const ParetoFrontView& fv) {
            html::escape(fv.reference_front_file) +
            ", made once with many more evaluations) has a hypervolume of " +
            fmtg(fv.hv_reference, 8) + ": the merged front reaches <b>" +
-           fmtg(100 * fv.hv_merged / fv.hv_reference, 5) + "%</b> of it. ";
+           fmtg(100 * hv_share(fv.hv_merged, fv.hv_reference).value_or(0), 5) + "%</b> of it. ";
     if (!fv.reference_warning.empty())
       h +=
           "<span class=\"bad\"><b>Warning:</b> " + html::escape(fv.reference_warning) + ".</span> ";

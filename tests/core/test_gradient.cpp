@@ -235,6 +235,50 @@ TEST(GradientSample, MatchesTheTemplatedKinematicsAndDynamics) {
     }
 }
 
+TEST(GradientSample, APoseWithoutAnIkRootIsNaNNotTheLastSamplesNumbers) {
+  // The per-thread workspace keeps the last sample's axes: a pose without an IK root (outside
+  // trajectory_gradient's precondition) after a feasible one gets NaN in every entry, on both
+  // instruction sets.
+  DesignParams p = paper_design();
+  p.alpha1 = p.alpha2 = 60 * test::kDeg;  // short arcs: a small workspace
+  const ModelTpl<DesignDual> model(seeded(p), true);
+  const auto paper = sample(HarmonicTrajectory::paper(), TimeGrid{0, 6.5, 0.01});
+  PoseSample far = paper[0];
+  {
+    const Model m(p);
+    Data d(m);
+    ASSERT_EQ(inverse_kinematics_axes(m, d, paper[0].Rp), KinStatus::Ok);
+    // The least tilt about x (5 deg steps) without an IK root.
+    double tilt = 0;
+    do {
+      tilt += 5;
+      far.Rp = Eigen::AngleAxisd(tilt * test::kDeg, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    } while (tilt < 180 && inverse_kinematics_axes(m, d, far.Rp) == KinStatus::Ok);
+    ASSERT_EQ(inverse_kinematics_axes(m, d, far.Rp), KinStatus::NoIkRoot) << tilt;
+  }
+  for (const GradientIsa isa : isas()) {
+    TrajectoryGradient g;
+    for (auto* v : {&g.tau, &g.serial, &g.thetadot, &g.tau_acc, &g.tau_vel, &g.tau_grav})
+      v->resize(2);
+    for (auto* v : {&g.cond, &g.parallel, &g.link_clearance_deg, &g.power}) v->resize(2);
+    g.split.resize(2);
+    trajectory_gradient_sample(model, paper[0], EvalOptions{}, g, 0, isa);
+    trajectory_gradient_sample(model, far, EvalOptions{}, g, 1, isa);
+    EXPECT_TRUE(std::isfinite(g.tau[0][0].v) && std::isfinite(g.cond[0].v));
+    auto all_nan = [](const DesignDual& x) {
+      bool nan = std::isnan(x.v);
+      for (double dk : x.d) nan = nan && std::isnan(dk);
+      return nan;
+    };
+    for (int i = 0; i < 3; ++i)
+      for (const auto* v : {&g.tau, &g.serial, &g.thetadot, &g.tau_acc, &g.tau_vel, &g.tau_grav})
+        EXPECT_TRUE(all_nan((*v)[1][i]));
+    for (const auto* v : {&g.cond, &g.parallel, &g.link_clearance_deg, &g.power})
+      EXPECT_TRUE(all_nan((*v)[1]));
+    EXPECT_EQ(g.split[1], 0);
+  }
+}
+
 TEST(GradientRequest, PartsTurnedOffLeaveTheRestBitForBit) {
   // Without the clearance, the split or both: every other per-sample entry and metric has the
   // full computation's bits; the parts turned off are NaN throughout (never a silent 0).

@@ -115,39 +115,49 @@ TEST(ConfigErrors, ReferenceFrontIsReadByItsObjectivesColumnsAndEachProblemNames
     EXPECT_EQ(c.pareto->reference_front_hash, "0123456789abcdef");
     EXPECT_EQ(c.resolved["study"]["reference_front"], path);
   }
+  // Read as the trajectory files are (studies/csv_trajectory.hpp): a byte-order mark, spaces
+  // around the names and numbers, blank lines and comment lines after the header are accepted.
+  {
+    const auto [cfg, path] = with_file("bom.csv",
+                                       "\xEF\xBB\xBF peak_torque_Nm , mean_inverse_cond\n\n"
+                                       " 2.5 , 0.75 \n# a note\n1e-1,0.125\n");
+    const StudyConfig c = parse_config_text(cfg.dump(), "in_process.json", kConfigs);
+    EXPECT_EQ(c.pareto->reference_front,
+              (std::vector<std::vector<double>>{{2.5, 0.75}, {0.1, 0.125}}));
+    EXPECT_TRUE(c.pareto->reference_front_hash.empty());
+  }
+  // Each problem names the file and the line (comment lines counted), the column and the cell.
   {
     const auto [cfg, path] = with_file(
         "num2.csv", "# problem_hash: 0\npeak_torque_Nm,mean_inverse_cond\n1,0.5\nabc,0.25\n");
-    EXPECT_NE(message_at(cfg, key).find(path + " line 4, column \"peak_torque_Nm\""),
-              std::string::npos);
+    const std::string m = message_at(cfg, key);
+    EXPECT_NE(m.find(path + ":4: peak_torque_Nm = 'abc' is not a number"), std::string::npos) << m;
   }
   {
     const auto [cfg, path] = with_file("absent.csv", "");
     const std::string m = message_at(cfg, key);
-    EXPECT_NE(m.find("cannot open " + path), std::string::npos) << m;
+    EXPECT_NE(m.find(path + ": the file does not exist"), std::string::npos) << m;
   }
   {
     const auto [cfg, path] = with_file("col.csv", "peak_torque_Nm,min_cond\n1,2\n");
     const std::string m = message_at(cfg, key);
-    EXPECT_NE(m.find(path + " has no column \"mean_inverse_cond\""), std::string::npos) << m;
+    EXPECT_NE(m.find(path + ":1: missing column(s) mean_inverse_cond"), std::string::npos) << m;
   }
   {
     const auto [cfg, path] =
-        with_file("num.csv", "peak_torque_Nm,mean_inverse_cond\n1,0.5\nabc,0.25\n");
+        with_file("num.csv", "peak_torque_Nm,mean_inverse_cond\n1,0.5\n1,0.25,7\n");
     const std::string m = message_at(cfg, key);
-    EXPECT_NE(m.find(path + " line 3, column \"peak_torque_Nm\": expected a finite number, got "
-                            "\"abc\""),
-              std::string::npos)
-        << m;
+    EXPECT_NE(m.find(path + ":3: expected 2 fields, got 3"), std::string::npos) << m;
   }
   {
     const auto [cfg, path] = with_file("inf.csv", "peak_torque_Nm,mean_inverse_cond\n1,inf\n");
-    EXPECT_NE(message_at(cfg, key).find("expected a finite number, got \"inf\""),
-              std::string::npos);
+    const std::string m = message_at(cfg, key);
+    EXPECT_NE(m.find(path + ":2: mean_inverse_cond = inf is not finite"), std::string::npos) << m;
   }
   {
     const auto [cfg, path] = with_file("empty.csv", "peak_torque_Nm,mean_inverse_cond\n");
-    EXPECT_NE(message_at(cfg, key).find(path + " has no point"), std::string::npos);
+    const std::string m = message_at(cfg, key);
+    EXPECT_NE(m.find(path + ":1: need at least 1 data rows, got 0"), std::string::npos) << m;
   }
   std::filesystem::remove_all(dir);
 }

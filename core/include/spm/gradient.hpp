@@ -70,8 +70,9 @@ GradientIsa best_gradient_isa();
 /// One sample of trajectory_gradient: fills out's per-sample entries k (tau, serial, thetadot,
 /// cond, parallel, link_clearance_deg, power, tau_acc, tau_vel, tau_grav, split; the split terms
 /// 0 where split_defined_at is false, NaN where `want` turns them off, split[k] 0 then; the
-/// clearance NaN where `want` turns it off). Throws std::invalid_argument for Avx512 on a CPU
-/// without.
+/// clearance NaN where `want` turns it off; every entry NaN, split[k] 0, at a pose without an IK
+/// root, outside trajectory_gradient's precondition). Throws std::invalid_argument for Avx512
+/// on a CPU without.
 void trajectory_gradient_sample(const ModelTpl<DesignDual>& model, const PoseSample& s,
                                 const EvalOptions& opts, TrajectoryGradient& out, std::size_t k,
                                 GradientIsa isa, const GradientRequest& want = {});

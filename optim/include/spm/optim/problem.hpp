@@ -143,6 +143,9 @@ class DesignProblem : public NlpProblem {
   /// `lin_scales`: each lin metric's magnitude there (epigraph variables of scalarizations).
   DesignProblem(const ProblemSpec& spec, Formulation form, double f_scale,
                 const std::vector<double>& lin_scales = {});
+  /// Not copied: a copy would share the kept gradient workspace (tg_) with the original.
+  DesignProblem(const DesignProblem&) = delete;
+  DesignProblem& operator=(const DesignProblem&) = delete;
   int n() const override { return n_; }
   int m() const override { return static_cast<int>(rows_.size()); }
   void bounds(double* z_lo, double* z_hi) const override;
@@ -205,7 +208,8 @@ class DesignProblem : public NlpProblem {
   TimeSeries series_;
   bool series_fresh_ = false;  ///< series_ is last_'s (not a stored evaluation's stale one)
   /// derivatives()'s per-sample duals, kept between calls (about 140 KB on the paper path: a new
-  /// one per call cost a page fault per page). Shared only for the incomplete type.
+  /// one per call cost a page fault per page). A shared_ptr for the incomplete type; never
+  /// shared (no copies).
   std::shared_ptr<TrajectoryGradient> tg_;
   /// eval; `keep`: keep the result for a resume's replay (a journal, the epigraph form).
   bool values(const double* z, double& f, double* g, bool keep);

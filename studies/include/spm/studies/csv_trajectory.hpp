@@ -1,5 +1,6 @@
 // Reading sampled orientations from CSV files: Euler angles (columns t_s, psi_rad, phi_rad,
-// delta_rad) and unit quaternions (columns t_s, qw, qx, qy, qz).
+// delta_rad) and unit quaternions (columns t_s, qw, qx, qy, qz); and, by the same reader, any
+// table of named numeric columns (a reference front).
 #pragma once
 
 #include <array>
@@ -50,6 +51,20 @@ EulerSamples read_euler_csv(std::istream& in, const std::string& path);
 /// rotation of the previous one: whatever QuaternionTrajectory refuses is a CsvError at its line.
 QuaternionSamples read_quaternion_csv(const std::string& path);
 QuaternionSamples read_quaternion_csv(std::istream& in, const std::string& path);
+
+/// Named numeric columns of a CSV file.
+struct CsvColumns {
+  std::vector<std::vector<double>> cols;  ///< one per name, in the order of the names asked
+  std::vector<std::size_t> lines;         ///< each row's line number
+  std::vector<std::string> comments;      ///< each '#' line's text after the '#', trimmed
+};
+
+/// The columns `names` of a CSV file, read as the trajectory files are (header row in any
+/// column order, extra columns ignored, '#' lines, blank lines and a byte-order mark skipped,
+/// cells trimmed, every value of a named column finite, the same size limits), no column being
+/// a time; at least `min_rows` rows. Throws CsvError.
+CsvColumns read_csv_columns(const std::string& path, const std::vector<std::string>& names,
+                            std::size_t min_rows = 1);
 
 /// A plausibility check of a file's times t_s (strictly increasing): a message when they look
 /// like milliseconds (median step >= 1 and span > 100, or every time an integer and the span

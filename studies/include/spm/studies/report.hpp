@@ -59,6 +59,14 @@ std::string optimize_report(const StudyConfig& cfg, const optim::ProblemSpec& sp
                             const optim::OptimizeResult& r, const EvaluateResult& reference,
                             const EvaluateResult& best, const StoreView& sv);
 
+/// `hv` as a share of `whole` (the merged front's or the reference front's hypervolume): every
+/// share a Pareto study prints, writes or reports. None where `whole` is not positive (no
+/// reference front, or nothing on the merged front).
+inline std::optional<double> hv_share(double hv, double whole) {
+  if (!(whole > 0)) return std::nullopt;
+  return hv / whole;
+}
+
 /// What the Pareto report shows of one method (objectives in natural units).
 struct ParetoMethodView {
   std::string name, error;
