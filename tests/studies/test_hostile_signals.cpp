@@ -6,10 +6,12 @@
 // cleaned by the next run. Also core's cancellation hook (EvalOptions::stop).
 #include <gtest/gtest.h>
 #include <sqlite3.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 
 #include <atomic>
 #include <chrono>
+#include <csignal>
 #include <cstring>
 #include <iostream>
 #include <map>
@@ -249,6 +251,48 @@ TEST(HostileSignals, SigtermInASweepsOutputPhaseStopsItAsPartialAndResumeFinishe
   ASSERT_EQ(full.rc, 0) << full.err;
   EXPECT_EQ(slurp(out / "sweep.csv"), slurp(d / "full" / "sweep.csv"));
   EXPECT_FALSE(json::parse(slurp(out / "summary.json")).contains("partial"));
+  keep_on_failure(d);
+}
+
+TEST(HostileSignals, AStoreThatFailsMidSweepStopsItAndResumeFinishesIt) {
+  // The sweep's store writer (its own thread) fails mid-sweep: a file size limit makes SQLite's
+  // writes fail (EFBIG), as a full disk would. The sweep stops with the store's error and exit
+  // code 1 and writes no output; what was committed stays; --resume without the limit finishes
+  // it with the outputs of a run that never failed.
+  const fs::path d = temp_dir();
+  json cfg = json::parse(slurp(kConfigs + "/atlas_alpha1_alpha2.json"));
+  cfg.erase("workspace");  // 961 quick points
+  std::ofstream(d / "sweep.json") << cfg.dump(1);
+  const fs::path config = d / "sweep.json", out = d / "out", ref = d / "ref";
+  const std::string run = "run " + config.string() + " --quiet --out ";
+  test::Result failed;
+  {
+    rlimit old{};
+    ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &old), 0);
+    void (*old_handler)(int) = std::signal(SIGXFSZ, SIG_IGN);  // write() fails instead
+    rlimit small = old;
+    small.rlim_cur = 384 * 1024;  // the store passes it after a transaction or two
+    ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
+    failed = test::spmopt(run + out.string());
+    ::setrlimit(RLIMIT_FSIZE, &old);
+    std::signal(SIGXFSZ, old_handler);
+  }
+  EXPECT_EQ(failed.rc, 1) << failed.err;
+  EXPECT_NE(failed.err.find("the study store failed, the study stopped: " +
+                            (out / "study.sqlite").string()),
+            std::string::npos)
+      << failed.err;
+  for (const char* f : {"sweep.csv", "summary.json", "report.html"})
+    EXPECT_FALSE(fs::exists(out / f)) << f;
+  const std::size_t kept = stored_rows(out / "study.sqlite");
+  EXPECT_GT(kept, 0u);
+  EXPECT_LT(kept, 961u);
+  const test::Result resumed = test::spmopt(run + out.string() + " --resume");
+  ASSERT_EQ(resumed.rc, 0) << resumed.err;
+  EXPECT_EQ(store_status(out / "study.sqlite"), "complete");
+  EXPECT_EQ(stored_rows(out / "study.sqlite"), 961u);
+  ASSERT_EQ(test::spmopt(run + ref.string()).rc, 0);
+  EXPECT_TRUE(slurp(out / "sweep.csv") == slurp(ref / "sweep.csv"));
   keep_on_failure(d);
 }
 
