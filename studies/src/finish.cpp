@@ -99,6 +99,12 @@ int finish_study(StudyStore& store, const RunOptions& opts, const StudyEnd& end,
                   : incomplete ? "outputs incomplete: " + std::to_string(plot_failures.size()) +
                                      " plot(s) failed"
                                : std::string("complete"));
+  {
+    StoreView sv;
+    sv.simd_isas = store.simd_isas();
+    if (const std::string w = simd_mix_warning(sv); !w.empty())
+      std::cerr << "spmopt: warning: " << w << "\n";
+  }
   if (!plot_failures.empty()) {
     std::cerr << "spmopt: " << plot_failures.size()
               << " plot(s) failed; the report says why (summary: plot_failures):\n";

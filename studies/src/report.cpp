@@ -7,6 +7,16 @@
 
 namespace spm::studies {
 
+std::string simd_mix_warning(const StoreView& sv) {
+  if (sv.simd_isas.size() < 2) return "";
+  std::string list;
+  for (const auto& s : sv.simd_isas) list += (list.empty() ? "" : ", ") + s;
+  return "the store was written by runs of more than one vectorized kernel (" + list +
+         ": a resume on another kind of processor, or SPM_SIMD): evaluations of two kernels "
+         "agree to 1e-12 relative, not to the bit; for bit-identical results run the study "
+         "again with --force on one kind of processor";
+}
+
 StoreView store_view(StudyStore& store, const std::string& partial) {
   StoreView v;
   v.partial = partial;
@@ -18,6 +28,7 @@ StoreView store_view(StudyStore& store, const std::string& partial) {
   v.replayed = store.replayed();
   v.stored_at_open = store.stored_at_open();
   v.tasks_at_open = store.tasks_at_open();
+  v.simd_isas = store.simd_isas();
   return v;
 }
 
@@ -68,6 +79,8 @@ std::string store_section(const StoreView& sv) {
                   " solver steps from the store instead of computing them."
             : ".") +
        "</p>\n";
+  if (const std::string w = simd_mix_warning(sv); !w.empty())
+    h += "<p class=\"note\">" + html::escape(w) + "</p>\n";
   return h;
 }
 
@@ -77,16 +90,20 @@ nlohmann::json store_json(const StoreView& sv) {
   nlohmann::json failed = nlohmann::json::array();
   for (const auto& t : sv.faults.failed_tasks)
     failed.push_back({{"task", t.task}, {"status", t.status}, {"error", t.error}});
-  return {{"faults",
-           {{"evaluations_recorded", sv.faults.evaluations},
-            {"by_reason", by},
-            {"failed_tasks", failed}}},
-          {"store",
-           {{"path", sv.path},
-            {"run", sv.run},
-            {"resumed", sv.resumed},
-            {"evaluations_reused", sv.reused},
-            {"solver_steps_replayed", sv.replayed}}}};
+  return {
+      {"faults",
+       {{"evaluations_recorded", sv.faults.evaluations},
+        {"by_reason", by},
+        {"failed_tasks", failed}}},
+      {"store",
+       {{"path", sv.path},
+        {"run", sv.run},
+        {"resumed", sv.resumed},
+        {"evaluations_reused", sv.reused},
+        {"solver_steps_replayed", sv.replayed},
+        {"simd_isas", sv.simd_isas},
+        {"simd_warning", simd_mix_warning(sv).empty() ? nlohmann::json(nullptr)
+                                                      : nlohmann::json(simd_mix_warning(sv))}}}};
 }
 
 }  // namespace spm::studies

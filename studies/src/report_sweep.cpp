@@ -135,7 +135,8 @@ std::string reasons_table(const SweepSummary& sum) {
 
 }  // namespace
 
-std::string sweep_report(const StudyConfig& cfg, const SweepResult& r, const SweepSummary& sum) {
+std::string sweep_report(const StudyConfig& cfg, const SweepResult& r, const SweepSummary& sum,
+                         const StoreView& sv) {
   std::string h = html::head("spmopt report: " + cfg.name);
   h += "<h1>" + html::escape(cfg.name) + ": design-space sweep</h1>\n";
   h += "<p>" + std::to_string(r.points) + " designs over ";
@@ -161,7 +162,10 @@ std::string sweep_report(const StudyConfig& cfg, const SweepResult& r, const Swe
       figs += atlas_figure(gp, cfg, sum, m, metrics[m]);
     h += gp.draw_pending(std::move(figs), std::max(1, r.threads));
   }
-  return h + best_table(cfg, sum, metrics) + reasons_table(sum) + html::footer(cfg);
+  h += best_table(cfg, sum, metrics) + reasons_table(sum);
+  if (const std::string w = simd_mix_warning(sv); !w.empty())
+    h += "<p class=\"note\">Note: " + html::escape(w) + ".</p>\n";
+  return h + html::footer(cfg);
 }
 
 std::string sweep_partial_report(const StudyConfig& cfg, const StoreView& sv) {

@@ -19,6 +19,7 @@
 #include <set>
 #include <sstream>
 
+#include "spm/simd.hpp"
 #include "spm/studies/output.hpp"
 #include "spm/studies/signals.hpp"
 
@@ -543,6 +544,20 @@ StudyStore::StudyStore(const std::string& dir, const StudyConfig& cfg,
     exec(
         "UPDATE meta SET value = 'running', checksum = spm_row_hash('meta', key, 'running') "
         "WHERE key = 'status'");
+    // This run's kernel among those that computed the store's evaluations: they agree to 1e-12
+    // relative (docs/CONVENTIONS.md), not to the bit.
+    if (simd_isas_ == std::vector<std::string>{"unrecorded"} && stored_at_open_ == 0)
+      simd_isas_.clear();
+    const std::string isa = to_string(resolve_simd_isa(cfg.eval.simd));
+    if (std::find(simd_isas_.begin(), simd_isas_.end(), isa) == simd_isas_.end()) {
+      simd_isas_.push_back(isa);
+      Stmt st(db_,
+              "INSERT OR REPLACE INTO meta(key, value, checksum) "
+              "VALUES('simd_isas', ?1, spm_row_hash('meta', 'simd_isas', ?1))",
+              path_);
+      st.text(1, codec::join(simd_isas_));
+      st.done("record the vectorized kernel");
+    }
     exec("COMMIT");
   } catch (const optim::JournalError& e) {
     rollback_quietly();
@@ -785,6 +800,10 @@ void StudyStore::check_config(const StudyConfig& cfg) {
     if (!meta.count(k)) damaged(std::string("table meta lacks its row ") + k);
   if (meta["schema_checksum"] != schema_checksum())
     damaged("its tables' definitions (sqlite_master) do not match their checksum");
+  // The vectorized kernels its evaluations were computed with (a store of an older tool: not
+  // recorded).
+  simd_isas_ = meta.count("simd_isas") ? codec::split(meta["simd_isas"])
+                                       : std::vector<std::string>{"unrecorded"};
   // Blobs are read by their recorded column names; a store lacking a column this tool needs
   // (a metric added since) is refused rather than read with the value missing.
   layout_ = codec::Layout(codec::split(meta["model_columns"]), codec::split(meta["reasons"]));

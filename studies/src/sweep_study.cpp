@@ -395,13 +395,14 @@ int run_sweep_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore& 
   summary["wall_time_s"] = r.wall_s;
   const json best = best_json(cfg, sum);
   summary["best"] = best;
-  summary.update(store_json(store_view(store, "")));
+  const StoreView sv = store_view(store, "");
+  summary.update(store_json(sv));
   summary["warnings"] = warnings_json(cfg);
   summary["config"] = cfg.resolved;
   StudyEnd end;
   end.staged.push_back(std::move(csv));
   end.files = {{"summary.json", summary.dump(2) + "\n"},
-               {"report.html", sweep_report(cfg, r, sum)}};
+               {"report.html", sweep_report(cfg, r, sum, sv)}};
   const std::size_t feasible = sum.feasible();
   end.summary = [&](std::ostream& os) { print_summary(os, cfg, r, feasible, best); };
   return finish_study(store, opts, end, log);

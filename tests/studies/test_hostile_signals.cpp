@@ -21,6 +21,7 @@
 
 #include "cli_util.hpp"
 #include "spm/evaluate.hpp"
+#include "spm/simd.hpp"
 #include "spm/studies/config.hpp"
 #include "spm/trajectory.hpp"
 
@@ -293,6 +294,58 @@ TEST(HostileSignals, AStoreThatFailsMidSweepStopsItAndResumeFinishesIt) {
   EXPECT_EQ(stored_rows(out / "study.sqlite"), 961u);
   ASSERT_EQ(test::spmopt(run + ref.string()).rc, 0);
   EXPECT_TRUE(slurp(out / "sweep.csv") == slurp(ref / "sweep.csv"));
+  keep_on_failure(d);
+}
+
+TEST(HostileSignals, AResumeWithAnotherVectorizedKernelSaysTheStoreMixesThem) {
+  // The kernels agree with the scalar path to 1e-12 relative, not to the bit: a store written by
+  // runs of two kernels (a resume on another kind of processor; here SPM_SIMD) says so in
+  // summary.json (store.simd_isas, store.simd_warning), the report and the log.
+  if (resolve_simd_isa(SimdIsa::Sse2) == SimdIsa::Scalar) GTEST_SKIP() << "no SSE2 kernel";
+  const fs::path d = temp_dir();
+  json cfg = json::parse(slurp(kConfigs + "/atlas_alpha1_alpha2.json"));
+  cfg.erase("workspace");
+  cfg["study"]["vary"]["alpha1_deg"]["steps"] = 8;
+  cfg["study"]["vary"]["alpha2_deg"]["steps"] = 8;
+  std::ofstream(d / "sweep.json") << cfg.dump(1);
+  const fs::path out = d / "out";
+  auto run = [&](const std::string& isa, bool resume, const std::string& log) {
+    std::vector<std::string> args{"run", (d / "sweep.json").string(), "--quiet", "--out",
+                                  out.string()};
+    if (resume) args.push_back("--force");
+    test::SpmoptProcess p(args, d / log, {{"SPM_SIMD", isa}});
+    EXPECT_EQ(p.wait(), 0) << slurp(d / log);
+    return json::parse(slurp(out / "summary.json"))["store"];
+  };
+  // One kernel: no warning.
+  json st = run("scalar", false, "a.log");
+  EXPECT_EQ(st["simd_isas"], json::array({"scalar"}));
+  EXPECT_TRUE(st["simd_warning"].is_null());
+  // --force starts again: one kernel again. A --resume with another kernel: both, and the
+  // warning everywhere.
+  st = run("sse2", true, "b.log");
+  EXPECT_EQ(st["simd_isas"], json::array({"sse2"}));
+  std::vector<std::string> args{
+      "run", (d / "sweep.json").string(), "--quiet", "--out", out.string(), "--resume"};
+  {
+    test::SpmoptProcess p(args, d / "c.log", {{"SPM_SIMD", "scalar"}});
+    ASSERT_EQ(p.wait(), 0) << slurp(d / "c.log");
+  }
+  st = json::parse(slurp(out / "summary.json"))["store"];
+  EXPECT_EQ(st["simd_isas"], json::array({"sse2", "scalar"}));
+  ASSERT_TRUE(st["simd_warning"].is_string());
+  const std::string w = st["simd_warning"].get<std::string>();
+  EXPECT_NE(w.find("runs of more than one vectorized kernel (sse2, scalar:"), std::string::npos)
+      << w;
+  EXPECT_NE(slurp(d / "c.log").find("spmopt: warning: " + w), std::string::npos);
+  EXPECT_NE(slurp(out / "report.html").find("more than one vectorized kernel"), std::string::npos);
+  // The same kernel again: recorded once.
+  {
+    test::SpmoptProcess p(args, d / "e.log", {{"SPM_SIMD", "sse2"}});
+    ASSERT_EQ(p.wait(), 0) << slurp(d / "e.log");
+  }
+  EXPECT_EQ(json::parse(slurp(out / "summary.json"))["store"]["simd_isas"],
+            json::array({"sse2", "scalar"}));
   keep_on_failure(d);
 }
 

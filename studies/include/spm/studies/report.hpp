@@ -19,11 +19,6 @@
 
 namespace spm::studies {
 
-/// report.html of an evaluate study (plots by gnuplot; without gnuplot, a note instead).
-std::string evaluate_report(const StudyConfig& cfg, const Model& model, const EvaluateResult& r);
-/// report.html of a sweep study.
-std::string sweep_report(const StudyConfig& cfg, const SweepResult& r, const SweepSummary& sum);
-
 /// The payload as the mechanism drawing shows it: the twelve edges, in the base frame at platform
 /// orientation Rp, of the uniform box with the payload's mass and its inertia about its centre
 /// (SPEC.md section 8). Along each principal axis e_k of the inertia (platform frame) a side of
@@ -41,8 +36,17 @@ struct StoreView {
   int run = 1;
   bool resumed = false;
   std::size_t reused = 0, replayed = 0, stored_at_open = 0, tasks_at_open = 0;
+  std::vector<std::string> simd_isas;  ///< StudyStore::simd_isas
 };
+/// When the store's evaluations come from more than one vectorized kernel: what that means (in
+/// the report, summary.json's store.simd_warning and the log); else "".
+std::string simd_mix_warning(const StoreView& sv);
 StoreView store_view(StudyStore& store, const std::string& partial);
+/// report.html of an evaluate study (plots by gnuplot; without gnuplot, a note instead).
+std::string evaluate_report(const StudyConfig& cfg, const Model& model, const EvaluateResult& r);
+/// report.html of a sweep study.
+std::string sweep_report(const StudyConfig& cfg, const SweepResult& r, const SweepSummary& sum,
+                         const StoreView& sv);
 /// The partial-outputs banner (empty when complete).
 std::string partial_banner(const StoreView& sv);
 /// The "Faults and infeasible evaluations" and "Study store" sections.

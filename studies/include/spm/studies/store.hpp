@@ -143,6 +143,10 @@ class StudyStore : public optim::Journal {
   FaultSummary faults();
 
   bool resumed() const { return resumed_; }  ///< an earlier run's store was opened
+  /// The vectorized kernels (spm/simd.hpp's names) of the runs that opened this store, in the
+  /// order they first ran; "unrecorded" first for the evaluations of a tool that did not record
+  /// it.
+  const std::vector<std::string>& simd_isas() const { return simd_isas_; }
   std::size_t stored_at_open() const { return stored_at_open_; }
   std::size_t tasks_at_open() const { return tasks_at_open_; }
   std::size_t reused() const;    ///< evaluations this run took from the store
@@ -219,6 +223,7 @@ class StudyStore : public optim::Journal {
   sqlite3_stmt* keep_ = nullptr;
   std::chrono::steady_clock::time_point last_flush_;
   bool resumed_ = false;
+  std::vector<std::string> simd_isas_;
   std::size_t stored_at_open_ = 0, tasks_at_open_ = 0, reused_ = 0, replayed_ = 0;
   int run_ = 0;
   bool cache_ = true;
