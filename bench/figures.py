@@ -121,6 +121,14 @@ def main():
     row("8-direction gradient of every metric / one evaluation with the split", "<= 4x",
         f"{g / 1e6:.2f} ms / {trs / 1e3:.0f} us = {g / trs:.1f}x", g / trs <= 4,
         bc + ": BM_PaperTrajectoryGradient / BM_PaperTrajectoryWithSplit")
+    gc, gs = (b.get("BM_PaperTrajectoryGradientNoClearance"),
+              b.get("BM_PaperTrajectoryGradientNoClearanceNoSplit"))
+    if gc and gs:
+        row("  the same without the clearance, and without the split too", "",
+            f"{gc / 1e6:.2f} ms ({gc / trs:.1f}x), {gs / 1e6:.2f} ms ({gs / trs:.1f}x), the "
+            f"scalar evaluation {b['BM_PaperTrajectoryWithSplitScalar'] / 1e3:.0f} us", None,
+            bc + ": BM_PaperTrajectoryGradientNoClearance, ...NoSplit (GradientRequest), "
+            "BM_PaperTrajectoryWithSplitScalar")
 
     tmp = tempfile.mkdtemp(prefix="spm-bench-")
     cfg = os.path.join(ROOT, "configs", "paper_pareto.json")
