@@ -13,6 +13,7 @@ import argparse
 import json
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -92,7 +93,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--build", default=os.path.join(ROOT, "build"))
     ap.add_argument("--json", help="also write the figures to this file")
-    ap.add_argument("--no-sweep", action="store_true", help="skip the 60 x 60 sweeps (about 10 s)")
+    ap.add_argument("--no-sweep", action="store_true", help="skip the 60 x 60 sweeps (three runs each with 1 and 2 threads, about 15 s)")
     ap.add_argument("--benchmark-args", default="",
                     help="extra bench_core arguments, e.g. --benchmark_repetitions=3")
     args = ap.parse_args()
@@ -191,17 +192,22 @@ def main():
 
     if not args.no_sweep:
         sw = os.path.join(ROOT, "bench", "sweep_60x60.json")
-        t1 = run_study(args.build, sw, os.path.join(tmp, "sweep1"), threads=1)
-        t2 = run_study(args.build, sw, os.path.join(tmp, "sweep2"), threads=2)
-        cmdw = "spmopt run bench/sweep_60x60.json --threads 1 | 2"
+        # Three runs of each, alternating (a neighbour's load on a shared machine hits both): the
+        # medians of the wall times and of the evaluation loops.
+        walls, loops = {1: [], 2: []}, {1: [], 2: []}
+        for _ in range(3):
+            for th in (1, 2):
+                walls[th].append(run_study(args.build, sw, os.path.join(tmp, f"sweep{th}"),
+                                           threads=th))
+                with open(os.path.join(tmp, f"sweep{th}", "summary.json")) as f:
+                    loops[th].append(json.load(f)["wall_time_s"])
+        t1, t2 = statistics.median(walls[1]), statistics.median(walls[2])
+        cmdw = "spmopt run bench/sweep_60x60.json --threads 1 | 2 (medians of 3 runs)"
         row("60 x 60 sweep, 2 threads / 1 thread", ">= 1.85x",
             f"{t1:.2f} s / {t2:.2f} s = {t1 / t2:.2f}x", t1 / t2 >= 1.85, cmdw)
         # The evaluation loop alone (summary.json's wall_time_s): the sweep without its fixed
         # costs (start, sweep.csv, the report's plots, the store's close).
-        def loop(d):
-            with open(os.path.join(tmp, d, "summary.json")) as f:
-                return json.load(f)["wall_time_s"]
-        l1, l2 = loop("sweep1"), loop("sweep2")
+        l1, l2 = statistics.median(loops[1]), statistics.median(loops[2])
         with open(os.path.join(tmp, "sweep1", "summary.json")) as f:
             points = json.load(f)["points"]
         row("  its evaluation loop alone (summary.json wall_time_s), 2 threads / 1", ">= 1.85x",
