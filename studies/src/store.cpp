@@ -544,8 +544,8 @@ StudyStore::StudyStore(const std::string& dir, const StudyConfig& cfg,
     exec(
         "UPDATE meta SET value = 'running', checksum = spm_row_hash('meta', key, 'running') "
         "WHERE key = 'status'");
-    // This run's kernel among those that computed the store's evaluations: they agree to 1e-12
-    // relative (docs/CONVENTIONS.md), not to the bit.
+    // This run's kernel among those of the runs that opened the store: evaluations of two
+    // kernels agree to 1e-12 relative (README, "Vectorized evaluation"), not to the bit.
     if (simd_isas_ == std::vector<std::string>{"unrecorded"} && stored_at_open_ == 0)
       simd_isas_.clear();
     const std::string isa = to_string(resolve_simd_isa(cfg.eval.simd));
@@ -800,8 +800,7 @@ void StudyStore::check_config(const StudyConfig& cfg) {
     if (!meta.count(k)) damaged(std::string("table meta lacks its row ") + k);
   if (meta["schema_checksum"] != schema_checksum())
     damaged("its tables' definitions (sqlite_master) do not match their checksum");
-  // The vectorized kernels its evaluations were computed with (a store of an older tool: not
-  // recorded).
+  // The vectorized kernels of the runs that opened it (a store of an older tool: not recorded).
   simd_isas_ = meta.count("simd_isas") ? codec::split(meta["simd_isas"])
                                        : std::vector<std::string>{"unrecorded"};
   // Blobs are read by their recorded column names; a store lacking a column this tool needs

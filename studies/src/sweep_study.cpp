@@ -187,8 +187,8 @@ class StoreWriter {
 
   /// At most this many points wait for the writer (a few of the store's transactions).
   static constexpr std::size_t kMaxQueued = 1024;
-  /// The writer is woken once this many points wait, not for each (a futex call per point, about
-  /// a tenth of a sweep's time on one thread, was the evaluating threads' cost).
+  /// The writer is woken once this many points wait, not for each (a futex call per point cost
+  /// the evaluating threads about 7% of a sweep's time on one thread).
   static constexpr std::size_t kWakeAt = 64;
   StudyStore& store_;
   std::mutex m_;
