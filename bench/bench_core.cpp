@@ -113,8 +113,8 @@ void BM_PaperTrajectoryIncludingSampling(benchmark::State& state) {
   run_trajectory(state, true, true);
 }
 
-/// BM_PaperTrajectoryGradient with GradientRequest `want` (what a problem that names no
-/// clearance or split metric asks for).
+/// The exact 8-direction gradient of the paper trajectory's metrics with GradientRequest `want`
+/// (all of them, or what a problem that names no clearance or split metric asks for).
 void gradient_bench(benchmark::State& state, const GradientRequest& want) {
   DesignParamsTpl<DesignDual> p = paper_design().cast<DesignDual>();
   p.alpha1.d[0] = p.alpha2.d[1] = p.beta.d[2] = p.gamma.d[3] = 1;
@@ -139,19 +139,7 @@ void BM_PaperTrajectoryGradientNoClearanceNoSplit(benchmark::State& state) {
 
 void BM_PaperTrajectoryGradient(benchmark::State& state) {
   // Exact design gradients (8 directions) of every metric and per-sample value, one thread.
-  DesignParamsTpl<DesignDual> p = paper_design().cast<DesignDual>();
-  p.alpha1.d[0] = p.alpha2.d[1] = p.beta.d[2] = p.gamma.d[3] = 1;
-  p.radius.d[4] = p.rho1.d[5] = p.rho2.d[6] = p.rhoP.d[7] = 1;
-  TrajectoryGradient g;
-  const auto serial = [](std::size_t n, auto&& f) {
-    for (std::size_t k = 0; k < n; ++k) f(k);
-  };
-  for (auto _ : state) {
-    trajectory_gradient(p, paper_samples(), EvalOptions{}, g, serial);
-    benchmark::DoNotOptimize(g.rms_torque);
-  }
-  state.counters["gradients_per_s"] =
-      benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
+  gradient_bench(state, GradientRequest{});
 }
 
 /// What a sweep (studies/src/sweep_study.cpp, run_sweep) computes per design, one design per

@@ -95,6 +95,17 @@ fs::path evaluate_config(const fs::path& d, double t_end_s, const std::string& f
   return d / file;
 }
 
+/// configs/atlas_alpha1_alpha2.json without its workspace (quick points), with `steps1` x
+/// `steps2` points when given (its own 31 x 31 otherwise), as d/sweep.json.
+fs::path quick_sweep_config(const fs::path& d, int steps1 = 0, int steps2 = 0) {
+  json cfg = json::parse(slurp(kConfigs + "/atlas_alpha1_alpha2.json"));
+  cfg.erase("workspace");
+  if (steps1 > 0) cfg["study"]["vary"]["alpha1_deg"]["steps"] = steps1;
+  if (steps2 > 0) cfg["study"]["vary"]["alpha2_deg"]["steps"] = steps2;
+  std::ofstream(d / "sweep.json") << cfg.dump(1);
+  return d / "sweep.json";
+}
+
 /// A fake gnuplot in d/bin: `body` after "#!/bin/sh".
 fs::path fake_gnuplot(const fs::path& d, const std::string& body) {
   fs::create_directories(d / "bin");
@@ -261,10 +272,7 @@ TEST(HostileSignals, AStoreThatFailsMidSweepStopsItAndResumeFinishesIt) {
   // code 1 and writes no output; what was committed stays; --resume without the limit finishes
   // it with the outputs of a run that never failed.
   const fs::path d = temp_dir();
-  json cfg = json::parse(slurp(kConfigs + "/atlas_alpha1_alpha2.json"));
-  cfg.erase("workspace");  // 961 quick points
-  std::ofstream(d / "sweep.json") << cfg.dump(1);
-  const fs::path config = d / "sweep.json", out = d / "out", ref = d / "ref";
+  const fs::path config = quick_sweep_config(d), out = d / "out", ref = d / "ref";  // 961 points
   const std::string run = "run " + config.string() + " --quiet --out ";
   test::Result failed;
   {
@@ -303,35 +311,26 @@ TEST(HostileSignals, AResumeWithAnotherVectorizedKernelSaysTheStoreMixesThem) {
   // summary.json (store.simd_isas, store.simd_warning), the report and the log.
   if (resolve_simd_isa(SimdIsa::Sse2) == SimdIsa::Scalar) GTEST_SKIP() << "no SSE2 kernel";
   const fs::path d = temp_dir();
-  json cfg = json::parse(slurp(kConfigs + "/atlas_alpha1_alpha2.json"));
-  cfg.erase("workspace");
-  cfg["study"]["vary"]["alpha1_deg"]["steps"] = 8;
-  cfg["study"]["vary"]["alpha2_deg"]["steps"] = 8;
-  std::ofstream(d / "sweep.json") << cfg.dump(1);
-  const fs::path out = d / "out";
-  auto run = [&](const std::string& isa, bool resume, const std::string& log) {
-    std::vector<std::string> args{"run", (d / "sweep.json").string(), "--quiet", "--out",
-                                  out.string()};
-    if (resume) args.push_back("--force");
+  const fs::path config = quick_sweep_config(d, 8, 8), out = d / "out";
+  // spmopt run with SPM_SIMD=isa and `flag` (--force, --resume or none): its exit code.
+  auto run = [&](const std::string& isa, const std::string& flag, const std::string& log) {
+    std::vector<std::string> args{"run", config.string(), "--quiet", "--out", out.string()};
+    if (!flag.empty()) args.push_back(flag);
     test::SpmoptProcess p(args, d / log, {{"SPM_SIMD", isa}});
-    EXPECT_EQ(p.wait(), 0) << slurp(d / log);
-    return json::parse(slurp(out / "summary.json"))["store"];
+    return p.wait();
   };
+  auto store = [&] { return json::parse(slurp(out / "summary.json"))["store"]; };
   // One kernel: no warning.
-  json st = run("scalar", false, "a.log");
+  ASSERT_EQ(run("scalar", "", "a.log"), 0) << slurp(d / "a.log");
+  json st = store();
   EXPECT_EQ(st["simd_isas"], json::array({"scalar"}));
   EXPECT_TRUE(st["simd_warning"].is_null());
   // --force starts again: one kernel again. A --resume with another kernel: both, and the
   // warning everywhere.
-  st = run("sse2", true, "b.log");
-  EXPECT_EQ(st["simd_isas"], json::array({"sse2"}));
-  std::vector<std::string> args{
-      "run", (d / "sweep.json").string(), "--quiet", "--out", out.string(), "--resume"};
-  {
-    test::SpmoptProcess p(args, d / "c.log", {{"SPM_SIMD", "scalar"}});
-    ASSERT_EQ(p.wait(), 0) << slurp(d / "c.log");
-  }
-  st = json::parse(slurp(out / "summary.json"))["store"];
+  ASSERT_EQ(run("sse2", "--force", "b.log"), 0) << slurp(d / "b.log");
+  EXPECT_EQ(store()["simd_isas"], json::array({"sse2"}));
+  ASSERT_EQ(run("scalar", "--resume", "c.log"), 0) << slurp(d / "c.log");
+  st = store();
   EXPECT_EQ(st["simd_isas"], json::array({"sse2", "scalar"}));
   ASSERT_TRUE(st["simd_warning"].is_string());
   const std::string w = st["simd_warning"].get<std::string>();
@@ -340,12 +339,8 @@ TEST(HostileSignals, AResumeWithAnotherVectorizedKernelSaysTheStoreMixesThem) {
   EXPECT_NE(slurp(d / "c.log").find("spmopt: warning: " + w), std::string::npos);
   EXPECT_NE(slurp(out / "report.html").find("more than one vectorized kernel"), std::string::npos);
   // The same kernel again: recorded once.
-  {
-    test::SpmoptProcess p(args, d / "e.log", {{"SPM_SIMD", "sse2"}});
-    ASSERT_EQ(p.wait(), 0) << slurp(d / "e.log");
-  }
-  EXPECT_EQ(json::parse(slurp(out / "summary.json"))["store"]["simd_isas"],
-            json::array({"sse2", "scalar"}));
+  ASSERT_EQ(run("sse2", "--resume", "e.log"), 0) << slurp(d / "e.log");
+  EXPECT_EQ(store()["simd_isas"], json::array({"sse2", "scalar"}));
   keep_on_failure(d);
 }
 
@@ -469,12 +464,7 @@ TEST(HostileSignals, ASweepOfSeveralChunksStoppedMidwayResumesReusingEveryStored
   // 13500 points, more than three chunks of kSweepChunk: the resume reads each chunk's stored
   // points back (stored_range), a chunk the stop cut short among them.
   const fs::path d = temp_dir();
-  json cfg = json::parse(slurp(kConfigs + "/atlas_alpha1_alpha2.json"));
-  cfg.erase("workspace");
-  cfg["study"]["vary"]["alpha1_deg"]["steps"] = 150;
-  cfg["study"]["vary"]["alpha2_deg"]["steps"] = 90;
-  std::ofstream(d / "sweep.json") << cfg.dump(1);
-  const fs::path config = d / "sweep.json", out = d / "out";
+  const fs::path config = quick_sweep_config(d, 150, 90), out = d / "out";
   std::size_t stored = 0;
   {
     test::SpmoptProcess p({"run", config.string(), "--out", out.string(), "--threads", "1"},
