@@ -120,3 +120,14 @@ file(WRITE ${_script}
      "  endif()\n"
      "endforeach()\n")
 set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${_script})
+
+# The fronts suite benchmark's table and shares on a known front (bench/fronts_suite.py).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME Bench.FrontsSuiteOnAKnownFront
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/bench/test_fronts_suite.py
+                   $<TARGET_FILE:spmopt>)
+  if(SPM_TEST_ENV)
+    set_tests_properties(Bench.FrontsSuiteOnAKnownFront PROPERTIES ENVIRONMENT "${SPM_TEST_ENV}")
+  endif()
+endif()
