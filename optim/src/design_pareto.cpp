@@ -1,5 +1,6 @@
 #include "spm/optim/design_pareto.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -80,10 +81,13 @@ std::vector<Candidate> DesignMultiObjective::solve(const Scalarization& s,
   ms.starts = 1 + extra_starts;
   ms.seed = seed;
   ms.threads = concurrent() ? 1 : threads_;  // concurrent subproblems: one thread each
-  const OptimizeResult r = optimize(sp, solver_, ms, run_.nested(s.label + "/"));
+  SolverOptions so = solver_;
+  if (s.initial_step > 0) so.nlopt.initial_step = s.initial_step;
+  const OptimizeResult r = optimize(sp, so, ms, run_.nested(s.label + "/"));
   if (r.interrupted) throw Interrupted();
   std::vector<Candidate> out;
   runs_ += r.starts.size();
+  gradient_evals_ += r.gradient_evaluations;
   for (const auto& st : r.starts) failed_runs_ += st.failed ? 1 : 0;
   for (const auto& st : r.starts)
     for (const auto& p : st.history) {
@@ -91,6 +95,12 @@ std::vector<Candidate> DesignMultiObjective::solve(const Scalarization& s,
       out.back().from_failed = st.failed;
     }
   return out;
+}
+
+std::size_t DesignMultiObjective::solve_cost_bound() const {
+  const AlgorithmInfo* a = find_algorithm(solver_.algorithm);
+  const std::size_t n = static_cast<std::size_t>(std::max(1, solver_.max_evals));
+  return a && a->gradient ? n * kGradientEvaluationCost : n;
 }
 
 Candidate DesignMultiObjective::evaluate(const std::vector<double>& x) {

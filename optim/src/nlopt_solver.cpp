@@ -190,6 +190,20 @@ SolveResult solve_nlopt(NlpProblem& p, const std::vector<double>& z0, const Solv
                                                equalities, &c, tol.data()),
                 "equality constraints for " + name);
         }
+        if (opts.nlopt.initial_step > 0) {
+          // A share of each bounded variable's range, also for a variable at or next to a bound:
+          // NLopt's own choice there is 0.75 times the distance to the bound, which freezes a
+          // variable that a warm start left a rounding error away from it.
+          for (nlopt_opt o : {outer.get(), local.get()}) {
+            if (!o) continue;
+            std::vector<double> dx(n);
+            check(nlopt_get_initial_step(o, zr.data(), dx.data()), "the initial step");
+            for (unsigned j = 0; j < n; ++j)
+              if (std::isfinite(lo[j]) && std::isfinite(hi[j]) && hi[j] > lo[j])
+                dx[j] = opts.nlopt.initial_step * (hi[j] - lo[j]);
+            check(nlopt_set_initial_step(o, dx.data()), "the initial step");
+          }
+        }
         // NLopt's random numbers are per thread: seed here, in the thread that solves.
         nlopt_srand(static_cast<unsigned long>(opts.nlopt.seed));
         r = nlopt_optimize(outer.get(), zr.data(), &f);

@@ -56,6 +56,7 @@ std::vector<FieldIssue> SolverOptions::validate() const {
     integer("ipopt.print_level", ipopt.print_level, 0, IpoptSettings::kMaxPrintLevel);
   } else {
     range("nlopt.xtol_rel", nlopt.xtol_rel, {0, 1});
+    range("nlopt.initial_step", nlopt.initial_step, {0, 1});
     range("nlopt.ftol_rel", nlopt.ftol_rel, {0, 1});
     integer("nlopt.population", nlopt.population, 0, 1000000);
   }

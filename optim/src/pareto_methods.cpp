@@ -1,5 +1,6 @@
 #include "spm/optim/pareto_methods.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -314,6 +315,272 @@ void add_subproblem(const Scalarization& s, const std::vector<Candidate>& result
   run.candidates.insert(run.candidates.end(), results.begin(), results.end());
 }
 
+/// The non-dominated feasible candidates (not from failed runs, finite), as indices.
+std::vector<std::size_t> front_indices(const std::vector<Candidate>& cs, int m) {
+  std::vector<ObjectiveVector> f;
+  f.reserve(cs.size());
+  const ObjectiveVector nan(static_cast<std::size_t>(m), std::numeric_limits<double>::quiet_NaN());
+  for (const auto& c : cs) f.push_back(c.feasible && !c.fault ? c.f : nan);
+  return non_dominated(f);
+}
+
+/// A gap of the front between two of its points, with the subproblem that fills it.
+struct Gap {
+  std::size_t a = 0, b = 0;  ///< candidates (a's first objective is the smaller)
+  double score = 0;          ///< the empty radius around the midpoint, normalized objectives
+  ObjectiveVector mid;       ///< the midpoint, raw objectives
+};
+
+/// The gaps of `front` (candidate indices), largest first: for two objectives between
+/// neighbours along the front; for three between each point and its 6 nearest neighbours, each
+/// scored by the distance from the pair's midpoint to the nearest front point (the empty circle
+/// there), in objectives normalized by the front's ideal and nadir. Deterministic.
+std::vector<Gap> front_gaps(const std::vector<Candidate>& cs, std::vector<std::size_t> front, int m,
+                            const ObjectiveVector& lo, const ObjectiveVector& scale) {
+  const std::size_t mm = static_cast<std::size_t>(m);
+  auto norm = [&](std::size_t c, std::size_t k) { return (cs[c].f[k] - lo[k]) / scale[k]; };
+  auto dist2 = [&](std::size_t c, const ObjectiveVector& q) {
+    double d = 0;
+    for (std::size_t k = 0; k < mm; ++k) d += (norm(c, k) - q[k]) * (norm(c, k) - q[k]);
+    return d;
+  };
+  std::sort(front.begin(), front.end(), [&](std::size_t x, std::size_t y) {
+    return cs[x].f < cs[y].f || (cs[x].f == cs[y].f && x < y);
+  });
+  std::vector<std::pair<std::size_t, std::size_t>> pairs;
+  if (m == 2) {
+    for (std::size_t k = 0; k + 1 < front.size(); ++k) pairs.push_back({front[k], front[k + 1]});
+  } else {
+    constexpr std::size_t kNeighbours = 6;
+    for (std::size_t i = 0; i < front.size(); ++i) {
+      ObjectiveVector pi(mm);
+      for (std::size_t k = 0; k < mm; ++k) pi[k] = norm(front[i], k);
+      std::vector<std::pair<double, std::size_t>> d;
+      for (std::size_t j = 0; j < front.size(); ++j)
+        if (j != i) d.push_back({dist2(front[j], pi), j});
+      const std::size_t kn = std::min(kNeighbours, d.size());
+      std::partial_sort(d.begin(), d.begin() + static_cast<long>(kn), d.end());
+      for (std::size_t t = 0; t < kn; ++t) {
+        const std::size_t a = front[i], b = front[d[t].second];
+        pairs.push_back({std::min(a, b), std::max(a, b)});
+      }
+    }
+    std::sort(pairs.begin(), pairs.end());
+    pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+  }
+  std::vector<Gap> gaps;
+  for (const auto& [a, b] : pairs) {
+    Gap g;
+    g.a = a;
+    g.b = b;
+    ObjectiveVector q(mm);
+    g.mid.resize(mm);
+    for (std::size_t k = 0; k < mm; ++k) {
+      q[k] = 0.5 * (norm(a, k) + norm(b, k));
+      g.mid[k] = 0.5 * (cs[a].f[k] + cs[b].f[k]);
+    }
+    double r2 = dist2(a, q);
+    if (m == 3)
+      for (std::size_t c : front) r2 = std::min(r2, dist2(c, q));
+    g.score = std::sqrt(r2);
+    gaps.push_back(std::move(g));
+  }
+  std::stable_sort(gaps.begin(), gaps.end(),
+                   [](const Gap& x, const Gap& y) { return x.score > y.score; });
+  return gaps;
+}
+
+/// The hybrid's anchors: quasi-random starts besides the front's best point for the objective (an
+/// extreme of the front often lies in a basin of its own, at the bounds, that the exploration's
+/// population did not reach).
+constexpr int kAnchorQuasiRandomStarts = 3;
+/// The first step of a solve from a point near its answer (each anchor's second solve), a share
+/// of each variable's range: the solver's default (a quarter) spends a derivative-free budget on
+/// points far from it.
+constexpr double kPolishStep = 0.05;
+constexpr double kGapStep = 0;
+
+/// The hybrid: NSGA-II explores (population x (generations + 1) evaluations), each objective
+/// is then minimized from the front's best point for it (the anchors), and epsilon-constraint
+/// subproblems (the first objective minimized, the others at most the gap's midpoint) are placed
+/// in the largest gaps of the front found so far, `opts.round` at a time, each started from the
+/// gap's end that meets the bounds best, until the budget cannot pay for another. A gap whose
+/// midpoint is within a quarter of its width of an earlier subproblem's target is a hole of the
+/// front (that subproblem found nothing inside) and is not tried again.
+void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads, ParetoRun& run) {
+  const int m = p.objectives();
+  const std::size_t mm = static_cast<std::size_t>(m);
+  const std::size_t cost_bound =
+      p.solve_cost_bound() * static_cast<std::size_t>(opts.starts_per_point);
+  if (cost_bound == 0)
+    throw std::invalid_argument("the hybrid method needs a bound on a solve's cost");
+  const std::size_t budget = static_cast<std::size_t>(opts.evaluations);
+  const std::size_t g0 = p.gradient_evaluations();
+  auto used = [&] {
+    run.gradient_evaluations = p.gradient_evaluations() - g0;
+    return evaluation_cost(run);
+  };
+  // 1. Exploration.
+  run_nsga2(p, opts, threads, run);
+  // 2. Anchors, from the front's best point for each objective.
+  std::vector<std::size_t> front = front_indices(run.candidates, m);
+  if (front.empty()) {
+    run.error = "the exploration found no feasible design";
+    used();
+    return;
+  }
+  std::size_t solved = 0;  // subproblems so far: their labels and seeds
+  auto solve_all = [&](const std::vector<Scalarization>& subs,
+                       const std::vector<std::vector<double>>& starts, bool anchors,
+                       const std::vector<int>& extra = {}) {
+    std::vector<std::vector<Candidate>> results(subs.size());
+    auto one = [&](std::size_t k) {
+      const std::uint64_t seed = derive_seed(opts.seed, (anchors ? 1000 : 0) + solved + k);
+      const int more = k < extra.size() ? extra[k] : 0;
+      results[k] = p.solve(subs[k], starts[k], opts.starts_per_point - 1 + more, seed);
+      if (!anchors)
+        for (auto& c : results[k]) c.subproblem = static_cast<int>(run.solutions.size() + k);
+    };
+    par::in_arena(threads, [&] {
+      if (p.concurrent())
+        par::for_each(subs.size(), one);
+      else
+        for (std::size_t k = 0; k < subs.size(); ++k) one(k);
+    });
+    for (std::size_t k = 0; k < subs.size(); ++k) {
+      if (anchors)
+        run.candidates.insert(run.candidates.end(), results[k].begin(), results[k].end());
+      else
+        add_subproblem(subs[k], results[k], m, run);
+    }
+    if (opts.progress && !anchors)
+      opts.progress(static_cast<int>(run.solutions.size()), static_cast<int>(run.solutions.size()));
+  };
+  // Each objective minimized from the front's two best points for it, then once more from the
+  // best design found for it (a fresh start of the solver near the minimum): the extremes fix
+  // much of the hypervolume and the normalization of every gap.
+  const ObjectiveVector zeros(mm, 0.0), ones(mm, 1.0);
+  auto best_for = [&](int i, const std::vector<std::size_t>& among, std::size_t skip) {
+    std::size_t best = std::numeric_limits<std::size_t>::max();
+    for (std::size_t c : among) {
+      if (c == skip || !run.candidates[c].feasible || run.candidates[c].fault) continue;
+      if (best == std::numeric_limits<std::size_t>::max() ||
+          run.candidates[c].f[static_cast<std::size_t>(i)] <
+              run.candidates[best].f[static_cast<std::size_t>(i)])
+        best = c;
+    }
+    return best;
+  };
+  if (used() + (2 + kAnchorQuasiRandomStarts) * mm * cost_bound <= budget) {
+    std::vector<Scalarization> subs;
+    std::vector<std::vector<double>> starts;
+    std::vector<int> extra;
+    for (int i = 0; i < m; ++i) {
+      const std::size_t b1 = best_for(i, front, std::numeric_limits<std::size_t>::max());
+      const std::size_t b2 = best_for(i, front, b1);
+      for (std::size_t b : {b1, b2}) {
+        if (b == std::numeric_limits<std::size_t>::max()) continue;
+        subs.push_back({unit(m, i),
+                        {},
+                        zeros,
+                        ones,
+                        "anchor " + std::to_string(i) + " start " + std::to_string(starts.size())});
+        starts.push_back(run.candidates[b].x);
+        extra.push_back(b == b1 ? kAnchorQuasiRandomStarts : 0);
+      }
+    }
+    solve_all(subs, starts, true, extra);
+    solved += subs.size();
+    subs.clear();
+    starts.clear();
+    std::vector<std::size_t> all(run.candidates.size());
+    for (std::size_t c = 0; c < all.size(); ++c) all[c] = c;
+    for (int i = 0; i < m; ++i) {
+      const std::size_t b = best_for(i, all, std::numeric_limits<std::size_t>::max());
+      subs.push_back(
+          {unit(m, i), {}, zeros, ones, "anchor " + std::to_string(i) + " again", kPolishStep});
+      starts.push_back(run.candidates[b].x);
+    }
+    solve_all(subs, starts, true);
+    solved += subs.size();
+    for (int i = 0; i < m; ++i) run.anchors.push_back(starts[static_cast<std::size_t>(i)]);
+  }
+  // 3. Gap rounds.
+  std::vector<ObjectiveVector> targets;  // earlier subproblems' midpoints, raw objectives
+  std::vector<double> widths;            // and their gaps' scores, normalized
+  std::vector<ObjectiveVector> target_scale;
+  while (true) {
+    const std::size_t spent = used();
+    if (spent + cost_bound > budget) break;
+    const std::size_t fit =
+        std::min<std::size_t>(static_cast<std::size_t>(opts.round), (budget - spent) / cost_bound);
+    front = front_indices(run.candidates, m);
+    ObjectiveVector lo(mm, kInf), hi(mm, -kInf), scale(mm);
+    for (std::size_t c : front)
+      for (std::size_t k = 0; k < mm; ++k) {
+        lo[k] = std::min(lo[k], run.candidates[c].f[k]);
+        hi[k] = std::max(hi[k], run.candidates[c].f[k]);
+      }
+    for (std::size_t k = 0; k < mm; ++k) scale[k] = hi[k] > lo[k] ? hi[k] - lo[k] : 1.0;
+    run.utopia = lo;
+    run.nadir = hi;
+    std::vector<Scalarization> subs;
+    std::vector<std::vector<double>> starts;
+    for (const Gap& g : front_gaps(run.candidates, front, m, lo, scale)) {
+      if (subs.size() == fit) break;
+      if (g.score < 1e-6) break;  // the front is filled to the solver's precision
+      bool tried = false;
+      for (std::size_t t = 0; t < targets.size() && !tried; ++t) {
+        double d2 = 0;
+        for (std::size_t k = 0; k < mm; ++k) {
+          const double d = (g.mid[k] - targets[t][k]) / scale[k];
+          d2 += d * d;
+        }
+        tried = std::sqrt(d2) < 0.5 * g.score;  // a quarter of the gap's width
+      }
+      if (tried) {
+        ++run.holes_skipped;
+        continue;
+      }
+      // Minimized: the objective along which the gap's ends differ least (normalized); the
+      // others at most the midpoint -- so the bounds cut the gap across its longest extent.
+      std::size_t kmin = 0;
+      double dmin = kInf;
+      for (std::size_t k = 0; k < mm; ++k) {
+        const double d = std::abs(run.candidates[g.a].f[k] - run.candidates[g.b].f[k]) / scale[k];
+        if (d < dmin) {
+          dmin = d;
+          kmin = k;
+        }
+      }
+      Scalarization s;
+      s.label = "gap " + std::to_string(run.solutions.size() + subs.size());
+      s.initial_step = kGapStep;  // 0: the solver default
+      s.shift = lo;
+      s.scale = scale;
+      s.weights = unit(m, static_cast<int>(kmin));
+      for (std::size_t k = 0; k < mm; ++k)
+        if (k != kmin)
+          s.rows.push_back({unit(m, static_cast<int>(k)), (g.mid[k] - lo[k]) / scale[k]});
+      // The end that meets the bounds best.
+      auto excess = [&](std::size_t c) {
+        double e = -kInf;
+        for (std::size_t k = 0; k < mm; ++k)
+          if (k != kmin) e = std::max(e, (run.candidates[c].f[k] - g.mid[k]) / scale[k]);
+        return e;
+      };
+      starts.push_back(run.candidates[excess(g.b) < excess(g.a) ? g.b : g.a].x);
+      subs.push_back(std::move(s));
+      targets.push_back(g.mid);
+    }
+    if (subs.empty()) break;
+    solve_all(subs, starts, false);
+    solved += subs.size();
+  }
+  run.subproblems = static_cast<int>(run.solutions.size());
+  used();
+}
+
 }  // namespace
 
 std::vector<ObjectiveVector> simplex_lattice(int m, int points) {
@@ -339,11 +606,21 @@ std::vector<FieldIssue> ParetoOptions::validate() const {
   auto integer = [&](const char* field, long long v, long long lo, long long hi) {
     check_integer(e, field, v, lo, hi);
   };
-  const bool nsga = method == "nsga2";
+  const bool nsga = method == "nsga2" || method == "hybrid";
   if (!nsga && method != "nnc" && method != "epsilon_constraint" && method != "weighted_sum")
     e.push_back({"method", "unknown Pareto method \"" + method +
-                               "\": expected nnc, epsilon_constraint, weighted_sum or nsga2"});
+                               "\": expected nnc, epsilon_constraint, weighted_sum, nsga2 or "
+                               "hybrid"});
   integer("points", points, nsga ? kMinPopulation : 2, kMaxPoints);
+  integer("evaluations", evaluations, kMinBudget, kMaxBudget);
+  integer("round", round, 1, 1000);
+  if (method == "hybrid" && static_cast<long long>((points + 3) / 4 * 4) * (generations + 1) >
+                                static_cast<long long>(evaluations))
+    e.push_back({"generations", "the hybrid's exploration (population x (generations + 1) = " +
+                                    std::to_string(static_cast<long long>((points + 3) / 4 * 4) *
+                                                   (generations + 1)) +
+                                    " evaluations) exceeds its budget of " +
+                                    std::to_string(evaluations) + " evaluations"});
   integer("starts_per_point", starts_per_point, 1, kMaxStarts);
   if (anchor_starts) integer("anchor_starts", *anchor_starts, 1, kMaxStarts);
   integer("generations", generations, 1, kMaxGenerations);
@@ -359,8 +636,14 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
   ParetoRun run;
   run.method = opts.method;
   const int threads = opts.threads <= 0 ? par::default_concurrency() : opts.threads;
+  const std::size_t g0 = p.gradient_evaluations();
   if (opts.method == "nsga2") {
     run_nsga2(p, opts, threads, run);
+    run.seconds = seconds_since(t0);
+    return run;
+  }
+  if (opts.method == "hybrid") {
+    run_hybrid(p, opts, threads, run);
     run.seconds = seconds_since(t0);
     return run;
   }
@@ -372,6 +655,7 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
   const Anchors an = solve_anchors(p, opts, m, anchor_starts, threads, run);
   if (!run.error.empty()) {  // no normalization: the subproblems cannot be set up
     run.anchors.clear();
+    run.gradient_evaluations = p.gradient_evaluations() - g0;
     run.seconds = seconds_since(t0);
     return run;
   }
@@ -387,6 +671,7 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
       solve_subproblems(p, opts, subs, warm, threads);
   for (std::size_t k = 0; k < results.size(); ++k) add_subproblem(subs[k], results[k], m, run);
   run.subproblems = static_cast<int>(subs.size());
+  run.gradient_evaluations = p.gradient_evaluations() - g0;
   run.seconds = seconds_since(t0);
   return run;
 }

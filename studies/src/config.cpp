@@ -695,32 +695,61 @@ void plausibility(Ctx& ctx, const json& v, const std::string& path) {
   }
 }
 
+/// The hybrid method's defaults: what a Pareto study without `method` or `methods` runs.
+constexpr int kHybridPopulation = 40, kHybridBudget = 2000, kHybridRound = 8;
+/// The share of the hybrid's budget its exploration takes by default (NSGA-II finds the basins;
+/// the rest refines and fills the front).
+constexpr double kHybridExploration = 0.4;
+
+/// The hybrid's default exploration: generations so that population x (generations + 1) is
+/// kHybridExploration of the budget (at least 1).
+int hybrid_generations(int population, int evaluations) {
+  const int pop = std::max(8, (population + 3) / 4 * 4);
+  return std::max(1, static_cast<int>(kHybridExploration * evaluations / pop) - 1);
+}
+
 ParetoMethodConfig parse_method(Ctx& ctx, const json* block, const std::string& path) {
   ParetoMethodConfig mc;
   Obj mo(ctx, block, path);
   if (!mo.ok()) return mc;
-  const auto name = mo.choice("name", true, {"nnc", "epsilon_constraint", "weighted_sum", "nsga2"});
+  const auto name =
+      mo.choice("name", true, {"nnc", "epsilon_constraint", "weighted_sum", "nsga2", "hybrid"});
   if (name) mc.name = *name;
   const bool nsga = name && *name == "nsga2";
-  const std::string points_key = nsga ? "population" : "points";
-  const auto points = int_key(mo, points_key, nsga ? 40 : 21);
-  mo.get(nsga ? "points" : "population", false);
-  if (mo.has(nsga ? "points" : "population"))
-    ctx.error(mo.at(nsga ? "points" : "population"),
-              nsga ? "nsga2 takes \"population\", not \"points\""
-                   : "\"population\" is for nsga2; this method takes \"points\"");
+  const bool hybrid = name && *name == "hybrid";
+  const bool pop = nsga || hybrid;
+  const std::string points_key = pop ? "population" : "points";
+  const auto points = int_key(mo, points_key, nsga ? 40 : hybrid ? kHybridPopulation : 21);
+  mo.get(pop ? "points" : "population", false);
+  if (mo.has(pop ? "points" : "population"))
+    ctx.error(mo.at(pop ? "points" : "population"),
+              pop ? mc.name + " takes \"population\", not \"points\""
+                  : "\"population\" is for nsga2 and hybrid; this method takes \"points\"");
   const auto spp = int_key(mo, "starts_per_point", 1);
   const auto anchor = mo.has("anchor_starts") ? int_key(mo, "anchor_starts", 0) : std::nullopt;
-  if (nsga && mo.has("anchor_starts"))
+  if (pop && mo.has("anchor_starts"))
     ctx.error(mo.at("anchor_starts"),
-              "nsga2 has no anchors: \"anchor_starts\" is for nnc, "
-              "epsilon_constraint and weighted_sum");
+              mc.name +
+                  " has no anchor_starts: it is for nnc, epsilon_constraint and "
+                  "weighted_sum" +
+                  (hybrid ? " (the hybrid's anchors start from its exploration's front, with "
+                            "starts_per_point starts)"
+                          : ""));
   const auto seed = mo.integer("seed", false, 1, 0, std::numeric_limits<long long>::max());
+  const auto evals = int_key(mo, "evaluations", kHybridBudget);
+  const auto round = int_key(mo, "round", kHybridRound);
+  for (const char* k : {"evaluations", "round"})
+    if (!hybrid && mo.has(k)) ctx.error(mo.at(k), "\"" + std::string(k) + "\" is for hybrid only");
+  const bool gens_given = mo.has("generations");
   const auto gens = int_key(mo, "generations", 50);
-  if (!nsga && mo.has("generations"))
-    ctx.error(mo.at("generations"), "\"generations\" is for nsga2 only");
+  if (!pop && gens_given)
+    ctx.error(mo.at("generations"), "\"generations\" is for nsga2 and hybrid");
   json jal;
-  if (!nsga) {
+  if (hybrid && !mo.has("algorithm")) {
+    mo.get("algorithm", false);
+    const json def = {{"name", "nlopt:LN_COBYLA"}, {"max_evals", 30}};
+    jal = parse_algorithm(ctx, &def, mo.at("algorithm"), mc.algorithm);
+  } else if (!nsga) {
     jal = parse_algorithm(ctx, mo.get("algorithm", true), mo.at("algorithm"), mc.algorithm);
   } else if (mo.has("algorithm")) {
     mo.get("algorithm", false);
@@ -732,7 +761,10 @@ ParetoMethodConfig parse_method(Ctx& ctx, const json* block, const std::string& 
   if (spp) mc.starts_per_point = static_cast<int>(*spp);
   if (anchor) mc.anchor_starts = static_cast<int>(*anchor);
   if (seed) mc.seed = static_cast<std::uint64_t>(*seed);
+  if (evals) mc.evaluations = static_cast<int>(*evals);
+  if (round) mc.round = static_cast<int>(*round);
   if (gens) mc.generations = static_cast<int>(*gens);
+  if (hybrid && !gens_given) mc.generations = hybrid_generations(mc.points, mc.evaluations);
   if (name) {  // the ranges: ParetoOptions::validate(), at this block's keys
     optim::ParetoOptions po;
     po.method = mc.name;
@@ -740,12 +772,21 @@ ParetoMethodConfig parse_method(Ctx& ctx, const json* block, const std::string& 
     po.starts_per_point = mc.starts_per_point;
     po.anchor_starts = mc.anchor_starts;
     po.generations = mc.generations;
+    po.evaluations = mc.evaluations;
+    po.round = mc.round;
     report_issues(ctx, mo, po.validate(), {{"points", points_key}});
   }
   mc.resolved = {{"name", mc.name}, {"seed", mc.seed}};
   if (nsga) {
     mc.resolved["population"] = mc.points;
     mc.resolved["generations"] = mc.generations;
+  } else if (hybrid) {
+    mc.resolved["evaluations"] = mc.evaluations;
+    mc.resolved["population"] = mc.points;
+    mc.resolved["generations"] = mc.generations;
+    mc.resolved["round"] = mc.round;
+    mc.resolved["starts_per_point"] = mc.starts_per_point;
+    mc.resolved["algorithm"] = jal;
   } else {
     mc.resolved["points"] = mc.points;
     mc.resolved["starts_per_point"] = mc.starts_per_point;
@@ -826,10 +867,15 @@ ParetoConfig parse_pareto(Ctx& ctx, Obj& study, json& jstudy) {
   parse_constraints(ctx, study, jstudy, pc.constraints);
   parse_compare_without(ctx, study, jstudy, pc);
   const bool one = study.has("method"), many = study.has("methods");
-  if (one == many)
-    ctx.error(study.at("method"),
-              "give \"method\" (one) or \"methods\" (a list), exactly one of them");
+  if (one && many)
+    ctx.error(study.at("method"), "give \"method\" (one) or \"methods\" (a list), not both");
   json jm = json::array();
+  if (!one && !many) {  // the default: the hybrid with its defaults
+    const json def = {{"name", "hybrid"}};
+    pc.methods.push_back(parse_method(ctx, &def, study.at("method")));
+    pc.methods.back().path = study.at("method");
+    jm.push_back(pc.methods.back().resolved);
+  }
   if (one) {
     pc.methods.push_back(parse_method(ctx, study.get("method", false), study.at("method")));
     pc.methods.back().path = study.at("method");

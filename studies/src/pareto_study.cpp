@@ -87,6 +87,8 @@ bool run_method(const ParetoConfig& pc, const ParetoMethodConfig& mc, std::size_
     po.seed = mc.seed;
     po.threads = threads;
     po.generations = mc.generations;
+    po.evaluations = mc.evaluations;
+    po.round = mc.round;
     const bool tty = ::isatty(STDOUT_FILENO) != 0;
     std::mutex print;
     if (!opts.quiet)

@@ -69,6 +69,11 @@ struct NloptSettings {
   double ftol_rel = 0;     ///< nlopt_set_ftol_rel, in [0, 1] (0: off)
   int population = 0;      ///< nlopt_set_population, >= 0 (0: NLopt's default)
   std::uint64_t seed = 1;  ///< nlopt_srand (set in the thread that solves)
+  /// The derivative-free algorithms' first step, as a share of each bounded variable's range,
+  /// in [0, 1] (nlopt_set_initial_step); 0: NLopt's choice (a quarter of the range, but 0.75
+  /// times the distance to a bound near one, which all but freezes a variable a rounding error
+  /// away from its bound). A small one suits a start near the answer.
+  double initial_step = 0;
 };
 
 /// Ipopt's own settings (docs/CONFIG.md, "algorithm"): used when the algorithm is "ipopt".

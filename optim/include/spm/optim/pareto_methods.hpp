@@ -1,7 +1,9 @@
 // Multi-objective methods (all objectives minimized): scalarizations solved as single-objective
 // subproblems -- weighted sum, epsilon-constraint, normalized normal constraint (NNC, Messac
-// 2003) -- and NSGA-II through pagmo. Generic over the problem, so that the methods are tested on
-// known fronts (ZDT) as well as run on the mechanism.
+// 2003) --, NSGA-II through pagmo, and a hybrid of both on a budget (NSGA-II's exploration, then
+// epsilon-constraint subproblems from its extremes and in the largest gaps of the front). Generic
+// over the problem, so that the methods are tested on known fronts (ZDT) as well as run on the
+// mechanism.
 #pragma once
 
 #include <cstdint>
@@ -33,6 +35,9 @@ struct Scalarization {
   std::vector<std::pair<ObjectiveVector, double>> rows;
   ObjectiveVector shift, scale;
   std::string label;  ///< a name unique within the run ("anchor 0", "subproblem 7")
+  /// The solver's first step as a share of each variable's range (NloptSettings::initial_step)
+  /// when the start is near the answer; 0: the problem's own setting.
+  double initial_step = 0;
 };
 
 class MultiObjectiveProblem {
@@ -54,14 +59,27 @@ class MultiObjectiveProblem {
   virtual std::optional<std::vector<Candidate>> finished_evaluations() { return std::nullopt; }
   /// Called when NSGA-II's run has finished (to mark it so durably).
   virtual void evaluations_finished() {}
+  /// The most one start of solve() can cost, in model evaluations (an evaluation with its
+  /// gradient counted as kGradientEvaluationCost); 0 when unknown (the hybrid method needs it).
+  virtual std::size_t solve_cost_bound() const { return 0; }
+  /// The gradient evaluations of every solve() so far (0 for a derivative-free problem).
+  virtual std::size_t gradient_evaluations() const { return 0; }
 };
+
+/// What an evaluation with its exact gradient costs, in plain evaluations of the model: the
+/// 8-direction gradient of every metric costs 8.4 times one evaluation with the split
+/// (bench_core: BM_PaperTrajectoryGradient / BM_PaperTrajectoryWithSplit), rounded up. Budgets
+/// (the hybrid method's `evaluations`) and the fronts suite's cost column count by it.
+constexpr std::size_t kGradientEvaluationCost = 9;
 
 struct ParetoOptions {
   static constexpr int kMaxPoints = 10000, kMaxStarts = 100, kMaxGenerations = 100000;
   static constexpr int kMinPopulation = 8;  ///< NSGA-II's smallest population
-  std::string method = "nnc";  ///< "nnc", "epsilon_constraint", "weighted_sum", "nsga2"
-  /// Subproblems (scalarizations), in [2, kMaxPoints]; or NSGA-II's population, in
-  /// [kMinPopulation, kMaxPoints].
+  static constexpr int kMinBudget = 100, kMaxBudget = 100000000;
+  /// "nnc", "epsilon_constraint", "weighted_sum", "nsga2", "hybrid"
+  std::string method = "nnc";
+  /// Subproblems (scalarizations), in [2, kMaxPoints]; or NSGA-II's population (also the
+  /// hybrid's exploration), in [kMinPopulation, kMaxPoints].
   int points = 21;
   int starts_per_point = 1;  ///< in [1, kMaxStarts]
   /// Starts of each anchor's first solve (each objective minimized alone), in [1, kMaxStarts];
@@ -71,6 +89,13 @@ struct ParetoOptions {
   std::uint64_t seed = 1;
   int threads = 0;        ///< >= 0 (0: all cores)
   int generations = 100;  ///< NSGA-II, in [1, kMaxGenerations]
+  /// The hybrid's budget, in model evaluations (gradient ones counted at their cost), in
+  /// [kMinBudget, kMaxBudget]: its exploration takes population x (generations + 1) of it, each
+  /// anchor and gap subproblem at most the problem's solve_cost_bound() per start.
+  int evaluations = 2000;
+  /// The hybrid's gap subproblems per round (solved together; a fixed number, so that the
+  /// rounds do not depend on the thread count), in [1, 1000].
+  int round = 8;
   /// Called after each subproblem (done, total); from worker threads, possibly concurrently.
   std::function<void(int, int)> progress;
   /// Every problem, each with its field ("method", "points", ...); run_pareto() throws on any.
@@ -90,8 +115,19 @@ struct ParetoRun {
   /// Per subproblem: the index in `candidates` of its solution (feasible, its rows met to 1e-6,
   /// the least scalarized objective, not from a failed solver run), or -1.
   std::vector<long> solutions;
+  /// How many of the candidates also computed the exact gradient (each costs
+  /// kGradientEvaluationCost plain ones).
+  std::size_t gradient_evaluations = 0;
+  /// The hybrid's gap subproblems that were skipped as holes of the front: a subproblem at the
+  /// same gap found nothing inside it (the front is not connected there).
+  int holes_skipped = 0;
   double seconds = 0;
 };
+
+/// A run's cost in model evaluations: its candidates, a gradient evaluation at its cost.
+inline std::size_t evaluation_cost(const ParetoRun& r) {
+  return r.candidates.size() + (kGradientEvaluationCost - 1) * r.gradient_evaluations;
+}
 
 /// Runs `opts.method` on `p`. Deterministic for a seed, whatever the thread count.
 ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts);

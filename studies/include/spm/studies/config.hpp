@@ -60,12 +60,14 @@ struct OptimizeConfig {
 
 /// One method of a Pareto study.
 struct ParetoMethodConfig {
-  std::string name;  ///< nnc, epsilon_constraint, weighted_sum, nsga2
-  int points = 21;   ///< subproblems (NSGA-II: the population)
+  std::string name;  ///< nnc, epsilon_constraint, weighted_sum, nsga2, hybrid
+  int points = 21;   ///< subproblems (NSGA-II and the hybrid: the population)
   int starts_per_point = 1;
   std::optional<int> anchor_starts;  ///< each anchor's starts; default starts_per_point + 3
   std::uint64_t seed = 1;
-  int generations = 50;      ///< NSGA-II
+  int generations = 50;      ///< NSGA-II (the hybrid: its exploration)
+  int evaluations = 2000;    ///< the hybrid's budget (model evaluations)
+  int round = 8;             ///< the hybrid's gap subproblems per round
   OptimizeConfig algorithm;  ///< the subproblems' solver (not for NSGA-II)
   nlohmann::json resolved;
   std::string path;  ///< its JSON pointer in the config ("/study/method", "/study/methods/2")
