@@ -161,4 +161,98 @@ std::size_t knee(const std::vector<ObjectiveVector>& front) {
   return best;
 }
 
+namespace {
+bool finite(const ObjectiveVector& p) {
+  return std::all_of(p.begin(), p.end(), [](double v) { return std::isfinite(v); });
+}
+
+/// The points normalized by (f - lo) / (hi - lo), a span that is not positive taken as 1.
+std::vector<ObjectiveVector> normalized(const std::vector<ObjectiveVector>& f,
+                                        const ObjectiveVector& lo, const ObjectiveVector& hi) {
+  std::vector<ObjectiveVector> out;
+  out.reserve(f.size());
+  for (const auto& p : f) {
+    if (p.size() != lo.size() || p.size() != hi.size())
+      throw std::invalid_argument("front point and normalization of different dimensions");
+    ObjectiveVector q(p.size());
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const double span = hi[i] - lo[i];
+      q[i] = (p[i] - lo[i]) / (span > 0 ? span : 1.0);
+    }
+    out.push_back(std::move(q));
+  }
+  return out;
+}
+
+double distance(const ObjectiveVector& a, const ObjectiveVector& b) {
+  double s = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) s += (a[i] - b[i]) * (a[i] - b[i]);
+  return std::sqrt(s);
+}
+}  // namespace
+
+std::optional<FrontGap> largest_gap(const std::vector<ObjectiveVector>& front,
+                                    const ObjectiveVector& lo, const ObjectiveVector& hi) {
+  const std::vector<ObjectiveVector> q = normalized(front, lo, hi);
+  std::vector<std::size_t> idx;
+  for (std::size_t i = 0; i < front.size(); ++i)
+    if (finite(front[i])) idx.push_back(i);
+  if (idx.size() < 2) return std::nullopt;
+  FrontGap g;
+  g.distance = -1;
+  if (lo.size() == 2) {
+    std::stable_sort(idx.begin(), idx.end(),
+                     [&](std::size_t a, std::size_t b) { return q[a] < q[b]; });
+    for (std::size_t k = 1; k < idx.size(); ++k) {
+      const double d = distance(q[idx[k - 1]], q[idx[k]]);
+      if (d > g.distance) g = {d, idx[k - 1], idx[k]};
+    }
+    return g;
+  }
+  for (std::size_t i : idx) {
+    double nearest = std::numeric_limits<double>::infinity();
+    std::size_t nj = i;
+    for (std::size_t j : idx) {
+      if (j == i) continue;
+      const double d = distance(q[i], q[j]);
+      if (d < nearest) {
+        nearest = d;
+        nj = j;
+      }
+    }
+    if (nearest > g.distance) g = {nearest, i, nj};
+  }
+  return g;
+}
+
+FrontHoles front_holes(const std::vector<ObjectiveVector>& method_front,
+                       const std::vector<ObjectiveVector>& merged_front, const ObjectiveVector& lo,
+                       const ObjectiveVector& hi, double threshold) {
+  const std::vector<ObjectiveVector> qm = normalized(method_front, lo, hi),
+                                     qf = normalized(merged_front, lo, hi);
+  std::vector<std::size_t> mine;
+  for (std::size_t j = 0; j < method_front.size(); ++j)
+    if (finite(method_front[j])) mine.push_back(j);
+  FrontHoles h;
+  for (std::size_t i = 0; i < merged_front.size(); ++i) {
+    if (!finite(merged_front[i])) continue;
+    double nearest = std::numeric_limits<double>::infinity();
+    for (std::size_t j : mine) nearest = std::min(nearest, distance(qf[i], qm[j]));
+    if (!(nearest > threshold)) continue;
+    const ObjectiveVector& p = merged_front[i];
+    if (h.count == 0) {
+      h.lo = p;
+      h.hi = p;
+    }
+    for (std::size_t k = 0; k < p.size(); ++k) {
+      h.lo[k] = std::min(h.lo[k], p[k]);
+      h.hi[k] = std::max(h.hi[k], p[k]);
+    }
+    ++h.count;
+    h.largest_distance = std::max(h.largest_distance, nearest);
+    h.points.push_back(i);
+  }
+  return h;
+}
+
 }  // namespace spm::optim

@@ -1,4 +1,5 @@
-// Dominance, non-dominated filtering, hypervolume, spacing and knee against hand-computed cases.
+// Dominance, non-dominated filtering, hypervolume, spacing, knee, largest gap and holes against
+// hand-computed cases.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -120,6 +121,94 @@ TEST(Pareto, PaddedNadirSpacingAndKnee) {
   // (2, 2) is (1/3, 0.2); distances to x + y = 1: (1 - 0.5667)/sqrt2 and (1 - 0.5333)/sqrt2.
   EXPECT_EQ(knee(f), 2u);
   EXPECT_EQ(knee({{0, 1, 1}, {1, 0, 1}, {1, 1, 0}, {0.2, 0.2, 0.2}}), 3u);
+}
+
+/// Points i = 0..n on the line f = (i, 2 (n - i)): normalized by lo = 0, hi = (n, 2 n) they lie
+/// 1/n apart in each objective, sqrt(2)/n apart.
+std::vector<ObjectiveVector> line_front(int n) {
+  std::vector<ObjectiveVector> f;
+  for (int i = 0; i <= n; ++i) f.push_back({double(i), 2.0 * (n - i)});
+  return f;
+}
+
+TEST(Pareto, LargestGapOfTwoObjectivesIsBetweenTheNeighboursOfARemovedPoint) {
+  // 0..10 without 4, in shuffled order: the gap is between 3 and 5, 2 steps of sqrt(2)/10.
+  std::vector<ObjectiveVector> f = line_front(10);
+  f.erase(f.begin() + 4);
+  std::mt19937 rng(7);
+  std::shuffle(f.begin(), f.end(), rng);
+  const auto at = [&](double x) {
+    return std::size_t(std::find_if(f.begin(), f.end(), [&](const auto& p) { return p[0] == x; }) -
+                       f.begin());
+  };
+  auto g = largest_gap(f, {0, 0}, {10, 20});
+  ASSERT_TRUE(g);
+  EXPECT_NEAR(g->distance, 2 * std::sqrt(2.0) / 10, 1e-15);
+  EXPECT_EQ(g->a, at(3));
+  EXPECT_EQ(g->b, at(5));
+  // Another normalization (a wider reference front): twice the ranges, half the distance.
+  g = largest_gap(f, {-10, 0}, {10, 40});
+  ASSERT_TRUE(g);
+  EXPECT_NEAR(g->distance, std::sqrt(2.0) / 10, 1e-15);
+  // Non-finite points are skipped; fewer than two points have no gap.
+  f.push_back({NAN, 1});
+  EXPECT_NEAR(largest_gap(f, {0, 0}, {10, 20})->distance, 2 * std::sqrt(2.0) / 10, 1e-15);
+  EXPECT_FALSE(largest_gap({{1, 2}}, {0, 0}, {1, 1}));
+  EXPECT_FALSE(largest_gap({}, {0, 0}, {1, 1}));
+  EXPECT_FALSE(largest_gap({{1, 2}, {INFINITY, 0}}, {0, 0}, {1, 1}));
+  // Two points: their distance; a zero range counts as 1.
+  EXPECT_NEAR(largest_gap({{0, 5}, {3, 5}}, {0, 5}, {3, 5})->distance, 1.0, 1e-15);
+}
+
+TEST(Pareto, LargestGapOfThreeObjectivesIsTheLargestNearestNeighbourDistance) {
+  // The lattice (i, j, 10 - i - j) / 10 with i <= 5 on the plane x + y + z = 1 (every point
+  // sqrt(2)/10 from its nearest) and the isolated vertex (1, 0, 0), nearest to (0.5, 0.2, 0.3)
+  // and (0.5, 0.3, 0.2): sqrt(0.25 + 0.04 + 0.09). Objectives scaled by 1, 3 and 100.
+  std::vector<ObjectiveVector> f;
+  for (int i = 0; i <= 5; ++i)
+    for (int j = 0; i + j <= 10; ++j)
+      f.push_back({i / 10.0, 3 * j / 10.0, 100 * (10 - i - j) / 10.0});
+  f.insert(f.begin() + 7, ObjectiveVector{1, 0, 0});
+  const auto g = largest_gap(f, {0, 0, 0}, {1, 3, 100});
+  ASSERT_TRUE(g);
+  EXPECT_NEAR(g->distance, std::sqrt(0.38), 1e-14);
+  EXPECT_EQ(g->a, 7u);
+  EXPECT_NEAR(f[g->b][0], 0.5, 1e-15);
+  EXPECT_TRUE(std::abs(f[g->b][1] - 0.6) < 1e-12 || std::abs(f[g->b][1] - 0.9) < 1e-12)
+      << f[g->b][1];
+  // Without the vertex: the lattice spacing.
+  f.erase(f.begin() + 7);
+  EXPECT_NEAR(largest_gap(f, {0, 0, 0}, {1, 3, 100})->distance, std::sqrt(2.0) / 10, 1e-14);
+}
+
+TEST(Pareto, FrontHolesAreTheMergedPointsFartherThanTheThresholdFromTheMethodsFront) {
+  // Merged: 0..20 on the line, sqrt(2)/20 apart normalized. The method has 0..10: point i > 10
+  // lies (i - 10) sqrt(2)/20 from it, above 0.1 for i >= 12 (9 points), at most sqrt(2)/2.
+  const std::vector<ObjectiveVector> merged = line_front(20);
+  const std::vector<ObjectiveVector> half(merged.begin(), merged.begin() + 11);
+  const ObjectiveVector lo = {0, 0}, hi = {20, 40};
+  FrontHoles h = front_holes(half, merged, lo, hi, 0.1);
+  EXPECT_EQ(h.count, 9u);
+  EXPECT_NEAR(h.largest_distance, std::sqrt(2.0) / 2, 1e-15);
+  EXPECT_EQ(h.lo, (ObjectiveVector{12, 0}));
+  EXPECT_EQ(h.hi, (ObjectiveVector{20, 16}));
+  ASSERT_EQ(h.points.size(), 9u);
+  EXPECT_EQ(h.points.front(), 12u);
+  EXPECT_EQ(h.points.back(), 20u);
+  // All of them, or every other one (each missing point sqrt(2)/20 < 0.1 from one it has): none.
+  h = front_holes(merged, merged, lo, hi, 0.1);
+  EXPECT_EQ(h.count, 0u);
+  EXPECT_EQ(h.largest_distance, 0.0);
+  EXPECT_TRUE(h.lo.empty());
+  std::vector<ObjectiveVector> every_other;
+  for (std::size_t i = 0; i < merged.size(); i += 2) every_other.push_back(merged[i]);
+  EXPECT_EQ(front_holes(every_other, merged, lo, hi, 0.1).count, 0u);
+  // ... but with a threshold below sqrt(2)/20 the 10 odd points are holes.
+  EXPECT_EQ(front_holes(every_other, merged, lo, hi, 0.07).count, 10u);
+  // An empty method front misses everything, infinitely far.
+  h = front_holes({}, merged, lo, hi, 0.1);
+  EXPECT_EQ(h.count, merged.size());
+  EXPECT_TRUE(std::isinf(h.largest_distance));
 }
 
 }  // namespace

@@ -1,8 +1,10 @@
 // Multi-objective building blocks (all objectives minimized): dominance, the non-dominated set
-// with duplicates removed, hypervolume (pagmo's exact algorithms), spacing, the knee point.
+// with duplicates removed, hypervolume (pagmo's exact algorithms), spacing, the knee point, how
+// well a front is filled (its largest gap, the stretches of another front it misses).
 #pragma once
 
 #include <cstddef>
+#include <optional>
 #include <vector>
 
 namespace spm::optim {
@@ -31,5 +33,40 @@ double spacing(const std::vector<ObjectiveVector>& front);
 /// The knee: after normalizing by the range, the point farthest from the line (two objectives)
 /// or plane (three) through the extreme points, on the side of the ideal point.
 std::size_t knee(const std::vector<ObjectiveVector>& front);
+
+/// The largest gap of a front, in normalized objectives, and the two points it lies between.
+struct FrontGap {
+  double distance = 0;       ///< Euclidean, in objectives normalized by (f - lo) / (hi - lo)
+  std::size_t a = 0, b = 0;  ///< indices into the front of the two points
+};
+
+/// The largest gap between neighbouring points of `front`, in objectives normalized by
+/// (f - lo) / (hi - lo) per objective (lo, hi: the normalization's ideal and nadir; an objective
+/// with hi <= lo is divided by 1). Two objectives: the points sorted by the first objective (then
+/// the second), the largest Euclidean distance between consecutive ones (a before b in that
+/// order). Three or more: the largest nearest-neighbour distance, i.e. of each point's distance to
+/// its nearest other point the largest (a that point, b its nearest neighbour); this measures
+/// isolated points, not the diameter of an empty region. Points with a non-finite objective are
+/// skipped; ties go to the first in order. None for fewer than two points.
+std::optional<FrontGap> largest_gap(const std::vector<ObjectiveVector>& front,
+                                    const ObjectiveVector& lo, const ObjectiveVector& hi);
+
+/// The points of a merged front that a method's front misses (front_holes).
+struct FrontHoles {
+  std::size_t count = 0;            ///< merged-front points farther than the threshold
+  double largest_distance = 0;      ///< the largest such distance (normalized; infinite when the
+                                    ///< method's front is empty)
+  ObjectiveVector lo, hi;           ///< per objective the min and max over those points (the
+                                    ///< fronts' own units; empty when count is 0)
+  std::vector<std::size_t> points;  ///< their indices into the merged front, ascending
+};
+
+/// The points of `merged_front` whose Euclidean distance to the nearest point of `method_front`
+/// exceeds `threshold`, both normalized as in largest_gap: the stretches of the front the method
+/// misses while other methods fill them. With an empty method front every finite merged point
+/// counts, at an infinite distance. Points with a non-finite objective are skipped.
+FrontHoles front_holes(const std::vector<ObjectiveVector>& method_front,
+                       const std::vector<ObjectiveVector>& merged_front, const ObjectiveVector& lo,
+                       const ObjectiveVector& hi, double threshold);
 
 }  // namespace spm::optim
