@@ -44,7 +44,17 @@ struct MethodOutcome {
   /// Why its front is not to be trusted (mostly faults or failed runs, no feasible design), or
   /// empty: its hypervolume share is then not shown as a result.
   std::string warning;
+  /// The largest gap of its front in normalized objectives (indices into `front`), if any.
+  std::optional<optim::FrontGap> gap;
+  /// The merged-front points it misses (indices into the merged front), see kHoleThreshold.
+  optim::FrontHoles holes;
 };
+
+/// A method misses a stretch of the front when a merged-front point lies farther than this from
+/// every point of the method's front, in objectives normalized by the front's range (ideal to
+/// nadir): a stretch wider than 10% of the range. Closer, the method's own points still show the
+/// trade-off there (its largest gap tells finer unevenness); farther, only other methods do.
+constexpr double kHoleThreshold = 0.1;
 
 /// A method whose evaluations are mostly faults, or whose solver runs mostly failed, explored
 /// little of the design space: its front says more about the failures than about the designs.
@@ -149,12 +159,32 @@ struct MergedFront {
   optim::ObjectiveVector base_f;
   std::vector<std::size_t> dominating;  ///< front indices that dominate the design block
   long knee = -1;
+  /// The normalization of gaps and holes (minimized coordinates): the ideal and nadir of the
+  /// reference front, or else of the merged front; empty when there is neither.
+  optim::ObjectiveVector gap_lo, gap_hi;
+  std::string gap_normalization;       ///< "reference_front", "merged_front" or empty
+  std::optional<optim::FrontGap> gap;  ///< the merged front's largest gap (indices into front)
 };
 
+/// The ideal and nadir of a non-empty set of points (minimized coordinates).
+void ideal_nadir(const std::vector<optim::ObjectiveVector>& f, optim::ObjectiveVector& lo,
+                 optim::ObjectiveVector& hi) {
+  lo = f.front();
+  hi = f.front();
+  for (const auto& p : f)
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      lo[i] = std::min(lo[i], p[i]);
+      hi[i] = std::max(hi[i], p[i]);
+    }
+}
+
 /// Every feasible evaluation of every method, non-dominated, duplicates once; each method's
-/// hypervolume and spacing against the same reference point.
+/// hypervolume and spacing against the same reference point, its largest gap and holes in
+/// objectives normalized by the reference front (when it is of this problem: `own_problem`
+/// false for the comparison without some bounds) or else by the merged front.
 MergedFront merge_fronts(const ParetoConfig& pc, const optim::ProblemSpec& spec,
-                         std::vector<MethodOutcome>& outs, const std::string& ref_warning = "") {
+                         std::vector<MethodOutcome>& outs, const std::string& ref_warning = "",
+                         bool own_problem = true) {
   const std::size_t m = pc.objectives.size();
   MergedFront mf;
   mf.ref_warning = ref_warning;
@@ -221,11 +251,67 @@ MergedFront merge_fronts(const ParetoConfig& pc, const optim::ProblemSpec& spec,
   }
   mf.knee =
       sorted_f.size() >= 2 ? static_cast<long>(optim::knee(sorted_f)) : (sorted_f.empty() ? -1 : 0);
+  // How well the fronts are filled, all in one normalization.
+  std::vector<optim::ObjectiveVector> ref_nd;
+  if (own_problem)
+    for (std::size_t i : optim::non_dominated(ref_front)) ref_nd.push_back(ref_front[i]);
+  if (!ref_nd.empty()) {
+    ideal_nadir(ref_nd, mf.gap_lo, mf.gap_hi);
+    mf.gap_normalization = "reference_front";
+  } else if (!sorted_f.empty()) {
+    ideal_nadir(sorted_f, mf.gap_lo, mf.gap_hi);
+    mf.gap_normalization = "merged_front";
+  }
+  if (!mf.gap_lo.empty()) {
+    mf.gap = optim::largest_gap(sorted_f, mf.gap_lo, mf.gap_hi);
+    for (auto& o : outs) {
+      std::vector<optim::ObjectiveVector> fr;
+      for (std::size_t i : o.front) fr.push_back(o.run.candidates[i].f);
+      o.gap = optim::largest_gap(fr, mf.gap_lo, mf.gap_hi);
+      o.holes = optim::front_holes(fr, sorted_f, mf.gap_lo, mf.gap_hi, kHoleThreshold);
+    }
+  }
   return mf;
+}
+
+/// The objective-space range of a method's holes, natural units: per objective (min, max).
+std::vector<std::pair<double, double>> holes_range(const ParetoConfig& pc,
+                                                   const optim::FrontHoles& h) {
+  std::vector<std::pair<double, double>> r;
+  if (h.count == 0) return r;
+  const optim::ObjectiveVector a = natural_units(pc.objectives, h.lo),
+                               b = natural_units(pc.objectives, h.hi);
+  for (std::size_t i = 0; i < a.size(); ++i)
+    r.push_back({std::min(a[i], b[i]), std::max(a[i], b[i])});
+  return r;
+}
+
+/// The terminal's and front.json's words for a method's holes (empty: none).
+std::string holes_warning(const ParetoConfig& pc, const MethodOutcome& o, std::size_t merged) {
+  if (o.holes.count == 0) return "";
+  std::string w = "its front misses " + std::to_string(o.holes.count) + " of the " +
+                  std::to_string(merged) + " merged-front points, with ";
+  const auto r = holes_range(pc, o.holes);
+  for (std::size_t i = 0; i < r.size(); ++i)
+    w += std::string(i ? (i + 1 == r.size() ? " and " : ", ") : "") + pc.objectives[i].metric +
+         " between " + fmtg(r[i].first, 6) + " and " + fmtg(r[i].second, 6);
+  w += std::isfinite(o.holes.largest_distance)
+           ? " (up to " + fmtg(o.holes.largest_distance, 3) +
+                 " from its nearest point in normalized objectives)"
+           : std::string(" (it has no front)");
+  return w + ": other methods fill them";
 }
 
 const optim::Candidate& candidate(const std::vector<MethodOutcome>& outs, const FrontPoint& p) {
   return outs[p.method].run.candidates[p.cand];
+}
+
+/// The merged front's points (minimized coordinates), in its order.
+std::vector<optim::ObjectiveVector> front_f(const std::vector<MethodOutcome>& outs,
+                                            const MergedFront& mf) {
+  std::vector<optim::ObjectiveVector> f;
+  for (const FrontPoint& p : mf.front) f.push_back(outs[p.method].run.candidates[p.cand].f);
+  return f;
 }
 
 /// Each front design as a design block: the fixed keys from the config's, the free ones from x.
@@ -248,10 +334,39 @@ json share_json(double hv, double whole, const std::string& warning = "") {
   return s && warning.empty() ? json(*s) : json(nullptr);
 }
 
-json methods_json(const std::vector<MethodOutcome>& outs, double hv_merged,
-                  double hv_reference = 0) {
+/// A number, or null where it is not finite.
+json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+/// A front's largest gap (a number, or null) and the two points it lies between (natural
+/// units, or null); `f` the front's points (minimized coordinates).
+std::pair<json, json> gap_json(const ParetoConfig& pc, const std::optional<optim::FrontGap>& g,
+                               const std::vector<optim::ObjectiveVector>& f) {
+  if (!g || !std::isfinite(g->distance)) return {json(nullptr), json(nullptr)};
+  auto natural = [&](const optim::ObjectiveVector& v) {
+    json a = json::array();
+    for (double x : natural_units(pc.objectives, v)) a.push_back(finite_or_null(x));
+    return a;
+  };
+  return {json(g->distance), json::array({natural(f[g->a]), natural(f[g->b])})};
+}
+
+json methods_json(const ParetoConfig& pc, const std::vector<MethodOutcome>& outs,
+                  std::size_t merged_points, double hv_merged, double hv_reference = 0) {
   json jmethods = json::array();
-  for (const auto& o : outs)
+  for (const auto& o : outs) {
+    std::vector<optim::ObjectiveVector> fr;
+    for (std::size_t i : o.front) fr.push_back(o.run.candidates[i].f);
+    const auto [gap, between] = gap_json(pc, o.gap, fr);
+    json holes = nullptr;
+    if (o.holes.count > 0) {
+      json range = json::array();
+      for (const auto& [a, b] : holes_range(pc, o.holes))
+        range.push_back({finite_or_null(a), finite_or_null(b)});
+      holes = {{"count", o.holes.count},
+               {"largest_distance", finite_or_null(o.holes.largest_distance)},
+               {"range", range},
+               {"warning", holes_warning(pc, o, merged_points)}};
+    }
     jmethods.push_back(
         {{"method", o.name},
          {"evaluations", o.run.candidates.size()},
@@ -266,8 +381,12 @@ json methods_json(const std::vector<MethodOutcome>& outs, double hv_merged,
          {"anchor_starts", o.run.anchor_starts > 0 ? json(o.run.anchor_starts) : json(nullptr)},
          {"warning", o.warning.empty() ? json(nullptr) : json(o.warning)},
          {"spacing", o.spacing},
+         {"largest_gap", gap},
+         {"largest_gap_between", between},
+         {"holes", holes},
          {"seconds", o.run.seconds},
          {"error", o.error.empty() ? json(nullptr) : json(o.error)}});
+  }
   return jmethods;
 }
 
@@ -277,6 +396,7 @@ json front_json(const StudyConfig& cfg, const std::vector<MethodOutcome>& outs,
                 double seconds, int sig) {
   const ParetoConfig& pc = *cfg.pareto;
   auto natural = [&](const optim::ObjectiveVector& f) { return natural_units(pc.objectives, f); };
+  const auto [merged_gap, merged_between] = gap_json(pc, mf.gap, front_f(outs, mf));
   json jfront = json::array();
   for (std::size_t k = 0; k < mf.front.size(); ++k) {
     const FrontPoint& p = mf.front[k];
@@ -307,7 +427,12 @@ json front_json(const StudyConfig& cfg, const std::vector<MethodOutcome>& outs,
                   {"points", pc.reference_front.size()},
                   {"hypervolume", mf.hv_reference},
                   {"merged_share", share_json(mf.hv_merged, mf.hv_reference)}}},
-      {"methods", methods_json(outs, mf.hv_merged, mf.hv_reference)},
+      {"methods", methods_json(pc, outs, mf.front.size(), mf.hv_merged, mf.hv_reference)},
+      {"gap_normalization",
+       mf.gap_normalization.empty() ? json(nullptr) : json(mf.gap_normalization)},
+      {"hole_threshold", kHoleThreshold},
+      {"merged_largest_gap", merged_gap},
+      {"merged_largest_gap_between", merged_between},
       {"front", jfront},
       {"baseline",
        {{"design", cfg.resolved["design"]},
@@ -337,6 +462,10 @@ ParetoMethodView method_view(const ParetoConfig& pc, const MethodOutcome& o, dou
   v.failed_runs = o.failed_runs;
   v.warning = o.warning;
   v.spacing = o.spacing;
+  v.largest_gap = o.gap ? o.gap->distance : std::numeric_limits<double>::quiet_NaN();
+  v.holes = o.holes.count;
+  v.holes_distance = o.holes.largest_distance;
+  v.holes_range = holes_range(pc, o.holes);
   v.seconds = o.run.seconds;
   for (std::size_t i : o.front)
     v.front.push_back(natural_units(pc.objectives, o.run.candidates[i].f));
@@ -363,6 +492,9 @@ ParetoFrontView front_view(const ParetoConfig& pc, const std::vector<MethodOutco
   fv.reference_front_file = pc.reference_front_file;
   fv.reference_front_points = pc.reference_front.size();
   fv.reference_warning = mf.ref_warning;
+  fv.largest_gap = mf.gap ? mf.gap->distance : std::numeric_limits<double>::quiet_NaN();
+  fv.gap_normalization = mf.gap_normalization;
+  fv.hole_threshold = kHoleThreshold;
   return fv;
 }
 
@@ -401,13 +533,6 @@ optim::ProblemSpec without_dropped(const ParetoConfig& pc, const optim::ProblemS
       s.constraints.push_back(b);
   }
   return s;
-}
-
-std::vector<optim::ObjectiveVector> front_f(const std::vector<MethodOutcome>& outs,
-                                            const MergedFront& mf) {
-  std::vector<optim::ObjectiveVector> f;
-  for (const FrontPoint& p : mf.front) f.push_back(outs[p.method].run.candidates[p.cand].f);
-  return f;
 }
 
 /// Both fronts against one reference point (the config's, or the nadir of their union padded by
@@ -524,7 +649,7 @@ json comparison_json(const StudyConfig& cfg, const optim::ProblemSpec& spec_with
              {"levels", levels},
              {"evaluations", c.evaluations},
              {"seconds", c.seconds},
-             {"methods", methods_json(c.outs, c.mf.hv_merged)},
+             {"methods", methods_json(pc, c.outs, c.mf.front.size(), c.mf.hv_merged)},
              {"front", front}};
   for (std::size_t i = 0; i < c.best_with.size(); ++i) {
     jc["best_with"].push_back(num(c.best_with[i]));
@@ -550,9 +675,18 @@ void print_comparison(std::ostream& log, const ParetoConfig& pc, const Compariso
 
 void print_summary(std::ostream& log, const ParetoConfig& pc,
                    const std::vector<MethodOutcome>& outs, const MergedFront& mf, double seconds) {
+  const auto gap_text = [&](const std::optional<optim::FrontGap>& g) {
+    return g ? ", largest gap " + fmtg(g->distance, 3) : std::string();
+  };
   log << "  merged front: " << mf.front.size() << " designs, hypervolume " << fmtg(mf.hv_merged, 8)
       << " (reference point: " << mf.ref_source << "), " << mf.dominating.size()
-      << " dominate the design block; " << fmtg(seconds, 4) << " s\n";
+      << " dominate the design block" << gap_text(mf.gap)
+      << (mf.gap ? " (normalized by the " +
+                       std::string(mf.gap_normalization == "reference_front" ? "reference"
+                                                                             : "merged") +
+                       " front's range)"
+                 : std::string())
+      << "; " << fmtg(seconds, 4) << " s\n";
   if (!mf.ref_warning.empty()) log << "  WARNING: " << mf.ref_warning << "\n";
   if (mf.hv_reference > 0)
     log << "  reference front (" << pc.reference_front.size() << " points, "
@@ -570,7 +704,9 @@ void print_summary(std::ostream& log, const ParetoConfig& pc,
                   : std::string());
     else
       log << " (share not shown: " << o.warning << ")";
-    log << ", " << plural(o.run.candidates.size(), "evaluation") << "\n";
+    log << ", " << plural(o.run.candidates.size(), "evaluation") << gap_text(o.gap) << "\n";
+    if (o.holes.count > 0)
+      log << "  WARNING: " << o.name << ": " << holes_warning(pc, o, mf.front.size()) << "\n";
   }
 }
 
@@ -648,7 +784,7 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
                   "): it gives no reference point and no share of it is shown";
   const MergedFront mf = merge_fronts(pc, spec, outs, ref_warning);
   if (cmp) {
-    cmp->mf = merge_fronts(pc, spec_without, cmp->outs);
+    cmp->mf = merge_fronts(pc, spec_without, cmp->outs, "", false);
     compare_fronts(pc, spec, mf, outs, *cmp);
   }
   const double seconds =

@@ -39,8 +39,13 @@ std::string problem_paragraph(const ParetoConfig& pc, const optim::ProblemSpec& 
   return h;
 }
 
-/// Each method's evaluations, faults, front and hypervolume; the untrusted ones.
-std::string methods_section(const std::vector<ParetoMethodView>& views) {
+/// A largest gap (normalized) to 3 significant digits, or "-" where there is none.
+std::string gap_cell(double g) { return std::isfinite(g) ? fmtg(g, 3) : std::string("-"); }
+
+/// Each method's evaluations, faults, front, hypervolume and largest gap, and the merged
+/// front's; the untrusted ones; the stretches of the merged front a method misses.
+std::string methods_section(const ParetoConfig& pc, const std::vector<ParetoMethodView>& views,
+                            const ParetoFrontView& fv) {
   bool reference = false;
   for (const auto& v : views) reference = reference || v.reference_share >= 0;
   std::string h =
@@ -48,11 +53,14 @@ std::string methods_section(const std::vector<ParetoMethodView>& views) {
       "<th>faults</th><th>failed solver runs</th><th>front points</th>"
       "<th>hypervolume</th><th>of the merged front</th>" +
       std::string(reference ? "<th>of the reference front</th>" : "") +
-      "<th>spacing</th><th>time (s)</th></tr>\n";
-  std::string warnings;
+      "<th>spacing</th><th>largest gap</th><th>time (s)</th></tr>\n";
+  std::string warnings, holes;
+  std::size_t evaluations = 0;
   for (const auto& v : views) {
+    evaluations += v.evaluations;
     h += "<tr><td class=\"l\">" + v.name +
          (v.error.empty() ? "" : " <span class=\"bad\">" + html::escape(v.error) + "</span>") +
+         (v.holes ? std::string(" <span class=\"bad\">(holes)</span>") : std::string()) +
          "</td><td>" + std::to_string(v.evaluations) + "</td><td" +
          (2 * v.faults > v.evaluations ? " class=\"bad\"" : "") + ">" + std::to_string(v.faults) +
          "</td><td>" +
@@ -66,11 +74,45 @@ std::string methods_section(const std::vector<ParetoMethodView>& views) {
                                          ? fmtg(100 * v.reference_share, 5) + "%"
                                          : std::string("<span class=\"bad\">not shown</span>"))
                     : std::string()) +
-         "</td><td>" + fmtg(v.spacing, 4) + "</td><td>" + fmtg(v.seconds, 4) + "</td></tr>\n";
+         "</td><td>" + fmtg(v.spacing, 4) + "</td><td" + (v.holes ? " class=\"bad\"" : "") + ">" +
+         gap_cell(v.largest_gap) + "</td><td>" + fmtg(v.seconds, 4) + "</td></tr>\n";
     if (!v.warning.empty())
       warnings += "<li><b>" + html::escape(v.name) + "</b>: " + html::escape(v.warning) + "</li>";
+    if (v.holes) {
+      holes += "<li><b>" + html::escape(v.name) + "</b> misses " + std::to_string(v.holes) +
+               " points of the merged front with ";
+      for (std::size_t i = 0; i < v.holes_range.size() && i < pc.objectives.size(); ++i)
+        holes += std::string(i ? (i + 1 == v.holes_range.size() ? " and " : ", ") : "") +
+                 html::escape(pc.objectives[i].metric) + " between " +
+                 fmtg(v.holes_range[i].first, 6) + " and " + fmtg(v.holes_range[i].second, 6);
+      holes += std::isfinite(v.holes_distance)
+                   ? " (up to " + fmtg(v.holes_distance, 3) + " from its nearest point).</li>"
+                   : std::string(" (it has no front).</li>");
+    }
   }
+  h += "<tr><td class=\"l\"><b>merged front</b></td><td>" + std::to_string(evaluations) +
+       "</td><td>-</td><td>-</td><td>" + std::to_string(fv.points.size()) + "</td><td>" +
+       fmtg(fv.hv_merged, 8) + "</td><td>" + (fv.points.empty() ? "-" : "100%") +
+       (reference
+            ? "</td><td>" + (hv_share(fv.hv_merged, fv.hv_reference)
+                                 ? fmtg(100 * *hv_share(fv.hv_merged, fv.hv_reference), 5) + "%"
+                                 : std::string("-"))
+            : std::string()) +
+       "</td><td>-</td><td>" + gap_cell(fv.largest_gap) + "</td><td>-</td></tr>\n";
   h += "</table>\n";
+  if (!fv.gap_normalization.empty())
+    h += "<p>Largest gap: the largest distance between neighbouring front points" +
+         std::string(pc.objectives.size() == 2
+                         ? " (sorted by " + html::escape(pc.objectives[0].metric) + ")"
+                         : " (each point's distance to its nearest other point, the largest)") +
+         ", in objectives normalized by the " +
+         (fv.gap_normalization == "reference_front" ? "reference" : "merged") +
+         " front's ideal and nadir (0 to 1 over its range).</p>\n";
+  if (!holes.empty())
+    h += "<p class=\"bad\"><b>Holes:</b> these methods' fronts miss stretches of the merged "
+         "front that other methods fill (merged-front points farther than " +
+         fmtg(fv.hole_threshold, 3) +
+         " from every point of the method's front, normalized):</p><ul>" + holes + "</ul>\n";
   if (!warnings.empty())
     h += "<p class=\"bad\"><b>Warning:</b> these methods' fronts are not results, and their "
          "share of the merged front's hypervolume is not shown:</p><ul>" +
@@ -377,7 +419,7 @@ std::string pareto_report(const StudyConfig& cfg, const optim::ProblemSpec& spec
       html::head("spmopt report: " + cfg.name + (sv.partial.empty() ? "" : " (partial)"));
   h += "<h1>" + html::escape(cfg.name) + ": Pareto front</h1>\n" + partial_banner(sv);
   h += problem_paragraph(pc, spec, fv);
-  h += methods_section(views);
+  h += methods_section(pc, views, fv);
   h += hypervolume_paragraph(fv);
   if (Gnuplot::available() && !fv.points.empty()) {
     Gnuplot gp;

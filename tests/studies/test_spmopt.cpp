@@ -6,6 +6,7 @@
 #include <algorithm>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -612,6 +613,49 @@ TEST(Spmopt, ParetoFrontIsFeasibleNonDominatedAndReproducible) {
   fs::remove_all(d);
 }
 
+/// The largest gap of a two-objective front, recomputed independently of optim::largest_gap:
+/// the points normalized by (f - lo) / (hi - lo), sorted by the first objective, the largest
+/// distance between consecutive ones; `between` the two points (in the input's coordinates).
+double recomputed_gap(std::vector<std::pair<double, double>> pts, std::pair<double, double> lo,
+                      std::pair<double, double> hi,
+                      std::pair<std::pair<double, double>, std::pair<double, double>>* between) {
+  std::sort(pts.begin(), pts.end());
+  double g = -1;
+  for (std::size_t i = 1; i < pts.size(); ++i) {
+    const double dx = (pts[i].first - pts[i - 1].first) / (hi.first - lo.first),
+                 dy = (pts[i].second - pts[i - 1].second) / (hi.second - lo.second);
+    if (std::hypot(dx, dy) > g) {
+      g = std::hypot(dx, dy);
+      if (between) *between = {pts[i - 1], pts[i]};
+    }
+  }
+  return g;
+}
+
+/// The objective columns (peak_torque_Nm, mean_inverse_cond) of a study's CSV file: the rows of
+/// `method` (empty: every row) and, when `feasible_only`, only the feasible ones.
+std::vector<std::pair<double, double>> objective_columns(const fs::path& csv,
+                                                         const std::string& method = "",
+                                                         bool feasible_only = false) {
+  std::string header;
+  const auto rows = read_csv(csv, &header);
+  std::vector<std::string> names;
+  std::istringstream hs(header);
+  for (std::string c; std::getline(hs, c, ',');) names.push_back(c);
+  auto col = [&](const std::string& n) {
+    return std::size_t(std::find(names.begin(), names.end(), n) - names.begin());
+  };
+  const std::size_t t = col("peak_torque_Nm"), k = col("mean_inverse_cond"), m = col("method"),
+                    f = col("feasible");
+  std::vector<std::pair<double, double>> out;
+  for (const auto& r : rows) {
+    if (!method.empty() && r.at(m) != method) continue;
+    if (feasible_only && r.at(f) != "true") continue;
+    out.push_back({std::stod(r.at(t)), std::stod(r.at(k))});
+  }
+  return out;
+}
+
 TEST(Spmopt, DefaultParetoStudyFrontIsFeasibleNonDominatedAndReproducesExactly) {
   // The default job itself (configs/paper_pareto.json, about 10 s here; its speed and its share
   // of the reference front are bench material, scripts/bench.sh, not a test's).
@@ -697,6 +741,120 @@ TEST(Spmopt, DefaultParetoStudyFrontIsFeasibleNonDominatedAndReproducesExactly) 
     EXPECT_DOUBLE_EQ(m["hypervolume_share_of_reference"].get<double>(),
                      m["hypervolume"].get<double>() / rf["hypervolume"].get<double>());
   EXPECT_NE(slurp(d / "a" / "report.html").find("of the reference front"), std::string::npos);
+  // The merged front's largest gap, normalized by the reference front's ideal and nadir (its
+  // non-dominated points, all of them here), recomputed from front.csv.
+  ASSERT_EQ(f["gap_normalization"], "reference_front");
+  std::vector<std::pair<double, double>> front_pts;  // minimized
+  for (const auto& [t, k] : objective_columns(d / "a" / "front.csv")) front_pts.push_back({t, -k});
+  ASSERT_EQ(front_pts.size(), f["front"].size());
+  const double gap = recomputed_gap(front_pts, {lo0, lo1}, {hi0, hi1}, nullptr);
+  EXPECT_NEAR(f["merged_largest_gap"].get<double>(), gap, 1e-12);
+  fs::remove_all(d);
+}
+
+TEST(Spmopt, ParetoStudySaysHowWellEachFrontIsFilledAndWhichMethodHasHoles) {
+  // weighted_sum with 3 points cannot reach the front's non-convex stretches (it minimizes a
+  // weighted sum, whose optima lie on the convex hull), so merged-front points that nnc finds
+  // there lie far from all of its points: verified 0.18 normalized at most, 8 of the 97 points
+  // beyond the 0.1 threshold, while every merged point lies within 0.03 of nnc's front (its 11
+  // subproblems cover the whole front): both margins are wide, so the verdicts hold whatever
+  // rounding or platform.
+  const fs::path d = temp_dir();
+  json cfg = small_pareto();
+  cfg["study"]["methods"] =
+      json::array({{{"name", "nnc"},
+                    {"points", 11},
+                    {"algorithm", {{"name", "nlopt:LD_SLSQP"}, {"max_evals", 30}}}},
+                   {{"name", "weighted_sum"},
+                    {"points", 3},
+                    {"algorithm", {{"name", "nlopt:LD_SLSQP"}, {"max_evals", 30}}}}});
+  std::ofstream(d / "p.json") << cfg.dump(1);
+  const Result r =
+      spmopt("run " + (d / "p.json").string() + " --threads 2 --out " + (d / "a").string());
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const json f = json::parse(slurp(d / "a" / "front.json"));
+  ASSERT_EQ(f["gap_normalization"], "merged_front");  // no reference front
+  EXPECT_EQ(f["hole_threshold"].get<double>(), 0.1);
+  // The merged front's largest gap, recomputed from front.csv's objective columns (minimized:
+  // the second negated), normalized by the merged front's own ideal and nadir.
+  std::vector<std::pair<double, double>> merged;
+  for (const auto& [t, k] : objective_columns(d / "a" / "front.csv")) merged.push_back({t, -k});
+  ASSERT_GE(merged.size(), 20u);
+  std::pair<double, double> lo = merged[0], hi = merged[0];
+  for (const auto& [a, b] : merged) {
+    lo = {std::min(lo.first, a), std::min(lo.second, b)};
+    hi = {std::max(hi.first, a), std::max(hi.second, b)};
+  }
+  std::pair<std::pair<double, double>, std::pair<double, double>> between;
+  const double gap = recomputed_gap(merged, lo, hi, &between);
+  EXPECT_NEAR(f["merged_largest_gap"].get<double>(), gap, 1e-12);
+  const json& mb = f["merged_largest_gap_between"];
+  ASSERT_EQ(mb.size(), 2u);
+  EXPECT_EQ(mb[0], json::array({between.first.first, -between.first.second}));
+  EXPECT_EQ(mb[1], json::array({between.second.first, -between.second.second}));
+  // Each method: its front is the non-dominated set of its feasible evaluations
+  // (all_evaluations.csv); its largest gap and the merged-front points farther than 0.1 from
+  // it, recomputed here.
+  ASSERT_EQ(f["methods"].size(), 2u);
+  for (const auto& m : f["methods"]) {
+    const std::string name = m["method"].get<std::string>();
+    SCOPED_TRACE(name);
+    std::vector<std::pair<double, double>> all;
+    for (const auto& [t, k] : objective_columns(d / "a" / "all_evaluations.csv", name, true))
+      all.push_back({t, -k});
+    std::sort(all.begin(), all.end());
+    std::vector<std::pair<double, double>> own;
+    for (const auto& p : all)
+      if (own.empty() || p.second < own.back().second) own.push_back(p);
+    ASSERT_EQ(m["front_points"].get<std::size_t>(), own.size());
+    EXPECT_NEAR(m["largest_gap"].get<double>(), recomputed_gap(own, lo, hi, nullptr), 1e-12);
+    ASSERT_EQ(m["largest_gap_between"].size(), 2u);
+    std::size_t holes = 0;
+    double farthest = 0, tmin = 1e300, tmax = -1e300;
+    for (const auto& p : merged) {
+      double near = 1e300;
+      for (const auto& q : own)
+        near = std::min(near, std::hypot((p.first - q.first) / (hi.first - lo.first),
+                                         (p.second - q.second) / (hi.second - lo.second)));
+      if (near > 0.1) {
+        ++holes;
+        farthest = std::max(farthest, near);
+        tmin = std::min(tmin, p.first);
+        tmax = std::max(tmax, p.first);
+      }
+    }
+    if (name.rfind("nnc", 0) == 0) {
+      EXPECT_EQ(holes, 0u);
+      EXPECT_TRUE(m["holes"].is_null()) << m["holes"].dump();
+      EXPECT_EQ(r.out.find("WARNING: " + name), std::string::npos) << r.out;
+    } else {
+      ASSERT_GE(holes, 3u);  // the weak method
+      ASSERT_TRUE(m["holes"].is_object()) << m.dump();
+      EXPECT_EQ(m["holes"]["count"].get<std::size_t>(), holes);
+      EXPECT_NEAR(m["holes"]["largest_distance"].get<double>(), farthest, 1e-12);
+      EXPECT_EQ(m["holes"]["range"][0], json::array({tmin, tmax}));
+      EXPECT_NE(r.out.find("WARNING: " + name + ": its front misses " + std::to_string(holes) +
+                           " of the " + std::to_string(merged.size()) + " merged-front points"),
+                std::string::npos)
+          << r.out;
+      EXPECT_NE(slurp(d / "a" / "report.html")
+                    .find("</b> misses " + std::to_string(holes) +
+                          " points of the merged front with peak_torque_Nm between"),
+                std::string::npos);
+    }
+  }
+  EXPECT_NE(slurp(d / "a" / "report.html").find("<th>largest gap</th>"), std::string::npos);
+  // The same on one thread.
+  ASSERT_EQ(
+      spmopt("run " + (d / "p.json").string() + " --quiet --threads 1 --out " + (d / "b").string())
+          .rc,
+      0);
+  const json g = json::parse(slurp(d / "b" / "front.json"));
+  for (const char* k : {"merged_largest_gap", "merged_largest_gap_between", "gap_normalization"})
+    EXPECT_EQ(f[k], g[k]) << k;
+  for (std::size_t i = 0; i < 2; ++i)
+    for (const char* k : {"largest_gap", "largest_gap_between", "holes"})
+      EXPECT_EQ(f["methods"][i][k], g["methods"][i][k]) << i << " " << k;
   fs::remove_all(d);
 }
 
@@ -841,7 +999,29 @@ TEST(Spmopt, ThreeObjectiveParetoStudyDrawsTheThreeProjections) {
        {"peak_torque_Nm against moving_mass_kg", "peak_torque_Nm against mean_inverse_cond",
         "moving_mass_kg against mean_inverse_cond"})
     EXPECT_NE(html.find(t), std::string::npos) << t;
-  EXPECT_EQ(json::parse(slurp(d / "a" / "front.json"))["front"][0]["objectives"].size(), 3u);
+  const json f = json::parse(slurp(d / "a" / "front.json"));
+  EXPECT_EQ(f["front"][0]["objectives"].size(), 3u);
+  // Three objectives: the largest gap is the largest nearest-neighbour distance, normalized by
+  // the merged front's ideal and nadir (a sign does not change a distance), recomputed here.
+  std::vector<std::vector<double>> pts;
+  for (const auto& p : f["front"]) pts.push_back(p["objectives"].get<std::vector<double>>());
+  ASSERT_GE(pts.size(), 2u);
+  std::vector<double> lo = pts[0], hi = pts[0];
+  for (const auto& p : pts)
+    for (std::size_t i = 0; i < 3; ++i)
+      lo[i] = std::min(lo[i], p[i]), hi[i] = std::max(hi[i], p[i]);
+  double gap = 0;
+  for (const auto& p : pts) {
+    double near = 1e300;
+    for (const auto& q : pts)
+      if (&p != &q)
+        near = std::min(near,
+                        std::hypot((p[0] - q[0]) / (hi[0] - lo[0]), (p[1] - q[1]) / (hi[1] - lo[1]),
+                                   (p[2] - q[2]) / (hi[2] - lo[2])));
+    gap = std::max(gap, near);
+  }
+  EXPECT_EQ(f["gap_normalization"], "merged_front");
+  EXPECT_NEAR(f["merged_largest_gap"].get<double>(), gap, 1e-12);
   fs::remove_all(d);
 }
 

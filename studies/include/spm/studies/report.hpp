@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <functional>
 #include <optional>
 #include <string>
@@ -79,6 +80,10 @@ struct ParetoMethodView {
   double reference_share = -1;  ///< of study.reference_front's hypervolume (negative: none)
   std::string warning;          ///< why its front is not to be trusted; its share is then not shown
   std::vector<std::vector<double>> front;
+  double largest_gap = NAN;   ///< of its front, normalized objectives (NaN: fewer than 2 points)
+  std::size_t holes = 0;      ///< merged-front points its front misses
+  double holes_distance = 0;  ///< the farthest of them from its front (normalized)
+  std::vector<std::pair<double, double>> holes_range;  ///< their (min, max) per objective
 };
 /// study.compare_without: the same methods run again with the listed constraints dropped, and
 /// what the constraints cost, all in natural units against one reference point.
@@ -115,6 +120,9 @@ struct ParetoFrontView {
   std::string reference_source, reference_front_file;
   std::size_t reference_front_points = 0;
   std::string reference_warning;  ///< why the reference front is not used, or empty
+  double largest_gap = NAN;       ///< the merged front's, normalized (NaN: none)
+  std::string gap_normalization;  ///< "reference_front" or "merged_front" (empty: none)
+  double hole_threshold = 0;      ///< the normalized distance beyond which a point is a hole
   std::optional<ParetoComparisonView> comparison;
 };
 std::string pareto_report(const StudyConfig& cfg, const optim::ProblemSpec& spec,
