@@ -650,6 +650,10 @@ json comparison_json(const StudyConfig& cfg, const optim::ProblemSpec& spec_with
              {"evaluations", c.evaluations},
              {"seconds", c.seconds},
              {"methods", methods_json(pc, c.outs, c.mf.front.size(), c.mf.hv_merged)},
+             // Its methods' gaps and holes: by its own merged front (the reference front is of
+             // the problem with the bounds).
+             {"gap_normalization",
+              c.mf.gap_normalization.empty() ? json(nullptr) : json(c.mf.gap_normalization)},
              {"front", front}};
   for (std::size_t i = 0; i < c.best_with.size(); ++i) {
     jc["best_with"].push_back(num(c.best_with[i]));
