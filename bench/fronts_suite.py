@@ -9,9 +9,10 @@ constraints, each naming its dense reference front (`reference_front`) and a fix
 `reference_point`. Each study is run once with its own method blocks (their budgets are the
 stated ones: the study's `max_evals`, points, population and generations) and the table gives,
 per method and for all methods merged: the share of the reference front's hypervolume, the
-model evaluations (all_evaluations.csv's rows: an evaluation with its exact gradient counts as
-one, see bench/fronts/README.md) and the wall time (each method's own seconds; for the merged
-row the whole run's).
+model evaluations (all_evaluations.csv's rows), how many of them also computed the exact
+gradient, the cost in model evaluations (front.json's evaluation_cost: a gradient evaluation
+counts as optim::kGradientEvaluationCost = 9, its measured cost) and the wall time (each
+method's own seconds; for the merged row the whole run's).
 
 Each share is also recomputed here from all_evaluations.csv by independent code (the feasible
 evaluations' non-dominated set, its exact hypervolume for two objectives against the same
@@ -176,6 +177,8 @@ def main():
             if check is not None and share is not None:
                 check = max(check, abs(shares.get(m["method"], 0.0) - share))
             rows.append({"method": m["method"], "share": share, "evaluations": m["evaluations"],
+                         "gradient_evaluations": m["gradient_evaluations"],
+                         "cost": m["evaluation_cost"],
                          "seconds": m["seconds"], "front_points": m["front_points"],
                          "warning": m.get("warning")})
         merged = rf["merged_share"]
@@ -184,20 +187,23 @@ def main():
             worst = max(worst, check)
         rows.append({"method": "all merged", "share": merged,
                      "evaluations": sum(r["evaluations"] for r in rows),
+                     "gradient_evaluations": sum(r["gradient_evaluations"] for r in rows),
+                     "cost": sum(r["cost"] for r in rows),
                      "seconds": wall, "front_points": len(front["front"]), "warning": None})
         table.append({"study": name, "config": os.path.relpath(path, ROOT),
                       "objectives": [o["metric"] for o in cfg["study"]["objectives"]],
                       "reference_points": rf["points"], "reference_hypervolume": rf["hypervolume"],
                       "reference_point": front["reference_point"], "check": check,
                       "methods": rows})
-    print("| study | method | share of the reference | evaluations | wall time (s) | check |")
-    print("|---|---|---|---|---|---|")
+    print("| study | method | share of the reference | evaluations (with gradient) | cost "
+          "| wall time (s) | check |")
+    print("|---|---|---|---|---|---|---|")
     for s in table:
         for r in s["methods"]:
             note = f" ({r['warning'][:60]}...)" if r["warning"] else ""
             chk = "-" if s["check"] is None else f"{s['check']:.1e}"
             print(f"| {s['study']} | {r['method']}{note} | {pct(r['share'])} | {r['evaluations']} "
-                  f"| {r['seconds']:.2f} | {chk} |")
+                  f"({r['gradient_evaluations']}) | {r['cost']} | {r['seconds']:.2f} | {chk} |")
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"studies": table}, f, indent=2)

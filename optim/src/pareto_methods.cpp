@@ -393,7 +393,7 @@ std::vector<Gap> front_gaps(const std::vector<Candidate>& cs, std::vector<std::s
 /// The hybrid's anchors: quasi-random starts besides the front's best point for the objective (an
 /// extreme of the front often lies in a basin of its own, at the bounds, that the exploration's
 /// population did not reach).
-constexpr int kAnchorQuasiRandomStarts = 3;
+constexpr int kAnchorQuasiRandomStarts = 5;
 /// The first step of a solve from a point near its answer (each anchor's second solve), a share
 /// of each variable's range: the solver's default (a quarter) spends a derivative-free budget on
 /// points far from it.
@@ -405,8 +405,9 @@ constexpr double kGapStep = 0;
 /// subproblems (the first objective minimized, the others at most the gap's midpoint) are placed
 /// in the largest gaps of the front found so far, `opts.round` at a time, each started from the
 /// gap's end that meets the bounds best, until the budget cannot pay for another. A gap whose
-/// midpoint is within a quarter of its width of an earlier subproblem's target is a hole of the
-/// front (that subproblem found nothing inside) and is not tried again.
+/// midpoint is within a quarter of its width of an earlier subproblem's target (that subproblem
+/// found nothing inside) is tried once more from its other end, and after that is a hole of the
+/// front, not tried again.
 void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads, ParetoRun& run) {
   const int m = p.objectives();
   const std::size_t mm = static_cast<std::size_t>(m);
@@ -506,9 +507,14 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
     for (int i = 0; i < m; ++i) run.anchors.push_back(starts[static_cast<std::size_t>(i)]);
   }
   // 3. Gap rounds.
-  std::vector<ObjectiveVector> targets;  // earlier subproblems' midpoints, raw objectives
-  std::vector<double> widths;            // and their gaps' scores, normalized
-  std::vector<ObjectiveVector> target_scale;
+  // Earlier subproblems' midpoints (raw objectives), the design each started from, and whether
+  // a second one started from the other end of the gap.
+  struct Tried {
+    ObjectiveVector mid;
+    std::vector<double> start;
+    bool both = false;
+  };
+  std::vector<Tried> targets;
   while (true) {
     const std::size_t spent = used();
     if (spent + cost_bound > budget) break;
@@ -529,16 +535,16 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
     for (const Gap& g : front_gaps(run.candidates, front, m, lo, scale)) {
       if (subs.size() == fit) break;
       if (g.score < 1e-6) break;  // the front is filled to the solver's precision
-      bool tried = false;
+      Tried* tried = nullptr;
       for (std::size_t t = 0; t < targets.size() && !tried; ++t) {
         double d2 = 0;
         for (std::size_t k = 0; k < mm; ++k) {
-          const double d = (g.mid[k] - targets[t][k]) / scale[k];
+          const double d = (g.mid[k] - targets[t].mid[k]) / scale[k];
           d2 += d * d;
         }
-        tried = std::sqrt(d2) < 0.5 * g.score;  // a quarter of the gap's width
+        if (std::sqrt(d2) < 0.5 * g.score) tried = &targets[t];  // a quarter of the gap's width
       }
-      if (tried) {
+      if (tried && tried->both) {
         ++run.holes_skipped;
         continue;
       }
@@ -569,9 +575,20 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
           if (k != kmin) e = std::max(e, (run.candidates[c].f[k] - g.mid[k]) / scale[k]);
         return e;
       };
-      starts.push_back(run.candidates[excess(g.b) < excess(g.a) ? g.b : g.a].x);
+      // A gap tried before from one end (the solver stayed in that end's basin) is tried once
+      // more from its other end; then it is a hole.
+      const std::size_t best_end = excess(g.b) < excess(g.a) ? g.b : g.a;
+      const std::size_t other_end = best_end == g.a ? g.b : g.a;
+      if (tried) {
+        const std::size_t end = run.candidates[best_end].x == tried->start ? other_end : best_end;
+        starts.push_back(run.candidates[end].x);
+        tried->both = true;
+        tried->mid = g.mid;
+      } else {
+        starts.push_back(run.candidates[best_end].x);
+        targets.push_back({g.mid, starts.back(), false});
+      }
       subs.push_back(std::move(s));
-      targets.push_back(g.mid);
     }
     if (subs.empty()) break;
     solve_all(subs, starts, false);

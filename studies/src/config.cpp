@@ -699,7 +699,7 @@ void plausibility(Ctx& ctx, const json& v, const std::string& path) {
 constexpr int kHybridPopulation = 40, kHybridBudget = 2000, kHybridRound = 8;
 /// The share of the hybrid's budget its exploration takes by default (NSGA-II finds the basins;
 /// the rest refines and fills the front).
-constexpr double kHybridExploration = 0.4;
+constexpr double kHybridExploration = 0.3;
 
 /// The hybrid's default exploration: generations so that population x (generations + 1) is
 /// kHybridExploration of the budget (at least 1).

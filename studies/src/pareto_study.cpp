@@ -372,6 +372,8 @@ json methods_json(const ParetoConfig& pc, const std::vector<MethodOutcome>& outs
     jmethods.push_back(
         {{"method", o.name},
          {"evaluations", o.run.candidates.size()},
+         {"gradient_evaluations", o.run.gradient_evaluations},
+         {"evaluation_cost", optim::evaluation_cost(o.run)},
          {"subproblems", o.run.subproblems},
          {"front_points", o.front.size()},
          {"hypervolume", o.hypervolume},

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <random>
 
 #include "spm/optim/nlp.hpp"
@@ -10,18 +11,23 @@
 namespace spm::optim {
 namespace {
 
-/// ZDT1/ZDT2 with 3 variables in [0, 1]: f1 = x1, g = 1 + 4.5 (x2 + x3),
-/// f2 = g (1 - sqrt(f1/g)) (ZDT1) or g (1 - (f1/g)^2) (ZDT2). Front: g = 1.
+/// ZDT1/ZDT2/ZDT3 with 3 variables in [0, 1]: f1 = x1, g = 1 + 4.5 (x2 + x3),
+/// f2 = g (1 - sqrt(f1/g)) (ZDT1), g (1 - (f1/g)^2) (ZDT2) or g (1 - sqrt(f1/g) - (f1/g)
+/// sin(10 pi f1)) (ZDT3, a front in five pieces). Front: g = 1 (for ZDT3 its non-dominated part).
 class Zdt : public MultiObjectiveProblem {
  public:
-  explicit Zdt(bool convex) : convex_(convex) {}
+  explicit Zdt(bool convex, int max_evals = 800, bool disconnected = false)
+      : convex_(convex), disconnected_(disconnected), max_evals_(max_evals) {}
   int objectives() const override { return 2; }
   std::vector<double> lower() const override { return {0, 0, 0}; }
   std::vector<double> upper() const override { return {1, 1, 1}; }
   std::vector<double> start() const override { return {0.5, 0.5, 0.5}; }
   bool concurrent() const override { return true; }
+  std::size_t solve_cost_bound() const override { return static_cast<std::size_t>(max_evals_); }
   ObjectiveVector f(const double* x) const {
     const double g = 1 + 4.5 * (x[1] + x[2]), r = x[0] / g;
+    if (disconnected_)
+      return {x[0], g * (1 - std::sqrt(r) - r * std::sin(10 * std::numbers::pi * x[0]))};
     return {x[0], g * (1 - (convex_ ? std::sqrt(r) : r * r))};
   }
   Candidate evaluate(const std::vector<double>& x) override {
@@ -67,7 +73,7 @@ class Zdt : public MultiObjectiveProblem {
     nlp.log = &log;
     SolverOptions o;
     o.algorithm = "nlopt:LN_COBYLA";
-    o.max_evals = 800;
+    o.max_evals = max_evals_;
     o.nlopt.xtol_rel = 1e-9;
     std::mt19937_64 rng(seed);
     std::uniform_real_distribution<double> u(0, 1);
@@ -86,7 +92,8 @@ class Zdt : public MultiObjectiveProblem {
       // stopped before that point is evaluated, and what it evaluated is in the log.
     }
   }
-  bool convex_;
+  bool convex_, disconnected_;
+  int max_evals_;
 };
 
 /// The non-dominated points of a run and their largest distance to the true front.
@@ -219,6 +226,77 @@ TEST(ParetoMethods, Nsga2ApproachesTheTrueHypervolume) {
   const ParetoRun again = run_pareto(z, o);
   ASSERT_EQ(again.candidates.size(), run.candidates.size());
   EXPECT_EQ(again.candidates.back().x, run.candidates.back().x);
+}
+
+/// The true front's hypervolume: g = 1 sampled densely, its non-dominated part.
+double true_hypervolume(const Zdt& z, const ObjectiveVector& ref) {
+  std::vector<ObjectiveVector> pts;
+  for (int k = 0; k <= 20000; ++k) {
+    const double x[3] = {k / 20000.0, 0, 0};
+    pts.push_back(z.f(x));
+  }
+  std::vector<ObjectiveVector> front;
+  for (std::size_t i : non_dominated(pts)) front.push_back(pts[i]);
+  return hypervolume(front, ref);
+}
+
+double run_share(const ParetoRun& run, const Zdt& z, const ObjectiveVector& ref) {
+  std::vector<ObjectiveVector> f;
+  for (const auto& c : run.candidates) f.push_back(c.f);
+  std::vector<ObjectiveVector> front;
+  for (std::size_t i : non_dominated(f)) front.push_back(f[i]);
+  return hypervolume(front, ref) / true_hypervolume(z, ref);
+}
+
+TEST(ParetoMethods, HybridFillsConvexNonConvexAndDisconnectedFrontsWithinItsBudget) {
+  const ObjectiveVector ref{1.1, 1.1};
+  struct Case {
+    const char* name;
+    bool convex, disconnected;
+  };
+  for (const Case& k :
+       {Case{"ZDT1", true, false}, Case{"ZDT2", false, false}, Case{"ZDT3", true, true}}) {
+    Zdt z(k.convex, 40, k.disconnected);
+    ParetoOptions o;
+    o.method = "hybrid";
+    o.points = 20;
+    o.generations = 14;  // 300 evaluations of exploration
+    o.evaluations = 1500;
+    o.seed = 5;
+    o.threads = 2;
+    const ParetoRun run = run_pareto(z, o);
+    // The budget holds: every evaluation counted (this problem has no gradients), and no round
+    // was started that could not be paid for in full.
+    EXPECT_LE(evaluation_cost(run), 1500u) << k.name;
+    EXPECT_GT(evaluation_cost(run), 1500u - 40u * 8u) << k.name;
+    EXPECT_EQ(run.gradient_evaluations, 0u);
+    const double share = run_share(run, z, ref);
+    ParetoOptions g = o;  // NSGA-II alone on the same budget
+    g.method = "nsga2";
+    g.generations = 1500 / 20 - 1;
+    const double nsga2 = run_share(run_pareto(z, g), z, ref);
+    // Measured with this seed: 0.987, 0.976, 0.967 (hybrid) against 0.72, 0.53, 0.77 (NSGA-II):
+    // the hybrid must stay near the true front (within 5%, a margin for the solver's rounding
+    // on another machine) and far ahead of NSGA-II on its budget.
+    EXPECT_GT(share, 0.95) << k.name;
+    EXPECT_GT(share, nsga2 + 0.15) << k.name;
+    // ZDT3's front is in pieces: on a larger budget the gaps between them, each tried from both
+    // ends, are found to be holes and not tried again, and the budget goes to the pieces
+    // (measured: 36 holes skipped, 0.9995 of the true hypervolume with 4000 evaluations).
+    if (k.disconnected) {
+      ParetoOptions more = o;
+      more.evaluations = 4000;
+      const ParetoRun big = run_pareto(z, more);
+      EXPECT_GT(big.holes_skipped, 0);
+      EXPECT_GT(run_share(big, z, ref), share);
+    }
+    // The same run with one thread: the same evaluations (the rounds do not depend on threads).
+    o.threads = 1;
+    const ParetoRun one = run_pareto(z, o);
+    ASSERT_EQ(one.candidates.size(), run.candidates.size()) << k.name;
+    for (std::size_t i = 0; i < run.candidates.size(); ++i)
+      ASSERT_EQ(one.candidates[i].x, run.candidates[i].x) << k.name << " candidate " << i;
+  }
 }
 
 TEST(ParetoMethods, SimplexLattice) {

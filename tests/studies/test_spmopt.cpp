@@ -543,6 +543,54 @@ json small_pareto() {
   return cfg;
 }
 
+TEST(Spmopt, AParetoStudyNamingNoMethodRunsTheHybridWithinItsBudget) {
+  const fs::path d = temp_dir();
+  json cfg = small_pareto();
+  cfg["study"].erase("methods");
+  std::ofstream(d / "p.json") << cfg.dump(1);
+  const Result r =
+      spmopt("run " + (d / "p.json").string() + " --threads 2 --out " + (d / "a").string());
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const json f = json::parse(slurp(d / "a" / "front.json"));
+  // The default, as the resolved config records it: 40 x 15 evaluations of exploration (30% of
+  // the budget), COBYLA with 30 evaluations per subproblem.
+  const json& m = f["config"]["study"]["methods"];
+  ASSERT_EQ(m.size(), 1u);
+  EXPECT_EQ(m[0]["name"], "hybrid");
+  EXPECT_EQ(m[0]["evaluations"], 2000);
+  EXPECT_EQ(m[0]["population"], 40);
+  EXPECT_EQ(m[0]["generations"], 14);
+  EXPECT_EQ(m[0]["algorithm"]["name"], "nlopt:LN_COBYLA");
+  EXPECT_EQ(m[0]["algorithm"]["max_evals"], 30);
+  const json& run = f["methods"][0];
+  EXPECT_EQ(run["method"], "hybrid (nlopt:LN_COBYLA)");
+  // Within the budget, and short of it by less than one round (8 subproblems of 30).
+  std::string header;
+  const std::size_t rows = read_csv(d / "a" / "all_evaluations.csv", &header).size();
+  EXPECT_EQ(run["evaluations"].get<std::size_t>(), rows);
+  EXPECT_EQ(run["gradient_evaluations"], 0);
+  EXPECT_EQ(run["evaluation_cost"].get<std::size_t>(), rows);
+  EXPECT_LE(rows, 2000u);
+  EXPECT_GT(rows, 2000u - 8u * 30u);
+  EXPECT_GT(run["subproblems"].get<int>(), 8);
+  // A gradient-based algorithm: each of its evaluations costs kGradientEvaluationCost (9).
+  cfg["study"]["method"] = {{"name", "hybrid"},
+                            {"evaluations", 1500},
+                            {"population", 16},
+                            {"generations", 9},
+                            {"algorithm", {{"name", "nlopt:LD_SLSQP"}, {"max_evals", 8}}}};
+  std::ofstream(d / "g.json") << cfg.dump(1);
+  ASSERT_EQ(spmopt("run " + (d / "g.json").string() + " --quiet --out " + (d / "g").string()).rc,
+            0);
+  const json g = json::parse(slurp(d / "g" / "front.json"))["methods"][0];
+  const std::size_t evals = g["evaluations"], grads = g["gradient_evaluations"];
+  EXPECT_GT(grads, 0u);
+  EXPECT_LE(grads, evals - 160u);  // NSGA-II's 160 have none
+  EXPECT_EQ(g["evaluation_cost"].get<std::size_t>(), evals + 8 * grads);
+  EXPECT_LE(g["evaluation_cost"].get<std::size_t>(), 1500u);
+  fs::remove_all(d);
+}
+
 TEST(Spmopt, ParetoFrontIsFeasibleNonDominatedAndReproducible) {
   const fs::path d = temp_dir();
   std::ofstream(d / "p.json") << small_pareto().dump(1);

@@ -67,7 +67,8 @@ fs::path optimize_config(const fs::path& d) {
 }
 
 /// A small Pareto study with every kind of task: concurrent derivative-free subproblems,
-/// gradient-based ones (epigraph form, recomputed on resume), Ipopt's (one at a time), NSGA-II.
+/// gradient-based ones (epigraph form, recomputed on resume), Ipopt's (one at a time), NSGA-II,
+/// and the hybrid (its gap subproblems placed from the front so far: the same on resume).
 fs::path pareto_config(const fs::path& d) {
   json cfg = json::parse(slurp(kConfigs + "/paper_pareto.json"));
   cfg["study"].erase("reference_front");  // a path relative to configs/, of another problem
@@ -79,7 +80,8 @@ fs::path pareto_config(const fs::path& d) {
         {"points", 7},
         {"algorithm", {{"name", "nlopt:LD_SLSQP"}, {"max_evals", 15}}}},
        {{"name", "nnc"}, {"points", 2}, {"algorithm", {{"name", "ipopt"}, {"max_evals", 8}}}},
-       {{"name", "nsga2"}, {"population", 16}, {"generations", 12}, {"seed", 3}}});
+       {{"name", "nsga2"}, {"population", 16}, {"generations", 12}, {"seed", 3}},
+       {{"name", "hybrid"}, {"evaluations", 900}, {"population", 16}, {"generations", 11}}});
   std::ofstream(d / "pareto.json") << cfg.dump(1);
   return d / "pareto.json";
 }
