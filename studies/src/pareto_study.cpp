@@ -374,6 +374,7 @@ json methods_json(const ParetoConfig& pc, const std::vector<MethodOutcome>& outs
          {"evaluations", o.run.candidates.size()},
          {"gradient_evaluations", o.run.gradient_evaluations},
          {"evaluation_cost", optim::evaluation_cost(o.run)},
+         {"holes_skipped", o.run.holes_skipped},
          {"subproblems", o.run.subproblems},
          {"front_points", o.front.size()},
          {"hypervolume", o.hypervolume},
