@@ -404,10 +404,10 @@ constexpr double kGapStep = 0;
 /// is then minimized from the front's best point for it (the anchors), and epsilon-constraint
 /// subproblems (the first objective minimized, the others at most the gap's midpoint) are placed
 /// in the largest gaps of the front found so far, `opts.round` at a time, each started from the
-/// gap's end that meets the bounds best, until the budget cannot pay for another. A gap whose
+/// midpoint of the gap's ends' designs, until the budget cannot pay for another. A gap whose
 /// midpoint is within a quarter of its width of an earlier subproblem's target (that subproblem
-/// found nothing inside) is tried once more from its other end, and after that is a hole of the
-/// front, not tried again.
+/// found nothing inside) is tried once more from the end that meets the bounds best, and after
+/// that is a hole of the front, not tried again.
 void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads, ParetoRun& run) {
   const int m = p.objectives();
   const std::size_t mm = static_cast<std::size_t>(m);
@@ -584,8 +584,12 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
         starts.push_back(run.candidates[end].x);
         tried->both = true;
         tried->mid = g.mid;
-      } else {
-        starts.push_back(run.candidates[best_end].x);
+      } else {  // first from the designs' midpoint: neighbours along a curved ridge of the
+                // design space have their front between them there
+        std::vector<double> xm = run.candidates[g.a].x;
+        for (std::size_t j = 0; j < xm.size(); ++j)
+          xm[j] = 0.5 * (xm[j] + run.candidates[g.b].x[j]);
+        starts.push_back(xm);
         targets.push_back({g.mid, starts.back(), false});
       }
       subs.push_back(std::move(s));
