@@ -454,8 +454,11 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
       else
         add_subproblem(subs[k], results[k], m, run);
     }
-    if (opts.progress && !anchors)
-      opts.progress(static_cast<int>(run.solutions.size()), static_cast<int>(run.solutions.size()));
+    if (opts.progress && !anchors) {  // the total: those done and those the budget can still pay
+      const std::size_t left = budget > used() ? (budget - used()) / cost_bound : 0;
+      opts.progress(static_cast<int>(run.solutions.size()),
+                    static_cast<int>(run.solutions.size() + left));
+    }
   };
   // Each objective minimized from the front's two best points for it, then once more from the
   // best design found for it (a fresh start of the solver near the minimum): the extremes fix
