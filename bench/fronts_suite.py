@@ -17,9 +17,11 @@ method's own seconds; for the merged row the whole run's).
 Each share is also recomputed here from all_evaluations.csv by independent code (the feasible
 evaluations' non-dominated set, its exact hypervolume for two objectives against the same
 reference point, over the reference front's, read from its CSV): the `check` column is the
-largest difference, and the script fails when it exceeds 1e-9. Three-objective studies are not
-recomputed (`check` is "-"). A benchmark, not a timed test: tests/test_fronts_suite.py runs it on
-a known front.
+largest difference, and the script fails when it exceeds 1e-9. The reference point is the
+study config's `reference_point` (the suite's configs all give one), not spmopt's. Three-objective
+studies are not recomputed (`check` is "-"). Two method blocks of one study with the same name
+and algorithm would share a row of all_evaluations.csv's `method` column, and are refused. A
+benchmark, not a timed test: tests/bench/test_fronts_suite.py runs it on a known front.
 """
 import argparse
 import csv
@@ -57,20 +59,6 @@ def minimized(values, senses):
     return [v if s == "min" else -v for v, s in zip(values, senses)]
 
 
-def nondominated(points):
-    """The points no other point dominates (minimized objectives)."""
-    out = []
-    for i, p in enumerate(points):
-        dominated = False
-        for j, q in enumerate(points):
-            if j != i and all(a <= b for a, b in zip(q, p)) and any(a < b for a, b in zip(q, p)):
-                dominated = True
-                break
-        if not dominated:
-            out.append(p)
-    return out
-
-
 def hypervolume_2d(points, ref):
     """The exact area dominated by `points` (minimized) and bounded by `ref`."""
     pts = sorted({tuple(p) for p in points if p[0] < ref[0] and p[1] < ref[1]})
@@ -102,7 +90,7 @@ def recompute_shares(out_dir, cfg, front):
     """Each method's and the merged share of the reference front's hypervolume, from the files."""
     objs = cfg["study"]["objectives"]
     names, senses = [o["metric"] for o in objs], [o["sense"] for o in objs]
-    ref = minimized(front["reference_point"], senses)
+    ref = minimized(cfg["study"].get("reference_point", front["reference_point"]), senses)
     base = os.path.dirname(os.path.abspath(cfg["_path"]))
     with open(os.path.join(base, cfg["study"]["reference_front"])) as f:
         rows = [r for r in csv.DictReader(line for line in f if not line.startswith("#"))]
@@ -163,6 +151,10 @@ def main():
         wall, log = run_study(build, path, out, args.threads)
         with open(os.path.join(out, "front.json")) as f:
             front = json.load(f)
+        names = [m["method"] for m in front["methods"]]
+        if len(set(names)) != len(names):
+            sys.exit(f"fronts_suite: {name}: two methods named alike ({names}): their evaluations "
+                     "cannot be told apart in all_evaluations.csv")
         rf = front.get("reference_front") or {}
         if rf.get("warning") or rf.get("merged_share") is None:
             sys.exit(f"fronts_suite: {name}: the reference front does not measure the study: "

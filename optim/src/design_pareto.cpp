@@ -88,6 +88,7 @@ std::vector<Candidate> DesignMultiObjective::solve(const Scalarization& s,
   std::vector<Candidate> out;
   runs_ += r.starts.size();
   gradient_evals_ += r.gradient_evaluations;
+  ++unrecorded_;  // optimize()'s evaluation of the start point (OptimizeResult::reference)
   for (const auto& st : r.starts) failed_runs_ += st.failed ? 1 : 0;
   for (const auto& st : r.starts)
     for (const auto& p : st.history) {
@@ -100,7 +101,7 @@ std::vector<Candidate> DesignMultiObjective::solve(const Scalarization& s,
 std::size_t DesignMultiObjective::solve_cost_bound() const {
   const AlgorithmInfo* a = find_algorithm(solver_.algorithm);
   const std::size_t n = static_cast<std::size_t>(std::max(1, solver_.max_evals));
-  return a && a->gradient ? n * kGradientEvaluationCost : n;
+  return (a && a->gradient ? n * kGradientEvaluationCost : n) + 1;
 }
 
 Candidate DesignMultiObjective::evaluate(const std::vector<double>& x) {

@@ -315,7 +315,8 @@ void add_subproblem(const Scalarization& s, const std::vector<Candidate>& result
   run.candidates.insert(run.candidates.end(), results.begin(), results.end());
 }
 
-/// The non-dominated feasible candidates (not from failed runs, finite), as indices.
+/// The non-dominated feasible candidates (finite, not faults; a failed solver run's feasible
+/// points are designs like any other), as indices.
 std::vector<std::size_t> front_indices(const std::vector<Candidate>& cs, int m) {
   std::vector<ObjectiveVector> f;
   f.reserve(cs.size());
@@ -326,7 +327,7 @@ std::vector<std::size_t> front_indices(const std::vector<Candidate>& cs, int m) 
 
 /// A gap of the front between two of its points, with the subproblem that fills it.
 struct Gap {
-  std::size_t a = 0, b = 0;  ///< candidates (a's first objective is the smaller)
+  std::size_t a = 0, b = 0;  ///< candidates (two objectives: a's first objective is the smaller)
   double score = 0;          ///< the empty radius around the midpoint, normalized objectives
   ObjectiveVector mid;       ///< the midpoint, raw objectives
 };
@@ -398,16 +399,15 @@ constexpr int kAnchorQuasiRandomStarts = 5;
 /// of each variable's range: the solver's default (a quarter) spends a derivative-free budget on
 /// points far from it.
 constexpr double kPolishStep = 0.05;
-constexpr double kGapStep = 0;
 
 /// The hybrid: NSGA-II explores (population x (generations + 1) evaluations), each objective
 /// is then minimized from the front's best point for it (the anchors), and epsilon-constraint
 /// subproblems (the first objective minimized, the others at most the gap's midpoint) are placed
 /// in the largest gaps of the front found so far, `opts.round` at a time, each started from the
-/// midpoint of the gap's ends' designs, until the budget cannot pay for another. A gap whose
-/// midpoint is within a quarter of its width of an earlier subproblem's target (that subproblem
-/// found nothing inside) is tried once more from the end that meets the bounds best, and after
-/// that is a hole of the front, not tried again.
+/// midpoint of the gap's ends' designs, until the budget cannot pay for another or no gap is
+/// left. A gap whose midpoint is within a quarter of its width of an earlier round's target
+/// (that subproblem found nothing inside) is tried once more from the end that meets the bounds
+/// best, and after that is a hole of the front, not tried again.
 void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads, ParetoRun& run) {
   const int m = p.objectives();
   const std::size_t mm = static_cast<std::size_t>(m);
@@ -416,9 +416,10 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
   if (cost_bound == 0)
     throw std::invalid_argument("the hybrid method needs a bound on a solve's cost");
   const std::size_t budget = static_cast<std::size_t>(opts.evaluations);
-  const std::size_t g0 = p.gradient_evaluations();
+  const std::size_t g0 = p.gradient_evaluations(), u0 = p.unrecorded_evaluations();
   auto used = [&] {
     run.gradient_evaluations = p.gradient_evaluations() - g0;
+    run.unrecorded_evaluations = p.unrecorded_evaluations() - u0;
     return evaluation_cost(run);
   };
   // 1. Exploration.
@@ -430,13 +431,15 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
     used();
     return;
   }
-  std::size_t solved = 0;  // subproblems so far: their labels and seeds
+  std::size_t solved = 0, gaps = 0;  // anchor solves and gap subproblems so far (their seeds)
   auto solve_all = [&](const std::vector<Scalarization>& subs,
                        const std::vector<std::vector<double>>& starts, bool anchors,
                        const std::vector<int>& extra = {}) {
     std::vector<std::vector<Candidate>> results(subs.size());
     auto one = [&](std::size_t k) {
-      const std::uint64_t seed = derive_seed(opts.seed, (anchors ? 1000 : 0) + solved + k);
+      // Separate streams for the anchors and the gaps, each indexed by its solve.
+      const std::uint64_t seed =
+          derive_seed(derive_seed(opts.seed, anchors ? 1 : 2), (anchors ? solved : gaps) + k);
       const int more = k < extra.size() ? extra[k] : 0;
       results[k] = p.solve(subs[k], starts[k], opts.starts_per_point - 1 + more, seed);
       if (!anchors)
@@ -475,7 +478,10 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
     }
     return best;
   };
-  if (used() + (2 + kAnchorQuasiRandomStarts) * mm * cost_bound <= budget) {
+  // Per objective: the best point with its quasi-random starts, the second best, the polish.
+  const std::size_t anchor_cost =
+      mm * (3 * cost_bound + kAnchorQuasiRandomStarts * p.solve_cost_bound());
+  if (used() + anchor_cost <= budget) {
     std::vector<Scalarization> subs;
     std::vector<std::vector<double>> starts;
     std::vector<int> extra;
@@ -507,15 +513,17 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
     }
     solve_all(subs, starts, true);
     solved += subs.size();
-    for (int i = 0; i < m; ++i) run.anchors.push_back(starts[static_cast<std::size_t>(i)]);
+    for (std::size_t c = all.size(); c < run.candidates.size(); ++c) all.push_back(c);
+    for (int i = 0; i < m; ++i)  // each objective's best design found
+      run.anchors.push_back(
+          run.candidates[best_for(i, all, std::numeric_limits<std::size_t>::max())].x);
   }
   // 3. Gap rounds.
-  // Earlier subproblems' midpoints (raw objectives), the design each started from, and whether
-  // a second one started from the other end of the gap.
+  // Earlier rounds' targets (midpoints, raw objectives), whether a second subproblem was placed
+  // there, and whether the gap has been counted as a hole.
   struct Tried {
     ObjectiveVector mid;
-    std::vector<double> start;
-    bool both = false;
+    bool both = false, counted = false;
   };
   std::vector<Tried> targets;
   while (true) {
@@ -535,20 +543,29 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
     run.nadir = hi;
     std::vector<Scalarization> subs;
     std::vector<std::vector<double>> starts;
+    const std::size_t earlier = targets.size();  // targets of earlier rounds
     for (const Gap& g : front_gaps(run.candidates, front, m, lo, scale)) {
       if (subs.size() == fit) break;
       if (g.score < 1e-6) break;  // the front is filled to the solver's precision
-      Tried* tried = nullptr;
-      for (std::size_t t = 0; t < targets.size() && !tried; ++t) {
+      // A target within a quarter of the gap's width of this gap's midpoint.
+      auto near = [&](const Tried& t) {
         double d2 = 0;
         for (std::size_t k = 0; k < mm; ++k) {
-          const double d = (g.mid[k] - targets[t].mid[k]) / scale[k];
+          const double d = (g.mid[k] - t.mid[k]) / scale[k];
           d2 += d * d;
         }
-        if (std::sqrt(d2) < 0.5 * g.score) tried = &targets[t];  // a quarter of the gap's width
-      }
+        return std::sqrt(d2) < 0.5 * g.score;
+      };
+      bool this_round = false;  // (three objectives: neighbouring pairs share midpoints)
+      for (std::size_t t = earlier; t < targets.size() && !this_round; ++t)
+        this_round = near(targets[t]);
+      if (this_round) continue;
+      Tried* tried = nullptr;
+      for (std::size_t t = 0; t < earlier && !tried; ++t)
+        if (near(targets[t])) tried = &targets[t];
       if (tried && tried->both) {
-        ++run.holes_skipped;
+        if (!tried->counted) ++run.holes_skipped;
+        tried->counted = true;
         continue;
       }
       // Minimized: the objective along which the gap's ends differ least (normalized); the
@@ -564,7 +581,6 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
       }
       Scalarization s;
       s.label = "gap " + std::to_string(run.solutions.size() + subs.size());
-      s.initial_step = kGapStep;  // 0: the solver default
       s.shift = lo;
       s.scale = scale;
       s.weights = unit(m, static_cast<int>(kmin));
@@ -578,13 +594,8 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
           if (k != kmin) e = std::max(e, (run.candidates[c].f[k] - g.mid[k]) / scale[k]);
         return e;
       };
-      // A gap tried before from one end (the solver stayed in that end's basin) is tried once
-      // more from its other end; then it is a hole.
-      const std::size_t best_end = excess(g.b) < excess(g.a) ? g.b : g.a;
-      const std::size_t other_end = best_end == g.a ? g.b : g.a;
-      if (tried) {
-        const std::size_t end = run.candidates[best_end].x == tried->start ? other_end : best_end;
-        starts.push_back(run.candidates[end].x);
+      if (tried) {  // found nothing inside from the designs' midpoint: once more from an end
+        starts.push_back(run.candidates[excess(g.b) < excess(g.a) ? g.b : g.a].x);
         tried->both = true;
         tried->mid = g.mid;
       } else {  // first from the designs' midpoint: neighbours along a curved ridge of the
@@ -593,14 +604,23 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
         for (std::size_t j = 0; j < xm.size(); ++j)
           xm[j] = 0.5 * (xm[j] + run.candidates[g.b].x[j]);
         starts.push_back(xm);
-        targets.push_back({g.mid, starts.back(), false});
+        targets.push_back({g.mid, false, false});
       }
       subs.push_back(std::move(s));
     }
     if (subs.empty()) break;
     solve_all(subs, starts, false);
-    solved += subs.size();
+    gaps += subs.size();
   }
+  // The final front's ideal and nadir (also when the budget ended before any gap round).
+  front = front_indices(run.candidates, m);
+  run.utopia.assign(mm, kInf);
+  run.nadir.assign(mm, -kInf);
+  for (std::size_t c : front)
+    for (std::size_t k = 0; k < mm; ++k) {
+      run.utopia[k] = std::min(run.utopia[k], run.candidates[c].f[k]);
+      run.nadir[k] = std::max(run.nadir[k], run.candidates[c].f[k]);
+    }
   run.subproblems = static_cast<int>(run.solutions.size());
   used();
 }
@@ -638,11 +658,11 @@ std::vector<FieldIssue> ParetoOptions::validate() const {
   integer("points", points, nsga ? kMinPopulation : 2, kMaxPoints);
   integer("evaluations", evaluations, kMinBudget, kMaxBudget);
   integer("round", round, 1, 1000);
-  if (method == "hybrid" && static_cast<long long>((points + 3) / 4 * 4) * (generations + 1) >
-                                static_cast<long long>(evaluations))
+  const long long explore =
+      (static_cast<long long>(points) + 3) / 4 * 4 * (static_cast<long long>(generations) + 1);
+  if (method == "hybrid" && explore > static_cast<long long>(evaluations))
     e.push_back({"generations", "the hybrid's exploration (population x (generations + 1) = " +
-                                    std::to_string(static_cast<long long>((points + 3) / 4 * 4) *
-                                                   (generations + 1)) +
+                                    std::to_string(explore) +
                                     " evaluations) exceeds its budget of " +
                                     std::to_string(evaluations) + " evaluations"});
   integer("starts_per_point", starts_per_point, 1, kMaxStarts);
@@ -660,7 +680,7 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
   ParetoRun run;
   run.method = opts.method;
   const int threads = opts.threads <= 0 ? par::default_concurrency() : opts.threads;
-  const std::size_t g0 = p.gradient_evaluations();
+  const std::size_t g0 = p.gradient_evaluations(), u0 = p.unrecorded_evaluations();
   if (opts.method == "nsga2") {
     run_nsga2(p, opts, threads, run);
     run.seconds = seconds_since(t0);
@@ -680,6 +700,7 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
   if (!run.error.empty()) {  // no normalization: the subproblems cannot be set up
     run.anchors.clear();
     run.gradient_evaluations = p.gradient_evaluations() - g0;
+    run.unrecorded_evaluations = p.unrecorded_evaluations() - u0;
     run.seconds = seconds_since(t0);
     return run;
   }
@@ -696,6 +717,7 @@ ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts) {
   for (std::size_t k = 0; k < results.size(); ++k) add_subproblem(subs[k], results[k], m, run);
   run.subproblems = static_cast<int>(subs.size());
   run.gradient_evaluations = p.gradient_evaluations() - g0;
+  run.unrecorded_evaluations = p.unrecorded_evaluations() - u0;
   run.seconds = seconds_since(t0);
   return run;
 }

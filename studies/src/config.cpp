@@ -704,8 +704,9 @@ constexpr double kHybridExploration = 0.3;
 /// The hybrid's default exploration: generations so that population x (generations + 1) is
 /// kHybridExploration of the budget (at least 1).
 int hybrid_generations(int population, int evaluations) {
-  const int pop = std::max(8, (population + 3) / 4 * 4);
-  return std::max(1, static_cast<int>(kHybridExploration * evaluations / pop) - 1);
+  const long long pop = std::max(8LL, (static_cast<long long>(population) + 3) / 4 * 4);
+  return std::max(
+      1, static_cast<int>(kHybridExploration * evaluations / static_cast<double>(pop)) - 1);
 }
 
 ParetoMethodConfig parse_method(Ctx& ctx, const json* block, const std::string& path) {
@@ -774,7 +775,10 @@ ParetoMethodConfig parse_method(Ctx& ctx, const json* block, const std::string& 
     po.generations = mc.generations;
     po.evaluations = mc.evaluations;
     po.round = mc.round;
-    report_issues(ctx, mo, po.validate(), {{"points", points_key}});
+    // A derived exploration too large for the budget is the population's (or budget's) fault.
+    report_issues(
+        ctx, mo, po.validate(),
+        {{"points", points_key}, {"generations", gens_given ? "generations" : "population"}});
   }
   mc.resolved = {{"name", mc.name}, {"seed", mc.seed}};
   if (nsga) {

@@ -373,6 +373,7 @@ json methods_json(const ParetoConfig& pc, const std::vector<MethodOutcome>& outs
         {{"method", o.name},
          {"evaluations", o.run.candidates.size()},
          {"gradient_evaluations", o.run.gradient_evaluations},
+         {"unrecorded_evaluations", o.run.unrecorded_evaluations},
          {"evaluation_cost", optim::evaluation_cost(o.run)},
          {"holes_skipped", o.run.holes_skipped},
          {"subproblems", o.run.subproblems},

@@ -110,6 +110,8 @@ def main():
         fail(f"the table's methods: {methods}")
     if len(lines) != 3:
         fail(f"printed rows: {lines}")
+    if s["check"] is None or not s["check"] <= 1e-9:
+        fail(f"the benchmark's own recomputation: check = {s['check']}")
     if abs(s["reference_hypervolume"] - exact) > REL * exact:
         fail(f"the reference hypervolume {s['reference_hypervolume']} is not {exact}")
     # Each method's share, from its feasible evaluations.

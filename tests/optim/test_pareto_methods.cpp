@@ -275,14 +275,15 @@ TEST(ParetoMethods, HybridFillsConvexNonConvexAndDisconnectedFrontsWithinItsBudg
     g.method = "nsga2";
     g.generations = 1500 / 20 - 1;
     const double nsga2 = run_share(run_pareto(z, g), z, ref);
-    // Measured with this seed: 0.988, 0.959, 0.983 (hybrid) against 0.72, 0.53, 0.77 (NSGA-II):
+    // Measured with this seed: 0.976, 0.955, 0.983 (hybrid) against 0.72, 0.53, 0.77 (NSGA-II):
     // the hybrid must stay near the true front (within 6%: the measured values less a margin
     // for another machine's rounding) and far ahead of NSGA-II on its budget.
     EXPECT_GT(share, 0.94) << k.name;
     EXPECT_GT(share, nsga2 + 0.15) << k.name;
-    // ZDT3's front is in pieces: on a larger budget the gaps between them, each tried from both
-    // ends, are found to be holes and not tried again, and the budget goes to the pieces
-    // (measured: 27 holes skipped, 0.9994 of the true hypervolume with 4000 evaluations).
+    // ZDT3's front is in pieces: on a larger budget the gaps between them, each tried twice (from
+    // the ends' designs' midpoint, then from an end), are found to be holes and not tried again,
+    // and the budget goes to the pieces
+    // (measured: 5 holes, 0.9993 of the true hypervolume with 4000 evaluations).
     if (k.disconnected) {
       ParetoOptions more = o;
       more.evaluations = 4000;

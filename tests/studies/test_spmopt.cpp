@@ -564,14 +564,18 @@ TEST(Spmopt, AParetoStudyNamingNoMethodRunsTheHybridWithinItsBudget) {
   EXPECT_EQ(m[0]["algorithm"]["max_evals"], 30);
   const json& run = f["methods"][0];
   EXPECT_EQ(run["method"], "hybrid (nlopt:LN_COBYLA)");
-  // Within the budget, and short of it by less than one round (8 subproblems of 30).
+  // Within the budget, and short of it by less than one round (8 subproblems of 30 + 1). The
+  // cost counts every evaluation: the rows, and one start-point evaluation per solve (three
+  // anchor solves per objective, then one per gap subproblem).
   std::string header;
   const std::size_t rows = read_csv(d / "a" / "all_evaluations.csv", &header).size();
   EXPECT_EQ(run["evaluations"].get<std::size_t>(), rows);
   EXPECT_EQ(run["gradient_evaluations"], 0);
-  EXPECT_EQ(run["evaluation_cost"].get<std::size_t>(), rows);
-  EXPECT_LE(rows, 2000u);
-  EXPECT_GT(rows, 2000u - 8u * 30u);
+  const std::size_t solves = 3 * 2 + run["subproblems"].get<std::size_t>();
+  EXPECT_EQ(run["unrecorded_evaluations"].get<std::size_t>(), solves);
+  EXPECT_EQ(run["evaluation_cost"].get<std::size_t>(), rows + solves);
+  EXPECT_LE(rows + solves, 2000u);
+  EXPECT_GT(rows + solves, 2000u - 8u * 31u);
   EXPECT_GT(run["subproblems"].get<int>(), 8);
   // A gradient-based algorithm: each of its evaluations costs kGradientEvaluationCost (9).
   cfg["study"]["method"] = {{"name", "hybrid"},
@@ -586,7 +590,8 @@ TEST(Spmopt, AParetoStudyNamingNoMethodRunsTheHybridWithinItsBudget) {
   const std::size_t evals = g["evaluations"], grads = g["gradient_evaluations"];
   EXPECT_GT(grads, 0u);
   EXPECT_LE(grads, evals - 160u);  // NSGA-II's 160 have none
-  EXPECT_EQ(g["evaluation_cost"].get<std::size_t>(), evals + 8 * grads);
+  EXPECT_EQ(g["evaluation_cost"].get<std::size_t>(),
+            evals + 8 * grads + g["unrecorded_evaluations"].get<std::size_t>());
   EXPECT_LE(g["evaluation_cost"].get<std::size_t>(), 1500u);
   fs::remove_all(d);
 }

@@ -35,9 +35,11 @@ class DesignMultiObjective : public MultiObjectiveProblem {
   Candidate evaluate(const std::vector<double>& x) override;
   std::optional<std::vector<Candidate>> finished_evaluations() override;
   void evaluations_finished() override;
-  /// The algorithm's max_evals, times kGradientEvaluationCost for a gradient-based one.
+  /// The algorithm's max_evals, times kGradientEvaluationCost for a gradient-based one, plus the
+  /// start point's evaluation that optimize() makes for the objective's scale.
   std::size_t solve_cost_bound() const override;
   std::size_t gradient_evaluations() const override { return gradient_evals_.load(); }
+  std::size_t unrecorded_evaluations() const override { return unrecorded_.load(); }
 
   /// Minimized objective vector of an evaluation (NaN entries when it cannot follow the path).
   ObjectiveVector objective_vector(const PointEval& p) const;
@@ -57,6 +59,7 @@ class DesignMultiObjective : public MultiObjectiveProblem {
   std::atomic<std::size_t> evaluations_{0};  ///< evaluate()'s sequence number (NSGA-II)
   std::atomic<std::size_t> runs_{0}, failed_runs_{0};
   std::atomic<std::size_t> gradient_evals_{0};  ///< of every solve() so far
+  std::atomic<std::size_t> unrecorded_{0};      ///< optimize()'s start-point evaluations
 };
 
 /// Error message if a gradient-based algorithm cannot take this multi-objective problem.

@@ -64,6 +64,9 @@ class MultiObjectiveProblem {
   virtual std::size_t solve_cost_bound() const { return 0; }
   /// The gradient evaluations of every solve() so far (0 for a derivative-free problem).
   virtual std::size_t gradient_evaluations() const { return 0; }
+  /// Model evaluations of every solve() so far that are not among its candidates (the start
+  /// point's evaluation that sets a solve's objective scale).
+  virtual std::size_t unrecorded_evaluations() const { return 0; }
 };
 
 /// What an evaluation with its exact gradient costs, in plain evaluations of the model: the
@@ -118,15 +121,20 @@ struct ParetoRun {
   /// How many of the candidates also computed the exact gradient (each costs
   /// kGradientEvaluationCost plain ones).
   std::size_t gradient_evaluations = 0;
+  /// Model evaluations its solves made besides the candidates (MultiObjectiveProblem::
+  /// unrecorded_evaluations).
+  std::size_t unrecorded_evaluations = 0;
   /// The hybrid's gap subproblems that were skipped as holes of the front: a subproblem at the
   /// same gap found nothing inside it (the front is not connected there).
   int holes_skipped = 0;
   double seconds = 0;
 };
 
-/// A run's cost in model evaluations: its candidates, a gradient evaluation at its cost.
+/// A run's cost in model evaluations: its candidates, a gradient evaluation at its cost, and the
+/// evaluations its solves made besides.
 inline std::size_t evaluation_cost(const ParetoRun& r) {
-  return r.candidates.size() + (kGradientEvaluationCost - 1) * r.gradient_evaluations;
+  return r.candidates.size() + (kGradientEvaluationCost - 1) * r.gradient_evaluations +
+         r.unrecorded_evaluations;
 }
 
 /// Runs `opts.method` on `p`. Deterministic for a seed, whatever the thread count.
