@@ -83,6 +83,7 @@ std::vector<Candidate> DesignMultiObjective::solve(const Scalarization& s,
   ms.threads = concurrent() ? 1 : threads_;  // concurrent subproblems: one thread each
   SolverOptions so = solver_;
   if (s.initial_step > 0) so.nlopt.initial_step = s.initial_step;
+  if (s.max_evals > 0) so.max_evals = std::min(so.max_evals, s.max_evals);
   const OptimizeResult r = optimize(sp, so, ms, run_.nested(s.label + "/"));
   if (r.interrupted) throw Interrupted();
   std::vector<Candidate> out;
@@ -98,9 +99,10 @@ std::vector<Candidate> DesignMultiObjective::solve(const Scalarization& s,
   return out;
 }
 
-std::size_t DesignMultiObjective::solve_cost_bound() const {
+std::size_t DesignMultiObjective::solve_cost_bound(int max_evals) const {
   const AlgorithmInfo* a = find_algorithm(solver_.algorithm);
-  const std::size_t n = static_cast<std::size_t>(std::max(1, solver_.max_evals));
+  const int cap = max_evals > 0 ? std::min(max_evals, solver_.max_evals) : solver_.max_evals;
+  const std::size_t n = static_cast<std::size_t>(std::max(1, cap));
   return (a && a->gradient ? n * kGradientEvaluationCost : n) + 1;
 }
 

@@ -394,7 +394,9 @@ std::vector<Gap> front_gaps(const std::vector<Candidate>& cs, std::vector<std::s
 /// The hybrid's anchors: quasi-random starts besides the front's best point for the objective (an
 /// extreme of the front often lies in a basin of its own, at the bounds, that the exploration's
 /// population did not reach).
-constexpr int kAnchorQuasiRandomStarts = 5;
+constexpr int kAnchorQuasiRandomStarts = 11;
+/// Each of those starts' evaluations: a short run finds the basin; the polish converges.
+constexpr int kScoutEvaluations = 12;
 /// The first step of a solve from a point near its answer (each anchor's second solve), a share
 /// of each variable's range: the solver's default (a quarter) spends a derivative-free budget on
 /// points far from it.
@@ -480,7 +482,7 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
   };
   // Per objective: the best point with its quasi-random starts, the second best, the polish.
   const std::size_t anchor_cost =
-      mm * (3 * cost_bound + kAnchorQuasiRandomStarts * p.solve_cost_bound());
+      mm * (3 * cost_bound + kAnchorQuasiRandomStarts * p.solve_cost_bound(kScoutEvaluations));
   if (used() + anchor_cost <= budget) {
     std::vector<Scalarization> subs;
     std::vector<std::vector<double>> starts;
@@ -497,6 +499,7 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
                         "anchor " + std::to_string(i) + " start " + std::to_string(starts.size())});
         starts.push_back(run.candidates[b].x);
         extra.push_back(b == b1 ? kAnchorQuasiRandomStarts : 0);
+        if (b == b1) subs.back().max_evals = kScoutEvaluations;  // scouting for basins
       }
     }
     solve_all(subs, starts, true, extra);

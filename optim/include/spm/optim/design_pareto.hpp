@@ -37,7 +37,7 @@ class DesignMultiObjective : public MultiObjectiveProblem {
   void evaluations_finished() override;
   /// The algorithm's max_evals, times kGradientEvaluationCost for a gradient-based one, plus the
   /// start point's evaluation that optimize() makes for the objective's scale.
-  std::size_t solve_cost_bound() const override;
+  std::size_t solve_cost_bound(int max_evals = 0) const override;
   std::size_t gradient_evaluations() const override { return gradient_evals_.load(); }
   std::size_t unrecorded_evaluations() const override { return unrecorded_.load(); }
 

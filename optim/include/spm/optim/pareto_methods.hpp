@@ -38,6 +38,8 @@ struct Scalarization {
   /// The solver's first step as a share of each variable's range (NloptSettings::initial_step)
   /// when the start is near the answer; 0: the problem's own setting.
   double initial_step = 0;
+  /// At most this many evaluations per start (a short scouting run), 0: the problem's own cap.
+  int max_evals = 0;
 };
 
 class MultiObjectiveProblem {
@@ -60,8 +62,12 @@ class MultiObjectiveProblem {
   /// Called when NSGA-II's run has finished (to mark it so durably).
   virtual void evaluations_finished() {}
   /// The most one start of solve() can cost, in model evaluations (an evaluation with its
-  /// gradient counted as kGradientEvaluationCost); 0 when unknown (the hybrid method needs it).
-  virtual std::size_t solve_cost_bound() const { return 0; }
+  /// gradient counted as kGradientEvaluationCost), with at most `max_evals` evaluations when it
+  /// is positive (Scalarization::max_evals); 0 when unknown (the hybrid method needs it).
+  virtual std::size_t solve_cost_bound(int max_evals = 0) const {
+    (void)max_evals;
+    return 0;
+  }
   /// The gradient evaluations of every solve() so far (0 for a derivative-free problem).
   virtual std::size_t gradient_evaluations() const { return 0; }
   /// Model evaluations of every solve() so far that are not among its candidates (the start
