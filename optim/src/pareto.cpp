@@ -65,6 +65,16 @@ double hypervolume(const std::vector<ObjectiveVector>& f, const ObjectiveVector&
   return detail::pagmo_api().hypervolume(pts, ref);
 }
 
+void ideal_nadir(const std::vector<ObjectiveVector>& f, ObjectiveVector& lo, ObjectiveVector& hi) {
+  lo = f.front();
+  hi = f.front();
+  for (const auto& p : f)
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      lo[i] = std::min(lo[i], p[i]);
+      hi[i] = std::max(hi[i], p[i]);
+    }
+}
+
 ObjectiveVector padded_nadir(const std::vector<ObjectiveVector>& front, double pad) {
   if (front.empty()) throw std::invalid_argument("padded_nadir of an empty front");
   const std::size_t m = front[0].size();

@@ -43,7 +43,7 @@ void run_nsga2(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads,
   call.upper = p.upper();
   call.objectives = static_cast<std::uint64_t>(p.objectives());
   // NSGA-II needs a population that is a multiple of 4, at least 8.
-  call.population = static_cast<unsigned>(std::max(8, (opts.points + 3) / 4 * 4));
+  call.population = static_cast<unsigned>(nsga2_population(opts.points));
   call.generations = static_cast<unsigned>(opts.generations);
   call.seed = static_cast<unsigned>(opts.seed);
   // Constraints (NSGA-II takes box bounds only) by a death penalty: a point that is infeasible
@@ -433,6 +433,13 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
     used();
     return;
   }
+  // The objectives of some candidates (a front: never empty after the exploration's check).
+  auto objectives_of = [&](const std::vector<std::size_t>& cs) {
+    std::vector<ObjectiveVector> f;
+    f.reserve(cs.size());
+    for (std::size_t c : cs) f.push_back(run.candidates[c].f);
+    return f;
+  };
   std::size_t solved = 0, gaps = 0;  // anchor solves and gap subproblems so far (their seeds)
   auto solve_all = [&](const std::vector<Scalarization>& subs,
                        const std::vector<std::vector<double>>& starts, bool anchors,
@@ -535,12 +542,8 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
     const std::size_t fit =
         std::min<std::size_t>(static_cast<std::size_t>(opts.round), (budget - spent) / cost_bound);
     front = front_indices(run.candidates, m);
-    ObjectiveVector lo(mm, kInf), hi(mm, -kInf), scale(mm);
-    for (std::size_t c : front)
-      for (std::size_t k = 0; k < mm; ++k) {
-        lo[k] = std::min(lo[k], run.candidates[c].f[k]);
-        hi[k] = std::max(hi[k], run.candidates[c].f[k]);
-      }
+    ObjectiveVector lo, hi, scale(mm);
+    ideal_nadir(objectives_of(front), lo, hi);
     for (std::size_t k = 0; k < mm; ++k) scale[k] = hi[k] > lo[k] ? hi[k] - lo[k] : 1.0;
     run.utopia = lo;
     run.nadir = hi;
@@ -617,13 +620,7 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
   }
   // The final front's ideal and nadir (also when the budget ended before any gap round).
   front = front_indices(run.candidates, m);
-  run.utopia.assign(mm, kInf);
-  run.nadir.assign(mm, -kInf);
-  for (std::size_t c : front)
-    for (std::size_t k = 0; k < mm; ++k) {
-      run.utopia[k] = std::min(run.utopia[k], run.candidates[c].f[k]);
-      run.nadir[k] = std::max(run.nadir[k], run.candidates[c].f[k]);
-    }
+  ideal_nadir(objectives_of(front), run.utopia, run.nadir);
   run.subproblems = static_cast<int>(run.solutions.size());
   used();
 }
@@ -661,8 +658,7 @@ std::vector<FieldIssue> ParetoOptions::validate() const {
   integer("points", points, nsga ? kMinPopulation : 2, kMaxPoints);
   integer("evaluations", evaluations, kMinBudget, kMaxBudget);
   integer("round", round, 1, 1000);
-  const long long explore =
-      (static_cast<long long>(points) + 3) / 4 * 4 * (static_cast<long long>(generations) + 1);
+  const long long explore = nsga2_population(points) * (static_cast<long long>(generations) + 1);
   if (method == "hybrid" && explore > static_cast<long long>(evaluations))
     e.push_back({"generations", "the hybrid's exploration (population x (generations + 1) = " +
                                     std::to_string(explore) +

@@ -704,7 +704,7 @@ constexpr double kHybridExploration = 0.3;
 /// The hybrid's default exploration: generations so that population x (generations + 1) is
 /// kHybridExploration of the budget (at least 1).
 int hybrid_generations(int population, int evaluations) {
-  const long long pop = std::max(8LL, (static_cast<long long>(population) + 3) / 4 * 4);
+  const long long pop = optim::nsga2_population(population);
   return std::max(
       1, static_cast<int>(kHybridExploration * evaluations / static_cast<double>(pop)) - 1);
 }

@@ -168,18 +168,6 @@ struct MergedFront {
   std::optional<optim::FrontGap> gap;  ///< the merged front's largest gap (indices into front)
 };
 
-/// The ideal and nadir of a non-empty set of points (minimized coordinates).
-void ideal_nadir(const std::vector<optim::ObjectiveVector>& f, optim::ObjectiveVector& lo,
-                 optim::ObjectiveVector& hi) {
-  lo = f.front();
-  hi = f.front();
-  for (const auto& p : f)
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      lo[i] = std::min(lo[i], p[i]);
-      hi[i] = std::max(hi[i], p[i]);
-    }
-}
-
 /// Every feasible evaluation of every method, non-dominated, duplicates once; each method's
 /// hypervolume and spacing against the same reference point, its largest gap and holes in
 /// objectives normalized by the reference front (when it is of this problem: `own_problem`
@@ -258,10 +246,10 @@ MergedFront merge_fronts(const ParetoConfig& pc, const optim::ProblemSpec& spec,
   if (own_problem)
     for (std::size_t i : optim::non_dominated(ref_front)) ref_nd.push_back(ref_front[i]);
   if (!ref_nd.empty()) {
-    ideal_nadir(ref_nd, mf.gap_lo, mf.gap_hi);
+    optim::ideal_nadir(ref_nd, mf.gap_lo, mf.gap_hi);
     mf.gap_normalization = "reference_front";
   } else if (!sorted_f.empty()) {
-    ideal_nadir(sorted_f, mf.gap_lo, mf.gap_hi);
+    optim::ideal_nadir(sorted_f, mf.gap_lo, mf.gap_hi);
     mf.gap_normalization = "merged_front";
   }
   if (!mf.gap_lo.empty()) {

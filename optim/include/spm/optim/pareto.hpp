@@ -22,6 +22,9 @@ std::vector<std::size_t> non_dominated(const std::vector<ObjectiveVector>& f);
 /// dominate ref contribute nothing). Exact, by pagmo::hypervolume.
 double hypervolume(const std::vector<ObjectiveVector>& f, const ObjectiveVector& ref);
 
+/// The ideal and nadir of a non-empty set of points (minimized coordinates).
+void ideal_nadir(const std::vector<ObjectiveVector>& f, ObjectiveVector& lo, ObjectiveVector& hi);
+
 /// The nadir of `front` padded by `pad` of its range in each objective (of |nadir|, or 1, where
 /// the range is 0).
 ObjectiveVector padded_nadir(const std::vector<ObjectiveVector>& front, double pad = 0.1);

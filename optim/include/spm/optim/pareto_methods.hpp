@@ -143,6 +143,11 @@ inline std::size_t evaluation_cost(const ParetoRun& r) {
          r.unrecorded_evaluations;
 }
 
+/// The population NSGA-II runs with for `points`: a multiple of 4, at least 8 (pagmo's nsga2).
+constexpr long long nsga2_population(long long points) {
+  return points < 8 ? 8 : (points + 3) / 4 * 4;
+}
+
 /// Runs `opts.method` on `p`. Deterministic for a seed, whatever the thread count.
 ParetoRun run_pareto(MultiObjectiveProblem& p, const ParetoOptions& opts);
 
