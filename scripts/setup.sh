@@ -16,6 +16,7 @@ SPM_PACKAGES=(
   coinor-libipopt-dev
   libpagmo-dev
   libsqlite3-dev
+  openmpi-bin libopenmpi-dev
   clang libclang-rt-14-dev
   python3
 )

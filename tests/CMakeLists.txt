@@ -130,4 +130,14 @@ if(Python3_Interpreter_FOUND)
   if(SPM_TEST_ENV)
     set_tests_properties(Bench.FrontsSuiteOnAKnownFront PROPERTIES ENVIRONMENT "${SPM_TEST_ENV}")
   endif()
+  # Studies on 2 and 3 MPI ranks against the single process (tests/mpi/test_mpi.py). Not in the
+  # sanitizer builds: Debian's Open MPI is not instrumented (its allocations at MPI_Init read
+  # as leaks to ASan, its shared-memory transport as races to TSan).
+  if(SPM_WITH_MPI AND MPIEXEC_EXECUTABLE AND NOT SPM_SANITIZE)
+    foreach(_case sweep studies badconfig kill)
+      add_test(NAME Mpi.${_case}
+               COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_mpi.py
+                       $<TARGET_FILE:spmopt> ${_case} ${MPIEXEC_EXECUTABLE})
+    endforeach()
+  endif()
 endif()

@@ -12,11 +12,13 @@
 #include <memory>
 
 #include "input_file.hpp"
+#include "spm/studies/cluster.hpp"
 #include "spm/studies/config.hpp"
 #include "spm/studies/output.hpp"
 #include "spm/studies/run.hpp"
 #include "spm/studies/signals.hpp"
 #include "spm/studies/store.hpp"
+#include "spm/studies/sweep_study.hpp"
 
 namespace {
 
@@ -61,7 +63,41 @@ std::string out_dir_error(const std::string& out) {
 
 }  // namespace
 
+/// A worker rank of an MPI job: serves rank 0's farms until rank 0 says the study ended, and
+/// exits with rank 0's exit code (rank 0 reads and checks the config, prints every message and
+/// writes every output; a worker writes nothing). The config is read here too, when rank 0
+/// hands out the first chunk: rank 0 refused it before otherwise.
+int worker_main(bool parsed, const std::string& config, int threads) {
+  namespace cl = spm::studies::cluster;
+  std::optional<spm::studies::StudyConfig> cfg;
+  std::unique_ptr<spm::studies::SweepWorker> sweep;
+  spm::studies::install_stop_handlers();
+  while (true) {
+    const cl::Order o = cl::next_order();
+    if (o.kind == cl::Order::Exit) return o.code;
+    try {
+      if (!parsed) throw std::runtime_error("the command line was refused");
+      if (!cfg) cfg.emplace(spm::studies::load_config(config));
+      if (!sweep) sweep = std::make_unique<spm::studies::SweepWorker>(*cfg, threads);
+      sweep->serve();
+    } catch (const std::exception& e) {  // rank 0 read the same config: a fault of this rank
+      std::cerr << "spmopt: rank " << cl::rank() << ": " << printable_lines(e.what()) << "\n";
+      return 1;  // mpirun ends the job (a rank that exits early)
+    }
+  }
+}
+
+int root_main(int argc, char** argv);
+
 int main(int argc, char** argv) {
+  spm::studies::cluster::Session mpi(argc, argv);
+  const int rc = root_main(argc, argv);
+  spm::studies::cluster::order_exit(rc);  // rank 0 (a worker returns from root_main below)
+  return rc;
+}
+
+int root_main(int argc, char** argv) {
+  namespace cl = spm::studies::cluster;
   spm::studies::ignore_broken_pipe();  // a closed stdout fails writes (EPIPE), kills nothing
   CLI::App app{"spmopt " SPM_VERSION
                ": inverse dynamics and design studies of spherical 3-RRR parallel manipulators"};
@@ -90,9 +126,11 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
+    if (!cl::is_root()) return worker_main(false, config, threads);
     const int rc = app.exit(e);
     return rc == 0 ? 0 : 2;
   }
+  if (!cl::is_root()) return worker_main(run->parsed(), config, threads);
   // Paths that cannot be written into the results are refused before any work.
   if (run->parsed()) {
     if (const std::string why = out_dir_error(out.empty() ? "out" : out); !why.empty()) {

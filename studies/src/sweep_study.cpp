@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <mutex>
@@ -17,6 +18,7 @@
 #include <utility>
 
 #include "spm/optim/parallel.hpp"
+#include "spm/studies/cluster.hpp"
 #include "spm/studies/csv_writers.hpp"
 #include "spm/studies/finish.hpp"
 #include "spm/studies/output.hpp"
@@ -215,79 +217,155 @@ std::vector<double> grid_values(const StudyConfig& cfg, std::size_t idx, DesignP
 }
 }  // namespace
 
+namespace {
+/// One grid point's model part, for any rank: the trajectory sampled once (while it is
+/// small), the workspace's orientations and visiting order computed once.
+class SweepEvaluator {
+ public:
+  explicit SweepEvaluator(const StudyConfig& cfg)
+      : cfg_(cfg), traj_(make_trajectory(cfg.trajectory)), eval_(cfg.eval) {
+    if (GridSampler(*traj_, cfg.trajectory.grid).size() <= kSweepSharedSamples)
+      samples_ = sample(*traj_, cfg.trajectory.grid);
+    if (cfg.workspace) {
+      orientations_ = workspace_orientations(*cfg.workspace);
+      visit_ = workspace_visit_order(orientations_);
+    }
+    // A stop request also ends a point's evaluation within kStopCheckSamples samples (a long
+    // trajectory): that point is left undone.
+    eval_.stop = &stop_flag();
+  }
+
+  /// Point idx's model part and time, its x filled; seconds < 0: left undone (a stop).
+  optim::PointEval point(std::size_t idx) const {
+    DesignParams p = cfg_.design;
+    optim::PointEval pe;
+    pe.x = grid_values(cfg_, idx, p);
+    const auto te = std::chrono::steady_clock::now();
+    try {
+      const Model model(p);  // in range by construction of the axes
+      Data data(model);
+      const TimeGrid& grid = cfg_.trajectory.grid;
+      const Evaluation ev = samples_.empty() ? evaluate_trajectory(model, data, *traj_, grid, eval_)
+                                             : evaluate_trajectory(model, data, samples_, eval_);
+      if (ev.stopped) {
+        pe.seconds = -1;
+        return pe;
+      }
+      pe.design_feasible = ev.feasible;
+      pe.infeasibility = ev.infeasibility;
+      pe.metrics = ev.metrics;
+      if (cfg_.workspace)
+        pe.workspace = workspace_gci(model, data, orientations_, cfg_.eval, visit_);
+    } catch (const std::exception& ex) {  // a fault of this point, not of the sweep
+      const std::vector<double> x = pe.x;
+      pe = optim::PointEval{};
+      pe.x = x;
+      pe.fault = std::string("exception: ") + ex.what();
+      pe.infeasibility.reason = Reason::NonFiniteInput;
+    }
+    pe.seconds = seconds_since(te);
+    return pe;
+  }
+
+  /// The points `idx`, in parallel on `threads`; those after a stop request (or `stop()`) are
+  /// left undone (seconds < 0).
+  std::vector<optim::PointEval> chunk(const cluster::Indices& idx, int threads,
+                                      const std::function<bool()>& stop) const {
+    std::vector<optim::PointEval> out(idx.size());
+    par::in_arena(threads, [&] {
+      par::for_each(idx.size(), [&](std::size_t j) {
+        if (stop()) {
+          out[j].seconds = -1;
+          return;
+        }
+        out[j] = point(static_cast<std::size_t>(idx[j]));
+      });
+    });
+    return out;
+  }
+
+ private:
+  const StudyConfig& cfg_;
+  std::unique_ptr<Trajectory> traj_;
+  EvalOptions eval_;
+  std::vector<PoseSample> samples_;
+  std::vector<Eigen::Matrix3d> orientations_;
+  std::vector<std::uint32_t> visit_;  // one visiting order for every design's workspace
+};
+}  // namespace
+
+struct SweepWorker::Impl {
+  SweepEvaluator evaluator;
+  int threads;
+};
+
+SweepWorker::SweepWorker(const StudyConfig& cfg, int threads)
+    : impl_(new Impl{SweepEvaluator(cfg), threads >= 0 ? threads : cfg.threads}) {}
+SweepWorker::~SweepWorker() = default;
+
+void SweepWorker::serve() {
+  cluster::serve_farm([this](const cluster::Indices& idx) {
+    return impl_->evaluator.chunk(idx, impl_->threads, [] { return stop_signal() != 0; });
+  });
+}
+
 SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore& store) {
   const auto t0 = std::chrono::steady_clock::now();
   SweepResult r;
-  const auto traj = make_trajectory(cfg.trajectory);
-  const TimeGrid& grid = cfg.trajectory.grid;
-  // One sampling for every point while it is small; a long trajectory is sampled per point.
-  std::vector<PoseSample> samples;
-  if (GridSampler(*traj, grid).size() <= kSweepSharedSamples) samples = sample(*traj, grid);
-  std::vector<Eigen::Matrix3d> orientations;
-  std::vector<std::uint32_t> visit;  // one visiting order for every design's workspace
-  if (cfg.workspace) {
-    orientations = workspace_orientations(*cfg.workspace);
-    visit = workspace_visit_order(orientations);
-  }
+  const SweepEvaluator evaluator(cfg);
   std::size_t n = 1;
   for (const auto& ax : cfg.sweep) n *= static_cast<std::size_t>(ax.steps);
   r.points = n;
   r.threads = threads <= 0 ? par::default_concurrency() : threads;
-  // A stop request also ends a point's evaluation within kStopCheckSamples samples (a long
-  // trajectory): that point is left undone.
-  EvalOptions eval = cfg.eval;
-  eval.stop = &stop_flag();
+  r.ranks = cluster::size();
   const bool stored_before = store.stored_at_open() > 0;
   std::vector<char> have(kSweepChunk);
-  std::atomic<std::size_t> done{0};
+  std::size_t done = 0;
   StoreWriter writer(store);
-  par::in_arena(r.threads, [&] {
-    for (std::size_t b = 0; b < n && !store.stop_requested() && !writer.failed();
-         b += kSweepChunk) {
-      const std::size_t e = std::min(n, b + kSweepChunk);
-      std::fill(have.begin(), have.end(), 0);
-      if (stored_before)
-        for (const auto& [seq, pe] : store.stored_range("sweep", b, e)) {
-          have[seq - b] = 1;
-          done.fetch_add(1, std::memory_order_relaxed);
-        }
-      par::for_each(e - b, [&](std::size_t j) {
-        const std::size_t idx = b + j;
-        // Stored, or left undone (a stop, or the store failing): partial.
-        if (have[j] || store.stop_requested() || writer.failed()) return;
+  auto stop = [&] { return store.stop_requested() || writer.failed(); };
+  // The points to evaluate, in index order, a chunk at a time: those of a block of
+  // kSweepChunk that the store does not hold (memory holds one block's flags, never the grid).
+  // One rank evaluates a block's points at once; several hand out small chunks.
+  const std::size_t chunk = cluster::size() > 1 ? kSweepFarmChunk : kSweepChunk;
+  std::size_t cursor = 0, block_end = 0;
+  auto next = [&](cluster::Indices& idx) {
+    idx.clear();
+    while (idx.size() < chunk && cursor < n) {
+      if (cursor == block_end) {
+        block_end = std::min(n, cursor + kSweepChunk);
+        std::fill(have.begin(), have.end(), 0);
+        if (stored_before)
+          for (const auto& [seq, pe] : store.stored_range("sweep", cursor, block_end)) {
+            have[seq - cursor] = 1;
+            ++done;
+          }
+      }
+      if (!have[cursor % kSweepChunk]) idx.push_back(cursor);
+      ++cursor;
+    }
+    return !idx.empty();
+  };
+  cluster::order_farm();  // the other ranks (if any) serve this farm (SweepWorker)
+  const cluster::Traffic before = cluster::traffic();
+  cluster::farm(
+      next, [&](const cluster::Indices& idx) { return evaluator.chunk(idx, r.threads, stop); },
+      [&](std::uint64_t idx, optim::PointEval&& pe) {
+        if (pe.seconds < 0) return;  // left undone (a stop): partial
         DesignParams p = cfg.design;
-        optim::PointEval pe;
-        pe.x = grid_values(cfg, idx, p);
-        const auto te = std::chrono::steady_clock::now();
-        try {
-          const Model model(p);  // in range by construction of the axes
-          Data data(model);
-          const Evaluation ev = samples.empty()
-                                    ? evaluate_trajectory(model, data, *traj, grid, eval)
-                                    : evaluate_trajectory(model, data, samples, eval);
-          if (ev.stopped) return;  // left undone: partial
-          pe.design_feasible = ev.feasible;
-          pe.infeasibility = ev.infeasibility;
-          pe.metrics = ev.metrics;
-          if (cfg.workspace)
-            pe.workspace = workspace_gci(model, data, orientations, cfg.eval, visit);
-        } catch (const std::exception& ex) {  // a fault of this point, not of the sweep
-          const std::vector<double> x = pe.x;
-          pe = optim::PointEval{};
-          pe.x = x;
-          pe.fault = std::string("exception: ") + ex.what();
-          pe.infeasibility.reason = Reason::NonFiniteInput;
-        }
-        pe.seconds = seconds_since(te);
+        pe.x = grid_values(cfg, static_cast<std::size_t>(idx), p);
         pe.feasible = pe.design_feasible;
         pe.objective = std::numeric_limits<double>::quiet_NaN();
-        writer.push(idx, std::move(pe));
-        done.fetch_add(1, std::memory_order_relaxed);
-      });
-    }
-  });
+        writer.push(static_cast<std::size_t>(idx), std::move(pe));
+        ++done;
+      },
+      stop);
   writer.finish();  // every point evaluated is in the store (or its error is thrown)
-  r.done = done.load();
+  const cluster::Traffic after = cluster::traffic();
+  r.tasks = after.tasks - before.tasks;
+  r.task_bytes = after.task_bytes - before.task_bytes;
+  r.results = after.results - before.results;
+  r.result_bytes = after.result_bytes - before.result_bytes;
+  r.done = done;
   r.wall_s = seconds_since(t0);
   return r;
 }
@@ -339,6 +417,10 @@ void print_summary(std::ostream& log, const StudyConfig& cfg, const SweepResult&
   log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (sweep, " << r.points << " points, "
       << feasible << " feasible, " << plural(static_cast<std::size_t>(r.threads), "thread") << ", "
       << fmtg(r.wall_s, 3) << " s)\n";
+  if (r.ranks > 1)
+    log << "  " << r.ranks << " MPI ranks: " << r.tasks << " chunks handed out ("
+        << human_bytes(static_cast<double>(r.task_bytes)) << "), " << r.results
+        << " chunks of results back (" << human_bytes(static_cast<double>(r.result_bytes)) << ")\n";
   std::size_t width = 0;  // the names in one column, however long the longest
   for (auto it = best.begin(); it != best.end(); ++it) width = std::max(width, it.key().size());
   for (auto it = best.begin(); it != best.end(); ++it) {

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <iosfwd>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -88,7 +89,11 @@ class SweepSummary {
 struct SweepResult {
   std::size_t points = 0;  ///< grid points
   std::size_t done = 0;    ///< points evaluated or taken from the store
-  int threads = 0;
+  int threads = 0;         ///< per rank
+  int ranks = 1;           ///< MPI ranks that evaluated points (cluster::size())
+  /// With several ranks: the chunks rank 0 handed out and the results it got back, in
+  /// messages and bytes (printed, not written: the outputs do not depend on the ranks).
+  std::uint64_t tasks = 0, task_bytes = 0, results = 0, result_bytes = 0;
   double wall_s = 0;
 };
 
@@ -96,8 +101,29 @@ struct SweepResult {
 /// the store (task "sweep", its index) as it is evaluated, taken from the store when an earlier
 /// run recorded it, and left undone once a stop is requested. Memory holds one chunk, never the
 /// grid: the outputs read the points back from the store (SweepSummary, sweep.csv).
+/// With several MPI ranks (spm/studies/cluster.hpp) rank 0 hands the points out
+/// kSweepFarmChunk at a time to SweepWorker's on the other ranks and evaluates chunks itself;
+/// it alone records them.
 SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore& store);
+
+/// An MPI worker rank's side of run_sweep: evaluates the chunks rank 0 hands out, on `threads`
+/// threads (< 0: the config's), until rank 0 ends the farm. `cfg` must outlive it.
+class SweepWorker {
+ public:
+  SweepWorker(const StudyConfig& cfg, int threads);
+  ~SweepWorker();
+  SweepWorker(const SweepWorker&) = delete;
+  SweepWorker& operator=(const SweepWorker&) = delete;
+  void serve();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 inline constexpr std::size_t kSweepChunk = 4096;
+/// With several MPI ranks the points are handed out this many at a time (cluster::farm): a
+/// chunk takes a few ms, so the ranks finish within a few ms of each other.
+inline constexpr std::size_t kSweepFarmChunk = 32;
 /// A sweep evaluates every point on one sampling of the trajectory, kept in memory, when it has
 /// at most this many samples (about 250 bytes each); a longer trajectory is sampled again for
 /// each point, a block at a time.

@@ -1,0 +1,83 @@
+// Studies across the ranks of an MPI job (Open MPI; README "Running on a cluster"). Rank 0
+// reads the config, owns the output folder and the study store and writes every output; the
+// other ranks (workers) evaluate what rank 0 hands them and write nothing. Work is handed out
+// dynamically, a chunk at a time, as ranks finish (feasible and infeasible designs take very
+// different times), and rank 0 evaluates chunks itself between its messages. Results are
+// recorded under their own index, so the outputs do not depend on which rank computed what.
+//
+// Without MPI (built without it, or a process not started by mpirun) there is one rank and
+// every function here is a no-op.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "spm/optim/problem.hpp"
+
+namespace spm::studies::cluster {
+
+/// Whether the tool was built with MPI (CMake option SPM_WITH_MPI).
+bool built_with_mpi();
+
+/// MPI_Init_thread (MPI_THREAD_FUNNELED: only the main thread calls MPI) when the process was
+/// started by mpirun (Open MPI's OMPI_COMM_WORLD_SIZE or PMIx's PMIX_RANK in the environment),
+/// MPI_Finalize at the end of its scope. A process started without mpirun never initializes
+/// MPI (one rank).
+class Session {
+ public:
+  Session(int& argc, char**& argv);
+  ~Session();
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+};
+
+int rank();  ///< this process's rank (0 without MPI)
+int size();  ///< the ranks of the job (1 without MPI)
+inline bool is_root() { return rank() == 0; }
+
+/// Rank 0's `v` on every rank (MPI_Bcast); `v` itself with one rank.
+int broadcast(int v);
+
+/// What a worker is asked to evaluate: the indices of one chunk of a study's points.
+using Indices = std::vector<std::uint64_t>;
+/// Evaluates the points `idx` (in parallel inside the rank), one PointEval per index, in order.
+using Evaluate = std::function<std::vector<optim::PointEval>(const Indices& idx)>;
+
+/// Rank 0's side of a farm of points. `next` fills the next chunk of indices to evaluate
+/// (false when none is left); `evaluate` is rank 0's own evaluation of a chunk; `record` is
+/// called on rank 0's thread for every point, from whichever rank computed it (not in index
+/// order); `stop` is polled between chunks (a stop request: no new chunk is handed out, the
+/// ones out are received and recorded). Each worker holds up to two chunks, so that it never
+/// waits for rank 0. Returns the points recorded. With one rank: `evaluate` on every chunk.
+/// The model part of each PointEval crosses ranks exactly (the store's codec: every metric,
+/// NaN and infinities included), with its fault and time; `x` and the problem's part are the
+/// caller's to fill in `record`.
+std::size_t farm(const std::function<bool(Indices&)>& next, const Evaluate& evaluate,
+                 const std::function<void(std::uint64_t, optim::PointEval&&)>& record,
+                 const std::function<bool()>& stop);
+
+/// A worker's side: serves farm() chunks with `evaluate` until rank 0 ends the farm.
+void serve_farm(const Evaluate& evaluate);
+
+/// What a worker does next (rank 0's word): serve a farm, or exit with a code.
+struct Order {
+  enum Kind { Farm, Exit } kind = Exit;
+  int code = 0;
+};
+/// Rank 0: tells every worker to serve a farm (before farm()).
+void order_farm();
+/// Rank 0: tells every worker to exit with `code` (once; later calls do nothing).
+void order_exit(int code);
+/// A worker: waits for rank 0's next order.
+Order next_order();
+
+/// Messages and bytes rank 0 sent and received in farms so far (the README's estimate of the
+/// scaling uses them).
+struct Traffic {
+  std::uint64_t tasks = 0, task_bytes = 0, results = 0, result_bytes = 0;
+};
+Traffic traffic();
+
+}  // namespace spm::studies::cluster

@@ -1,0 +1,424 @@
+#include "spm/studies/cluster.hpp"
+
+#include <chrono>
+#include <cstdlib>
+#include <cstring>
+#include <stdexcept>
+
+#include "spm/studies/store_codec.hpp"
+
+#ifdef SPM_HAVE_MPI
+// Every MPI call here is by its profiling name (PMPI_*, the same functions): Debian's sequential
+// MUMPS, which Ipopt links, defines stubs named MPI_Init, MPI_Comm_rank and MPI_Finalize that
+// come first in the process's symbol lookup (MPI_Comm_rank then says rank 0 on every rank).
+// Ipopt's MUMPS keeps its stubs; the tool's own calls reach Open MPI.
+#include <mpi.h>
+
+#include <condition_variable>
+#include <deque>
+#include <exception>
+#include <mutex>
+#include <thread>
+#endif
+
+namespace spm::studies::cluster {
+
+namespace {
+Traffic g_traffic;
+bool g_exit_ordered = false;
+}  // namespace
+
+Traffic traffic() { return g_traffic; }
+
+#ifndef SPM_HAVE_MPI
+
+bool built_with_mpi() { return false; }
+Session::Session(int&, char**&) {}
+Session::~Session() = default;
+int rank() { return 0; }
+int size() { return 1; }
+int broadcast(int v) { return v; }
+void order_farm() {}
+void order_exit(int) { g_exit_ordered = true; }
+Order next_order() { return {}; }
+void serve_farm(const Evaluate&) {}
+
+#else
+
+namespace {
+bool g_active = false;  // MPI initialized by Session
+int g_rank = 0, g_size = 1;
+
+constexpr int kOrderTag = 11, kTaskTag = 12, kResultTag = 13, kEndTag = 14;
+/// Chunks a worker holds at once: one it evaluates, the next ones waiting, so that a worker
+/// never waits for rank 0 (which answers between its own chunks).
+constexpr int kHeldChunks = 2;
+
+void check(int rc, const char* what) {
+  if (rc != MPI_SUCCESS) throw std::runtime_error(std::string("MPI: ") + what + " failed");
+}
+
+// A byte buffer written and read in order (both ends run this tool on the same architecture:
+// mpirun starts one executable).
+struct Writer {
+  std::vector<char> b;
+  template <class T>
+  void put(const T& v) {
+    const auto* p = reinterpret_cast<const char*>(&v);
+    b.insert(b.end(), p, p + sizeof(T));
+  }
+  void put_bytes(const void* p, std::size_t n) {
+    const auto* c = static_cast<const char*>(p);
+    b.insert(b.end(), c, c + n);
+  }
+};
+struct Reader {
+  const std::vector<char>& b;
+  std::size_t at = 0;
+  template <class T>
+  T get() {
+    if (at + sizeof(T) > b.size()) throw std::runtime_error("MPI: a message is cut short");
+    T v;
+    std::memcpy(&v, b.data() + at, sizeof(T));
+    at += sizeof(T);
+    return v;
+  }
+  void get_bytes(void* p, std::size_t n) {
+    if (at + n > b.size()) throw std::runtime_error("MPI: a message is cut short");
+    std::memcpy(p, b.data() + at, n);
+    at += n;
+  }
+};
+
+std::vector<char> recv_bytes(int source, int tag, int* from = nullptr) {
+  MPI_Status st;
+  check(PMPI_Probe(source, tag, MPI_COMM_WORLD, &st), "MPI_Probe");
+  int n = 0;
+  check(PMPI_Get_count(&st, MPI_BYTE, &n), "MPI_Get_count");
+  std::vector<char> b(static_cast<std::size_t>(n));
+  check(PMPI_Recv(b.data(), n, MPI_BYTE, st.MPI_SOURCE, st.MPI_TAG, MPI_COMM_WORLD,
+                  MPI_STATUS_IGNORE),
+        "MPI_Recv");
+  if (from) *from = st.MPI_SOURCE;
+  return b;
+}
+
+std::vector<char> pack_indices(const Indices& idx) {
+  Writer w;
+  w.put(static_cast<std::uint64_t>(idx.size()));
+  w.put_bytes(idx.data(), idx.size() * sizeof(std::uint64_t));
+  return std::move(w.b);
+}
+Indices unpack_indices(const std::vector<char>& b) {
+  Reader r{b};
+  Indices idx(r.get<std::uint64_t>());
+  r.get_bytes(idx.data(), idx.size() * sizeof(std::uint64_t));
+  return idx;
+}
+
+std::vector<char> pack_results(const Indices& idx, const std::vector<optim::PointEval>& ps) {
+  if (ps.size() != idx.size()) throw std::logic_error("a chunk's evaluations do not match it");
+  Writer w;
+  w.put(static_cast<std::uint64_t>(idx.size()));
+  for (std::size_t k = 0; k < idx.size(); ++k) {
+    const optim::PointEval& p = ps[k];
+    w.put(idx[k]);
+    w.put(p.seconds);
+    w.put(static_cast<std::uint64_t>(p.fault.size()));
+    w.put_bytes(p.fault.data(), p.fault.size());
+    const std::vector<double> m = codec::encode(p);
+    w.put(static_cast<std::uint64_t>(m.size()));
+    w.put_bytes(m.data(), m.size() * sizeof(double));
+  }
+  return std::move(w.b);
+}
+
+template <class F>
+void unpack_results(const std::vector<char>& b, F&& record) {
+  static const codec::Layout layout;  // the tool's own columns: both ends are this tool
+  Reader r{b};
+  const auto n = r.get<std::uint64_t>();
+  for (std::uint64_t k = 0; k < n; ++k) {
+    optim::PointEval p;
+    const auto idx = r.get<std::uint64_t>();
+    p.seconds = r.get<double>();
+    p.fault.resize(r.get<std::uint64_t>());
+    r.get_bytes(p.fault.data(), p.fault.size());
+    std::vector<double> m(r.get<std::uint64_t>());
+    r.get_bytes(m.data(), m.size() * sizeof(double));
+    if (!layout.decode(m, p)) throw std::runtime_error("MPI: a worker's evaluation is unreadable");
+    record(idx, std::move(p));
+  }
+}
+
+void send_order(const Order& o) {
+  const int msg[2] = {o.kind == Order::Farm ? 1 : 0, o.code};
+  for (int w = 1; w < g_size; ++w)
+    check(PMPI_Send(msg, 2, MPI_INT, w, kOrderTag, MPI_COMM_WORLD), "MPI_Send");
+}
+}  // namespace
+
+bool built_with_mpi() { return true; }
+
+Session::Session(int& argc, char**& argv) {
+  if (!std::getenv("OMPI_COMM_WORLD_SIZE") && !std::getenv("PMIX_RANK")) return;
+
+  int provided = 0;
+  check(PMPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided), "MPI_Init_thread");
+  g_active = true;
+  PMPI_Comm_rank(MPI_COMM_WORLD, &g_rank);
+  PMPI_Comm_size(MPI_COMM_WORLD, &g_size);
+}
+
+Session::~Session() {
+  if (g_active) PMPI_Finalize();
+}
+
+int rank() { return g_rank; }
+int size() { return g_size; }
+
+int broadcast(int v) {
+  if (g_size > 1) check(PMPI_Bcast(&v, 1, MPI_INT, 0, MPI_COMM_WORLD), "MPI_Bcast");
+  return v;
+}
+
+void order_farm() {
+  if (g_size > 1 && g_rank == 0) send_order({Order::Farm, 0});
+}
+
+void order_exit(int code) {
+  if (g_exit_ordered || g_size <= 1 || g_rank != 0) return;
+  g_exit_ordered = true;
+  send_order({Order::Exit, code});
+}
+
+Order next_order() {
+  int msg[2] = {0, 0};
+  check(PMPI_Recv(msg, 2, MPI_INT, 0, kOrderTag, MPI_COMM_WORLD, MPI_STATUS_IGNORE), "MPI_Recv");
+  return {msg[0] == 1 ? Order::Farm : Order::Exit, msg[1]};
+}
+
+namespace {
+/// A chunk evaluated on a thread of its own while the calling (MPI) thread keeps the messages
+/// moving: a large message goes out only as both ends call MPI (Open MPI's rendezvous), so a
+/// rank that computed on its MPI thread would hold the others up by a chunk at a time.
+class Background {
+ public:
+  Background() : thread_([this] { loop(); }) {}
+  ~Background() {
+    {
+      std::lock_guard<std::mutex> l(m_);
+      quit_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  Background(const Background&) = delete;
+  Background& operator=(const Background&) = delete;
+
+  void start(const Evaluate& evaluate, Indices idx) {
+    {
+      std::lock_guard<std::mutex> l(m_);
+      idx_ = std::move(idx);
+      evaluate_ = &evaluate;
+      running_ = true;
+      done_ = false;
+    }
+    cv_.notify_all();
+  }
+  bool running() const { return running_; }
+  /// Whether the chunk is done (then take() returns it), waiting at most `wait` (also when
+  /// none runs: the caller waits for messages then).
+  bool ready(std::chrono::milliseconds wait) {
+    std::unique_lock<std::mutex> l(m_);
+    if (!running_) {
+      l.unlock();
+      if (wait.count() > 0) std::this_thread::sleep_for(wait);
+      return false;
+    }
+    return done_ || done_cv_.wait_for(l, wait, [&] { return done_; });
+  }
+  /// The chunk's evaluations (rethrows its exception).
+  std::vector<optim::PointEval> take() {
+    std::lock_guard<std::mutex> l(m_);
+    running_ = false;
+    done_ = false;
+    if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
+    return std::move(out_);
+  }
+  const Indices& indices() const { return idx_; }
+
+ private:
+  void loop() {
+    std::unique_lock<std::mutex> l(m_);
+    while (true) {
+      cv_.wait(l, [&] { return quit_ || (running_ && !done_); });
+      if (quit_) return;
+      l.unlock();
+      std::vector<optim::PointEval> out;
+      std::exception_ptr error;
+      try {
+        out = (*evaluate_)(idx_);
+      } catch (...) {
+        error = std::current_exception();
+      }
+      l.lock();
+      out_ = std::move(out);
+      error_ = error;
+      done_ = true;
+      done_cv_.notify_all();
+    }
+  }
+  std::mutex m_;
+  std::condition_variable cv_, done_cv_;
+  Indices idx_;
+  const Evaluate* evaluate_ = nullptr;
+  std::vector<optim::PointEval> out_;
+  std::exception_ptr error_;
+  bool running_ = false, done_ = false, quit_ = false;
+  std::thread thread_;  // last: started once the members it uses are
+};
+
+/// How long a rank waits for its chunk between two looks at its messages.
+/// (1 ms: measured on the 60 x 60 sweep, 2 ranks x 1 thread: 0.1 ms costs 12% of the time in
+/// wake-ups, 3 ms leaves ranks waiting for chunks.)
+constexpr std::chrono::milliseconds kPoll{1};
+}  // namespace
+
+void serve_farm(const Evaluate& evaluate) {
+  std::deque<Indices> tasks;
+  std::deque<std::pair<MPI_Request, std::vector<char> > > sending;  // each buffer until sent
+  Background job;
+  bool ended = false;
+  while (true) {
+    bool moved = false;
+    int flag = 1;
+    while (!ended && flag) {  // the tasks (and the end) rank 0 sent
+      MPI_Status st;
+      check(PMPI_Iprobe(0, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &st), "MPI_Iprobe");
+      if (!flag) break;
+      moved = true;
+      if (st.MPI_TAG == kEndTag) {
+        check(PMPI_Recv(nullptr, 0, MPI_BYTE, 0, kEndTag, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
+              "MPI_Recv");
+        ended = true;
+      } else if (st.MPI_TAG == kTaskTag) {
+        tasks.push_back(unpack_indices(recv_bytes(0, kTaskTag)));
+      } else {
+        throw std::runtime_error("MPI: unexpected message in a farm");
+      }
+    }
+    while (!sending.empty()) {  // the results out so far
+      int done = 0;
+      check(PMPI_Test(&sending.front().first, &done, MPI_STATUS_IGNORE), "MPI_Test");
+      if (!done) break;
+      sending.pop_front();
+      moved = true;
+    }
+    if (!job.running() && !tasks.empty()) {
+      job.start(evaluate, std::move(tasks.front()));
+      tasks.pop_front();
+      moved = true;
+    }
+    if (job.ready(moved ? std::chrono::milliseconds(0) : kPoll)) {
+      std::vector<char> out = pack_results(job.indices(), job.take());
+      sending.emplace_back(MPI_Request{}, std::move(out));
+      auto& [req, buf] = sending.back();
+      check(PMPI_Isend(buf.data(), static_cast<int>(buf.size()), MPI_BYTE, 0, kResultTag,
+                       MPI_COMM_WORLD, &req),
+            "MPI_Isend");
+      continue;
+    }
+    if (ended && tasks.empty() && !job.running()) break;
+  }
+  for (auto& [req, buf] : sending) check(PMPI_Wait(&req, MPI_STATUS_IGNORE), "MPI_Wait");
+}
+
+#endif
+
+std::size_t farm(const std::function<bool(Indices&)>& next, const Evaluate& evaluate,
+                 const std::function<void(std::uint64_t, optim::PointEval&&)>& record,
+                 const std::function<bool()>& stop) {
+  std::size_t recorded = 0;
+  auto keep = [&](std::uint64_t i, optim::PointEval&& p) {
+    record(i, std::move(p));
+    ++recorded;
+  };
+  Indices mine;
+#ifdef SPM_HAVE_MPI
+  if (g_size > 1) {
+    int out = 0;  // chunks handed out and not yet back
+    bool stopped = false;
+    std::exception_ptr error;
+    auto fail = [&] {
+      if (!error) error = std::current_exception();
+    };
+    auto hand_out = [&](int w) {
+      Indices idx;
+      if (stopped || error || !next(idx)) return;
+      const std::vector<char> b = pack_indices(idx);
+      check(PMPI_Send(b.data(), static_cast<int>(b.size()), MPI_BYTE, w, kTaskTag, MPI_COMM_WORLD),
+            "MPI_Send");
+      ++g_traffic.tasks;
+      g_traffic.task_bytes += b.size();
+      ++out;
+    };
+    try {
+      for (int w = 1; w < g_size; ++w)
+        for (int k = 0; k < kHeldChunks; ++k) hand_out(w);
+    } catch (...) {
+      fail();
+    }
+    Background job;  // rank 0's own chunk
+    while (true) {
+      bool moved = false;
+      int flag = 1;
+      while (flag) {  // the workers' chunks back: recorded, and another one out
+        MPI_Status st;
+        check(PMPI_Iprobe(MPI_ANY_SOURCE, kResultTag, MPI_COMM_WORLD, &flag, &st), "MPI_Iprobe");
+        if (!flag) break;
+        moved = true;
+        int from = 0;
+        const std::vector<char> b = recv_bytes(MPI_ANY_SOURCE, kResultTag, &from);
+        ++g_traffic.results;
+        g_traffic.result_bytes += b.size();
+        --out;
+        try {
+          if (!error) unpack_results(b, keep);
+          if (!error && !stopped && stop()) stopped = true;
+          hand_out(from);
+        } catch (...) {
+          fail();
+        }
+      }
+      try {
+        if (!error && !stopped && stop()) stopped = true;
+        if (!job.running() && !error && !stopped && next(mine)) {
+          job.start(evaluate, mine);
+          moved = true;
+        }
+        if (job.ready(moved ? std::chrono::milliseconds(0) : kPoll)) {
+          std::vector<optim::PointEval> ps = job.take();
+          if (!error)
+            for (std::size_t k = 0; k < ps.size(); ++k) keep(job.indices()[k], std::move(ps[k]));
+          continue;
+        }
+      } catch (...) {
+        fail();
+      }
+      if (!job.running() && out == 0) break;
+    }
+    for (int w = 1; w < g_size; ++w)
+      check(PMPI_Send(nullptr, 0, MPI_BYTE, w, kEndTag, MPI_COMM_WORLD), "MPI_Send");
+    if (error) std::rethrow_exception(error);
+    return recorded;
+  }
+#endif
+  while (!stop() && next(mine)) {
+    std::vector<optim::PointEval> ps = evaluate(mine);
+    for (std::size_t k = 0; k < mine.size(); ++k) keep(mine[k], std::move(ps[k]));
+  }
+  return recorded;
+}
+
+}  // namespace spm::studies::cluster
