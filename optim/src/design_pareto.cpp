@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "spm/optim/design_space.hpp"
+#include "spm/optim/parallel.hpp"
 
 namespace spm::optim {
 
@@ -110,6 +111,39 @@ Candidate DesignMultiObjective::evaluate(const std::vector<double>& x) {
   // NSGA-II asks one point after another: the sequence number is the order of its requests.
   return candidate(
       evaluate_recorded(base_, run_, x, nullptr, run_.task_prefix + "nsga2", evaluations_++));
+}
+
+std::vector<Candidate> DesignMultiObjective::evaluate_batch(
+    const std::vector<std::vector<double>>& xs) {
+  if (run_.stop_requested()) throw Interrupted();
+  const std::size_t seq0 = evaluations_.fetch_add(xs.size());
+  std::vector<PointEval> ps(xs.size());
+  std::vector<std::vector<double>> todo_x;
+  std::vector<std::size_t> todo;
+  for (std::size_t i = 0; i < xs.size(); ++i)
+    if (!run_.journal || !run_.journal->find(xs[i], ps[i])) {
+      todo.push_back(i);
+      todo_x.push_back(xs[i]);
+    }
+  if (model_batch_ && !todo.empty()) {
+    std::vector<PointEval> got = model_batch_(todo_x);
+    for (std::size_t k = 0; k < todo.size(); ++k) ps[todo[k]] = std::move(got[k]);
+  } else {
+    par::in_arena(threads_, [&] {
+      par::for_each(todo.size(), [&](std::size_t k) {
+        ps[todo[k]] = model_point(base_, todo_x[k], nullptr, &run_);
+      });
+    });
+  }
+  std::vector<Candidate> out;
+  out.reserve(xs.size());
+  const std::string task = run_.task_prefix + "nsga2";
+  for (std::size_t i = 0; i < xs.size(); ++i) {
+    finish_point(base_, ps[i]);
+    if (run_.journal) run_.journal->record(task, seq0 + i, ps[i]);
+    out.push_back(candidate(ps[i]));
+  }
+  return out;
 }
 
 std::optional<std::vector<Candidate>> DesignMultiObjective::finished_evaluations() {

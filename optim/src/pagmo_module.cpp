@@ -3,6 +3,8 @@
 
 #include <pagmo/algorithm.hpp>
 #include <pagmo/algorithms/nsga2.hpp>
+#include <pagmo/batch_evaluators/member_bfe.hpp>
+#include <pagmo/bfe.hpp>
 #include <pagmo/population.hpp>
 #include <pagmo/problem.hpp>
 #include <pagmo/utils/hypervolume.hpp>
@@ -17,6 +19,10 @@ using spm::optim::detail::Nsga2Call;
 struct Udp {
   const Nsga2Call* call = nullptr;
   pagmo::vector_double fitness(const pagmo::vector_double& x) const { return call->fitness(x); }
+  pagmo::vector_double batch_fitness(const pagmo::vector_double& dvs) const {
+    return call->batch_fitness(dvs);
+  }
+  bool has_batch_fitness() const { return static_cast<bool>(call->batch_fitness); }
   std::pair<pagmo::vector_double, pagmo::vector_double> get_bounds() const {
     return {call->lower, call->upper};
   }
@@ -31,9 +37,16 @@ double hypervolume(const std::vector<std::vector<double>>& points, const std::ve
 
 void nsga2(const Nsga2Call& call) {
   const pagmo::problem prob{Udp{&call}};
-  pagmo::population popu{prob, call.population, call.seed};
-  const pagmo::algorithm algo{pagmo::nsga2(call.generations, 0.95, 10., 0.01, 50., call.seed)};
-  popu = algo.evolve(popu);
+  pagmo::nsga2 uda(call.generations, 0.95, 10., 0.01, 50., call.seed);
+  if (call.batch_fitness) {
+    const pagmo::bfe bfe{pagmo::member_bfe{}};
+    uda.set_bfe(bfe);
+    pagmo::population popu{prob, bfe, call.population, call.seed};
+    popu = pagmo::algorithm{uda}.evolve(popu);
+  } else {
+    pagmo::population popu{prob, call.population, call.seed};
+    popu = pagmo::algorithm{uda}.evolve(popu);
+  }
 }
 
 const spm::optim::detail::PagmoApi kApi{spm::optim::detail::kPagmoApiVersion, &hypervolume, &nsga2};

@@ -60,6 +60,27 @@ void run_nsga2(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads,
     }
     return f;
   };
+  // The initial population and each generation's offspring as one batch (in parallel).
+  call.batch_fitness = [&](const std::vector<double>& dvs) {
+    const std::size_t n = call.lower.size(), mo = static_cast<std::size_t>(p.objectives());
+    std::vector<std::vector<double>> xs(n > 0 ? dvs.size() / n : 0);
+    for (std::size_t i = 0; i < xs.size(); ++i)
+      xs[i].assign(dvs.begin() + static_cast<std::ptrdiff_t>(i * n),
+                   dvs.begin() + static_cast<std::ptrdiff_t>((i + 1) * n));
+    std::vector<Candidate> cs = p.evaluate_batch(xs);
+    std::vector<double> f;
+    f.reserve(cs.size() * mo);
+    for (Candidate& c : cs) {
+      bool finite = true;
+      for (double v : c.f) finite = finite && std::isfinite(v);
+      if (!c.feasible || !finite)
+        f.insert(f.end(), mo, 1e10);
+      else
+        f.insert(f.end(), c.f.begin(), c.f.end());
+      log.push_back(std::move(c));
+    }
+    return f;
+  };
   const detail::PagmoApi& pagmo = detail::pagmo_api();
   par::in_arena(threads, [&] { pagmo.nsga2(call); });
   run.candidates = std::move(log);

@@ -1,5 +1,6 @@
 #include "spm/studies/cluster.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
@@ -38,7 +39,7 @@ Session::~Session() = default;
 int rank() { return 0; }
 int size() { return 1; }
 int broadcast(int v) { return v; }
-void order_farm() {}
+void order_farm(int, const std::vector<double>&) {}
 void order_exit(int) { g_exit_ordered = true; }
 Order next_order() { return {}; }
 void serve_farm(const Evaluate&) {}
@@ -49,6 +50,8 @@ namespace {
 bool g_active = false;  // MPI initialized by Session
 int g_rank = 0, g_size = 1;
 
+/// How long a worker waits between two looks for rank 0's next order.
+constexpr std::chrono::microseconds kOrderPoll{200};
 constexpr int kOrderTag = 11, kTaskTag = 12, kResultTag = 13, kEndTag = 14;
 /// Chunks a worker holds at once: one it evaluates, the next ones waiting, so that a worker
 /// never waits for rank 0 (which answers between its own chunks).
@@ -64,12 +67,13 @@ struct Writer {
   std::vector<char> b;
   template <class T>
   void put(const T& v) {
-    const auto* p = reinterpret_cast<const char*>(&v);
-    b.insert(b.end(), p, p + sizeof(T));
+    put_bytes(&v, sizeof(T));
   }
   void put_bytes(const void* p, std::size_t n) {
-    const auto* c = static_cast<const char*>(p);
-    b.insert(b.end(), c, c + n);
+    if (n == 0) return;
+    const std::size_t at = b.size();
+    b.resize(at + n);
+    std::memcpy(b.data() + at, p, n);
   }
 };
 struct Reader {
@@ -152,9 +156,16 @@ void unpack_results(const std::vector<char>& b, F&& record) {
 }
 
 void send_order(const Order& o) {
-  const int msg[2] = {o.kind == Order::Farm ? 1 : 0, o.code};
-  for (int w = 1; w < g_size; ++w)
-    check(PMPI_Send(msg, 2, MPI_INT, w, kOrderTag, MPI_COMM_WORLD), "MPI_Send");
+  Writer w;
+  w.put(static_cast<std::int32_t>(o.kind == Order::Farm ? 1 : 0));
+  w.put(static_cast<std::int32_t>(o.code));
+  w.put(static_cast<std::int32_t>(o.what));
+  w.put(static_cast<std::uint64_t>(o.payload.size()));
+  w.put_bytes(o.payload.data(), o.payload.size() * sizeof(double));
+  for (int r = 1; r < g_size; ++r)
+    check(
+        PMPI_Send(w.b.data(), static_cast<int>(w.b.size()), MPI_BYTE, r, kOrderTag, MPI_COMM_WORLD),
+        "MPI_Send");
 }
 }  // namespace
 
@@ -182,23 +193,43 @@ int broadcast(int v) {
   return v;
 }
 
-void order_farm() {
-  if (g_size > 1 && g_rank == 0) send_order({Order::Farm, 0});
+void order_farm(int what, const std::vector<double>& payload) {
+  if (g_size > 1 && g_rank == 0) send_order({Order::Farm, 0, what, payload});
 }
 
 void order_exit(int code) {
   if (g_exit_ordered || g_size <= 1 || g_rank != 0) return;
   g_exit_ordered = true;
-  send_order({Order::Exit, code});
+  send_order({Order::Exit, code, kFarmSweep, {}});
 }
 
 Order next_order() {
-  int msg[2] = {0, 0};
-  check(PMPI_Recv(msg, 2, MPI_INT, 0, kOrderTag, MPI_COMM_WORLD, MPI_STATUS_IGNORE), "MPI_Recv");
-  return {msg[0] == 1 ? Order::Farm : Order::Exit, msg[1]};
+  // Waiting (a Pareto study's other methods run on rank 0 meanwhile) without taking a core:
+  // a blocking receive would spin.
+  for (int flag = 0; !flag;) {
+    check(PMPI_Iprobe(0, kOrderTag, MPI_COMM_WORLD, &flag, MPI_STATUS_IGNORE), "MPI_Iprobe");
+    if (!flag) std::this_thread::sleep_for(kOrderPoll);
+  }
+  const std::vector<char> b = recv_bytes(0, kOrderTag);
+  Reader r{b};
+  Order o;
+  o.kind = r.get<std::int32_t>() == 1 ? Order::Farm : Order::Exit;
+  o.code = r.get<std::int32_t>();
+  o.what = r.get<std::int32_t>();
+  o.payload.resize(r.get<std::uint64_t>());
+  r.get_bytes(o.payload.data(), o.payload.size() * sizeof(double));
+  return o;
 }
 
 namespace {
+/// How long a rank with nothing to compute waits between two looks at its messages (it takes
+/// no core from the thread that computes).
+constexpr std::chrono::microseconds kIdlePoll{50};
+/// How long a rank waits for its chunk between two looks at its messages.
+/// (1 ms: measured on the 60 x 60 sweep, 2 ranks x 1 thread: 0.1 ms costs 12% of the time in
+/// wake-ups, 3 ms leaves ranks waiting for chunks.)
+constexpr std::chrono::microseconds kPoll{1000};
+
 /// A chunk evaluated on a thread of its own while the calling (MPI) thread keeps the messages
 /// moving: a large message goes out only as both ends call MPI (Open MPI's rendezvous), so a
 /// rank that computed on its MPI thread would hold the others up by a chunk at a time.
@@ -217,6 +248,7 @@ class Background {
   Background& operator=(const Background&) = delete;
 
   void start(const Evaluate& evaluate, Indices idx) {
+    started_ = std::chrono::steady_clock::now();
     {
       std::lock_guard<std::mutex> l(m_);
       idx_ = std::move(idx);
@@ -229,17 +261,19 @@ class Background {
   bool running() const { return running_; }
   /// Whether the chunk is done (then take() returns it), waiting at most `wait` (also when
   /// none runs: the caller waits for messages then).
-  bool ready(std::chrono::milliseconds wait) {
+  bool ready(std::chrono::microseconds wait) {
     std::unique_lock<std::mutex> l(m_);
-    if (!running_) {
+    if (!running_) {  // nothing to compute: the messages are looked at again soon
       l.unlock();
-      if (wait.count() > 0) std::this_thread::sleep_for(wait);
+      if (wait.count() > 0) std::this_thread::sleep_for(kIdlePoll);
       return false;
     }
     return done_ || done_cv_.wait_for(l, wait, [&] { return done_; });
   }
   /// The chunk's evaluations (rethrows its exception).
   std::vector<optim::PointEval> take() {
+    last_ = std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() -
+                                                                  started_);
     std::lock_guard<std::mutex> l(m_);
     running_ = false;
     done_ = false;
@@ -247,6 +281,11 @@ class Background {
     return std::move(out_);
   }
   const Indices& indices() const { return idx_; }
+  /// How long to wait for the chunk between two looks at the messages: an eighth of the last
+  /// chunk's time, in [kIdlePoll, kPoll] (a sweep's chunks take ms, NSGA-II's about 1 ms).
+  std::chrono::microseconds poll() const {
+    return std::clamp<std::chrono::microseconds>(last_ / 8, kIdlePoll, kPoll);
+  }
 
  private:
   void loop() {
@@ -276,13 +315,11 @@ class Background {
   std::vector<optim::PointEval> out_;
   std::exception_ptr error_;
   bool running_ = false, done_ = false, quit_ = false;
+  std::chrono::steady_clock::time_point started_;
+  std::chrono::microseconds last_{kPoll * 8};
   std::thread thread_;  // last: started once the members it uses are
 };
 
-/// How long a rank waits for its chunk between two looks at its messages.
-/// (1 ms: measured on the 60 x 60 sweep, 2 ranks x 1 thread: 0.1 ms costs 12% of the time in
-/// wake-ups, 3 ms leaves ranks waiting for chunks.)
-constexpr std::chrono::milliseconds kPoll{1};
 }  // namespace
 
 void serve_farm(const Evaluate& evaluate) {
@@ -320,7 +357,7 @@ void serve_farm(const Evaluate& evaluate) {
       tasks.pop_front();
       moved = true;
     }
-    if (job.ready(moved ? std::chrono::milliseconds(0) : kPoll)) {
+    if (job.ready(moved ? std::chrono::microseconds(0) : job.poll())) {
       std::vector<char> out = pack_results(job.indices(), job.take());
       sending.emplace_back(MPI_Request{}, std::move(out));
       auto& [req, buf] = sending.back();
@@ -397,7 +434,7 @@ std::size_t farm(const std::function<bool(Indices&)>& next, const Evaluate& eval
           job.start(evaluate, mine);
           moved = true;
         }
-        if (job.ready(moved ? std::chrono::milliseconds(0) : kPoll)) {
+        if (job.ready(moved ? std::chrono::microseconds(0) : job.poll())) {
           std::vector<optim::PointEval> ps = job.take();
           if (!error)
             for (std::size_t k = 0; k < ps.size(); ++k) keep(job.indices()[k], std::move(ps[k]));

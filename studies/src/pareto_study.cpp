@@ -11,8 +11,10 @@
 #include <ostream>
 
 #include "spm/optim/design_pareto.hpp"
+#include "spm/optim/parallel.hpp"
 #include "spm/optim/pareto.hpp"
 #include "spm/optim/pareto_methods.hpp"
+#include "spm/studies/cluster.hpp"
 #include "spm/studies/csv_writers.hpp"
 #include "spm/studies/finish.hpp"
 #include "spm/studies/optimize_study.hpp"
@@ -78,6 +80,57 @@ struct FrontPoint {
   optim::PointEval eval;
 };
 
+/// The model part of the points `idx` of `xs`, in parallel on `threads`.
+std::vector<optim::PointEval> model_points(const optim::ProblemSpec& spec,
+                                           const std::vector<std::vector<double>>& xs,
+                                           const cluster::Indices& idx, int threads) {
+  std::vector<optim::PointEval> out(idx.size());
+  par::in_arena(threads, [&] {
+    par::for_each(idx.size(), [&](std::size_t j) {
+      out[j] = optim::model_point(spec, xs[static_cast<std::size_t>(idx[j])]);
+    });
+  });
+  return out;
+}
+
+std::vector<std::vector<double>> split_points(const std::vector<double>& flat, std::size_t dim) {
+  std::vector<std::vector<double>> xs(dim > 0 ? flat.size() / dim : 0);
+  for (std::size_t i = 0; i < xs.size(); ++i)
+    xs[i].assign(flat.begin() + static_cast<std::ptrdiff_t>(i * dim),
+                 flat.begin() + static_cast<std::ptrdiff_t>((i + 1) * dim));
+  return xs;
+}
+
+/// A batch of design points over the MPI ranks (rank 0 among them): the points go out with
+/// the order, chunks of them are handed out as ranks finish (about four per rank: a
+/// population is small), and the results come back in the batch's order. The model part only
+/// (it does not depend on the bounds): rank 0 finishes and records each point.
+optim::DesignMultiObjective::ModelBatch batch_on_ranks(const optim::ProblemSpec& spec,
+                                                       int threads) {
+  return [&spec, threads](const std::vector<std::vector<double>>& xs) {
+    std::vector<double> flat;
+    for (const auto& x : xs) flat.insert(flat.end(), x.begin(), x.end());
+    cluster::order_farm(cluster::kFarmDesignPoints, flat);
+    std::vector<optim::PointEval> out(xs.size());
+    const std::size_t chunk =
+        std::max<std::size_t>(1, xs.size() / (4 * static_cast<std::size_t>(cluster::size())));
+    std::size_t cursor = 0;
+    cluster::farm(
+        [&](cluster::Indices& idx) {
+          idx.clear();
+          while (idx.size() < chunk && cursor < xs.size()) idx.push_back(cursor++);
+          return !idx.empty();
+        },
+        [&](const cluster::Indices& idx) { return model_points(spec, xs, idx, threads); },
+        [&](std::uint64_t i, optim::PointEval&& p) {
+          p.x = xs[static_cast<std::size_t>(i)];
+          out[static_cast<std::size_t>(i)] = std::move(p);
+        },
+        [] { return false; });  // a batch is finished: a stop is seen before the next
+    return out;
+  };
+}
+
 /// Runs one method of the config (its tasks under "<prefix>method <index> <name>/"); false when
 /// the study was stopped during it.
 bool run_method(const ParetoConfig& pc, const ParetoMethodConfig& mc, std::size_t index,
@@ -90,6 +143,7 @@ bool run_method(const ParetoConfig& pc, const ParetoMethodConfig& mc, std::size_
       prefix + "method " + std::to_string(index) + " " + mc.name + "/");
   try {
     optim::DesignMultiObjective problem(spec, pc.objectives, mc.algorithm.solver, threads, run);
+    if (cluster::size() > 1) problem.set_model_batch(batch_on_ranks(spec, threads));
     optim::ParetoOptions po;
     po.method = mc.name;
     po.points = mc.points;
@@ -814,6 +868,17 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
     if (cmp) print_comparison(os, pc, *cmp);
   };
   return finish_study(store, opts, end, log);
+}
+
+DesignPointsWorker::DesignPointsWorker(const StudyConfig& cfg, int threads)
+    : spec_(problem_base(cfg, cfg.pareto->variables, cfg.pareto->constraints,
+                         cfg.pareto->constraint_tol)),
+      threads_(threads >= 0 ? threads : cfg.threads) {}
+
+void DesignPointsWorker::serve(const std::vector<double>& payload) const {
+  const std::vector<std::vector<double>> xs = split_points(payload, spec_.variables.size());
+  cluster::serve_farm(
+      [&](const cluster::Indices& idx) { return model_points(spec_, xs, idx, threads_); });
 }
 
 }  // namespace spm::studies

@@ -15,6 +15,7 @@
 #include "spm/studies/cluster.hpp"
 #include "spm/studies/config.hpp"
 #include "spm/studies/output.hpp"
+#include "spm/studies/pareto_study.hpp"
 #include "spm/studies/run.hpp"
 #include "spm/studies/signals.hpp"
 #include "spm/studies/store.hpp"
@@ -71,6 +72,7 @@ int worker_main(bool parsed, const std::string& config, int threads) {
   namespace cl = spm::studies::cluster;
   std::optional<spm::studies::StudyConfig> cfg;
   std::unique_ptr<spm::studies::SweepWorker> sweep;
+  std::unique_ptr<spm::studies::DesignPointsWorker> points;
   spm::studies::install_stop_handlers();
   while (true) {
     const cl::Order o = cl::next_order();
@@ -78,8 +80,13 @@ int worker_main(bool parsed, const std::string& config, int threads) {
     try {
       if (!parsed) throw std::runtime_error("the command line was refused");
       if (!cfg) cfg.emplace(spm::studies::load_config(config));
-      if (!sweep) sweep = std::make_unique<spm::studies::SweepWorker>(*cfg, threads);
-      sweep->serve();
+      if (o.what == cl::kFarmDesignPoints) {
+        if (!points) points = std::make_unique<spm::studies::DesignPointsWorker>(*cfg, threads);
+        points->serve(o.payload);
+      } else {
+        if (!sweep) sweep = std::make_unique<spm::studies::SweepWorker>(*cfg, threads);
+        sweep->serve();
+      }
     } catch (const std::exception& e) {  // rank 0 read the same config: a fault of this rank
       std::cerr << "spmopt: rank " << cl::rank() << ": " << printable_lines(e.what()) << "\n";
       return 1;  // mpirun ends the job (a rank that exits early)

@@ -6,8 +6,10 @@
 CASE is one of:
   sweep     a sweep (a workspace, infeasible designs among its points) on 2 and 3 ranks, and a
             sweep resumed on 3 ranks after a run on 2 was stopped by SIGTERM;
-  studies   an optimize study with NLopt, one with Ipopt, a Pareto study with every method, each
-            on 2 ranks (rank 0 runs them, the other ranks wait and exit with its code);
+  studies   an optimize study with NLopt and one with Ipopt on 2 ranks (rank 0 runs them, the
+            other ranks wait and exit with its code), and a Pareto study with every method on 2
+            and 3 ranks (NSGA-II's populations, in the nsga2 and hybrid methods, evaluated
+            over the ranks);
   badconfig a config with an error: refused once (one message, from rank 0), every rank exits 2;
   kill      a worker rank killed (SIGKILL) mid-sweep: the job ends, the store is intact, and
             --resume on 3 ranks finishes with the single process's sweep.csv.
@@ -97,6 +99,14 @@ def tokens(path, folder):
     return re.findall(r"[0-9][0-9.e+-]*|[A-Za-z_]+|[^\sA-Za-z0-9_]", open(path).read().replace(folder, "OUT"))
 
 
+def short_decimal(t):
+    """A decimal of at most 4 significant digits: how the reports print seconds (a timing can
+    come out the same in two runs by chance, so the two references do not find them all). Every
+    result in a report is also in the JSON and CSV outputs, compared exactly."""
+    return re.fullmatch(r"0\.0*[1-9][0-9]{0,3}|[1-9][0-9]{0,3}\.[0-9]*", t) is not None and \
+        len(t.replace(".", "").lstrip("0")) <= 4
+
+
 def volatile_tokens(a, b, name):
     """The positions of report tokens that differ between two single-process runs."""
     ta, tb = tokens(os.path.join(a, name), a), tokens(os.path.join(b, name), b)
@@ -106,7 +116,13 @@ def volatile_tokens(a, b, name):
 
 
 def compare(a, b, what, volatile=None, resumed=False):
-    fa, fb = sorted(os.listdir(a)), sorted(os.listdir(b))
+    # SQLite's write-ahead log of the store: left beside it when a connection to the store was
+    # still open elsewhere as the run closed it (seen once in about 20 interrupted runs, after
+    # mpirun's SIGINT); the store itself is checked by integrity_check() below.
+    def listing(d):
+        return sorted(f for f in os.listdir(d) if not f.endswith(("-wal", "-shm")))
+
+    fa, fb = listing(a), listing(b)
     if fa != fb:
         fail(f"{what}: the folders hold different files: {fa} against {fb}")
     for name in fa:
@@ -124,8 +140,8 @@ def compare(a, b, what, volatile=None, resumed=False):
         elif name.endswith(".html"):
             ta, tb = tokens(pa, a), tokens(pb, b)
             skip = (volatile or {}).get(name, set())
-            if len(ta) != len(tb) or any(x != y for i, (x, y) in enumerate(zip(ta, tb))
-                                         if i not in skip):
+            if len(ta) != len(tb) or any(x != y and not short_decimal(x)
+                                         for i, (x, y) in enumerate(zip(ta, tb)) if i not in skip):
                 fail(f"{what}: {name} differs beyond timings and paths")
     return [f for f in fa if f.endswith((".csv", ".json", ".html"))]
 
@@ -189,8 +205,9 @@ def case_studies():
                         "algorithm": {"name": "nlopt:LN_COBYLA", "max_evals": 15}, "seed": 1},
                        {"name": "nsga2", "population": 12, "generations": 4, "seed": 3}]},
                   0.05)
-    for name, cfg in (("nlopt", nlopt), ("ipopt", ipopt), ("pareto", pareto)):
-        single_and_ranks(write_config(name, cfg), [2], name)
+    for name, cfg, ranks in (("nlopt", nlopt, [2]), ("ipopt", ipopt, [2]),
+                             ("pareto", pareto, [2, 3])):
+        single_and_ranks(write_config(name, cfg), ranks, name)
 
 
 def case_badconfig():
@@ -265,6 +282,12 @@ def interrupted_then_resumed(cfg_path, ref, volatile, out, interrupt):
     if "resuming the study" not in r.stdout:
         fail(f"--resume did not resume:\n{r.stdout}")
     compare(ref, out, "the resumed sweep", volatile, resumed=True)
+    db = sqlite3.connect(f"file:{out}/study.sqlite?mode=ro", uri=True)
+    ok = db.execute("PRAGMA integrity_check").fetchone()[0]
+    n = db.execute("SELECT count(DISTINCT seq) FROM evaluations WHERE task = 'sweep'").fetchone()[0]
+    db.close()
+    if ok != "ok" or n != total:
+        fail(f"the resumed store: integrity_check says {ok!r}, {n} of {total} points")
     return p.returncode, stored, total
 
 

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <atomic>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -33,6 +34,15 @@ class DesignMultiObjective : public MultiObjectiveProblem {
   std::vector<Candidate> solve(const Scalarization& s, const std::vector<double>& start,
                                int extra_starts, std::uint64_t seed) override;
   Candidate evaluate(const std::vector<double>& x) override;
+  /// The batch's points in parallel (threads), each recorded under its sequence number (the
+  /// order of the batch, as evaluate() one after another would give), the model part of those
+  /// the journal does not hold from model_batch() when set (MPI ranks), else here.
+  std::vector<Candidate> evaluate_batch(const std::vector<std::vector<double>>& xs) override;
+  /// Computes the model part (model_point) of a batch of points elsewhere (the other ranks of
+  /// an MPI job); the results in order.
+  using ModelBatch =
+      std::function<std::vector<PointEval>(const std::vector<std::vector<double>>& xs)>;
+  void set_model_batch(ModelBatch f) { model_batch_ = std::move(f); }
   std::optional<std::vector<Candidate>> finished_evaluations() override;
   void evaluations_finished() override;
   /// The algorithm's max_evals, times kGradientEvaluationCost for a gradient-based one, plus the
@@ -56,6 +66,7 @@ class DesignMultiObjective : public MultiObjectiveProblem {
   std::vector<ObjectiveSpec> objectives_;
   SolverOptions solver_;
   int threads_;
+  ModelBatch model_batch_;
   std::atomic<std::size_t> evaluations_{0};  ///< evaluate()'s sequence number (NSGA-II)
   std::atomic<std::size_t> runs_{0}, failed_runs_{0};
   std::atomic<std::size_t> gradient_evals_{0};  ///< of every solve() so far

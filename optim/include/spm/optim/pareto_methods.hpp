@@ -57,6 +57,14 @@ class MultiObjectiveProblem {
                                        int extra_starts, std::uint64_t seed) = 0;
   /// Evaluates one point (NSGA-II). Thread-safe.
   virtual Candidate evaluate(const std::vector<double>& x) = 0;
+  /// Evaluates a batch of points (NSGA-II's population, its offspring), the results in order:
+  /// the same as evaluate() on each in turn, which is what this default does.
+  virtual std::vector<Candidate> evaluate_batch(const std::vector<std::vector<double>>& xs) {
+    std::vector<Candidate> out;
+    out.reserve(xs.size());
+    for (const auto& x : xs) out.push_back(evaluate(x));
+    return out;
+  }
   /// NSGA-II's evaluations, in order, when an earlier run of it finished (resume); else none.
   virtual std::optional<std::vector<Candidate>> finished_evaluations() { return std::nullopt; }
   /// Called when NSGA-II's run has finished (to mark it so durably).

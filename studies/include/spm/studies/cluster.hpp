@@ -61,13 +61,21 @@ std::size_t farm(const std::function<bool(Indices&)>& next, const Evaluate& eval
 /// A worker's side: serves farm() chunks with `evaluate` until rank 0 ends the farm.
 void serve_farm(const Evaluate& evaluate);
 
-/// What a worker does next (rank 0's word): serve a farm, or exit with a code.
+/// What a farm evaluates: a sweep's grid points (indices into the grid), or design points
+/// (indices into the points the order carries: NSGA-II's population or offspring).
+enum FarmKind { kFarmSweep = 0, kFarmDesignPoints = 1 };
+
+/// What a worker does next (rank 0's word): serve a farm of a kind (with its payload), or exit
+/// with a code.
 struct Order {
   enum Kind { Farm, Exit } kind = Exit;
   int code = 0;
+  int what = kFarmSweep;
+  std::vector<double> payload;
 };
-/// Rank 0: tells every worker to serve a farm (before farm()).
-void order_farm();
+/// Rank 0: tells every worker to serve a farm of kind `what` (before farm()); `payload` goes
+/// with the order (the design points of a kFarmDesignPoints farm, concatenated).
+void order_farm(int what = kFarmSweep, const std::vector<double>& payload = {});
 /// Rank 0: tells every worker to exit with `code` (once; later calls do nothing).
 void order_exit(int code);
 /// A worker: waits for rank 0's next order.

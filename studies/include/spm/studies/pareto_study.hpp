@@ -18,7 +18,24 @@ optim::ObjectiveVector natural_units(const std::vector<optim::ObjectiveSpec>& ob
                                      const optim::ObjectiveVector& f);
 
 /// Runs the study, recording into `store`; returns 0, or 128 + the signal that stopped it.
+/// With several MPI ranks (spm/studies/cluster.hpp), NSGA-II's populations and offspring (of
+/// the nsga2 and hybrid methods) are evaluated over the ranks (DesignPointsWorker); the rest
+/// runs on rank 0.
 int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore& store,
                      std::ostream& log);
+
+/// An MPI worker rank's side of a design-points farm (cluster::kFarmDesignPoints): the model
+/// part of the points an order carries, on `threads` threads (< 0: the config's). `cfg` (a
+/// Pareto study) must outlive it.
+class DesignPointsWorker {
+ public:
+  DesignPointsWorker(const StudyConfig& cfg, int threads);
+  /// Serves the farm of one order's points (`payload`: the points, concatenated).
+  void serve(const std::vector<double>& payload) const;
+
+ private:
+  optim::ProblemSpec spec_;
+  int threads_;
+};
 
 }  // namespace spm::studies
