@@ -108,9 +108,7 @@ std::size_t DesignMultiObjective::solve_cost_bound(int max_evals) const {
 }
 
 Candidate DesignMultiObjective::evaluate(const std::vector<double>& x) {
-  // NSGA-II asks one point after another: the sequence number is the order of its requests.
-  return candidate(
-      evaluate_recorded(base_, run_, x, nullptr, run_.task_prefix + "nsga2", evaluations_++));
+  return evaluate_batch({x}).front();
 }
 
 std::vector<Candidate> DesignMultiObjective::evaluate_batch(

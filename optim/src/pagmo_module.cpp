@@ -15,14 +15,16 @@ namespace {
 
 using spm::optim::detail::Nsga2Call;
 
-/// pagmo's user-defined problem: the call's bounds and fitness.
+/// pagmo's user-defined problem: the call's bounds and fitness (one point: a batch of one).
 struct Udp {
   const Nsga2Call* call = nullptr;
-  pagmo::vector_double fitness(const pagmo::vector_double& x) const { return call->fitness(x); }
+  pagmo::vector_double fitness(const pagmo::vector_double& x) const {
+    return call->batch_fitness(x);
+  }
   pagmo::vector_double batch_fitness(const pagmo::vector_double& dvs) const {
     return call->batch_fitness(dvs);
   }
-  bool has_batch_fitness() const { return static_cast<bool>(call->batch_fitness); }
+  bool has_batch_fitness() const { return true; }
   std::pair<pagmo::vector_double, pagmo::vector_double> get_bounds() const {
     return {call->lower, call->upper};
   }
@@ -37,16 +39,11 @@ double hypervolume(const std::vector<std::vector<double>>& points, const std::ve
 
 void nsga2(const Nsga2Call& call) {
   const pagmo::problem prob{Udp{&call}};
+  const pagmo::bfe bfe{pagmo::member_bfe{}};
   pagmo::nsga2 uda(call.generations, 0.95, 10., 0.01, 50., call.seed);
-  if (call.batch_fitness) {
-    const pagmo::bfe bfe{pagmo::member_bfe{}};
-    uda.set_bfe(bfe);
-    pagmo::population popu{prob, bfe, call.population, call.seed};
-    popu = pagmo::algorithm{uda}.evolve(popu);
-  } else {
-    pagmo::population popu{prob, call.population, call.seed};
-    popu = pagmo::algorithm{uda}.evolve(popu);
-  }
+  uda.set_bfe(bfe);
+  pagmo::population popu{prob, bfe, call.population, call.seed};
+  popu = pagmo::algorithm{uda}.evolve(popu);
 }
 
 const spm::optim::detail::PagmoApi kApi{spm::optim::detail::kPagmoApiVersion, &hypervolume, &nsga2};

@@ -14,16 +14,14 @@ namespace spm::optim::detail {
 
 /// One NSGA-II run: pagmo::nsga2(generations, cr 0.95, eta_c 10, m 0.01, eta_m 50, seed) on a
 /// population of `population` random points (seed) in [lower, upper], `objectives` objectives
-/// from `fitness` (called serially, in pagmo's order), or, when `batch_fitness` is set, from it:
-/// the initial population and each generation's offspring at once (pagmo's batch fitness
-/// evaluation, member_bfe), their decision vectors concatenated in pagmo's order, their
-/// fitness vectors back the same way. The same points and the same order either way (pagmo
-/// draws the same random numbers).
+/// from `batch_fitness`: the initial population and each generation's offspring at once
+/// (pagmo's batch fitness evaluation, member_bfe), their decision vectors concatenated in
+/// pagmo's order, their fitness vectors back the same way (called serially; pagmo draws the
+/// same random numbers as with one point at a time).
 struct Nsga2Call {
   std::vector<double> lower, upper;
   std::uint64_t objectives = 2;
   unsigned population = 8, generations = 1, seed = 0;
-  std::function<std::vector<double>(const std::vector<double>&)> fitness;
   std::function<std::vector<double>(const std::vector<double>&)> batch_fitness;
 };
 
@@ -37,7 +35,7 @@ struct PagmoApi {
 };
 
 /// Bumped with any change of PagmoApi or Nsga2Call: a module of another version is refused.
-inline constexpr int kPagmoApiVersion = 2;
+inline constexpr int kPagmoApiVersion = 3;
 
 /// The module's entry point (extern "C", unmangled: what dlsym looks up).
 inline constexpr const char* kPagmoApiSymbol = "spm_pagmo_api";

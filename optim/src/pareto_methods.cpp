@@ -37,7 +37,6 @@ void run_nsga2(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads,
     return;
   }
   std::vector<Candidate> log;
-  std::mutex mutex;
   detail::Nsga2Call call;
   call.lower = p.lower();
   call.upper = p.upper();
@@ -46,28 +45,12 @@ void run_nsga2(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads,
   call.population = static_cast<unsigned>(nsga2_population(opts.points));
   call.generations = static_cast<unsigned>(opts.generations);
   call.seed = static_cast<unsigned>(opts.seed);
-  // Constraints (NSGA-II takes box bounds only) by a death penalty: a point that is infeasible
-  // gets every objective 1e10, so any feasible point dominates it.
-  call.fitness = [&](const std::vector<double>& x) {
-    Candidate c = p.evaluate(x);
-    std::vector<double> f = c.f;
-    bool finite = true;
-    for (double v : f) finite = finite && std::isfinite(v);
-    if (!c.feasible || !finite) f.assign(static_cast<std::size_t>(p.objectives()), 1e10);
-    {
-      std::lock_guard<std::mutex> l(mutex);
-      log.push_back(std::move(c));
-    }
-    return f;
-  };
-  // The initial population and each generation's offspring as one batch (in parallel).
+  // The initial population and each generation's offspring as one batch (in parallel), in
+  // pagmo's order. Constraints (NSGA-II takes box bounds only) by a death penalty: a point that
+  // is infeasible gets every objective 1e10, so any feasible point dominates it.
   call.batch_fitness = [&](const std::vector<double>& dvs) {
-    const std::size_t n = call.lower.size(), mo = static_cast<std::size_t>(p.objectives());
-    std::vector<std::vector<double>> xs(n > 0 ? dvs.size() / n : 0);
-    for (std::size_t i = 0; i < xs.size(); ++i)
-      xs[i].assign(dvs.begin() + static_cast<std::ptrdiff_t>(i * n),
-                   dvs.begin() + static_cast<std::ptrdiff_t>((i + 1) * n));
-    std::vector<Candidate> cs = p.evaluate_batch(xs);
+    const std::size_t mo = static_cast<std::size_t>(p.objectives());
+    std::vector<Candidate> cs = p.evaluate_batch(split_points(dvs, call.lower.size()));
     std::vector<double> f;
     f.reserve(cs.size() * mo);
     for (Candidate& c : cs) {
@@ -647,6 +630,14 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
 }
 
 }  // namespace
+
+std::vector<std::vector<double>> split_points(const std::vector<double>& flat, std::size_t dim) {
+  std::vector<std::vector<double>> xs(dim > 0 ? flat.size() / dim : 0);
+  for (std::size_t i = 0; i < xs.size(); ++i)
+    xs[i].assign(flat.begin() + static_cast<std::ptrdiff_t>(i * dim),
+                 flat.begin() + static_cast<std::ptrdiff_t>((i + 1) * dim));
+  return xs;
+}
 
 std::vector<ObjectiveVector> simplex_lattice(int m, int points) {
   std::vector<ObjectiveVector> out;

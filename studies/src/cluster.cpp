@@ -26,28 +26,26 @@ namespace spm::studies::cluster {
 
 namespace {
 Traffic g_traffic;
-bool g_exit_ordered = false;
 }  // namespace
 
 Traffic traffic() { return g_traffic; }
 
 #ifndef SPM_HAVE_MPI
 
-bool built_with_mpi() { return false; }
 Session::Session(int&, char**&) {}
 Session::~Session() = default;
 int rank() { return 0; }
 int size() { return 1; }
-int broadcast(int v) { return v; }
 void order_farm(int, const std::vector<double>&) {}
-void order_exit(int) { g_exit_ordered = true; }
+void order_exit(int) {}
 Order next_order() { return {}; }
 void serve_farm(const Evaluate&) {}
 
 #else
 
 namespace {
-bool g_active = false;  // MPI initialized by Session
+bool g_active = false;        // MPI initialized by Session
+bool g_exit_ordered = false;  // order_exit() called
 int g_rank = 0, g_size = 1;
 
 /// How long a worker waits between two looks for rank 0's next order.
@@ -75,6 +73,12 @@ struct Writer {
     b.resize(at + n);
     std::memcpy(b.data() + at, p, n);
   }
+  /// Its size, then its elements.
+  template <class V>
+  void put_vector(const V& v) {
+    put(static_cast<std::uint64_t>(v.size()));
+    put_bytes(v.data(), v.size() * sizeof(typename V::value_type));
+  }
 };
 struct Reader {
   const std::vector<char>& b;
@@ -91,6 +95,15 @@ struct Reader {
     if (at + n > b.size()) throw std::runtime_error("MPI: a message is cut short");
     std::memcpy(p, b.data() + at, n);
     at += n;
+  }
+  /// What Writer::put_vector wrote, into `v`.
+  template <class V>
+  void get_vector(V& v) {
+    const auto n = get<std::uint64_t>();
+    if (n > (b.size() - at) / sizeof(typename V::value_type))
+      throw std::runtime_error("MPI: a message is cut short");
+    v.resize(n);
+    get_bytes(v.data(), v.size() * sizeof(typename V::value_type));
   }
 };
 
@@ -109,14 +122,13 @@ std::vector<char> recv_bytes(int source, int tag, int* from = nullptr) {
 
 std::vector<char> pack_indices(const Indices& idx) {
   Writer w;
-  w.put(static_cast<std::uint64_t>(idx.size()));
-  w.put_bytes(idx.data(), idx.size() * sizeof(std::uint64_t));
+  w.put_vector(idx);
   return std::move(w.b);
 }
 Indices unpack_indices(const std::vector<char>& b) {
   Reader r{b};
-  Indices idx(r.get<std::uint64_t>());
-  r.get_bytes(idx.data(), idx.size() * sizeof(std::uint64_t));
+  Indices idx;
+  r.get_vector(idx);
   return idx;
 }
 
@@ -128,11 +140,8 @@ std::vector<char> pack_results(const Indices& idx, const std::vector<optim::Poin
     const optim::PointEval& p = ps[k];
     w.put(idx[k]);
     w.put(p.seconds);
-    w.put(static_cast<std::uint64_t>(p.fault.size()));
-    w.put_bytes(p.fault.data(), p.fault.size());
-    const std::vector<double> m = codec::encode(p);
-    w.put(static_cast<std::uint64_t>(m.size()));
-    w.put_bytes(m.data(), m.size() * sizeof(double));
+    w.put_vector(p.fault);
+    w.put_vector(codec::encode(p));
   }
   return std::move(w.b);
 }
@@ -146,10 +155,9 @@ void unpack_results(const std::vector<char>& b, F&& record) {
     optim::PointEval p;
     const auto idx = r.get<std::uint64_t>();
     p.seconds = r.get<double>();
-    p.fault.resize(r.get<std::uint64_t>());
-    r.get_bytes(p.fault.data(), p.fault.size());
-    std::vector<double> m(r.get<std::uint64_t>());
-    r.get_bytes(m.data(), m.size() * sizeof(double));
+    r.get_vector(p.fault);
+    std::vector<double> m;
+    r.get_vector(m);
     if (!layout.decode(m, p)) throw std::runtime_error("MPI: a worker's evaluation is unreadable");
     record(idx, std::move(p));
   }
@@ -160,16 +168,13 @@ void send_order(const Order& o) {
   w.put(static_cast<std::int32_t>(o.kind == Order::Farm ? 1 : 0));
   w.put(static_cast<std::int32_t>(o.code));
   w.put(static_cast<std::int32_t>(o.what));
-  w.put(static_cast<std::uint64_t>(o.payload.size()));
-  w.put_bytes(o.payload.data(), o.payload.size() * sizeof(double));
+  w.put_vector(o.payload);
   for (int r = 1; r < g_size; ++r)
     check(
         PMPI_Send(w.b.data(), static_cast<int>(w.b.size()), MPI_BYTE, r, kOrderTag, MPI_COMM_WORLD),
         "MPI_Send");
 }
 }  // namespace
-
-bool built_with_mpi() { return true; }
 
 Session::Session(int& argc, char**& argv) {
   if (!std::getenv("OMPI_COMM_WORLD_SIZE") && !std::getenv("PMIX_RANK")) return;
@@ -187,11 +192,6 @@ Session::~Session() {
 
 int rank() { return g_rank; }
 int size() { return g_size; }
-
-int broadcast(int v) {
-  if (g_size > 1) check(PMPI_Bcast(&v, 1, MPI_INT, 0, MPI_COMM_WORLD), "MPI_Bcast");
-  return v;
-}
 
 void order_farm(int what, const std::vector<double>& payload) {
   if (g_size > 1 && g_rank == 0) send_order({Order::Farm, 0, what, payload});
@@ -216,8 +216,7 @@ Order next_order() {
   o.kind = r.get<std::int32_t>() == 1 ? Order::Farm : Order::Exit;
   o.code = r.get<std::int32_t>();
   o.what = r.get<std::int32_t>();
-  o.payload.resize(r.get<std::uint64_t>());
-  r.get_bytes(o.payload.data(), o.payload.size() * sizeof(double));
+  r.get_vector(o.payload);
   return o;
 }
 
@@ -373,14 +372,9 @@ void serve_farm(const Evaluate& evaluate) {
 
 #endif
 
-std::size_t farm(const std::function<bool(Indices&)>& next, const Evaluate& evaluate,
-                 const std::function<void(std::uint64_t, optim::PointEval&&)>& record,
-                 const std::function<bool()>& stop) {
-  std::size_t recorded = 0;
-  auto keep = [&](std::uint64_t i, optim::PointEval&& p) {
-    record(i, std::move(p));
-    ++recorded;
-  };
+void farm(const std::function<bool(Indices&)>& next, const Evaluate& evaluate,
+          const std::function<void(std::uint64_t, optim::PointEval&&)>& record,
+          const std::function<bool()>& stop) {
   Indices mine;
 #ifdef SPM_HAVE_MPI
   if (g_size > 1) {
@@ -421,7 +415,7 @@ std::size_t farm(const std::function<bool(Indices&)>& next, const Evaluate& eval
         g_traffic.result_bytes += b.size();
         --out;
         try {
-          if (!error) unpack_results(b, keep);
+          if (!error) unpack_results(b, record);
           if (!error && !stopped && stop()) stopped = true;
           hand_out(from);
         } catch (...) {
@@ -437,7 +431,7 @@ std::size_t farm(const std::function<bool(Indices&)>& next, const Evaluate& eval
         if (job.ready(moved ? std::chrono::microseconds(0) : job.poll())) {
           std::vector<optim::PointEval> ps = job.take();
           if (!error)
-            for (std::size_t k = 0; k < ps.size(); ++k) keep(job.indices()[k], std::move(ps[k]));
+            for (std::size_t k = 0; k < ps.size(); ++k) record(job.indices()[k], std::move(ps[k]));
           continue;
         }
       } catch (...) {
@@ -448,14 +442,13 @@ std::size_t farm(const std::function<bool(Indices&)>& next, const Evaluate& eval
     for (int w = 1; w < g_size; ++w)
       check(PMPI_Send(nullptr, 0, MPI_BYTE, w, kEndTag, MPI_COMM_WORLD), "MPI_Send");
     if (error) std::rethrow_exception(error);
-    return recorded;
+    return;
   }
 #endif
   while (!stop() && next(mine)) {
     std::vector<optim::PointEval> ps = evaluate(mine);
-    for (std::size_t k = 0; k < mine.size(); ++k) keep(mine[k], std::move(ps[k]));
+    for (std::size_t k = 0; k < mine.size(); ++k) record(mine[k], std::move(ps[k]));
   }
-  return recorded;
 }
 
 }  // namespace spm::studies::cluster

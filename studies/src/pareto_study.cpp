@@ -93,14 +93,6 @@ std::vector<optim::PointEval> model_points(const optim::ProblemSpec& spec,
   return out;
 }
 
-std::vector<std::vector<double>> split_points(const std::vector<double>& flat, std::size_t dim) {
-  std::vector<std::vector<double>> xs(dim > 0 ? flat.size() / dim : 0);
-  for (std::size_t i = 0; i < xs.size(); ++i)
-    xs[i].assign(flat.begin() + static_cast<std::ptrdiff_t>(i * dim),
-                 flat.begin() + static_cast<std::ptrdiff_t>((i + 1) * dim));
-  return xs;
-}
-
 /// A batch of design points over the MPI ranks (rank 0 among them): the points go out with
 /// the order, chunks of them are handed out as ranks finish (about four per rank: a
 /// population is small), and the results come back in the batch's order. The model part only
@@ -873,10 +865,10 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
 DesignPointsWorker::DesignPointsWorker(const StudyConfig& cfg, int threads)
     : spec_(problem_base(cfg, cfg.pareto->variables, cfg.pareto->constraints,
                          cfg.pareto->constraint_tol)),
-      threads_(threads >= 0 ? threads : cfg.threads) {}
+      threads_(threads) {}
 
 void DesignPointsWorker::serve(const std::vector<double>& payload) const {
-  const std::vector<std::vector<double>> xs = split_points(payload, spec_.variables.size());
+  const std::vector<std::vector<double>> xs = optim::split_points(payload, spec_.variables.size());
   cluster::serve_farm(
       [&](const cluster::Indices& idx) { return model_points(spec_, xs, idx, threads_); });
 }

@@ -80,11 +80,12 @@ int worker_main(bool parsed, const std::string& config, int threads) {
     try {
       if (!parsed) throw std::runtime_error("the command line was refused");
       if (!cfg) cfg.emplace(spm::studies::load_config(config));
+      const int t = threads >= 0 ? threads : cfg->threads;  // --threads is per rank
       if (o.what == cl::kFarmDesignPoints) {
-        if (!points) points = std::make_unique<spm::studies::DesignPointsWorker>(*cfg, threads);
+        if (!points) points = std::make_unique<spm::studies::DesignPointsWorker>(*cfg, t);
         points->serve(o.payload);
       } else {
-        if (!sweep) sweep = std::make_unique<spm::studies::SweepWorker>(*cfg, threads);
+        if (!sweep) sweep = std::make_unique<spm::studies::SweepWorker>(*cfg, t);
         sweep->serve();
       }
     } catch (const std::exception& e) {  // rank 0 read the same config: a fault of this rank

@@ -300,7 +300,7 @@ struct SweepWorker::Impl {
 };
 
 SweepWorker::SweepWorker(const StudyConfig& cfg, int threads)
-    : impl_(new Impl{SweepEvaluator(cfg), threads >= 0 ? threads : cfg.threads}) {}
+    : impl_(new Impl{SweepEvaluator(cfg), threads}) {}
 SweepWorker::~SweepWorker() = default;
 
 void SweepWorker::serve() {

@@ -33,6 +33,7 @@ class DesignMultiObjective : public MultiObjectiveProblem {
   bool concurrent() const override { return solver_.algorithm != "ipopt"; }
   std::vector<Candidate> solve(const Scalarization& s, const std::vector<double>& start,
                                int extra_starts, std::uint64_t seed) override;
+  /// evaluate_batch() of one point.
   Candidate evaluate(const std::vector<double>& x) override;
   /// The batch's points in parallel (threads), each recorded under its sequence number (the
   /// order of the batch, as evaluate() one after another would give), the model part of those
@@ -67,7 +68,7 @@ class DesignMultiObjective : public MultiObjectiveProblem {
   SolverOptions solver_;
   int threads_;
   ModelBatch model_batch_;
-  std::atomic<std::size_t> evaluations_{0};  ///< evaluate()'s sequence number (NSGA-II)
+  std::atomic<std::size_t> evaluations_{0};  ///< evaluate_batch()'s sequence numbers (NSGA-II)
   std::atomic<std::size_t> runs_{0}, failed_runs_{0};
   std::atomic<std::size_t> gradient_evals_{0};  ///< of every solve() so far
   std::atomic<std::size_t> unrecorded_{0};      ///< optimize()'s start-point evaluations

@@ -83,6 +83,10 @@ class MultiObjectiveProblem {
   virtual std::size_t unrecorded_evaluations() const { return 0; }
 };
 
+/// Points of `dim` coordinates each, from their concatenation (a batch as pagmo and the MPI
+/// ranks pass it).
+std::vector<std::vector<double>> split_points(const std::vector<double>& flat, std::size_t dim);
+
 /// What an evaluation with its exact gradient costs, in plain evaluations of the model: the
 /// 8-direction gradient of every metric costs 8.4 times one evaluation with the split
 /// (bench_core: BM_PaperTrajectoryGradient / BM_PaperTrajectoryWithSplit), rounded up. Budgets

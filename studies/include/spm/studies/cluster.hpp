@@ -18,9 +18,6 @@
 
 namespace spm::studies::cluster {
 
-/// Whether the tool was built with MPI (CMake option SPM_WITH_MPI).
-bool built_with_mpi();
-
 /// MPI_Init_thread (MPI_THREAD_FUNNELED: only the main thread calls MPI) when the process was
 /// started by mpirun (Open MPI's OMPI_COMM_WORLD_SIZE or PMIx's PMIX_RANK in the environment),
 /// MPI_Finalize at the end of its scope. A process started without mpirun never initializes
@@ -37,9 +34,6 @@ int rank();  ///< this process's rank (0 without MPI)
 int size();  ///< the ranks of the job (1 without MPI)
 inline bool is_root() { return rank() == 0; }
 
-/// Rank 0's `v` on every rank (MPI_Bcast); `v` itself with one rank.
-int broadcast(int v);
-
 /// What a worker is asked to evaluate: the indices of one chunk of a study's points.
 using Indices = std::vector<std::uint64_t>;
 /// Evaluates the points `idx` (in parallel inside the rank), one PointEval per index, in order.
@@ -50,13 +44,13 @@ using Evaluate = std::function<std::vector<optim::PointEval>(const Indices& idx)
 /// called on rank 0's thread for every point, from whichever rank computed it (not in index
 /// order); `stop` is polled between chunks (a stop request: no new chunk is handed out, the
 /// ones out are received and recorded). Each worker holds up to two chunks, so that it never
-/// waits for rank 0. Returns the points recorded. With one rank: `evaluate` on every chunk.
+/// waits for rank 0. With one rank: `evaluate` on every chunk.
 /// The model part of each PointEval crosses ranks exactly (the store's codec: every metric,
 /// NaN and infinities included), with its fault and time; `x` and the problem's part are the
 /// caller's to fill in `record`.
-std::size_t farm(const std::function<bool(Indices&)>& next, const Evaluate& evaluate,
-                 const std::function<void(std::uint64_t, optim::PointEval&&)>& record,
-                 const std::function<bool()>& stop);
+void farm(const std::function<bool(Indices&)>& next, const Evaluate& evaluate,
+          const std::function<void(std::uint64_t, optim::PointEval&&)>& record,
+          const std::function<bool()>& stop);
 
 /// A worker's side: serves farm() chunks with `evaluate` until rank 0 ends the farm.
 void serve_farm(const Evaluate& evaluate);

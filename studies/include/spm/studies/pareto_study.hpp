@@ -25,8 +25,7 @@ int run_pareto_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore&
                      std::ostream& log);
 
 /// An MPI worker rank's side of a design-points farm (cluster::kFarmDesignPoints): the model
-/// part of the points an order carries, on `threads` threads (< 0: the config's). `cfg` (a
-/// Pareto study) must outlive it.
+/// part of the points an order carries, on `threads` threads (0: all cores).
 class DesignPointsWorker {
  public:
   DesignPointsWorker(const StudyConfig& cfg, int threads);

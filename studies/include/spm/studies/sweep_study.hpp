@@ -107,7 +107,7 @@ struct SweepResult {
 SweepResult run_sweep(const StudyConfig& cfg, int threads, StudyStore& store);
 
 /// An MPI worker rank's side of run_sweep: evaluates the chunks rank 0 hands out, on `threads`
-/// threads (< 0: the config's), until rank 0 ends the farm. `cfg` must outlive it.
+/// threads (0: all cores), until rank 0 ends the farm. `cfg` must outlive it.
 class SweepWorker {
  public:
   SweepWorker(const StudyConfig& cfg, int threads);
