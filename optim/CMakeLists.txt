@@ -11,6 +11,7 @@ add_library(spm_optim STATIC
   src/ipopt_solver.cpp
   src/problem.cpp
   src/design_problem.cpp
+  src/capture.cpp
   src/multistart.cpp
   src/pareto.cpp
   src/pareto_methods.cpp

@@ -134,7 +134,7 @@ if(Python3_Interpreter_FOUND)
   # sanitizer builds: Debian's Open MPI is not instrumented (its allocations at MPI_Init read
   # as leaks to ASan, its shared-memory transport as races to TSan).
   if(SPM_WITH_MPI AND MPIEXEC_EXECUTABLE AND NOT SPM_SANITIZE)
-    foreach(_case sweep studies badconfig kill)
+    foreach(_case sweep studies badconfig kill stop)
       add_test(NAME Mpi.${_case}
                COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_mpi.py
                        $<TARGET_FILE:spmopt> ${_case} ${MPIEXEC_EXECUTABLE})

@@ -100,6 +100,21 @@ std::vector<Candidate> DesignMultiObjective::solve(const Scalarization& s,
   return out;
 }
 
+std::vector<std::vector<Candidate>> DesignMultiObjective::solve_batch(
+    const std::vector<SolveTask>& tasks, int threads, const std::function<void()>& solved) {
+  if (!solve_farm_ || !run_.journal)
+    return MultiObjectiveProblem::solve_batch(tasks, threads, solved);
+  std::vector<std::size_t> todo;
+  for (std::size_t k = 0; k < tasks.size(); ++k) {
+    if (!run_.journal->finished(start_task(run_.nested(tasks[k].s.label + "/"), 0)))
+      todo.push_back(k);
+    else if (solved)
+      solved();  // finished in an earlier run
+  }
+  if (!todo.empty()) solve_farm_(tasks, todo, solved);
+  return MultiObjectiveProblem::solve_batch(tasks, threads);
+}
+
 std::size_t DesignMultiObjective::solve_cost_bound(int max_evals) const {
   const AlgorithmInfo* a = find_algorithm(solver_.algorithm);
   const int cap = max_evals > 0 ? std::min(max_evals, solver_.max_evals) : solver_.max_evals;

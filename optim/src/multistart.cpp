@@ -71,11 +71,17 @@ class MultiStart {
         out_(out),
         pts_(start_points(spec, std::max(1, ms.starts), ms.seed)),
         journal_(ctx.journal),
-        progress_(ctx.progress) {
+        progress_(ctx.progress),
+        elsewhere_(pts_.size(), false) {
     out_.starts.resize(pts_.size());
     for (double v : out_.reference.lin_values)
       lin_scales_.push_back(std::isfinite(v) ? std::abs(v) : 1.0);
   }
+
+  std::size_t size() const { return pts_.size(); }
+  bool one_at_a_time() const { return algo_.name == "ipopt"; }
+  /// Marks start s as run in another process in this run: taken from the journal, not resumed.
+  void ran_elsewhere(std::size_t s) { elsewhere_[s] = true; }
 
   /// Every start in the arena: Ipopt's one after another (its evaluations run in parallel
   /// inside), the others in parallel.
@@ -90,7 +96,6 @@ class MultiStart {
     });
   }
 
- private:
   /// Start s: taken from the journal when it finished in an earlier run, else solved and
   /// recorded.
   void run_start(std::size_t s) {
@@ -98,7 +103,7 @@ class MultiStart {
     r.index = static_cast<int>(s);
     r.seed = derive_seed(ms_.seed, s);
     r.x_start = pts_[s];
-    r.task = ctx_.task_prefix + "start " + std::to_string(s);
+    r.task = start_task(ctx_, s);
     if (journal_ && resume(r)) return;
     DesignProblem problem(spec_, out_.formulation, out_.f_scale, lin_scales_);
     problem.task = r.task;
@@ -125,11 +130,12 @@ class MultiStart {
     if (progress_) ++progress_->starts_done;
   }
 
+ private:
   /// Fills r from its TaskRecord if the journal holds the task as finished; false if not.
   bool resume(StartResult& r) {
     const auto rec = journal_->finished(r.task);
     if (!rec) return false;
-    r.resumed = true;
+    r.resumed = !elsewhere_[static_cast<std::size_t>(r.index)];
     r.x_start = rec->x_start;
     r.x_end = rec->x_end;
     r.solve.z = rec->z_end;
@@ -271,6 +277,7 @@ class MultiStart {
   std::vector<double> lin_scales_;
   Journal* journal_;
   Progress* progress_;
+  std::vector<bool> elsewhere_;  ///< run in another process in this run (not resumed)
 };
 
 /// The best feasible evaluation of the finished starts whose solver did not fail (ties: the
@@ -322,28 +329,80 @@ std::vector<FieldIssue> MultiStartOptions::validate() const {
   return e;
 }
 
-OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
-                        const MultiStartOptions& ms, const RunContext& ctx) {
-  const auto t0 = std::chrono::steady_clock::now();
+namespace {
+/// What optimize() and a StartRunner set up alike: the checks, the formulation, the design
+/// block's point and the objective's scale.
+const AlgorithmInfo& prepare(const ProblemSpec& spec, const SolverOptions& solver,
+                             const MultiStartOptions& ms, const RunContext& ctx,
+                             OptimizeResult& out) {
   // The rules the tests cover, enforced at the entry point.
   throw_if_invalid(spec.validate(), "ProblemSpec");
   throw_if_invalid(solver.validate(), "solver options");
   throw_if_invalid(ms.validate(), "multi-start options");
   const AlgorithmInfo* algo = find_algorithm(solver.algorithm);
-  OptimizeResult out;
   if (const auto why = choose_formulation(spec, *algo, out.formulation))
     throw std::invalid_argument(*why);
   out.reference = evaluate_point(spec, spec.start(), nullptr, &ctx);
   if (out.reference.design_feasible && std::isfinite(out.reference.objective) &&
       out.reference.objective != 0)
     out.f_scale = std::abs(out.reference.objective);
-  MultiStart starts(spec, solver, ms, ctx, *algo, out);
   out.threads = ms.threads <= 0 ? par::default_concurrency() : ms.threads;
+  return *algo;
+}
+}  // namespace
+
+std::string start_task(const RunContext& ctx, std::size_t s) {
+  return ctx.task_prefix + "start " + std::to_string(s);
+}
+
+OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
+                        const MultiStartOptions& ms, const RunContext& ctx, const StartFarm& farm) {
+  const auto t0 = std::chrono::steady_clock::now();
+  OptimizeResult out;
+  const AlgorithmInfo& algo = prepare(spec, solver, ms, ctx, out);
+  MultiStart starts(spec, solver, ms, ctx, algo, out);
+  if (farm && ctx.journal) {
+    std::vector<std::size_t> todo;
+    for (std::size_t s = 0; s < starts.size(); ++s)
+      if (!ctx.journal->finished(start_task(ctx, s))) todo.push_back(s);
+    if (!todo.empty()) farm(todo);
+    for (std::size_t s : todo) starts.ran_elsewhere(s);
+  }
   starts.run_all();
   select_best(spec, out);
   add_totals(out);
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
+}
+
+struct StartRunner::Impl {
+  Impl(const ProblemSpec& spec_, const SolverOptions& solver_, const MultiStartOptions& ms_,
+       const RunContext& ctx_)
+      : spec(spec_),
+        solver(solver_),
+        ms(ms_),
+        ctx(ctx_),
+        algo(prepare(spec, solver, ms, ctx, out)),
+        starts(spec, solver, ms, ctx, algo, out) {}
+  const ProblemSpec spec;
+  const SolverOptions solver;
+  const MultiStartOptions ms;
+  const RunContext ctx;
+  OptimizeResult out;
+  const AlgorithmInfo& algo;
+  MultiStart starts;
+};
+
+StartRunner::StartRunner(const ProblemSpec& spec, const SolverOptions& solver,
+                         const MultiStartOptions& ms, const RunContext& ctx)
+    : impl_(std::make_unique<Impl>(spec, solver, ms, ctx)) {}
+StartRunner::~StartRunner() = default;
+std::size_t StartRunner::starts() const { return impl_->starts.size(); }
+bool StartRunner::one_at_a_time() const { return impl_->starts.one_at_a_time(); }
+void StartRunner::run(std::size_t s) {
+  if (s >= starts()) throw std::out_of_range("StartRunner::run: no such start");
+  impl_->starts.run_start(s);
+  if (impl_->out.starts[s].interrupted) throw Interrupted();
 }
 
 }  // namespace spm::optim

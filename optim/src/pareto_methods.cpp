@@ -111,51 +111,50 @@ struct Anchors {
   std::vector<std::string> error;
 };
 
-/// The anchor of objective i, lexicographic: the objective minimized alone (raw objectives),
-/// then the sum of the others with it held at its minimum.
-void solve_anchor(MultiObjectiveProblem& p, const ParetoOptions& opts, int m, int anchor_starts,
-                  std::size_t i, Anchors& an) {
-  const ObjectiveVector zeros(static_cast<std::size_t>(m), 0.0),
-      ones(static_cast<std::size_t>(m), 1.0);
-  const Scalarization first{
-      unit(m, static_cast<int>(i)), {}, zeros, ones, "anchor " + std::to_string(i)};
-  std::vector<Candidate> cs =
-      p.solve(first, p.start(), anchor_starts - 1, derive_seed(opts.seed, 1000 + i));
-  const Candidate* b1 = best_in(cs, first, m);
-  if (!b1) {
-    an.error[i] = "no feasible design found for the anchor of objective " + std::to_string(i);
-    an.runs[i] = std::move(cs);
-    return;
-  }
-  const double fi = b1->f[i];
-  Scalarization second{ObjectiveVector(static_cast<std::size_t>(m), 1.0),
-                       {{unit(m, static_cast<int>(i)), fi + 1e-9 * std::max(1.0, std::abs(fi))}},
-                       zeros,
-                       ones,
-                       "anchor " + std::to_string(i) + " lexicographic"};
-  second.weights[i] = 0;
-  const std::vector<double> x1 = b1->x;
-  std::vector<Candidate> cs2 = p.solve(second, x1, 0, derive_seed(opts.seed, 2000 + i));
-  cs.insert(cs.end(), cs2.begin(), cs2.end());
-  const Candidate* b2 = best_in(cs, second, m);
-  an.f[i] = b2 ? b2->f : cs.front().f;
-  an.x[i] = b2 ? b2->x : x1;
-  an.runs[i] = std::move(cs);
-}
-
-/// Every anchor (in parallel when the problem allows), appended to run in objective order; the
-/// first anchor error becomes run.error.
+/// Every anchor, lexicographic: each objective minimized alone (raw objectives), then the sum
+/// of the others with it held at its minimum; each phase one batch (in parallel when the problem
+/// allows). Appended to run in objective order; the first anchor error becomes run.error.
 Anchors solve_anchors(MultiObjectiveProblem& p, const ParetoOptions& opts, int m, int anchor_starts,
                       int threads, ParetoRun& run) {
   Anchors an(m);
-  auto solve_one = [&](std::size_t i) { solve_anchor(p, opts, m, anchor_starts, i, an); };
-  par::in_arena(threads, [&] {
-    if (p.concurrent())
-      par::for_each(static_cast<std::size_t>(m), solve_one);
-    else
-      for (std::size_t i = 0; i < static_cast<std::size_t>(m); ++i) solve_one(i);
-  });
-  for (std::size_t i = 0; i < static_cast<std::size_t>(m); ++i) {
+  const std::size_t mm = static_cast<std::size_t>(m);
+  const ObjectiveVector zeros(mm, 0.0), ones(mm, 1.0);
+  std::vector<SolveTask> first;
+  for (std::size_t i = 0; i < mm; ++i)
+    first.push_back({{unit(m, static_cast<int>(i)), {}, zeros, ones, "anchor " + std::to_string(i)},
+                     p.start(),
+                     anchor_starts - 1,
+                     derive_seed(opts.seed, 1000 + i)});
+  std::vector<std::vector<Candidate>> cs = p.solve_batch(first, threads);
+  std::vector<SolveTask> second;
+  std::vector<std::size_t> of;  // the objective of each second solve
+  for (std::size_t i = 0; i < mm; ++i) {
+    const Candidate* b1 = best_in(cs[i], first[i].s, m);
+    if (!b1) {
+      an.error[i] = "no feasible design found for the anchor of objective " + std::to_string(i);
+      continue;
+    }
+    const double fi = b1->f[i];
+    Scalarization lex{ObjectiveVector(mm, 1.0),
+                      {{unit(m, static_cast<int>(i)), fi + 1e-9 * std::max(1.0, std::abs(fi))}},
+                      zeros,
+                      ones,
+                      "anchor " + std::to_string(i) + " lexicographic"};
+    lex.weights[i] = 0;
+    second.push_back({lex, b1->x, 0, derive_seed(opts.seed, 2000 + i)});
+    of.push_back(i);
+  }
+  std::vector<std::vector<Candidate>> cs2 = p.solve_batch(second, threads);
+  for (std::size_t k = 0; k < of.size(); ++k) {
+    const std::size_t i = of[k];
+    const std::vector<double> x1 = second[k].start;
+    cs[i].insert(cs[i].end(), cs2[k].begin(), cs2[k].end());
+    const Candidate* b2 = best_in(cs[i], second[k].s, m);
+    an.f[i] = b2 ? b2->f : cs[i].front().f;
+    an.x[i] = b2 ? b2->x : x1;
+  }
+  for (std::size_t i = 0; i < mm; ++i) an.runs[i] = std::move(cs[i]);
+  for (std::size_t i = 0; i < mm; ++i) {
     if (!an.error[i].empty() && run.error.empty()) run.error = an.error[i];
     run.anchors.push_back(an.x[i]);
     run.candidates.insert(run.candidates.end(), an.runs[i].begin(), an.runs[i].end());
@@ -269,20 +268,16 @@ std::vector<std::vector<Candidate>> solve_subproblems(MultiObjectiveProblem& p,
                                                       const std::vector<Scalarization>& subs,
                                                       const std::vector<std::vector<double>>& warm,
                                                       int threads) {
-  std::vector<std::vector<Candidate>> results(subs.size());
+  std::vector<SolveTask> tasks;
+  for (std::size_t k = 0; k < subs.size(); ++k)
+    tasks.push_back({subs[k], warm[k], opts.starts_per_point - 1, derive_seed(opts.seed, k)});
   std::atomic<int> done{0};
-  auto solve_sub = [&](std::size_t k) {
-    results[k] = p.solve(subs[k], warm[k], opts.starts_per_point - 1, derive_seed(opts.seed, k));
-    for (auto& c : results[k]) c.subproblem = static_cast<int>(k);
+  std::vector<std::vector<Candidate>> results = p.solve_batch(tasks, threads, [&] {
     const int d = ++done;
     if (opts.progress) opts.progress(d, static_cast<int>(subs.size()));
-  };
-  par::in_arena(threads, [&] {
-    if (p.concurrent())
-      par::for_each(subs.size(), solve_sub);
-    else
-      for (std::size_t k = 0; k < subs.size(); ++k) solve_sub(k);
   });
+  for (std::size_t k = 0; k < subs.size(); ++k)
+    for (auto& c : results[k]) c.subproblem = static_cast<int>(k);
   return results;
 }
 
@@ -448,22 +443,18 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
   auto solve_all = [&](const std::vector<Scalarization>& subs,
                        const std::vector<std::vector<double>>& starts, bool anchors,
                        const std::vector<int>& extra = {}) {
-    std::vector<std::vector<Candidate>> results(subs.size());
-    auto one = [&](std::size_t k) {
+    std::vector<SolveTask> tasks;
+    for (std::size_t k = 0; k < subs.size(); ++k) {
       // Separate streams for the anchors and the gaps, each indexed by its solve.
       const std::uint64_t seed =
           derive_seed(derive_seed(opts.seed, anchors ? 1 : 2), (anchors ? solved : gaps) + k);
       const int more = k < extra.size() ? extra[k] : 0;
-      results[k] = p.solve(subs[k], starts[k], opts.starts_per_point - 1 + more, seed);
-      if (!anchors)
+      tasks.push_back({subs[k], starts[k], opts.starts_per_point - 1 + more, seed});
+    }
+    std::vector<std::vector<Candidate>> results = p.solve_batch(tasks, threads);
+    if (!anchors)
+      for (std::size_t k = 0; k < subs.size(); ++k)
         for (auto& c : results[k]) c.subproblem = static_cast<int>(run.solutions.size() + k);
-    };
-    par::in_arena(threads, [&] {
-      if (p.concurrent())
-        par::for_each(subs.size(), one);
-      else
-        for (std::size_t k = 0; k < subs.size(); ++k) one(k);
-    });
     for (std::size_t k = 0; k < subs.size(); ++k) {
       if (anchors)
         run.candidates.insert(run.candidates.end(), results[k].begin(), results[k].end());
@@ -630,6 +621,23 @@ void run_hybrid(MultiObjectiveProblem& p, const ParetoOptions& opts, int threads
 }
 
 }  // namespace
+
+std::vector<std::vector<Candidate>> MultiObjectiveProblem::solve_batch(
+    const std::vector<SolveTask>& tasks, int threads, const std::function<void()>& solved) {
+  std::vector<std::vector<Candidate>> out(tasks.size());
+  auto one = [&](std::size_t k) {
+    const SolveTask& t = tasks[k];
+    out[k] = solve(t.s, t.start, t.extra_starts, t.seed);
+    if (solved) solved();
+  };
+  par::in_arena(threads, [&] {
+    if (concurrent())
+      par::for_each(tasks.size(), one);
+    else
+      for (std::size_t k = 0; k < tasks.size(); ++k) one(k);
+  });
+  return out;
+}
 
 std::vector<std::vector<double>> split_points(const std::vector<double>& flat, std::size_t dim) {
   std::vector<std::vector<double>> xs(dim > 0 ? flat.size() / dim : 0);

@@ -1,11 +1,13 @@
 #include "spm/studies/cluster.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <stdexcept>
 
+#include "spm/studies/signals.hpp"
 #include "spm/studies/store_codec.hpp"
 
 #ifdef SPM_HAVE_MPI
@@ -30,96 +32,9 @@ Traffic g_traffic;
 
 Traffic traffic() { return g_traffic; }
 
-#ifndef SPM_HAVE_MPI
-
-Session::Session(int&, char**&) {}
-Session::~Session() = default;
-int rank() { return 0; }
-int size() { return 1; }
-void order_farm(int, const std::vector<double>&) {}
-void order_exit(int) {}
-Order next_order() { return {}; }
-void serve_farm(const Evaluate&) {}
-
-#else
+bool WorkerStop::stop_requested() const { return stop_ordered() || stop_signal() != 0; }
 
 namespace {
-bool g_active = false;        // MPI initialized by Session
-bool g_exit_ordered = false;  // order_exit() called
-int g_rank = 0, g_size = 1;
-
-/// How long a worker waits between two looks for rank 0's next order.
-constexpr std::chrono::microseconds kOrderPoll{200};
-constexpr int kOrderTag = 11, kTaskTag = 12, kResultTag = 13, kEndTag = 14;
-/// Chunks a worker holds at once: one it evaluates, the next ones waiting, so that a worker
-/// never waits for rank 0 (which answers between its own chunks).
-constexpr int kHeldChunks = 2;
-
-void check(int rc, const char* what) {
-  if (rc != MPI_SUCCESS) throw std::runtime_error(std::string("MPI: ") + what + " failed");
-}
-
-// A byte buffer written and read in order (both ends run this tool on the same architecture:
-// mpirun starts one executable).
-struct Writer {
-  std::vector<char> b;
-  template <class T>
-  void put(const T& v) {
-    put_bytes(&v, sizeof(T));
-  }
-  void put_bytes(const void* p, std::size_t n) {
-    if (n == 0) return;
-    const std::size_t at = b.size();
-    b.resize(at + n);
-    std::memcpy(b.data() + at, p, n);
-  }
-  /// Its size, then its elements.
-  template <class V>
-  void put_vector(const V& v) {
-    put(static_cast<std::uint64_t>(v.size()));
-    put_bytes(v.data(), v.size() * sizeof(typename V::value_type));
-  }
-};
-struct Reader {
-  const std::vector<char>& b;
-  std::size_t at = 0;
-  template <class T>
-  T get() {
-    if (at + sizeof(T) > b.size()) throw std::runtime_error("MPI: a message is cut short");
-    T v;
-    std::memcpy(&v, b.data() + at, sizeof(T));
-    at += sizeof(T);
-    return v;
-  }
-  void get_bytes(void* p, std::size_t n) {
-    if (at + n > b.size()) throw std::runtime_error("MPI: a message is cut short");
-    std::memcpy(p, b.data() + at, n);
-    at += n;
-  }
-  /// What Writer::put_vector wrote, into `v`.
-  template <class V>
-  void get_vector(V& v) {
-    const auto n = get<std::uint64_t>();
-    if (n > (b.size() - at) / sizeof(typename V::value_type))
-      throw std::runtime_error("MPI: a message is cut short");
-    v.resize(n);
-    get_bytes(v.data(), v.size() * sizeof(typename V::value_type));
-  }
-};
-
-std::vector<char> recv_bytes(int source, int tag, int* from = nullptr) {
-  MPI_Status st;
-  check(PMPI_Probe(source, tag, MPI_COMM_WORLD, &st), "MPI_Probe");
-  int n = 0;
-  check(PMPI_Get_count(&st, MPI_BYTE, &n), "MPI_Get_count");
-  std::vector<char> b(static_cast<std::size_t>(n));
-  check(PMPI_Recv(b.data(), n, MPI_BYTE, st.MPI_SOURCE, st.MPI_TAG, MPI_COMM_WORLD,
-                  MPI_STATUS_IGNORE),
-        "MPI_Recv");
-  if (from) *from = st.MPI_SOURCE;
-  return b;
-}
-
 std::vector<char> pack_indices(const Indices& idx) {
   Writer w;
   w.put_vector(idx);
@@ -163,6 +78,151 @@ void unpack_results(const std::vector<char>& b, F&& record) {
   }
 }
 
+}  // namespace
+
+void put_writes(Writer& w, const optim::JournalWrites& writes) {
+  w.put(static_cast<std::uint64_t>(writes.evaluations.size()));
+  for (const auto& e : writes.evaluations) {
+    w.put_vector(e.task);
+    w.put(static_cast<std::uint64_t>(e.seq));
+    w.put_vector(e.p.x);
+    w.put(e.p.seconds);
+    w.put_vector(e.p.fault);
+    w.put_vector(codec::encode(e.p));
+  }
+  w.put(static_cast<std::uint64_t>(writes.kept.size()));
+  for (const auto& k : writes.kept) {
+    w.put_vector(k.task);
+    w.put_vector(k.what);
+    w.put_vector(k.z);
+    w.put_vector(k.values);
+  }
+  w.put(static_cast<std::uint64_t>(writes.finished.size()));
+  for (const auto& f : writes.finished) {
+    const optim::TaskRecord& r = f.record;
+    w.put_vector(f.task);
+    w.put(r.seed);
+    w.put_vector(r.x_start);
+    w.put_vector(r.x_end);
+    w.put_vector(r.z_end);
+    w.put(r.f);
+    w.put_vector(r.status);
+    w.put_vector(r.used);
+    w.put_vector(r.error);
+    w.put(static_cast<std::uint8_t>(r.success));
+    w.put(static_cast<std::uint8_t>(r.failed));
+    w.put(static_cast<std::int32_t>(r.evals));
+    w.put(static_cast<std::int32_t>(r.gradient_evals));
+    w.put(r.seconds);
+    w.put(static_cast<std::uint64_t>(r.evaluations));
+  }
+}
+
+optim::JournalWrites get_writes(Reader& r) {
+  static const codec::Layout layout;  // the tool's own columns: both ends are this tool
+  optim::JournalWrites out;
+  const auto ne = r.get<std::uint64_t>();
+  for (std::uint64_t k = 0; k < ne; ++k) {
+    optim::JournalWrites::Evaluation e;
+    r.get_vector(e.task);
+    e.seq = static_cast<std::size_t>(r.get<std::uint64_t>());
+    r.get_vector(e.p.x);
+    e.p.seconds = r.get<double>();
+    r.get_vector(e.p.fault);
+    std::vector<double> m;
+    r.get_vector(m);
+    if (!layout.decode(m, e.p))
+      throw std::runtime_error("MPI: a worker's evaluation is unreadable");
+    out.evaluations.push_back(std::move(e));
+  }
+  const auto nk = r.get<std::uint64_t>();
+  for (std::uint64_t k = 0; k < nk; ++k) {
+    optim::JournalWrites::Kept e;
+    r.get_vector(e.task);
+    r.get_vector(e.what);
+    r.get_vector(e.z);
+    r.get_vector(e.values);
+    out.kept.push_back(std::move(e));
+  }
+  const auto nf = r.get<std::uint64_t>();
+  for (std::uint64_t k = 0; k < nf; ++k) {
+    optim::JournalWrites::Finished f;
+    optim::TaskRecord& t = f.record;
+    r.get_vector(f.task);
+    t.seed = r.get<std::uint64_t>();
+    r.get_vector(t.x_start);
+    r.get_vector(t.x_end);
+    r.get_vector(t.z_end);
+    t.f = r.get<double>();
+    r.get_vector(t.status);
+    r.get_vector(t.used);
+    r.get_vector(t.error);
+    t.success = r.get<std::uint8_t>() != 0;
+    t.failed = r.get<std::uint8_t>() != 0;
+    t.evals = r.get<std::int32_t>();
+    t.gradient_evals = r.get<std::int32_t>();
+    t.seconds = r.get<double>();
+    t.evaluations = static_cast<std::size_t>(r.get<std::uint64_t>());
+    out.finished.push_back(std::move(f));
+  }
+  return out;
+}
+
+Bytes pack_writes(const optim::JournalWrites& writes) {
+  Writer w;
+  put_writes(w, writes);
+  return std::move(w.b);
+}
+
+optim::JournalWrites unpack_writes(const Bytes& b) {
+  Reader r{b};
+  return get_writes(r);
+}
+
+#ifndef SPM_HAVE_MPI
+
+Session::Session(int&, char**&) {}
+Session::~Session() = default;
+int rank() { return 0; }
+int size() { return 1; }
+void order_farm(int, const Bytes&) {}
+void order_exit(int) {}
+Order next_order() { return {}; }
+void serve_tasks(const RunChunk&) {}
+bool stop_ordered() { return false; }
+
+#else
+
+namespace {
+bool g_active = false;        // MPI initialized by Session
+bool g_exit_ordered = false;  // order_exit() called
+int g_rank = 0, g_size = 1;
+
+/// How long a worker waits between two looks for rank 0's next order.
+constexpr std::chrono::microseconds kOrderPoll{200};
+constexpr int kOrderTag = 11, kTaskTag = 12, kResultTag = 13, kEndTag = 14, kStopTag = 15;
+std::atomic<bool> g_stop_ordered{false};  // a worker: rank 0 stopped the farm it serves
+/// Chunks a worker holds at once: one it evaluates, the next ones waiting, so that a worker
+/// never waits for rank 0 (which answers between its own chunks).
+constexpr int kHeldChunks = 2;
+
+void check(int rc, const char* what) {
+  if (rc != MPI_SUCCESS) throw std::runtime_error(std::string("MPI: ") + what + " failed");
+}
+
+std::vector<char> recv_bytes(int source, int tag, int* from = nullptr) {
+  MPI_Status st;
+  check(PMPI_Probe(source, tag, MPI_COMM_WORLD, &st), "MPI_Probe");
+  int n = 0;
+  check(PMPI_Get_count(&st, MPI_BYTE, &n), "MPI_Get_count");
+  std::vector<char> b(static_cast<std::size_t>(n));
+  check(PMPI_Recv(b.data(), n, MPI_BYTE, st.MPI_SOURCE, st.MPI_TAG, MPI_COMM_WORLD,
+                  MPI_STATUS_IGNORE),
+        "MPI_Recv");
+  if (from) *from = st.MPI_SOURCE;
+  return b;
+}
+
 void send_order(const Order& o) {
   Writer w;
   w.put(static_cast<std::int32_t>(o.kind == Order::Farm ? 1 : 0));
@@ -192,8 +252,9 @@ Session::~Session() {
 
 int rank() { return g_rank; }
 int size() { return g_size; }
+bool stop_ordered() { return g_stop_ordered; }
 
-void order_farm(int what, const std::vector<double>& payload) {
+void order_farm(int what, const Bytes& payload) {
   if (g_size > 1 && g_rank == 0) send_order({Order::Farm, 0, what, payload});
 }
 
@@ -246,7 +307,7 @@ class Background {
   Background(const Background&) = delete;
   Background& operator=(const Background&) = delete;
 
-  void start(const Evaluate& evaluate, Indices idx) {
+  void start(const RunChunk& evaluate, Indices idx) {
     started_ = std::chrono::steady_clock::now();
     {
       std::lock_guard<std::mutex> l(m_);
@@ -269,8 +330,8 @@ class Background {
     }
     return done_ || done_cv_.wait_for(l, wait, [&] { return done_; });
   }
-  /// The chunk's evaluations (rethrows its exception).
-  std::vector<optim::PointEval> take() {
+  /// The chunk's results (rethrows its exception).
+  Bytes take() {
     last_ = std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() -
                                                                   started_);
     std::lock_guard<std::mutex> l(m_);
@@ -293,7 +354,7 @@ class Background {
       cv_.wait(l, [&] { return quit_ || (running_ && !done_); });
       if (quit_) return;
       l.unlock();
-      std::vector<optim::PointEval> out;
+      Bytes out;
       std::exception_ptr error;
       try {
         out = (*evaluate_)(idx_);
@@ -310,8 +371,8 @@ class Background {
   std::mutex m_;
   std::condition_variable cv_, done_cv_;
   Indices idx_;
-  const Evaluate* evaluate_ = nullptr;
-  std::vector<optim::PointEval> out_;
+  const RunChunk* evaluate_ = nullptr;
+  Bytes out_;
   std::exception_ptr error_;
   bool running_ = false, done_ = false, quit_ = false;
   std::chrono::steady_clock::time_point started_;
@@ -321,11 +382,12 @@ class Background {
 
 }  // namespace
 
-void serve_farm(const Evaluate& evaluate) {
+void serve_tasks(const RunChunk& run) {
   std::deque<Indices> tasks;
-  std::deque<std::pair<MPI_Request, std::vector<char> > > sending;  // each buffer until sent
+  std::deque<std::pair<MPI_Request, Bytes> > sending;  // each buffer until sent
   Background job;
   bool ended = false;
+  g_stop_ordered = false;
   while (true) {
     bool moved = false;
     int flag = 1;
@@ -334,10 +396,13 @@ void serve_farm(const Evaluate& evaluate) {
       check(PMPI_Iprobe(0, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &st), "MPI_Iprobe");
       if (!flag) break;
       moved = true;
-      if (st.MPI_TAG == kEndTag) {
-        check(PMPI_Recv(nullptr, 0, MPI_BYTE, 0, kEndTag, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
+      if (st.MPI_TAG == kEndTag || st.MPI_TAG == kStopTag) {
+        check(PMPI_Recv(nullptr, 0, MPI_BYTE, 0, st.MPI_TAG, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
               "MPI_Recv");
-        ended = true;
+        if (st.MPI_TAG == kEndTag)
+          ended = true;
+        else
+          g_stop_ordered = true;  // the tasks still here end Interrupted
       } else if (st.MPI_TAG == kTaskTag) {
         tasks.push_back(unpack_indices(recv_bytes(0, kTaskTag)));
       } else {
@@ -352,13 +417,12 @@ void serve_farm(const Evaluate& evaluate) {
       moved = true;
     }
     if (!job.running() && !tasks.empty()) {
-      job.start(evaluate, std::move(tasks.front()));
+      job.start(run, std::move(tasks.front()));
       tasks.pop_front();
       moved = true;
     }
     if (job.ready(moved ? std::chrono::microseconds(0) : job.poll())) {
-      std::vector<char> out = pack_results(job.indices(), job.take());
-      sending.emplace_back(MPI_Request{}, std::move(out));
+      sending.emplace_back(MPI_Request{}, job.take());
       auto& [req, buf] = sending.back();
       check(PMPI_Isend(buf.data(), static_cast<int>(buf.size()), MPI_BYTE, 0, kResultTag,
                        MPI_COMM_WORLD, &req),
@@ -372,31 +436,42 @@ void serve_farm(const Evaluate& evaluate) {
 
 #endif
 
-void farm(const std::function<bool(Indices&)>& next, const Evaluate& evaluate,
-          const std::function<void(std::uint64_t, optim::PointEval&&)>& record,
-          const std::function<bool()>& stop) {
+void farm_tasks(const std::function<bool(Indices&)>& next, const RunChunk& run,
+                const std::function<void(const Indices&, const Bytes&)>& receive,
+                const std::function<bool()>& stop, int held) {
   Indices mine;
 #ifdef SPM_HAVE_MPI
   if (g_size > 1) {
+    held = std::max(1, held);
     int out = 0;  // chunks handed out and not yet back
     bool stopped = false;
     std::exception_ptr error;
     auto fail = [&] {
       if (!error) error = std::current_exception();
     };
+    std::vector<std::deque<Indices> > given(static_cast<std::size_t>(g_size));  // in order
     auto hand_out = [&](int w) {
       Indices idx;
       if (stopped || error || !next(idx)) return;
-      const std::vector<char> b = pack_indices(idx);
+      const Bytes b = pack_indices(idx);
       check(PMPI_Send(b.data(), static_cast<int>(b.size()), MPI_BYTE, w, kTaskTag, MPI_COMM_WORLD),
             "MPI_Send");
       ++g_traffic.tasks;
       g_traffic.task_bytes += b.size();
+      given[static_cast<std::size_t>(w)].push_back(std::move(idx));
       ++out;
+    };
+    // Once stopped (a stop request, an error), the workers are told so: their tasks end
+    // Interrupted rather than run to their end.
+    auto now_stopped = [&] {
+      if (stopped) return;
+      stopped = true;
+      for (int w = 1; w < g_size; ++w)
+        check(PMPI_Send(nullptr, 0, MPI_BYTE, w, kStopTag, MPI_COMM_WORLD), "MPI_Send");
     };
     try {
       for (int w = 1; w < g_size; ++w)
-        for (int k = 0; k < kHeldChunks; ++k) hand_out(w);
+        for (int k = 0; k < held; ++k) hand_out(w);
     } catch (...) {
       fail();
     }
@@ -404,34 +479,37 @@ void farm(const std::function<bool(Indices&)>& next, const Evaluate& evaluate,
     while (true) {
       bool moved = false;
       int flag = 1;
-      while (flag) {  // the workers' chunks back: recorded, and another one out
+      while (flag) {  // the workers' chunks back: received, and another one out
         MPI_Status st;
         check(PMPI_Iprobe(MPI_ANY_SOURCE, kResultTag, MPI_COMM_WORLD, &flag, &st), "MPI_Iprobe");
         if (!flag) break;
         moved = true;
         int from = 0;
-        const std::vector<char> b = recv_bytes(MPI_ANY_SOURCE, kResultTag, &from);
+        const Bytes b = recv_bytes(MPI_ANY_SOURCE, kResultTag, &from);
         ++g_traffic.results;
         g_traffic.result_bytes += b.size();
         --out;
+        auto& q = given[static_cast<std::size_t>(from)];
+        const Indices idx = std::move(q.front());  // a worker answers in the order it was given
+        q.pop_front();
         try {
-          if (!error) unpack_results(b, record);
-          if (!error && !stopped && stop()) stopped = true;
+          if (!error) receive(idx, b);
+          if (!error && !stopped && stop()) now_stopped();
           hand_out(from);
         } catch (...) {
           fail();
         }
       }
       try {
-        if (!error && !stopped && stop()) stopped = true;
+        if (error && !stopped) now_stopped();
+        if (!error && !stopped && stop()) now_stopped();
         if (!job.running() && !error && !stopped && next(mine)) {
-          job.start(evaluate, mine);
+          job.start(run, mine);
           moved = true;
         }
         if (job.ready(moved ? std::chrono::microseconds(0) : job.poll())) {
-          std::vector<optim::PointEval> ps = job.take();
-          if (!error)
-            for (std::size_t k = 0; k < ps.size(); ++k) record(job.indices()[k], std::move(ps[k]));
+          const Bytes b = job.take();
+          if (!error) receive(job.indices(), b);
           continue;
         }
       } catch (...) {
@@ -445,10 +523,28 @@ void farm(const std::function<bool(Indices&)>& next, const Evaluate& evaluate,
     return;
   }
 #endif
-  while (!stop() && next(mine)) {
-    std::vector<optim::PointEval> ps = evaluate(mine);
-    for (std::size_t k = 0; k < mine.size(); ++k) record(mine[k], std::move(ps[k]));
+  (void)held;
+  while (!stop() && next(mine)) receive(mine, run(mine));
+}
+
+void farm(const std::function<bool(Indices&)>& next, const Evaluate& evaluate,
+          const std::function<void(std::uint64_t, optim::PointEval&&)>& record,
+          const std::function<bool()>& stop) {
+  if (size() <= 1) {  // one process: the evaluations as they are, not packed
+    Indices mine;
+    while (!stop() && next(mine)) {
+      std::vector<optim::PointEval> ps = evaluate(mine);
+      for (std::size_t k = 0; k < mine.size(); ++k) record(mine[k], std::move(ps[k]));
+    }
+    return;
   }
+  farm_tasks(
+      next, [&](const Indices& idx) { return pack_results(idx, evaluate(idx)); },
+      [&](const Indices&, const Bytes& b) { unpack_results(b, record); }, stop, kHeldChunks);
+}
+
+void serve_farm(const Evaluate& evaluate) {
+  serve_tasks([&](const Indices& idx) { return pack_results(idx, evaluate(idx)); });
 }
 
 }  // namespace spm::studies::cluster

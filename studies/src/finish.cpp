@@ -7,6 +7,7 @@
 #include <ostream>
 
 #include "spm/simd.hpp"
+#include "spm/studies/cluster.hpp"
 #include "spm/studies/output.hpp"
 #include "spm/studies/plot.hpp"
 #include "spm/studies/report.hpp"
@@ -116,6 +117,13 @@ int finish_study(StudyStore& store, const RunOptions& opts, const StudyEnd& end,
           << " solver steps taken from the store" << end.resumed_more << "\n";
     if (sig) log << "  PARTIAL: " << partial << "\n";
     if (end.summary && !in_outputs) end.summary(log);
+    if (cluster::size() > 1) {
+      const cluster::Traffic t = cluster::traffic();
+      log << "  " << cluster::size() << " MPI ranks: " << t.tasks << " chunks of tasks handed out ("
+          << human_bytes(static_cast<double>(t.task_bytes)) << "), " << t.results
+          << " chunks of results back (" << human_bytes(static_cast<double>(t.result_bytes))
+          << ")\n";
+    }
     if (incomplete) log << "  INCOMPLETE: " << plot_failures.size() << " plot(s) failed\n";
     if (end.report_line) log << "  report: " << (out / "report.html").string() << "\n";
   }

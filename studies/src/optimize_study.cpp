@@ -10,6 +10,8 @@
 #include <ostream>
 #include <thread>
 
+#include "spm/optim/parallel.hpp"
+#include "spm/studies/cluster.hpp"
 #include "spm/studies/csv_writers.hpp"
 #include "spm/studies/evaluate_study.hpp"
 #include "spm/studies/finish.hpp"
@@ -274,7 +276,91 @@ void print_summary(std::ostream& log, const StudyConfig& cfg, const optim::Probl
   }
 }
 
+/// Runs the starts `idx` of `runner` (several at once on `threads` unless it solves one at a
+/// time: Ipopt); a start stopped by a stop request is left unfinished.
+void run_starts(optim::StartRunner& runner, const std::vector<std::size_t>& todo,
+                const cluster::Indices& idx, int threads) {
+  auto one = [&](std::size_t j) {
+    try {
+      runner.run(todo[static_cast<std::size_t>(idx[j])]);
+    } catch (const optim::Interrupted&) {
+    }
+  };
+  par::in_arena(threads, [&] {
+    if (runner.one_at_a_time())
+      for (std::size_t j = 0; j < idx.size(); ++j) one(j);
+    else
+      par::for_each(idx.size(), one);
+  });
+}
+
+/// An optimize study's unfinished starts over the MPI ranks (rank 0 among them), handed out a
+/// chunk at a time as ranks finish: as many starts as a rank has threads, or one Ipopt start
+/// (one Ipopt solve at a time in a process, its evaluations in parallel). Each rank runs its
+/// starts against a journal of its own and sends what they wrote; rank 0 writes it into the
+/// store, from which optimize() then takes every start.
+optim::StartFarm starts_on_ranks(const optim::ProblemSpec& spec, const OptimizeConfig& oc,
+                                 const optim::MultiStartOptions& ms, const optim::RunContext& run,
+                                 StudyStore& store, int threads) {
+  return [&spec, &oc, ms, run, &store, threads](const std::vector<std::size_t>& todo) {
+    cluster::Writer w;
+    w.put_vector(todo);
+    cluster::order_farm(cluster::kFarmStarts, w.b);
+    optim::StartRunner mine(spec, oc.solver, ms, run);  // records into the store directly
+    const std::size_t chunk =
+        mine.one_at_a_time() ? 1 : static_cast<std::size_t>(std::max(1, threads));
+    std::size_t cursor = 0;
+    cluster::farm_tasks(
+        [&](cluster::Indices& idx) {
+          idx.clear();
+          while (idx.size() < chunk && cursor < todo.size()) idx.push_back(cursor++);
+          return !idx.empty();
+        },
+        [&](const cluster::Indices& idx) {
+          run_starts(mine, todo, idx, threads);
+          return cluster::Bytes{};
+        },
+        [&](const cluster::Indices&, const cluster::Bytes& b) {
+          if (b.empty()) return;  // rank 0's own
+          const optim::JournalWrites writes = cluster::unpack_writes(b);
+          writes.write_to(store);
+          if (run.progress) {  // the display follows the other ranks' starts too
+            run.progress->evaluations += writes.evaluations.size();
+            run.progress->starts_done += writes.finished.size();
+          }
+        },
+        [&] { return store.stop_requested(); }, 1);
+    if (run.progress) {  // optimize() counts every start again as it takes it from the store
+      run.progress->evaluations = 0;
+      run.progress->starts_done = 0;
+    }
+  };
+}
+
 }  // namespace
+
+OptimizeWorker::OptimizeWorker(const StudyConfig& cfg, int threads)
+    : cfg_(cfg), spec_(make_problem(cfg)), threads_(threads) {}
+
+void OptimizeWorker::serve(const std::vector<char>& payload) const {
+  const OptimizeConfig& oc = *cfg_.optimize;
+  cluster::Reader r{payload};
+  std::vector<std::size_t> todo;
+  r.get_vector(todo);
+  cluster::WorkerStop stop;
+  optim::CapturingJournal capture(&stop);
+  optim::MultiStartOptions ms;
+  ms.starts = oc.starts;
+  ms.seed = oc.seed;
+  ms.threads = threads_;
+  optim::StartRunner runner(spec_, oc.solver, ms, optim::RunContext::recording_to(capture));
+  for (std::size_t s : todo)
+    if (s >= runner.starts()) throw std::runtime_error("MPI: an order names no start of the study");
+  cluster::serve_tasks([&](const cluster::Indices& idx) {
+    run_starts(runner, todo, idx, threads_);
+    return cluster::pack_writes(capture.take());
+  });
+}
 
 int run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore& store,
                        std::ostream& log) {
@@ -300,7 +386,9 @@ int run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, StudyStor
   optim::OptimizeResult r;
   {
     ProgressDisplay display(log, progress, oc.starts, oc.maximize, scale, opts.quiet);
-    r = optim::optimize(spec, oc.solver, ms, run);
+    optim::StartFarm farm;
+    if (cluster::size() > 1) farm = starts_on_ranks(spec, oc, ms, run, store, threads);
+    r = optim::optimize(spec, oc.solver, ms, run, farm);
   }
   StudyEnd end;
   end.signal = r.interrupted ? stop_signal() : 0;

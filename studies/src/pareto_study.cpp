@@ -102,7 +102,9 @@ optim::DesignMultiObjective::ModelBatch batch_on_ranks(const optim::ProblemSpec&
   return [&spec, threads](const std::vector<std::vector<double>>& xs) {
     std::vector<double> flat;
     for (const auto& x : xs) flat.insert(flat.end(), x.begin(), x.end());
-    cluster::order_farm(cluster::kFarmDesignPoints, flat);
+    cluster::Writer w;
+    w.put_vector(flat);
+    cluster::order_farm(cluster::kFarmDesignPoints, w.b);
     std::vector<optim::PointEval> out(xs.size());
     const std::size_t chunk =
         std::max<std::size_t>(1, xs.size() / (4 * static_cast<std::size_t>(cluster::size())));
@@ -123,6 +125,139 @@ optim::DesignMultiObjective::ModelBatch batch_on_ranks(const optim::ProblemSpec&
   };
 }
 
+void put_scalarization(cluster::Writer& w, const optim::Scalarization& s) {
+  w.put_vector(s.weights);
+  w.put(static_cast<std::uint64_t>(s.rows.size()));
+  for (const auto& [a, b] : s.rows) {
+    w.put_vector(a);
+    w.put(b);
+  }
+  w.put_vector(s.shift);
+  w.put_vector(s.scale);
+  w.put_vector(s.label);
+  w.put(s.initial_step);
+  w.put(static_cast<std::int32_t>(s.max_evals));
+}
+
+optim::Scalarization get_scalarization(cluster::Reader& r) {
+  optim::Scalarization s;
+  r.get_vector(s.weights);
+  const auto rows = r.get<std::uint64_t>();
+  for (std::uint64_t k = 0; k < rows; ++k) {
+    optim::ObjectiveVector a;
+    r.get_vector(a);
+    s.rows.emplace_back(std::move(a), r.get<double>());
+  }
+  r.get_vector(s.shift);
+  r.get_vector(s.scale);
+  r.get_vector(s.label);
+  s.initial_step = r.get<double>();
+  s.max_evals = r.get<std::int32_t>();
+  return s;
+}
+
+/// Which problem a kFarmSubproblems order's subproblems belong to, and the subproblems.
+struct SubproblemOrder {
+  bool without = false;      ///< study.compare_without's problem, else the study's own
+  std::uint64_t method = 0;  ///< index into the config's methods
+  std::string prefix;        ///< the method's task prefix (RunContext::task_prefix)
+  std::vector<optim::SolveTask> tasks;
+};
+
+cluster::Bytes pack_order(const SubproblemOrder& o) {
+  cluster::Writer w;
+  w.put(static_cast<std::uint8_t>(o.without));
+  w.put(o.method);
+  w.put_vector(o.prefix);
+  w.put(static_cast<std::uint64_t>(o.tasks.size()));
+  for (const auto& t : o.tasks) {
+    put_scalarization(w, t.s);
+    w.put_vector(t.start);
+    w.put(static_cast<std::int32_t>(t.extra_starts));
+    w.put(t.seed);
+  }
+  return std::move(w.b);
+}
+
+SubproblemOrder unpack_order(const cluster::Bytes& b) {
+  cluster::Reader r{b};
+  SubproblemOrder o;
+  o.without = r.get<std::uint8_t>() != 0;
+  o.method = r.get<std::uint64_t>();
+  r.get_vector(o.prefix);
+  const auto n = r.get<std::uint64_t>();
+  for (std::uint64_t k = 0; k < n; ++k) {
+    optim::SolveTask t;
+    t.s = get_scalarization(r);
+    r.get_vector(t.start);
+    t.extra_starts = r.get<std::int32_t>();
+    t.seed = r.get<std::uint64_t>();
+    o.tasks.push_back(std::move(t));
+  }
+  return o;
+}
+
+/// Solves the subproblems `idx` of `tasks` with `problem` (several at once on its threads when
+/// it allows, else one after another: one Ipopt solve at a time in a process); a subproblem
+/// stopped by a stop request is left unfinished.
+void solve_chunk(optim::DesignMultiObjective& problem, const std::vector<optim::SolveTask>& tasks,
+                 const cluster::Indices& idx, int threads) {
+  auto one = [&](std::size_t j) {
+    const optim::SolveTask& t = tasks[static_cast<std::size_t>(idx[j])];
+    try {
+      problem.solve(t.s, t.start, t.extra_starts, t.seed);
+    } catch (const optim::Interrupted&) {
+    }
+  };
+  par::in_arena(threads, [&] {
+    if (problem.concurrent())
+      par::for_each(idx.size(), one);
+    else
+      for (std::size_t j = 0; j < idx.size(); ++j) one(j);
+  });
+}
+
+/// A batch of Pareto subproblems over the MPI ranks (rank 0 among them), handed out one chunk
+/// at a time (as many as a rank has threads, one for Ipopt): each rank solves its subproblems
+/// against a journal of its own and sends what they wrote, which rank 0 writes into the study's
+/// journal; the method then takes them from there (the same candidates as solved in one
+/// process).
+optim::DesignMultiObjective::SolveFarm subproblems_on_ranks(const ParetoConfig& pc,
+                                                            const ParetoMethodConfig& mc,
+                                                            const SubproblemOrder& which,
+                                                            const optim::ProblemSpec& spec,
+                                                            optim::Journal& journal, int threads) {
+  return [&pc, &mc, which, &spec, &journal, threads](const std::vector<optim::SolveTask>& tasks,
+                                                     const std::vector<std::size_t>& todo,
+                                                     const std::function<void()>& solved) {
+    SubproblemOrder o = which;
+    for (std::size_t k : todo) o.tasks.push_back(tasks[k]);
+    cluster::order_farm(cluster::kFarmSubproblems, pack_order(o));
+    optim::RunContext run = optim::RunContext::recording_to(journal);
+    run.task_prefix = o.prefix;
+    optim::DesignMultiObjective mine(spec, pc.objectives, mc.algorithm.solver, threads, run);
+    const std::size_t chunk =
+        mine.concurrent() ? static_cast<std::size_t>(std::max(1, threads)) : 1;
+    std::size_t cursor = 0;
+    cluster::farm_tasks(
+        [&](cluster::Indices& idx) {
+          idx.clear();
+          while (idx.size() < chunk && cursor < o.tasks.size()) idx.push_back(cursor++);
+          return !idx.empty();
+        },
+        [&](const cluster::Indices& idx) {
+          solve_chunk(mine, o.tasks, idx, threads);  // into the study's journal directly
+          return cluster::Bytes{};
+        },
+        [&](const cluster::Indices& idx, const cluster::Bytes& b) {
+          if (!b.empty()) cluster::unpack_writes(b).write_to(journal);
+          if (solved)
+            for (std::size_t j = 0; j < idx.size(); ++j) solved();
+        },
+        [&] { return journal.stop_requested(); }, 1);
+  };
+}
+
 /// Runs one method of the config (its tasks under "<prefix>method <index> <name>/"); false when
 /// the study was stopped during it.
 bool run_method(const ParetoConfig& pc, const ParetoMethodConfig& mc, std::size_t index,
@@ -135,7 +270,14 @@ bool run_method(const ParetoConfig& pc, const ParetoMethodConfig& mc, std::size_
       prefix + "method " + std::to_string(index) + " " + mc.name + "/");
   try {
     optim::DesignMultiObjective problem(spec, pc.objectives, mc.algorithm.solver, threads, run);
-    if (cluster::size() > 1) problem.set_model_batch(batch_on_ranks(spec, threads));
+    if (cluster::size() > 1) {
+      problem.set_model_batch(batch_on_ranks(spec, threads));
+      SubproblemOrder which;
+      which.without = !prefix.empty();
+      which.method = index;
+      which.prefix = run.task_prefix;
+      problem.set_solve_farm(subproblems_on_ranks(pc, mc, which, spec, journal, threads));
+    }
     optim::ParetoOptions po;
     po.method = mc.name;
     po.points = mc.points;
@@ -867,10 +1009,42 @@ DesignPointsWorker::DesignPointsWorker(const StudyConfig& cfg, int threads)
                          cfg.pareto->constraint_tol)),
       threads_(threads) {}
 
-void DesignPointsWorker::serve(const std::vector<double>& payload) const {
-  const std::vector<std::vector<double>> xs = optim::split_points(payload, spec_.variables.size());
+void DesignPointsWorker::serve(const std::vector<char>& payload) const {
+  cluster::Reader r{payload};
+  std::vector<double> flat;
+  r.get_vector(flat);
+  const std::vector<std::vector<double>> xs = optim::split_points(flat, spec_.variables.size());
   cluster::serve_farm(
       [&](const cluster::Indices& idx) { return model_points(spec_, xs, idx, threads_); });
+}
+
+SubproblemWorker::SubproblemWorker(const StudyConfig& cfg, int threads)
+    : cfg_(cfg),
+      spec_(problem_base(cfg, cfg.pareto->variables, cfg.pareto->constraints,
+                         cfg.pareto->constraint_tol)),
+      threads_(threads) {
+  spec_.objective = cfg.pareto->objectives.front().metric;
+  std::vector<std::string> dropped;
+  if (!cfg.pareto->compare_without.empty())
+    spec_without_ = without_dropped(*cfg.pareto, spec_, dropped);
+}
+
+void SubproblemWorker::serve(const std::vector<char>& payload) const {
+  const ParetoConfig& pc = *cfg_.pareto;
+  const SubproblemOrder o = unpack_order(payload);
+  if (o.method >= pc.methods.size() || (o.without && pc.compare_without.empty()))
+    throw std::runtime_error("MPI: an order names no problem of the config");
+  const ParetoMethodConfig& mc = pc.methods[static_cast<std::size_t>(o.method)];
+  cluster::WorkerStop stop;
+  optim::CapturingJournal capture(&stop);
+  optim::RunContext run = optim::RunContext::recording_to(capture);
+  run.task_prefix = o.prefix;
+  optim::DesignMultiObjective problem(o.without ? spec_without_ : spec_, pc.objectives,
+                                      mc.algorithm.solver, threads_, run);
+  cluster::serve_tasks([&](const cluster::Indices& idx) {
+    solve_chunk(problem, o.tasks, idx, threads_);
+    return cluster::pack_writes(capture.take());
+  });
 }
 
 }  // namespace spm::studies

@@ -73,10 +73,10 @@ std::string store_section(const StoreView& sv) {
   h += "<h2>Study store</h2>\n<p>Every evaluation is recorded in <code>" + html::escape(sv.path) +
        "</code> (SQLite; schema in docs/STORE.md). This is run " + std::to_string(sv.run) +
        (sv.resumed
-            ? ", a resume: it found " + std::to_string(sv.stored_at_open) + " evaluations and " +
-                  std::to_string(sv.tasks_at_open) + " finished tasks there and took " +
-                  std::to_string(sv.reused) + " evaluations and " + std::to_string(sv.replayed) +
-                  " solver steps from the store instead of computing them."
+            ? ", a resume: it found " + plural(sv.stored_at_open, "evaluation") + " and " +
+                  plural(sv.tasks_at_open, "finished task") + " there and took " +
+                  plural(sv.reused, "evaluation") + " and " + plural(sv.replayed, "solver step") +
+                  " from the store instead of computing them."
             : ".") +
        "</p>\n";
   if (const std::string w = simd_mix_warning(sv); !w.empty())

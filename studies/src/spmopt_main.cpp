@@ -14,6 +14,7 @@
 #include "input_file.hpp"
 #include "spm/studies/cluster.hpp"
 #include "spm/studies/config.hpp"
+#include "spm/studies/optimize_study.hpp"
 #include "spm/studies/output.hpp"
 #include "spm/studies/pareto_study.hpp"
 #include "spm/studies/run.hpp"
@@ -73,6 +74,8 @@ int worker_main(bool parsed, const std::string& config, int threads) {
   std::optional<spm::studies::StudyConfig> cfg;
   std::unique_ptr<spm::studies::SweepWorker> sweep;
   std::unique_ptr<spm::studies::DesignPointsWorker> points;
+  std::unique_ptr<spm::studies::SubproblemWorker> subproblems;
+  std::unique_ptr<spm::studies::OptimizeWorker> starts;
   spm::studies::install_stop_handlers();
   while (true) {
     const cl::Order o = cl::next_order();
@@ -84,6 +87,12 @@ int worker_main(bool parsed, const std::string& config, int threads) {
       if (o.what == cl::kFarmDesignPoints) {
         if (!points) points = std::make_unique<spm::studies::DesignPointsWorker>(*cfg, t);
         points->serve(o.payload);
+      } else if (o.what == cl::kFarmSubproblems) {
+        if (!subproblems) subproblems = std::make_unique<spm::studies::SubproblemWorker>(*cfg, t);
+        subproblems->serve(o.payload);
+      } else if (o.what == cl::kFarmStarts) {
+        if (!starts) starts = std::make_unique<spm::studies::OptimizeWorker>(*cfg, t);
+        starts->serve(o.payload);
       } else {
         if (!sweep) sweep = std::make_unique<spm::studies::SweepWorker>(*cfg, t);
         sweep->serve();

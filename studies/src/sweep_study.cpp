@@ -417,10 +417,6 @@ void print_summary(std::ostream& log, const StudyConfig& cfg, const SweepResult&
   log << "spmopt " << SPM_VERSION << ": " << cfg.name << " (sweep, " << r.points << " points, "
       << feasible << " feasible, " << plural(static_cast<std::size_t>(r.threads), "thread") << ", "
       << fmtg(r.wall_s, 3) << " s)\n";
-  if (r.ranks > 1)
-    log << "  " << r.ranks << " MPI ranks: " << r.tasks << " chunks handed out ("
-        << human_bytes(static_cast<double>(r.task_bytes)) << "), " << r.results
-        << " chunks of results back (" << human_bytes(static_cast<double>(r.result_bytes)) << ")\n";
   std::size_t width = 0;  // the names in one column, however long the longest
   for (auto it = best.begin(); it != best.end(); ++it) width = std::max(width, it.key().size());
   for (auto it = best.begin(); it != best.end(); ++it) {

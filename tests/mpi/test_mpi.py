@@ -95,8 +95,11 @@ def strip(j):
     return j
 
 
-def tokens(path, folder):
-    return re.findall(r"[0-9][0-9.e+-]*|[A-Za-z_]+|[^\sA-Za-z0-9_]", open(path).read().replace(folder, "OUT"))
+def tokens(path, folder, resumed=False):
+    text = open(path).read().replace(folder, "OUT")
+    if resumed:  # the report's account of the store's runs (the first run or a resume)
+        text = re.sub(r"This is run \d+[.,][^<]*</p>", "This is run N.</p>", text)
+    return re.findall(r"[0-9][0-9.e+-]*|[A-Za-z_]+|[^\sA-Za-z0-9_]", text)
 
 
 def short_decimal(t):
@@ -138,7 +141,7 @@ def compare(a, b, what, volatile=None, resumed=False):
             if ja != jb:
                 fail(f"{what}: {name} differs beyond timings and paths")
         elif name.endswith(".html"):
-            ta, tb = tokens(pa, a), tokens(pb, b)
+            ta, tb = tokens(pa, a, resumed), tokens(pb, b, resumed)
             skip = (volatile or {}).get(name, set())
             if len(ta) != len(tb) or any(x != y and not short_decimal(x)
                                          for i, (x, y) in enumerate(zip(ta, tb)) if i not in skip):
@@ -256,8 +259,17 @@ def stored_points(folder):
         return 0
 
 
-def interrupted_then_resumed(cfg_path, ref, volatile, out, interrupt):
-    """Starts the sweep on 2 ranks into `out`, calls interrupt(mpirun, pids) once some points
+def store_counts(folder):
+    """(evaluations, finished tasks) in a study's store."""
+    db = sqlite3.connect(f"file:{folder}/study.sqlite?mode=ro", uri=True)
+    n = db.execute("SELECT count(*) FROM evaluations").fetchone()[0]
+    t = db.execute("SELECT count(*) FROM tasks").fetchone()[0]
+    db.close()
+    return n, t
+
+
+def interrupted_then_resumed(cfg_path, ref, volatile, out, interrupt, what="sweep"):
+    """Starts the study on 2 ranks into `out`, calls interrupt(mpirun, pids) once some points
     are stored, then resumes it on 3 ranks and compares it with `ref`."""
     cmd = [MPIEXEC, "--oversubscribe", "-n", "2", SPMOPT, "run", cfg_path, "--out", out,
            "--quiet"]
@@ -275,6 +287,23 @@ def interrupted_then_resumed(cfg_path, ref, volatile, out, interrupt):
     if p.returncode == 0:
         fail("the interrupted sweep exited 0")
     stored = stored_points(out)
+    if what != "sweep":  # an optimize or Pareto study: its evaluations and tasks as the reference's
+        total, tasks = store_counts(ref)
+        done = store_counts(out)[1]
+        if not 0 < stored < total or done >= tasks:
+            fail(f"the interruption should leave part of the {what} stored: {stored} of {total} "
+                 f"evaluations, {done} of {tasks} tasks finished")
+        r = spmopt(["run", cfg_path, "--out", out, "--resume"], ranks=3)
+        if "resuming the study" not in r.stdout:
+            fail(f"--resume did not resume:\n{r.stdout}")
+        compare(ref, out, f"the resumed {what}", volatile, resumed=True)
+        db = sqlite3.connect(f"file:{out}/study.sqlite?mode=ro", uri=True)
+        ok = db.execute("PRAGMA integrity_check").fetchone()[0]
+        db.close()
+        if ok != "ok" or store_counts(out) != (total, tasks):
+            fail(f"the resumed store: integrity_check says {ok!r}, {store_counts(out)} "
+                 f"(evaluations, tasks) where the single process stored {(total, tasks)}")
+        return p.returncode, stored, total
     total = json.load(open(os.path.join(ref, "summary.json")))["points"]
     if not 0 < stored < total:
         fail(f"the interruption should leave part of the sweep stored: {stored} of {total}")
@@ -318,6 +347,45 @@ def case_kill():
           "resumed on 3 ranks: the single process's outputs")
 
 
+def case_stop():
+    # Starts and subproblems run on every rank; a stop reaches those out on the workers.
+    opt = base({"kind": "optimize", "name": "mpi_stop_optimize",
+                "variables": {"alpha1_deg": [60, 110], "beta_deg": [20, 70]},
+                "objective": {"metric": "rms_torque_Nm", "sense": "min"},
+                "constraints": [{"metric": "serial_margin", "min": 0.1}],
+                "algorithm": {"name": "nlopt:LN_COBYLA", "max_evals": 150, "starts": 12,
+                              "seed": 5},
+                "threads": 1}, 0.001)
+    cfg = write_config("stop_optimize", opt)
+    ref, volatile = single_runs(cfg, "stop_optimize")
+    # SIGTERM to rank 0 alone: it stops handing out starts and tells the workers to stop theirs.
+    rc, stored, total = interrupted_then_resumed(
+        cfg, ref, volatile, os.path.join(TMP, "stop_optimize_0"),
+        lambda p, pids: os.kill(pids[0], signal.SIGTERM), "optimize study")
+    if rc != 143:
+        fail(f"an optimize study on 2 ranks stopped by SIGTERM to rank 0 exited {rc}, not 143")
+    print(f"stop: optimize study, SIGTERM to rank 0 with {stored} of {total} evaluations stored: "
+          "exit 143; resumed on 3 ranks: the single process's outputs")
+    par = base({"kind": "pareto", "name": "mpi_stop_pareto",
+                "variables": {"alpha1_deg": [60, 110], "alpha2_deg": [60, 110]},
+                "objectives": [{"metric": "peak_torque_Nm", "sense": "min"},
+                               {"metric": "mean_inverse_cond", "sense": "max"}],
+                "constraints": [{"metric": "serial_margin", "min": 0.1}],
+                "threads": 1,
+                "methods": [{"name": "epsilon_constraint", "points": 12,
+                             "algorithm": {"name": "nlopt:LN_COBYLA", "max_evals": 60},
+                             "seed": 1}]}, 0.002)
+    cfg = write_config("stop_pareto", par)
+    ref, volatile = single_runs(cfg, "stop_pareto")
+    rc, stored, total = interrupted_then_resumed(
+        cfg, ref, volatile, os.path.join(TMP, "stop_pareto_all"),
+        lambda p, pids: [os.kill(pid, signal.SIGTERM) for pid in pids.values()], "Pareto study")
+    if rc != 143:
+        fail(f"a Pareto study on 2 ranks stopped by SIGTERM exited {rc}, not 143")
+    print(f"stop: Pareto study, SIGTERM to every rank with {stored} of {total} evaluations "
+          "stored: exit 143; resumed on 3 ranks: the single process's outputs")
+
+
 {"sweep": case_sweep, "studies": case_studies, "badconfig": case_badconfig,
- "kill": case_kill}[CASE]()
+ "kill": case_kill, "stop": case_stop}[CASE]()
 print(f"test_mpi ({CASE}): passed")

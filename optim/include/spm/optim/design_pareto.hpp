@@ -44,6 +44,20 @@ class DesignMultiObjective : public MultiObjectiveProblem {
   using ModelBatch =
       std::function<std::vector<PointEval>(const std::vector<std::vector<double>>& xs)>;
   void set_model_batch(ModelBatch f) { model_batch_ = std::move(f); }
+  /// Runs some subproblems of a batch elsewhere (the ranks of an MPI job): given the batch and
+  /// the indices of those whose first start the journal does not hold as finished, it solves
+  /// each (solve() of a problem built alike, in whichever process) so that the journal holds
+  /// its starts finished afterwards (unfinished when the run was stopped), calling `solved`
+  /// as each is.
+  using SolveFarm =
+      std::function<void(const std::vector<SolveTask>& tasks, const std::vector<std::size_t>& todo,
+                         const std::function<void()>& solved)>;
+  void set_solve_farm(SolveFarm f) { solve_farm_ = std::move(f); }
+  /// With a SolveFarm (and a journal): the unfinished subproblems through it first, then every
+  /// subproblem here, taken from the journal; else MultiObjectiveProblem::solve_batch.
+  std::vector<std::vector<Candidate>> solve_batch(
+      const std::vector<SolveTask>& tasks, int threads,
+      const std::function<void()>& solved = nullptr) override;
   std::optional<std::vector<Candidate>> finished_evaluations() override;
   void evaluations_finished() override;
   /// The algorithm's max_evals, times kGradientEvaluationCost for a gradient-based one, plus the
@@ -68,6 +82,7 @@ class DesignMultiObjective : public MultiObjectiveProblem {
   SolverOptions solver_;
   int threads_;
   ModelBatch model_batch_;
+  SolveFarm solve_farm_;
   std::atomic<std::size_t> evaluations_{0};  ///< evaluate_batch()'s sequence numbers (NSGA-II)
   std::atomic<std::size_t> runs_{0}, failed_runs_{0};
   std::atomic<std::size_t> gradient_evals_{0};  ///< of every solve() so far

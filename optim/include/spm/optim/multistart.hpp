@@ -5,7 +5,9 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -68,9 +70,45 @@ std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t index);
 std::vector<std::vector<double>> start_points(const ProblemSpec& spec, int starts,
                                               std::uint64_t seed);
 
+/// The journal's name of start `s` of an optimize() run in `ctx`.
+std::string start_task(const RunContext& ctx, std::size_t s);
+
+/// Runs some of an optimize() call's starts in other processes (an MPI job's ranks,
+/// studies/cluster.hpp): given the starts the journal does not hold as finished, in order, it
+/// runs each (a StartRunner built from the same arguments, in whichever process) so that the
+/// journal holds it finished afterwards, or unfinished when the run was stopped. optimize() then
+/// takes those starts from the journal, as a resume does, but does not count them as resumed.
+using StartFarm = std::function<void(const std::vector<std::size_t>& starts)>;
+
 /// Throws std::invalid_argument when the spec, the solver options or `ms` are invalid (their
-/// validate()), or the algorithm cannot take the problem.
+/// validate()), or the algorithm cannot take the problem. `farm` (with a journal only): where the
+/// unfinished starts run first.
 OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
-                        const MultiStartOptions& ms, const RunContext& ctx = {});
+                        const MultiStartOptions& ms, const RunContext& ctx = {},
+                        const StartFarm& farm = {});
+
+/// The starts of an optimize() call one at a time, exactly as optimize() runs them, for a
+/// process that runs some of them (a StartFarm's worker): built from optimize()'s arguments, it
+/// records each start's evaluations and its end in `ctx.journal`.
+class StartRunner {
+ public:
+  /// Throws as optimize() does; evaluates the design block's point (the objective's scale).
+  StartRunner(const ProblemSpec& spec, const SolverOptions& solver, const MultiStartOptions& ms,
+              const RunContext& ctx);
+  ~StartRunner();
+  StartRunner(const StartRunner&) = delete;
+  StartRunner& operator=(const StartRunner&) = delete;
+  std::size_t starts() const;
+  /// Whether the solver is Ipopt (one solve at a time in a process, its evaluations in parallel).
+  bool one_at_a_time() const;
+  /// Runs start s (in [0, starts())) unless the journal holds it finished. Thread-safe for
+  /// different starts unless one_at_a_time(). Throws Interrupted when the run was stopped (the
+  /// start's evaluations so far are recorded).
+  void run(std::size_t s);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 }  // namespace spm::optim

@@ -42,6 +42,14 @@ struct Scalarization {
   int max_evals = 0;
 };
 
+/// One solve() of a batch: the subproblem, its start, its extra starts and their seed.
+struct SolveTask {
+  Scalarization s;
+  std::vector<double> start;
+  int extra_starts = 0;
+  std::uint64_t seed = 0;
+};
+
 class MultiObjectiveProblem {
  public:
   virtual ~MultiObjectiveProblem() = default;
@@ -55,6 +63,12 @@ class MultiObjectiveProblem {
   /// returning every point evaluated. Thread-safe when concurrent().
   virtual std::vector<Candidate> solve(const Scalarization& s, const std::vector<double>& start,
                                        int extra_starts, std::uint64_t seed) = 0;
+  /// Solves a batch of subproblems, the results in order: the same as solve() on each, which
+  /// is what this default does, in parallel on `threads` when concurrent(), else one after
+  /// another. `solved` (if set) is called as each is solved (possibly concurrently).
+  virtual std::vector<std::vector<Candidate>> solve_batch(
+      const std::vector<SolveTask>& tasks, int threads,
+      const std::function<void()>& solved = nullptr);
   /// Evaluates one point (NSGA-II). Thread-safe.
   virtual Candidate evaluate(const std::vector<double>& x) = 0;
   /// Evaluates a batch of points (NSGA-II's population, its offspring), the results in order:

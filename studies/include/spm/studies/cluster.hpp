@@ -10,13 +10,73 @@
 #pragma once
 
 #include <cstdint>
+#include <cstring>
 #include <functional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "spm/optim/capture.hpp"
 #include "spm/optim/problem.hpp"
 
 namespace spm::studies::cluster {
+
+using Bytes = std::vector<char>;
+
+// A byte buffer written and read in order (both ends run this tool on the same architecture:
+// mpirun starts one executable).
+struct Writer {
+  Bytes b;
+  template <class T>
+  void put(const T& v) {
+    put_bytes(&v, sizeof(T));
+  }
+  void put_bytes(const void* p, std::size_t n) {
+    if (n == 0) return;
+    const std::size_t at = b.size();
+    b.resize(at + n);
+    std::memcpy(b.data() + at, p, n);
+  }
+  /// Its size, then its elements.
+  template <class V>
+  void put_vector(const V& v) {
+    put(static_cast<std::uint64_t>(v.size()));
+    put_bytes(v.data(), v.size() * sizeof(typename V::value_type));
+  }
+};
+struct Reader {
+  const Bytes& b;
+  std::size_t at = 0;
+  template <class T>
+  T get() {
+    if (at + sizeof(T) > b.size()) throw std::runtime_error("MPI: a message is cut short");
+    T v;
+    std::memcpy(&v, b.data() + at, sizeof(T));
+    at += sizeof(T);
+    return v;
+  }
+  void get_bytes(void* p, std::size_t n) {
+    if (at + n > b.size()) throw std::runtime_error("MPI: a message is cut short");
+    std::memcpy(p, b.data() + at, n);
+    at += n;
+  }
+  /// What Writer::put_vector wrote, into `v`.
+  template <class V>
+  void get_vector(V& v) {
+    const auto n = get<std::uint64_t>();
+    if (n > (b.size() - at) / sizeof(typename V::value_type))
+      throw std::runtime_error("MPI: a message is cut short");
+    v.resize(n);
+    get_bytes(v.data(), v.size() * sizeof(typename V::value_type));
+  }
+};
+
+/// `writes` as bytes (each evaluation's model part exactly, as the store's codec writes it),
+/// and back.
+Bytes pack_writes(const optim::JournalWrites& writes);
+optim::JournalWrites unpack_writes(const Bytes& b);
+void put_writes(Writer& w, const optim::JournalWrites& writes);
+optim::JournalWrites get_writes(Reader& r);
 
 /// MPI_Init_thread (MPI_THREAD_FUNNELED: only the main thread calls MPI) when the process was
 /// started by mpirun (Open MPI's OMPI_COMM_WORLD_SIZE or PMIx's PMIX_RANK in the environment),
@@ -55,9 +115,31 @@ void farm(const std::function<bool(Indices&)>& next, const Evaluate& evaluate,
 /// A worker's side: serves farm() chunks with `evaluate` until rank 0 ends the farm.
 void serve_farm(const Evaluate& evaluate);
 
-/// What a farm evaluates: a sweep's grid points (indices into the grid), or design points
-/// (indices into the points the order carries: NSGA-II's population or offspring).
-enum FarmKind { kFarmSweep = 0, kFarmDesignPoints = 1 };
+/// Runs the tasks `idx` of a farm, their results packed (a chunk's bytes).
+using RunChunk = std::function<Bytes(const Indices& idx)>;
+/// farm() for any task: `run` is rank 0's own run of a chunk, `receive` gets each chunk's bytes
+/// on rank 0's thread (from whichever rank ran it), and each worker holds up to `held` chunks
+/// (1 for long tasks: an optimize start, a Pareto subproblem). Once `stop` says so (or a chunk
+/// fails), no chunk is handed out and the workers are told (stop_ordered()): their tasks end
+/// Interrupted and come back. With one rank: `run` and `receive` on each chunk.
+void farm_tasks(const std::function<bool(Indices&)>& next, const RunChunk& run,
+                const std::function<void(const Indices&, const Bytes&)>& receive,
+                const std::function<bool()>& stop, int held);
+/// A worker's side of farm_tasks(): runs each chunk with `run` until rank 0 ends the farm.
+void serve_tasks(const RunChunk& run);
+/// A worker serving a farm: whether rank 0 stopped it (a stop request on rank 0).
+bool stop_ordered();
+/// The stop signal of a task a worker runs for rank 0: rank 0 stopped the farm, or this process
+/// got SIGINT or SIGTERM.
+class WorkerStop final : public optim::StopSignal {
+ public:
+  bool stop_requested() const override;
+};
+
+/// What a farm runs: a sweep's grid points (indices into the grid), design points (indices
+/// into the points the order carries: NSGA-II's population or offspring), an optimize study's
+/// starts, or Pareto subproblems (indices into the subproblems the order carries).
+enum FarmKind { kFarmSweep = 0, kFarmDesignPoints = 1, kFarmStarts = 2, kFarmSubproblems = 3 };
 
 /// What a worker does next (rank 0's word): serve a farm of a kind (with its payload), or exit
 /// with a code.
@@ -65,11 +147,12 @@ struct Order {
   enum Kind { Farm, Exit } kind = Exit;
   int code = 0;
   int what = kFarmSweep;
-  std::vector<double> payload;
+  Bytes payload;
 };
 /// Rank 0: tells every worker to serve a farm of kind `what` (before farm()); `payload` goes
-/// with the order (the design points of a kFarmDesignPoints farm, concatenated).
-void order_farm(int what = kFarmSweep, const std::vector<double>& payload = {});
+/// with the order (the design points of a kFarmDesignPoints farm, the subproblems of a
+/// kFarmSubproblems farm).
+void order_farm(int what = kFarmSweep, const Bytes& payload = {});
 /// Rank 0: tells every worker to exit with `code` (once; later calls do nothing).
 void order_exit(int code);
 /// A worker: waits for rank 0's next order.

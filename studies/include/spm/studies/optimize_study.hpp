@@ -29,4 +29,19 @@ nlohmann::json design_block(const StudyConfig& cfg, const std::vector<double>& x
 int run_optimize_study(const StudyConfig& cfg, const RunOptions& opts, StudyStore& store,
                        std::ostream& log);
 
+/// An MPI worker rank's side of an optimize study's starts farm (cluster::kFarmStarts): runs
+/// the starts it is handed, as rank 0's optimize() would, against a journal of its own, and
+/// sends rank 0 what they wrote.
+class OptimizeWorker {
+ public:
+  OptimizeWorker(const StudyConfig& cfg, int threads);
+  /// Serves the farm of one order (`payload`: the unfinished starts, in order).
+  void serve(const std::vector<char>& payload) const;
+
+ private:
+  const StudyConfig& cfg_;
+  optim::ProblemSpec spec_;
+  int threads_;
+};
+
 }  // namespace spm::studies

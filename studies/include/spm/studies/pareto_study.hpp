@@ -30,10 +30,25 @@ class DesignPointsWorker {
  public:
   DesignPointsWorker(const StudyConfig& cfg, int threads);
   /// Serves the farm of one order's points (`payload`: the points, concatenated).
-  void serve(const std::vector<double>& payload) const;
+  void serve(const std::vector<char>& payload) const;
 
  private:
   optim::ProblemSpec spec_;
+  int threads_;
+};
+
+/// An MPI worker rank's side of a Pareto subproblems farm (cluster::kFarmSubproblems): solves
+/// the subproblems an order carries, as rank 0's method would, against a journal of its own,
+/// and sends rank 0 what they wrote.
+class SubproblemWorker {
+ public:
+  SubproblemWorker(const StudyConfig& cfg, int threads);
+  /// Serves the farm of one order (`payload`: which problem and method, and the subproblems).
+  void serve(const std::vector<char>& payload) const;
+
+ private:
+  const StudyConfig& cfg_;
+  optim::ProblemSpec spec_, spec_without_;
   int threads_;
 };
 
