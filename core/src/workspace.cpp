@@ -56,11 +56,18 @@ Eigen::Matrix3d ry(double a) {
 }  // namespace
 
 std::vector<Eigen::Matrix3d> workspace_orientations(const WorkspaceRegion& region) {
+  return workspace_orientations(region, 0, region.samples);
+}
+
+std::vector<Eigen::Matrix3d> workspace_orientations(const WorkspaceRegion& region,
+                                                    std::size_t first, std::size_t last) {
   throw_if_invalid(region.validate(), "WorkspaceRegion");
+  last = std::min(last, region.samples);
   std::vector<Eigen::Matrix3d> out;
-  out.reserve(region.samples);
+  if (first >= last) return out;
+  out.reserve(last - first);
   const double c_min = std::cos(region.tilt_max);
-  for (std::size_t k = 1; k <= region.samples; ++k) {
+  for (std::size_t k = first + 1; k <= last; ++k) {
     const double tilt = std::acos(1.0 - halton(k, 2) * (1.0 - c_min));
     const double az = 2.0 * std::numbers::pi * halton(k, 3);
     const double tor = region.torsion_lo + (region.torsion_hi - region.torsion_lo) * halton(k, 5);
@@ -108,53 +115,59 @@ void check_order(std::span<const std::uint32_t> order, std::size_t n) {
   }
 }
 
-/// The reference path: every orientation with the scalar functions, every clearance computed.
-WorkspaceResult workspace_gci_scalar(const Model& model, Data& data,
-                                     const std::vector<Eigen::Matrix3d>& orientations,
-                                     const EvalOptions& opts) {
-  WorkspaceResult r;
-  r.samples = orientations.size();
-  double sum = 0;
+/// Where a range's 1/kappa go, a chunk at a time in the orientations' order (0 for an
+/// unreachable or singular orientation), with the range's reachable count and least clearance.
+struct RangeTally {
   std::size_t reachable = 0;
   double clearance_deg = std::numeric_limits<double>::infinity();
-  for (const Eigen::Matrix3d& R : orientations) {
-    if (inverse_kinematics_axes(model, data, R) != KinStatus::Ok) continue;
-    clearance_deg = std::min(clearance_deg, link_clearance(model, data).degrees());
-    jacobian(model, data);
-    ++reachable;
-    if (data.serial_measure.minCoeff() < opts.serial_tol || data.serial_measure.minCoeff() == 0 ||
-        data.parallel_measure < opts.parallel_tol || data.parallel_measure == 0)
-      continue;  // singular: 1/kappa = 0
-    const double kappa = condition_number(model, data);
-    if (std::isfinite(kappa)) sum += 1.0 / kappa;
+};
+using ChunkSink = void (*)(void* ctx, const double* inv_kappa, std::size_t len);
+
+/// The reference path over orientations [first, last): every orientation with the scalar
+/// functions, every clearance computed.
+RangeTally workspace_range_scalar(const Model& model, Data& data,
+                                  const std::vector<Eigen::Matrix3d>& orientations,
+                                  const EvalOptions& opts, std::size_t first, std::size_t last,
+                                  ChunkSink sink, void* ctx) {
+  RangeTally t;
+  std::vector<double> inv_kappa(std::min(last - first, kChunk));
+  for (std::size_t c0 = first; c0 < last; c0 += kChunk) {
+    const std::size_t len = std::min(last, c0 + kChunk) - c0;
+    for (std::size_t i = 0; i < len; ++i) {
+      inv_kappa[i] = 0;
+      if (inverse_kinematics_axes(model, data, orientations[c0 + i]) != KinStatus::Ok) continue;
+      t.clearance_deg = std::min(t.clearance_deg, link_clearance(model, data).degrees());
+      jacobian(model, data);
+      ++t.reachable;
+      if (data.serial_measure.minCoeff() < opts.serial_tol || data.serial_measure.minCoeff() == 0 ||
+          data.parallel_measure < opts.parallel_tol || data.parallel_measure == 0)
+        continue;  // singular: 1/kappa = 0
+      const double kappa = condition_number(model, data);
+      if (std::isfinite(kappa)) inv_kappa[i] = 1.0 / kappa;
+    }
+    sink(ctx, inv_kappa.data(), len);
   }
-  if (r.samples > 0) {
-    r.gci = sum / static_cast<double>(r.samples);
-    r.reachable_share = static_cast<double>(reachable) / static_cast<double>(r.samples);
-  }
-  r.link_clearance_deg = reachable > 0 ? clearance_deg : 0.0;
-  return r;
+  return t;
 }
 
-/// The fast path: the kernel's lanes (the scalar path for a lane it does not settle), the
-/// clearance screened, 1/kappa summed in the orientations' order as the reference sums it.
-WorkspaceResult workspace_gci_fast(const Model& model, Data& data,
-                                   const std::vector<Eigen::Matrix3d>& orientations,
-                                   const EvalOptions& opts, std::span<const std::uint32_t> order,
-                                   SimdIsa isa) {
-  WorkspaceResult r;
-  const std::size_t n = orientations.size();
-  r.samples = n;
-  if (n == 0) return r;
+/// The fast path over orientations [first, last): the kernel's lanes (the scalar path for a
+/// lane it does not settle), the clearance screened, 1/kappa in the orientations' order as the
+/// reference gives them.
+RangeTally workspace_range_fast(const Model& model, Data& data,
+                                const std::vector<Eigen::Matrix3d>& orientations,
+                                const EvalOptions& opts, std::span<const std::uint32_t> order,
+                                SimdIsa isa, std::size_t first, std::size_t last, ChunkSink sink,
+                                void* ctx) {
+  RangeTally t;
+  if (first >= last) return t;
   const simd::ModelConsts consts = simd_model_consts(model, opts);
   auto blk = std::make_unique<simd::Block>();
   for (auto& row : blk->in) std::fill(std::begin(row), std::end(row), 0.0);  // rates: 0
-  std::vector<double> inv_kappa(std::min(n, kChunk));  // per orientation of the chunk
+  std::vector<double> inv_kappa(std::min(last - first, kChunk));  // per orientation of the chunk
   std::array<std::uint32_t, simd::kBlock> lane_k{};
   ClearanceScreen screen;
-  double sum = 0;
-  std::size_t reachable = 0;
-  double clearance_deg = std::numeric_limits<double>::infinity();
+  std::size_t& reachable = t.reachable;
+  double& clearance_deg = t.clearance_deg;
   // The reference path's steps for orientation k (scalar IK, clearance, Jacobian, kappa).
   auto scalar = [&](std::size_t k, std::size_t c0) {
     if (inverse_kinematics_axes(model, data, orientations[k]) != KinStatus::Ok) return;
@@ -171,8 +184,8 @@ WorkspaceResult workspace_gci_fast(const Model& model, Data& data,
     const double kappa = condition_number(model, data);
     if (std::isfinite(kappa)) inv_kappa[k - c0] = 1.0 / kappa;
   };
-  for (std::size_t c0 = 0; c0 < n; c0 += kChunk) {
-    const std::size_t len = std::min(n, c0 + kChunk) - c0;
+  for (std::size_t c0 = first; c0 < last; c0 += kChunk) {
+    const std::size_t len = std::min(last, c0 + kChunk) - c0;
     std::fill(inv_kappa.begin(), inv_kappa.begin() + static_cast<std::ptrdiff_t>(len), 0.0);
     for (std::size_t b = 0; b < len; b += simd::kBlock) {
       const int m = static_cast<int>(std::min<std::size_t>(simd::kBlock, len - b));
@@ -204,12 +217,30 @@ WorkspaceResult workspace_gci_fast(const Model& model, Data& data,
         inv_kappa[k - c0] = 1.0 / blk->out[simd::kCond][j];
       }
     }
-    for (std::size_t i = 0; i < len; ++i) sum += inv_kappa[i];  // in the orientations' order
+    sink(ctx, inv_kappa.data(), len);
   }
-  r.gci = sum / static_cast<double>(n);
-  r.reachable_share = static_cast<double>(reachable) / static_cast<double>(n);
-  r.link_clearance_deg = reachable > 0 ? clearance_deg : 0.0;
-  return r;
+  return t;
+}
+
+/// Throws std::invalid_argument unless [first, last) is a range of whole chunks of the n
+/// orientations (the last one may be short).
+void check_range(std::size_t first, std::size_t last, std::size_t n) {
+  if (first > last || last > n || first % kChunk != 0 || (last % kChunk != 0 && last != n))
+    throw std::invalid_argument("workspace_gci_part: [" + std::to_string(first) + ", " +
+                                std::to_string(last) + ") is not a range of whole chunks of " +
+                                std::to_string(kChunk) + " of the " + std::to_string(n) +
+                                " orientations");
+}
+
+RangeTally workspace_range(const Model& model, Data& data,
+                           const std::vector<Eigen::Matrix3d>& orientations,
+                           const EvalOptions& opts, std::span<const std::uint32_t> order,
+                           std::size_t first, std::size_t last, ChunkSink sink, void* ctx) {
+  check_order(order, orientations.size());
+  const SimdIsa isa = resolve_simd_isa(opts.simd);
+  if (isa == SimdIsa::Scalar)
+    return workspace_range_scalar(model, data, orientations, opts, first, last, sink, ctx);
+  return workspace_range_fast(model, data, orientations, opts, order, isa, first, last, sink, ctx);
 }
 
 /// Interleaves the low 10 bits of a, b and c (a Morton code).
@@ -260,10 +291,65 @@ std::vector<std::uint32_t> workspace_visit_order(const std::vector<Eigen::Matrix
 WorkspaceResult workspace_gci(const Model& model, Data& data,
                               const std::vector<Eigen::Matrix3d>& orientations,
                               const EvalOptions& opts, std::span<const std::uint32_t> order) {
-  check_order(order, orientations.size());
-  const SimdIsa isa = resolve_simd_isa(opts.simd);
-  if (isa == SimdIsa::Scalar) return workspace_gci_scalar(model, data, orientations, opts);
-  return workspace_gci_fast(model, data, orientations, opts, order, isa);
+  double sum = 0;
+  const RangeTally t = workspace_range(
+      model, data, orientations, opts, order, 0, orientations.size(),
+      [](void* ctx, const double* v, std::size_t len) {
+        double& s = *static_cast<double*>(ctx);
+        for (std::size_t i = 0; i < len; ++i) s += v[i];  // in the orientations' order
+      },
+      &sum);
+  WorkspaceResult r;
+  const std::size_t n = orientations.size();
+  r.samples = n;
+  if (n == 0) return r;
+  r.gci = sum / static_cast<double>(n);
+  r.reachable_share = static_cast<double>(t.reachable) / static_cast<double>(n);
+  r.link_clearance_deg = t.reachable > 0 ? t.clearance_deg : 0.0;
+  return r;
+}
+
+WorkspacePart workspace_gci_part(const Model& model, Data& data,
+                                 const std::vector<Eigen::Matrix3d>& orientations,
+                                 const EvalOptions& opts, std::size_t first, std::size_t last,
+                                 std::span<const std::uint32_t> order) {
+  check_range(first, last, orientations.size());
+  WorkspacePart p;
+  p.first = first;
+  p.inv_kappa.reserve(last - first);
+  const RangeTally t = workspace_range(
+      model, data, orientations, opts, order, first, last,
+      [](void* ctx, const double* v, std::size_t len) {
+        auto& out = *static_cast<std::vector<double>*>(ctx);
+        out.insert(out.end(), v, v + len);
+      },
+      &p.inv_kappa);
+  p.reachable = t.reachable;
+  p.link_clearance_deg = t.clearance_deg;
+  return p;
+}
+
+void WorkspaceSum::add(const WorkspacePart& p) {
+  if (p.first != next_ || p.first + p.inv_kappa.size() > n_)
+    throw std::invalid_argument("WorkspaceSum::add: the part at " + std::to_string(p.first) +
+                                " is not the next one (" + std::to_string(next_) + ")");
+  for (double v : p.inv_kappa) sum_ += v;  // in the orientations' order, as workspace_gci
+  next_ += p.inv_kappa.size();
+  reachable_ += p.reachable;
+  clearance_deg_ = std::min(clearance_deg_, p.link_clearance_deg);
+}
+
+WorkspaceResult WorkspaceSum::result() const {
+  if (next_ != n_)
+    throw std::logic_error("WorkspaceSum::result: " + std::to_string(next_) + " of " +
+                           std::to_string(n_) + " orientations added");
+  WorkspaceResult r;
+  r.samples = n_;
+  if (n_ == 0) return r;
+  r.gci = sum_ / static_cast<double>(n_);
+  r.reachable_share = static_cast<double>(reachable_) / static_cast<double>(n_);
+  r.link_clearance_deg = reachable_ > 0 ? clearance_deg_ : 0.0;
+  return r;
 }
 
 }  // namespace spm

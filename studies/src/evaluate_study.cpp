@@ -8,10 +8,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <limits>
+#include <map>
 #include <memory>
 #include <ostream>
 
 #include "spm/metric_table.hpp"
+#include "spm/optim/parallel.hpp"
+#include "spm/studies/cluster.hpp"
 #include "spm/studies/csv_writers.hpp"
 #include "spm/studies/finish.hpp"
 #include "spm/studies/html.hpp"
@@ -27,6 +30,112 @@ using json = nlohmann::json;
 
 EvaluateResult run_evaluate(const StudyConfig& cfg) {
   return evaluate_design(cfg, cfg.design, true);
+}
+
+namespace {
+/// Orientations per part of a workspace (whole chunks of workspace_visit_order's).
+constexpr std::size_t kWorkspacePart = 4 * kWorkspaceOrderChunk;
+
+std::size_t workspace_part_count(std::size_t n) {
+  return (n + kWorkspacePart - 1) / kWorkspacePart;
+}
+
+/// The parts `idx` of a region's workspace, in parallel on `threads` (a Data and the part's
+/// orientations each: memory holds no more of the region).
+std::vector<WorkspacePart> workspace_parts(const Model& model, const WorkspaceRegion& region,
+                                           const EvalOptions& eval, const cluster::Indices& idx,
+                                           int threads) {
+  std::vector<WorkspacePart> out(idx.size());
+  par::in_arena(threads, [&] {
+    par::for_each(idx.size(), [&](std::size_t j) {
+      Data data(model);
+      const std::size_t first = static_cast<std::size_t>(idx[j]) * kWorkspacePart;
+      const std::vector<Eigen::Matrix3d> orientations =
+          workspace_orientations(region, first, first + kWorkspacePart);
+      out[j] = workspace_gci_part(model, data, orientations, eval, 0, orientations.size());
+      out[j].first = first;  // a part's results do not depend on where it starts
+    });
+  });
+  return out;
+}
+
+cluster::Bytes pack_parts(const std::vector<WorkspacePart>& parts) {
+  cluster::Writer w;
+  w.put(static_cast<std::uint64_t>(parts.size()));
+  for (const WorkspacePart& p : parts) {
+    w.put(static_cast<std::uint64_t>(p.first));
+    w.put(static_cast<std::uint64_t>(p.reachable));
+    w.put(p.link_clearance_deg);
+    w.put_vector(p.inv_kappa);
+  }
+  return std::move(w.b);
+}
+
+std::vector<WorkspacePart> unpack_parts(const cluster::Bytes& b) {
+  cluster::Reader r{b};
+  std::vector<WorkspacePart> parts(static_cast<std::size_t>(r.get<std::uint64_t>()));
+  for (WorkspacePart& p : parts) {
+    p.first = static_cast<std::size_t>(r.get<std::uint64_t>());
+    p.reachable = static_cast<std::size_t>(r.get<std::uint64_t>());
+    p.link_clearance_deg = r.get<double>();
+    r.get_vector(p.inv_kappa);
+  }
+  return parts;
+}
+
+/// workspace_gci of `model` over the region's orientations, cut into parts computed on `threads`
+/// threads and, with `on_ranks`, over the MPI ranks (handed out as ranks finish, as many parts a
+/// chunk as a rank has threads; a kFarmWorkspace order: the workers know the design and the
+/// orientations from the config). The parts are added in order: workspace_gci's result exactly,
+/// however many threads and ranks; memory holds the parts not yet added.
+WorkspaceResult workspace_spread(const Model& model, const WorkspaceRegion& region,
+                                 const EvalOptions& eval, int threads, bool on_ranks) {
+  const std::size_t parts = workspace_part_count(region.samples);
+  const std::size_t chunk =
+      static_cast<std::size_t>(threads > 0 ? threads : par::default_concurrency());
+  WorkspaceSum sum(region.samples);
+  std::map<std::size_t, WorkspacePart> pending;  // by first orientation, until its turn
+  auto add = [&](WorkspacePart&& p) {
+    pending.emplace(p.first, std::move(p));
+    for (auto it = pending.begin(); it != pending.end() && it->first == sum.added();
+         it = pending.erase(it))
+      sum.add(it->second);
+  };
+  std::size_t cursor = 0;
+  auto next = [&](cluster::Indices& idx) {
+    idx.clear();
+    while (idx.size() < chunk && cursor < parts) idx.push_back(cursor++);
+    return !idx.empty();
+  };
+  if (on_ranks && cluster::size() > 1) {
+    cluster::order_farm(cluster::kFarmWorkspace);
+    cluster::farm_tasks(
+        next,
+        [&](const cluster::Indices& idx) {
+          return pack_parts(workspace_parts(model, region, eval, idx, threads));
+        },
+        [&](const cluster::Indices&, const cluster::Bytes& b) {
+          for (WorkspacePart& p : unpack_parts(b)) add(std::move(p));
+        },
+        [] { return false; }, 2);
+  } else {
+    cluster::Indices idx;
+    while (next(idx))
+      for (WorkspacePart& p : workspace_parts(model, region, eval, idx, threads)) add(std::move(p));
+  }
+  return sum.result();
+}
+}  // namespace
+
+EvaluateWorker::EvaluateWorker(const StudyConfig& cfg, int threads)
+    : cfg_(cfg), threads_(threads) {}
+
+void EvaluateWorker::serve() const {
+  if (!cfg_.workspace) throw std::runtime_error("MPI: a workspace order for a config without one");
+  const Model model(cfg_.design);
+  cluster::serve_tasks([&](const cluster::Indices& idx) {
+    return pack_parts(workspace_parts(model, *cfg_.workspace, cfg_.eval, idx, threads_));
+  });
 }
 
 namespace {
@@ -49,7 +158,7 @@ class DrawnPose final : public SampleSink {
 }  // namespace
 
 EvaluateResult evaluate_design(const StudyConfig& cfg, const DesignParams& design, bool radius_scan,
-                               AtomicFile* csv) {
+                               AtomicFile* csv, int threads, bool on_ranks) {
   const auto t0 = std::chrono::steady_clock::now();
   EvaluateResult r;
   const Model model(design);
@@ -84,7 +193,7 @@ EvaluateResult evaluate_design(const StudyConfig& cfg, const DesignParams& desig
     r.max_rate_step = rates.max_rate_step;
   }
   if (cfg.workspace && !stopped())
-    r.workspace = workspace_gci(model, data, workspace_orientations(*cfg.workspace), cfg.eval);
+    r.workspace = workspace_spread(model, *cfg.workspace, cfg.eval, threads, on_ranks);
   // The gravity term against the inertial terms at other sizes, densities unchanged.
   if (radius_scan)
     for (double scale : {0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0}) {
@@ -228,7 +337,8 @@ int run_evaluate_study(const StudyConfig& cfg, const RunOptions& opts, StudyStor
   // checked up front that the disk holds it): memory holds none of it.
   auto csv = std::make_shared<AtomicFile>(
       (std::filesystem::path(opts.out_dir) / "timeseries.csv").string());
-  const EvaluateResult r = evaluate_design(cfg, cfg.design, true, csv.get());
+  const int threads = opts.threads >= 0 ? opts.threads : cfg.threads;
+  const EvaluateResult r = evaluate_design(cfg, cfg.design, true, csv.get(), threads, true);
   if (r.stopped) return finish_partial(cfg, opts, store, r, log);
   store.record("evaluate", 0, store_record(r));
   json summary = summary_head(cfg);

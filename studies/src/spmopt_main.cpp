@@ -14,6 +14,7 @@
 #include "input_file.hpp"
 #include "spm/studies/cluster.hpp"
 #include "spm/studies/config.hpp"
+#include "spm/studies/evaluate_study.hpp"
 #include "spm/studies/optimize_study.hpp"
 #include "spm/studies/output.hpp"
 #include "spm/studies/pareto_study.hpp"
@@ -76,6 +77,7 @@ int worker_main(bool parsed, const std::string& config, int threads) {
   std::unique_ptr<spm::studies::DesignPointsWorker> points;
   std::unique_ptr<spm::studies::SubproblemWorker> subproblems;
   std::unique_ptr<spm::studies::OptimizeWorker> starts;
+  std::unique_ptr<spm::studies::EvaluateWorker> workspace;
   spm::studies::install_stop_handlers();
   while (true) {
     const cl::Order o = cl::next_order();
@@ -90,6 +92,9 @@ int worker_main(bool parsed, const std::string& config, int threads) {
       } else if (o.what == cl::kFarmSubproblems) {
         if (!subproblems) subproblems = std::make_unique<spm::studies::SubproblemWorker>(*cfg, t);
         subproblems->serve(o.payload);
+      } else if (o.what == cl::kFarmWorkspace) {
+        if (!workspace) workspace = std::make_unique<spm::studies::EvaluateWorker>(*cfg, t);
+        workspace->serve();
       } else if (o.what == cl::kFarmStarts) {
         if (!starts) starts = std::make_unique<spm::studies::OptimizeWorker>(*cfg, t);
         starts->serve(o.payload);

@@ -239,3 +239,96 @@ TEST(Workspace, RefusesAnOrderThatIsNotAPermutationWithinChunks) {
 
 }  // namespace
 }  // namespace spm
+
+namespace spm {
+namespace {
+
+/// The parts of `orientations` cut every `step` orientations (a multiple of the chunk), added
+/// in order.
+WorkspaceResult in_parts(const Model& model, const std::vector<Eigen::Matrix3d>& orientations,
+                         const EvalOptions& opts, std::size_t step,
+                         const std::vector<std::uint32_t>& order = {}) {
+  Data data(model);
+  WorkspaceSum sum(orientations.size());
+  for (std::size_t first = 0; first < orientations.size(); first += step)
+    sum.add(workspace_gci_part(model, data, orientations, opts, first,
+                               std::min(orientations.size(), first + step), order));
+  return sum.result();
+}
+
+TEST(Workspace, PartsAddedInOrderGiveTheWholeResultExactly) {
+  // Cut at every chunk, every two, and not at all, on every path: the same GCI to the last bit
+  // (1/kappa summed one by one in the orientations' order, as workspace_gci sums them), the
+  // same reachable share and least clearance (the screen of a part starts afresh, and excludes
+  // only orientations that cannot be below the least so far).
+  std::mt19937_64 rng(20261224);
+  const std::size_t chunk = kWorkspaceOrderChunk;
+  int partly = 0;
+  for (int k = 0; k < 6; ++k) {
+    DesignParams p = test::random_design(rng);
+    if (k % 2 == 0) p.mode = {1, 1, 1};
+    const Model model(p);
+    const auto orientations = workspace_orientations(
+        region(uniform(rng, 20, 80), uniform(rng, 0, 90), 3 * chunk + 123 * (k + 1)));
+    const auto order = workspace_visit_order(orientations);
+    std::vector<SimdIsa> all = isas();
+    all.push_back(SimdIsa::Scalar);
+    for (SimdIsa isa : all) {
+      EvalOptions opts;
+      opts.simd = isa;
+      Data data(model);
+      const WorkspaceResult whole = workspace_gci(model, data, orientations, opts, order);
+      partly += whole.reachable_share > 0 && whole.reachable_share < 1 ? 1 : 0;
+      for (std::size_t step : {chunk, 2 * chunk, orientations.size()}) {
+        const WorkspaceResult parts = in_parts(model, orientations, opts, step, order);
+        const std::string what = "design " + std::to_string(k) + ", " + to_string(isa) +
+                                 ", parts of " + std::to_string(step);
+        EXPECT_EQ(parts.samples, whole.samples) << what;
+        EXPECT_EQ(parts.gci, whole.gci) << what;
+        EXPECT_EQ(parts.reachable_share, whole.reachable_share) << what;
+        EXPECT_EQ(parts.link_clearance_deg, whole.link_clearance_deg) << what;
+      }
+    }
+  }
+  EXPECT_GT(partly, 0) << "no design left part of its workspace unreachable";
+}
+
+TEST(Workspace, OrientationsOfARangeAreThoseOfTheWholeSequence) {
+  const WorkspaceRegion r = region(40, 60, 5000);
+  const auto all = workspace_orientations(r);
+  for (auto [first, last] : {std::pair<std::size_t, std::size_t>{0, 5000},
+                             {0, 1},
+                             {4096, 5000},
+                             {1234, 2345},
+                             {4999, 9000},
+                             {6000, 7000}}) {
+    const auto part = workspace_orientations(r, first, last);
+    ASSERT_EQ(part.size(), std::min<std::size_t>(last, 5000) - std::min<std::size_t>(first, 5000))
+        << first << ", " << last;
+    for (std::size_t k = 0; k < part.size(); ++k)
+      ASSERT_TRUE(part[k] == all[first + k]) << "orientation " << first + k;  // bit for bit
+  }
+}
+
+TEST(Workspace, PartsMustBeWholeChunksAddedInOrder) {
+  const Model model(paper_design());
+  Data data(model);
+  const auto orientations = workspace_orientations(region(30, 30, kWorkspaceOrderChunk + 10));
+  const EvalOptions opts;
+  const std::size_t n = orientations.size();
+  EXPECT_THROW(workspace_gci_part(model, data, orientations, opts, 1, n), std::invalid_argument);
+  EXPECT_THROW(workspace_gci_part(model, data, orientations, opts, 0, 100), std::invalid_argument);
+  EXPECT_THROW(workspace_gci_part(model, data, orientations, opts, 0, n + 1),
+               std::invalid_argument);
+  WorkspaceSum sum(n);
+  const WorkspacePart second =
+      workspace_gci_part(model, data, orientations, opts, kWorkspaceOrderChunk, n);
+  EXPECT_THROW(sum.add(second), std::invalid_argument);  // not the first part
+  EXPECT_THROW((void)sum.result(), std::logic_error);    // nothing added
+  sum.add(workspace_gci_part(model, data, orientations, opts, 0, kWorkspaceOrderChunk));
+  sum.add(second);
+  EXPECT_EQ(sum.result().gci, workspace_gci(model, data, orientations, opts).gci);
+}
+
+}  // namespace
+}  // namespace spm

@@ -6,13 +6,17 @@
 CASE is one of:
   sweep     a sweep (a workspace, infeasible designs among its points) on 2 and 3 ranks, and a
             sweep resumed on 3 ranks after a run on 2 was stopped by SIGTERM;
-  studies   an optimize study with NLopt and one with Ipopt on 2 ranks (rank 0 runs them, the
-            other ranks wait and exit with its code), and a Pareto study with every method on 2
-            and 3 ranks (NSGA-II's populations, in the nsga2 and hybrid methods, evaluated
-            over the ranks);
+  studies   an optimize study with NLopt and one with Ipopt on 2 ranks (their starts over the
+            ranks), a Pareto study with every method on 2 and 3 ranks (NSGA-II's populations
+            and the subproblems over the ranks), and an evaluate study whose workspace's parts
+            are spread over 2 and 3 ranks;
   badconfig a config with an error: refused once (one message, from rank 0), every rank exits 2;
-  kill      a worker rank killed (SIGKILL) mid-sweep: the job ends, the store is intact, and
-            --resume on 3 ranks finishes with the single process's sweep.csv.
+  kill      a worker rank killed (SIGKILL) mid-sweep, every rank stopped by SIGTERM, mpirun
+            stopped by SIGINT: the job ends, the store is intact, and --resume on 3 ranks
+            finishes with the single process's outputs;
+  stop      an optimize study stopped by SIGTERM to rank 0 alone (it tells the workers to stop
+            the starts they run) and a Pareto study by SIGTERM to every rank: exit 143, and
+            --resume on 3 ranks finishes with the single process's outputs.
 
 The outputs are compared byte for byte except what changes between two single-process runs
 of one config into two folders (timings, memory, the folder's path): every CSV byte for byte,
@@ -208,9 +212,22 @@ def case_studies():
                         "algorithm": {"name": "nlopt:LN_COBYLA", "max_evals": 15}, "seed": 1},
                        {"name": "nsga2", "population": 12, "generations": 4, "seed": 3}]},
                   0.05)
+    # An evaluate study with a workspace of several parts (16384 orientations each), the last
+    # one short, and orientations out of reach: its parts over the ranks, added in order.
+    evaluate = base({"kind": "evaluate", "name": "mpi_evaluate", "threads": 1}, 0.05)
+    evaluate["design"]["alpha2_deg"] = 70
+    evaluate["workspace"] = {"tilt_max_deg": 60, "torsion_deg": [-40, 40], "samples": 40000}
     for name, cfg, ranks in (("nlopt", nlopt, [2]), ("ipopt", ipopt, [2]),
-                             ("pareto", pareto, [2, 3])):
+                             ("pareto", pareto, [2, 3]), ("evaluate", evaluate, [2, 3])):
         single_and_ranks(write_config(name, cfg), ranks, name)
+    # The workspace's parts on 2 threads of one process: the same outputs as on one.
+    ref, volatile = single_runs(os.path.join(TMP, "evaluate.json"), "evaluate_2threads", threads=2)
+    compare(os.path.join(TMP, "evaluate_1"), ref, "evaluate on 2 threads", volatile)
+    print("evaluate: 2 threads give 1 thread's outputs")
+    summary = json.load(open(os.path.join(TMP, "evaluate_1", "summary.json")))
+    share = summary["metrics"]["workspace_reachable_share"]
+    if not 0 < share < 1:
+        fail(f"the evaluate study's workspace should be partly out of reach: share {share}")
 
 
 def case_badconfig():

@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <numbers>
 #include <span>
 #include <string>
@@ -37,6 +38,10 @@ struct WorkspaceRegion {
 /// (cos(tilt) uniform, azimuth uniform, torsion uniform), from the Halton sequence in bases
 /// 2, 3, 5 (points 1..N): quasi-random and reproducible.
 std::vector<Eigen::Matrix3d> workspace_orientations(const WorkspaceRegion& region);
+/// Orientations [first, last) of those (last clamped to region.samples): the same matrices,
+/// made without the others.
+std::vector<Eigen::Matrix3d> workspace_orientations(const WorkspaceRegion& region,
+                                                    std::size_t first, std::size_t last);
 
 struct WorkspaceResult {
   double gci = 0;              ///< mean of 1/kappa, unreachable or singular orientations count 0
@@ -71,5 +76,41 @@ std::vector<std::uint32_t> workspace_visit_order(const std::vector<Eigen::Matrix
 WorkspaceResult workspace_gci(const Model& model, Data& data,
                               const std::vector<Eigen::Matrix3d>& orientations,
                               const EvalOptions& opts, std::span<const std::uint32_t> order = {});
+
+/// One part of workspace_gci's work, to spread it over threads or processes: orientations
+/// [first, last), their 1/kappa each (0 where unreachable or singular) in the orientations'
+/// order, how many are reachable and their least link clearance (deg; inf when none is).
+struct WorkspacePart {
+  std::size_t first = 0;
+  std::vector<double> inv_kappa;
+  std::size_t reachable = 0;
+  double link_clearance_deg = std::numeric_limits<double>::infinity();
+};
+
+/// The part [first, last) of workspace_gci(model, data, orientations, opts, order): `first` a
+/// multiple of kWorkspaceOrderChunk, `last` one too or the orientations' count (else
+/// std::invalid_argument). Added in order into a WorkspaceSum, the parts give workspace_gci's
+/// result exactly, however the orientations were cut.
+WorkspacePart workspace_gci_part(const Model& model, Data& data,
+                                 const std::vector<Eigen::Matrix3d>& orientations,
+                                 const EvalOptions& opts, std::size_t first, std::size_t last,
+                                 std::span<const std::uint32_t> order = {});
+
+/// workspace_gci's result from its parts, added in the orientations' order (1/kappa summed one
+/// by one, as workspace_gci sums them).
+class WorkspaceSum {
+ public:
+  explicit WorkspaceSum(std::size_t orientations) : n_(orientations) {}
+  /// Adds the next part (it must start where the last one ended: else std::invalid_argument).
+  void add(const WorkspacePart& p);
+  std::size_t added() const { return next_; }
+  /// Once every orientation is added (else std::logic_error).
+  WorkspaceResult result() const;
+
+ private:
+  std::size_t n_, next_ = 0, reachable_ = 0;
+  double sum_ = 0;
+  double clearance_deg_ = std::numeric_limits<double>::infinity();
+};
 
 }  // namespace spm

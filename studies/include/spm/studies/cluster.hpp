@@ -138,8 +138,15 @@ class WorkerStop final : public optim::StopSignal {
 
 /// What a farm runs: a sweep's grid points (indices into the grid), design points (indices
 /// into the points the order carries: NSGA-II's population or offspring), an optimize study's
-/// starts, or Pareto subproblems (indices into the subproblems the order carries).
-enum FarmKind { kFarmSweep = 0, kFarmDesignPoints = 1, kFarmStarts = 2, kFarmSubproblems = 3 };
+/// starts, Pareto subproblems (indices into the subproblems the order carries), or the parts
+/// of an evaluate study's workspace.
+enum FarmKind {
+  kFarmSweep = 0,
+  kFarmDesignPoints = 1,
+  kFarmStarts = 2,
+  kFarmSubproblems = 3,
+  kFarmWorkspace = 4
+};
 
 /// What a worker does next (rank 0's word): serve a farm of a kind (with its payload), or exit
 /// with a code.

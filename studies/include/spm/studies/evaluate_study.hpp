@@ -47,9 +47,24 @@ EvaluateResult run_evaluate(const StudyConfig& cfg);
 /// whatever the trajectory's length: the samples are made and evaluated a block at a time, and
 /// `csv` (when given) receives timeseries.csv as they come. It stops early (`stopped`) once a
 /// stop is requested: the trajectory's evaluation every kStopCheckSamples samples
-/// (EvalOptions::stop), and between its steps.
+/// (EvalOptions::stop), and between its steps. The workspace (when the config has one) is cut
+/// into parts computed on `threads` threads (0: all cores) and, with `on_ranks` (`design` must
+/// be the config's own: the workers take it from there), over the ranks of an MPI job: the
+/// same result, exactly, however many.
 EvaluateResult evaluate_design(const StudyConfig& cfg, const DesignParams& design, bool radius_scan,
-                               AtomicFile* csv = nullptr);
+                               AtomicFile* csv = nullptr, int threads = 1, bool on_ranks = false);
+
+/// An MPI worker rank's side of an evaluate study's workspace farm (cluster::kFarmWorkspace):
+/// the parts of the config's design's workspace it is handed, on `threads` threads.
+class EvaluateWorker {
+ public:
+  EvaluateWorker(const StudyConfig& cfg, int threads);
+  void serve() const;
+
+ private:
+  const StudyConfig& cfg_;
+  int threads_;
+};
 /// The bytes timeseries.csv takes per sample, about (its rows are 24 numbers of at most 24
 /// characters and their commas, 600 at most; rows of the paper trajectory take 477): what a
 /// study checks the disk against up front.
