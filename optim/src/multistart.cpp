@@ -342,7 +342,12 @@ const AlgorithmInfo& prepare(const ProblemSpec& spec, const SolverOptions& solve
   const AlgorithmInfo* algo = find_algorithm(solver.algorithm);
   if (const auto why = choose_formulation(spec, *algo, out.formulation))
     throw std::invalid_argument(*why);
-  out.reference = evaluate_point(spec, spec.start(), nullptr, &ctx);
+  // The design block's point: from the journal when it holds it (a resume, or a start that ran
+  // elsewhere began there: rank 0 of an MPI job evaluates nothing twice), else evaluated.
+  if (ctx.journal && ctx.journal->find(spec.start(), out.reference))
+    finish_point(spec, out.reference);
+  else
+    out.reference = evaluate_point(spec, spec.start(), nullptr, &ctx);
   if (out.reference.design_feasible && std::isfinite(out.reference.objective) &&
       out.reference.objective != 0)
     out.f_scale = std::abs(out.reference.objective);

@@ -55,9 +55,9 @@ TEST(Journal, AStoppedMultiStartResumesWithoutComputingAnythingAgain) {
     ctx.before_evaluation = [&](const std::vector<double>&) { ++computed; };
     const OptimizeResult resumed = optimize(s, o, ms, ctx);
     EXPECT_FALSE(resumed.interrupted);
-    // Every point computed before (all but the reference, evaluated outside the journal each
-    // time) is taken from the journal.
-    EXPECT_EQ(computed, c_full - (c_stopped - 1));
+    // Every point computed before is taken from the journal, the reference too (the design
+    // block's point: start 0 recorded it).
+    EXPECT_EQ(computed, c_full - c_stopped);
     if (std::strcmp(algo, "nlopt:LN_COBYLA") != 0) {
       EXPECT_GT(journal->replayed["values"], 0);
       EXPECT_GT(journal->replayed["gradient"], 0);
