@@ -78,9 +78,35 @@ function(spm_sanitize target)
   endif()
 endfunction()
 
+# The Python module (python/): on when pybind11 and Debian's python3 are found, off in the
+# sanitizer and fuzz builds (an instrumented module cannot load into an uninstrumented python).
+option(SPM_WITH_PYTHON "Build the Python module (pybind11)" ON)
+if(SPM_WITH_PYTHON AND NOT SPM_SANITIZE AND NOT SPM_FUZZ)
+  # Debian's interpreter, whatever else is first on PATH (pyenv): its dist-packages hold
+  # python3-numpy, python3-pandas and python3-pytest.
+  if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 COMPONENTS Interpreter Development.Module)
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 CONFIG QUIET)
+  if(NOT (Python3_FOUND AND pybind11_FOUND))
+    message(STATUS "spmopt: the Python module is off (no pybind11 or python3 development files)")
+    set(SPM_WITH_PYTHON OFF)
+  endif()
+else()
+  set(SPM_WITH_PYTHON OFF)
+endif()
+if(SPM_WITH_PYTHON)
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)  # the static libraries go into the module too
+endif()
+
 add_subdirectory(core)
 add_subdirectory(optim)
 add_subdirectory(studies)
+if(SPM_WITH_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(SPM_BUILD_TESTS)
   enable_testing()

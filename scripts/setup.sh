@@ -19,6 +19,7 @@ SPM_PACKAGES=(
   openmpi-bin libopenmpi-dev
   clang libclang-rt-14-dev
   python3
+  python3-dev pybind11-dev python3-pybind11 python3-numpy python3-pandas python3-pytest
 )
 
 spm_missing_packages() {

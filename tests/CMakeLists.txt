@@ -130,6 +130,14 @@ if(Python3_Interpreter_FOUND)
   if(SPM_TEST_ENV)
     set_tests_properties(Bench.FrontsSuiteOnAKnownFront PROPERTIES ENVIRONMENT "${SPM_TEST_ENV}")
   endif()
+  # The Python module (python/) against the command: pytest with Debian's python3.
+  if(SPM_WITH_PYTHON)
+    add_test(NAME Python.module
+             COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                     ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    set_tests_properties(Python.module PROPERTIES ENVIRONMENT
+      "PYTHONPATH=${PROJECT_BINARY_DIR}/python;SPMOPT=$<TARGET_FILE:spmopt>;PYTHONDONTWRITEBYTECODE=1")
+  endif()
   # Studies on 2 and 3 MPI ranks against the single process (tests/mpi/test_mpi.py). Not in the
   # sanitizer builds: Debian's Open MPI is not instrumented (its allocations at MPI_Init read
   # as leaks to ASan, its shared-memory transport as races to TSan).
