@@ -20,6 +20,7 @@ SPM_PACKAGES=(
   clang libclang-rt-14-dev
   python3
   python3-dev pybind11-dev python3-pybind11 python3-numpy python3-pandas python3-pytest
+  libjs-chart.js chromium chromium-driver python3-selenium
 )
 
 spm_missing_packages() {

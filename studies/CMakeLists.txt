@@ -14,6 +14,7 @@ add_library(spm_studies STATIC
   src/report_sweep.cpp
   src/report_optimize.cpp
   src/report_pareto.cpp
+  src/report_explore.cpp
   src/html.cpp
   src/csv_writers.cpp
   src/series_summary.cpp

@@ -138,6 +138,19 @@ if(Python3_Interpreter_FOUND)
     set_tests_properties(Python.module PROPERTIES ENVIRONMENT
       "PYTHONPATH=${PROJECT_BINARY_DIR}/python;SPMOPT=$<TARGET_FILE:spmopt>;PYTHONDONTWRITEBYTECODE=1")
   endif()
+  # The reports in headless Chromium (tests/browser/test_reports.py): screenshots of each report
+  # kind are kept in build/test-artifacts/. Where Chromium, its driver and Selenium are.
+  find_program(SPM_CHROMIUM chromium)
+  find_program(SPM_CHROMEDRIVER chromedriver)
+  if(SPM_CHROMIUM AND SPM_CHROMEDRIVER AND NOT SPM_SANITIZE)
+    execute_process(COMMAND ${Python3_EXECUTABLE} -c "import selenium"
+                    RESULT_VARIABLE _spm_no_selenium OUTPUT_QUIET ERROR_QUIET)
+    if(_spm_no_selenium EQUAL 0)
+      add_test(NAME Browser.reports
+               COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/test_reports.py
+                       $<TARGET_FILE:spmopt> ${PROJECT_BINARY_DIR}/test-artifacts)
+    endif()
+  endif()
   # Studies on 2 and 3 MPI ranks against the single process (tests/mpi/test_mpi.py). Not in the
   # sanitizer builds: Debian's Open MPI is not instrumented (its allocations at MPI_Init read
   # as leaks to ASan, its shared-memory transport as races to TSan).

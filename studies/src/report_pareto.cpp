@@ -2,6 +2,7 @@
 #include <cmath>
 #include <utility>
 
+#include "spm/studies/explore.hpp"
 #include "spm/studies/html.hpp"
 #include "spm/studies/output.hpp"
 #include "spm/studies/plot.hpp"
@@ -421,6 +422,7 @@ std::string pareto_report(const StudyConfig& cfg, const optim::ProblemSpec& spec
   h += problem_paragraph(pc, spec, fv);
   h += methods_section(pc, views, fv);
   h += hypervolume_paragraph(fv);
+  h += pareto_explore_section(cfg, spec, fv, cfg.threads);
   if (Gnuplot::available() && !fv.points.empty()) {
     Gnuplot gp;
     std::vector<std::pair<std::size_t, std::size_t>> pairs = {{0, 1}};

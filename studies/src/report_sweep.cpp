@@ -2,6 +2,7 @@
 #include <map>
 
 #include "spm/metric_table.hpp"
+#include "spm/studies/explore.hpp"
 #include "spm/studies/html.hpp"
 #include "spm/studies/output.hpp"
 #include "spm/studies/plot.hpp"
@@ -97,7 +98,25 @@ std::string atlas_figure(Gnuplot& gp, const StudyConfig& cfg, const SweepSummary
                                              ? "; infeasible designs marked on the axis."
                                              : "; grey cells with crosses: infeasible designs.")) +
       binned;
-  return html::figure(gp.svg_later(s, 760, cfg.sweep.size() == 1 ? 360 : 520), caption);
+  std::string explore;
+  if (cfg.sweep.size() == 2) {  // the value under the cursor (Chart.js), beside the static map
+    const auto n1 = static_cast<std::size_t>(sum.cells(0)),
+               n2 = static_cast<std::size_t>(sum.cells(1));
+    std::vector<double> xs(n1), ys(n2), vs(sum.cell_count());
+    std::vector<std::string> why(sum.cell_count());
+    for (std::size_t c = 0; c < sum.cell_count(); ++c) {
+      if (c % n2 == 0) xs[c / n2] = sum.cell_center(c, 0);
+      if (c < n2) ys[c] = sum.cell_center(c, 1);
+      const bool ok = sum.cell_shown(c, m);
+      vs[c] = ok ? sum.cell_value(c, m) : nan;
+      why[c] = ok ? "" : always ? "not finite" : "infeasible";
+    }
+    explore = heatmap_explorer("spm-heat-" + std::string(mt.key),
+                               mt.label + " (hover a cell for its value)", cfg.sweep[0].key, xs,
+                               cfg.sweep[1].key, ys, std::string(mt.key), vs, why, mt.log,
+                               sum.binned() ? "(the mean of the cell's designs)" : "");
+  }
+  return html::figure(gp.svg_later(s, 760, cfg.sweep.size() == 1 ? 360 : 520), caption) + explore;
 }
 
 /// The best feasible point of each atlas metric.
@@ -156,6 +175,15 @@ std::string sweep_report(const StudyConfig& cfg, const SweepResult& r, const Swe
   } else {
     Gnuplot gp;
     h += "<h2>Performance atlas</h2>\n";
+    if (cfg.sweep.size() == 2) {
+      h += heatmap_script();
+      if (chartjs_source().empty())
+        h += "<p class=\"note\">The explorable maps are not shown: Chart.js is not installed "
+             "(Debian libjs-chart.js).</p>\n";
+      else
+        h += "<p>Below each map, the same map to explore: hover a cell for its design and "
+             "value.</p>\n";
+    }
     // The atlas' plots drawn side by side (one gnuplot process per thread of the study).
     std::string figs;
     for (std::size_t m = 0; m < metrics.size(); ++m)
