@@ -6,6 +6,9 @@ find_package(SQLite3 REQUIRED)
 add_library(spm_studies STATIC
   src/csv_trajectory.cpp
   src/config.cpp
+  src/design_source.cpp
+  src/export_design.cpp
+  src/compare.cpp
   src/json_reader.cpp
   src/output.cpp
   src/plot.cpp

@@ -13,8 +13,11 @@
 
 #include "input_file.hpp"
 #include "spm/studies/cluster.hpp"
+#include "spm/studies/compare.hpp"
 #include "spm/studies/config.hpp"
+#include "spm/studies/design_source.hpp"
 #include "spm/studies/evaluate_study.hpp"
+#include "spm/studies/export_design.hpp"
 #include "spm/studies/optimize_study.hpp"
 #include "spm/studies/output.hpp"
 #include "spm/studies/pareto_study.hpp"
@@ -70,7 +73,7 @@ std::string out_dir_error(const std::string& out) {
 /// exits with rank 0's exit code (rank 0 reads and checks the config, prints every message and
 /// writes every output; a worker writes nothing). The config is read here too, when rank 0
 /// hands out the first chunk: rank 0 refused it before otherwise.
-int worker_main(bool parsed, const std::string& config, int threads) {
+int worker_main(bool parsed, const std::string& config, int threads, const std::string& design) {
   namespace cl = spm::studies::cluster;
   std::optional<spm::studies::StudyConfig> cfg;
   std::unique_ptr<spm::studies::SweepWorker> sweep;
@@ -84,7 +87,7 @@ int worker_main(bool parsed, const std::string& config, int threads) {
     if (o.kind == cl::Order::Exit) return o.code;
     try {
       if (!parsed) throw std::runtime_error("the command line was refused");
-      if (!cfg) cfg.emplace(spm::studies::load_config(config));
+      if (!cfg) cfg.emplace(spm::studies::load_config_with_design(config, design));
       const int t = threads >= 0 ? threads : cfg->threads;  // --threads is per rank
       if (o.what == cl::kFarmDesignPoints) {
         if (!points) points = std::make_unique<spm::studies::DesignPointsWorker>(*cfg, t);
@@ -125,7 +128,8 @@ int root_main(int argc, char** argv) {
                ": inverse dynamics and design studies of spherical 3-RRR parallel manipulators"};
   app.set_version_flag("--version", std::string("spmopt ") + SPM_VERSION);
   app.require_subcommand(1);
-  std::string config, out;
+  std::string config, out, design;
+  std::vector<std::string> sources;
   int threads = -1;
   bool quiet = false, resume = false, force = false;
   CLI::App* run =
@@ -136,6 +140,10 @@ int root_main(int argc, char** argv) {
                   "worker threads (0: all cores; default: the config's study.threads)")
       ->check(CLI::Range(0, 512));
   run->add_flag("--quiet", quiet, "no terminal summary");
+  run->add_option("--design", design,
+                  "the design block from a file instead of the config's: result.json (an optimize "
+                  "study's best), front.json:ROW or front.csv:ROW (a front design, rows from 0 "
+                  "as the report's #), or a JSON file with a design block");
   CLI::Option* resume_opt = run->add_flag(
       "--resume", resume,
       "continue the study stored in the output folder (study.sqlite): finished work is not done "
@@ -145,14 +153,32 @@ int root_main(int argc, char** argv) {
       ->excludes(resume_opt);
   CLI::App* validate = app.add_subcommand("validate", "check a config and exit without running");
   validate->add_option("config", config, "study config (JSON)")->required();
+  CLI::App* compare = app.add_subcommand(
+      "compare", "evaluate designs side by side on the config's trajectory: one report");
+  compare->add_option("config", config, "study config (JSON): trajectory, workspace, options")
+      ->required();
+  compare
+      ->add_option("designs", sources,
+                   "design sources: config (the config's own), result.json, front.csv:ROW, "
+                   "front.json:ROW, a JSON file with a design block")
+      ->required();
+  compare->add_option("--out", out, "output folder (default: out/<study name>_compare/)");
+  compare->add_option("--threads", threads, "worker threads (0: all cores)")
+      ->check(CLI::Range(0, 512));
+  compare->add_flag("--quiet", quiet, "no terminal summary");
+  CLI::App* exporter = app.add_subcommand(
+      "export", "write a design's geometry for CAD: joint axes and link arcs at the home pose");
+  exporter->add_option("config", config, "study config (JSON)")->required();
+  exporter->add_option("--design", design, "the design instead of the config's (as run --design)");
+  exporter->add_option("--out", out, "output folder (default: out/<study name>_design/)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    if (!cl::is_root()) return worker_main(false, config, threads);
+    if (!cl::is_root()) return worker_main(false, config, threads, design);
     const int rc = app.exit(e);
     return rc == 0 ? 0 : 2;
   }
-  if (!cl::is_root()) return worker_main(run->parsed(), config, threads);
+  if (!cl::is_root()) return worker_main(run->parsed(), config, threads, design);
   // Paths that cannot be written into the results are refused before any work.
   if (run->parsed()) {
     if (const std::string why = out_dir_error(out.empty() ? "out" : out); !why.empty()) {
@@ -161,13 +187,42 @@ int root_main(int argc, char** argv) {
     }
   }
   try {
-    const spm::studies::StudyConfig cfg = spm::studies::load_config(config);
+    const spm::studies::StudyConfig cfg = spm::studies::load_config_with_design(config, design);
     for (const auto& w : cfg.warnings)
       std::cerr << "spmopt: warning: " << printable(w.str()) << "\n";
     if (validate->parsed()) {
       std::cout << "spmopt: " << printable(config) << " is valid ("
                 << cfg.resolved["study"]["kind"].get<std::string>() << " study \"" << cfg.name
                 << "\", " << cfg.trajectory.grid.size() << " samples per trajectory)\n";
+      return 0;
+    }
+    if (compare->parsed()) {
+      const std::string dir =
+          out.empty() ? (std::filesystem::path("out") / (cfg.name + "_compare")).string() : out;
+      if (const std::string why = out_dir_error(dir); !why.empty()) {
+        std::cerr << "spmopt: " << why << "\n";
+        return 2;
+      }
+      return spm::studies::run_compare(cfg, sources, dir, threads >= 0 ? threads : cfg.threads,
+                                       quiet, std::cout);
+    }
+    if (exporter->parsed()) {
+      const std::filesystem::path dir = out.empty()
+                                            ? std::filesystem::path("out") / (cfg.name + "_design")
+                                            : std::filesystem::path(out);
+      if (const std::string why = out_dir_error(dir.string()); !why.empty()) {
+        std::cerr << "spmopt: " << why << "\n";
+        return 2;
+      }
+      const spm::Model model(cfg.design);
+      const nlohmann::json geometry = spm::studies::design_geometry_json(model);
+      std::filesystem::create_directories(dir);
+      spm::studies::write_file_atomic((dir / "design_geometry.json").string(),
+                                      geometry.dump(2) + "\n");
+      spm::studies::write_file_atomic((dir / "design_geometry.csv").string(),
+                                      spm::studies::design_geometry_csv(model));
+      std::cout << "spmopt: " << cfg.name << ": the design's geometry at the home pose in "
+                << (dir / "design_geometry.json").string() << " and design_geometry.csv\n";
       return 0;
     }
     spm::studies::RunOptions opts;

@@ -105,7 +105,21 @@ def screenshot(d, kind):
 
 
 def click_point(d, chart_expr, i, shift=False):
-    """Clicks point i of the Chart.js scatter `chart_expr` where the browser shows it."""
+    """Clicks point i of the Chart.js scatter `chart_expr` where the browser shows it, and waits
+    for the explorer's state to change (a click the browser dropped, as the page was laid out
+    again after the last one, is clicked again: three tries)."""
+    before = d.execute_script("return JSON.stringify(spmExplore.state())")
+    for _ in range(3):
+        click_once(d, chart_expr, i, shift)
+        t0 = time.time()
+        while time.time() - t0 < 2:
+            if d.execute_script("return JSON.stringify(spmExplore.state())") != before:
+                return
+            time.sleep(0.05)
+
+
+def click_once(d, chart_expr, i, shift):
+    time.sleep(0.1)  # the layout settles after the last render
     canvas, x, y = d.execute_script(
         f"const c = {chart_expr}; c.canvas.scrollIntoView({{block: 'center'}});"
         f"const e = c.getDatasetMeta(0).data[{i}]; return [c.canvas, e.x, e.y];")
@@ -124,10 +138,13 @@ def hover_point(d, chart_expr, i):
         f"const e = c.getDatasetMeta(0).data[{i}]; return [c.canvas, e.x, e.y];")
     w, h = canvas.size["width"], canvas.size["height"]
     ActionChains(d).move_to_element_with_offset(canvas, int(x - w / 2), int(y - h / 2)).perform()
-    time.sleep(0.2)
-    return d.execute_script(
-        f"const t = {chart_expr}.tooltip; return t.getActiveElements().length ? "
-        "[t.getActiveElements()[0].index, t.body.map(b => b.lines).flat()] : null;")
+    t0, hit = time.time(), None
+    while hit is None and time.time() - t0 < 5:  # the tooltip follows the pointer's event
+        hit = d.execute_script(
+            f"const t = {chart_expr}.tooltip; return t.getActiveElements().length ? "
+            "[t.getActiveElements()[0].index, t.body.map(b => b.lines).flat()] : null;")
+        time.sleep(0.05)
+    return hit
 
 
 def check_pareto(d, out):

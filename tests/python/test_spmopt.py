@@ -123,10 +123,12 @@ def test_bad_designs_raise_value_error_naming_the_key():
 
 def test_the_gil_is_released():
     """A threaded caller is not serialized: while evaluate() runs in one thread (about 0.3 s
-    on a long trajectory), the main thread goes on running Python."""
+    on a long trajectory), the main thread goes on running Python. With the GIL held for the
+    call, the main thread would stop for all of it: its longest pause would be the call's
+    length; released, its pauses are its sleeps (a millisecond, some more on a loaded
+    machine)."""
     long = dict(HOME, t_end_s=60.0, dt_s=0.0005)  # 120,000 samples
     done = threading.Event()
-    ticks = 0
 
     def work():
         spmopt.evaluate(OWN, long)
@@ -135,15 +137,15 @@ def test_the_gil_is_released():
     t0 = time.perf_counter()
     th = threading.Thread(target=work)
     th.start()
+    last, longest, ticks = t0, 0.0, 0
     while not done.is_set():
-        ticks += 1
         time.sleep(0.001)
+        now = time.perf_counter()
+        longest, last, ticks = max(longest, now - last), now, ticks + 1
     th.join()
     elapsed = time.perf_counter() - t0
-    # With the GIL held for the call, the loop would run once or twice; released, it runs
-    # about once per millisecond of the evaluation.
-    assert elapsed > 0.05
-    assert ticks > 0.25 * elapsed / 0.001, (ticks, elapsed)
+    assert elapsed > 0.05, elapsed  # long enough to tell
+    assert ticks >= 5 and longest < 0.5 * elapsed, (ticks, longest, elapsed)
 
 
 def test_run_gives_the_commands_files_and_the_store_reads_into_a_dataframe(tmp_path):
