@@ -122,16 +122,17 @@ def test_bad_designs_raise_value_error_naming_the_key():
 
 
 def test_the_gil_is_released():
-    """A threaded caller is not serialized: while evaluate() runs in one thread (about 0.3 s
-    on a long trajectory), the main thread goes on running Python. With the GIL held for the
+    """A threaded caller is not serialized: while evaluate() runs in one thread (a workspace of
+    a million orientations: about 0.2 s), the main thread goes on running Python. With the GIL
+    held for the
     call, the main thread would stop for all of it: its longest pause would be the call's
     length; released, its pauses are its sleeps (a millisecond, some more on a loaded
     machine)."""
-    long = dict(HOME, t_end_s=60.0, dt_s=0.0005)  # 120,000 samples
+    workspace = {"tilt_max_deg": 40, "torsion_deg": [-30, 30], "samples": 1000000}
     done = threading.Event()
 
     def work():
-        spmopt.evaluate(OWN, long)
+        spmopt.evaluate(OWN, HOME, workspace=workspace)
         done.set()
 
     t0 = time.perf_counter()
@@ -144,7 +145,7 @@ def test_the_gil_is_released():
         longest, last, ticks = max(longest, now - last), now, ticks + 1
     th.join()
     elapsed = time.perf_counter() - t0
-    assert elapsed > 0.05, elapsed  # long enough to tell
+    assert elapsed > 0.05, elapsed  # long enough to tell (0.2 s here)
     assert ticks >= 5 and longest < 0.5 * elapsed, (ticks, longest, elapsed)
 
 
