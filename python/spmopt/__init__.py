@@ -179,6 +179,7 @@ def run(config, out=None, threads=None, force=False, resume=False, quiet=True):
     config (every problem, by JSON path) and RuntimeError when the study failed."""
     if isinstance(config, dict):
         doc = copy.deepcopy(config)
+        _spmopt.check_config(_text(doc), os.getcwd())  # refused before anything is written
         name = doc.get("study", {}).get("name", "study")
         out = out or os.path.join("out", name)
         os.makedirs(out, exist_ok=True)
@@ -226,7 +227,8 @@ def read_store(path):
     finally:
         db.close()
     cols = meta["model_columns"].split(",")
-    model = np.array([np.frombuffer(b, dtype="<f8") for b in df["model"]]).reshape(len(df), -1)
+    model = np.array([np.frombuffer(b, dtype="<f8") for b in df["model"]],
+                     dtype=float).reshape(len(df), -1 if len(df) else len(cols))
     if model.shape[1] != len(cols):
         raise ValueError(f"{path}: model blobs of {model.shape[1]} values for {len(cols)} "
                          "recorded columns")

@@ -89,6 +89,15 @@ void put_writes(Writer& w, const optim::JournalWrites& writes) {
     w.put(e.p.seconds);
     w.put_vector(e.p.fault);
     w.put_vector(codec::encode(e.p));
+    // The problem's part too, as the task's journal recorded it (the store's feasible and
+    // objective columns): a worker's rows are the single process's.
+    w.put(e.p.objective);
+    w.put(static_cast<std::uint8_t>(e.p.feasible));
+    w.put(e.p.violation);
+    w.put(e.p.bound_violation);
+    w.put_vector(e.p.constraints);
+    w.put_vector(e.p.lin_values);
+    w.put_vector(e.p.linear);
   }
   w.put(static_cast<std::uint64_t>(writes.kept.size()));
   for (const auto& k : writes.kept) {
@@ -133,6 +142,13 @@ optim::JournalWrites get_writes(Reader& r) {
     r.get_vector(m);
     if (!layout.decode(m, e.p))
       throw std::runtime_error("MPI: a worker's evaluation is unreadable");
+    e.p.objective = r.get<double>();
+    e.p.feasible = r.get<std::uint8_t>() != 0;
+    e.p.violation = r.get<double>();
+    e.p.bound_violation = r.get<double>();
+    r.get_vector(e.p.constraints);
+    r.get_vector(e.p.lin_values);
+    r.get_vector(e.p.linear);
     out.evaluations.push_back(std::move(e));
   }
   const auto nk = r.get<std::uint64_t>();
@@ -422,7 +438,14 @@ void serve_tasks(const RunChunk& run) {
       moved = true;
     }
     if (job.ready(moved ? std::chrono::microseconds(0) : job.poll())) {
-      sending.emplace_back(MPI_Request{}, job.take());
+      Bytes result;
+      try {
+        result = job.take();
+      } catch (...) {  // the results already out are sent before this rank ends
+        for (auto& [req, buf] : sending) PMPI_Wait(&req, MPI_STATUS_IGNORE);
+        throw;
+      }
+      sending.emplace_back(MPI_Request{}, std::move(result));
       auto& [req, buf] = sending.back();
       check(PMPI_Isend(buf.data(), static_cast<int>(buf.size()), MPI_BYTE, 0, kResultTag,
                        MPI_COMM_WORLD, &req),

@@ -1,7 +1,9 @@
 #include "spm/studies/compare.hpp"
 
+#include <algorithm>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "spm/metric_table.hpp"
 #include "spm/optim/parallel.hpp"
@@ -34,13 +36,31 @@ std::string csv_cell(const std::string& s) {
   return q + "\"";
 }
 
-/// The scalar metrics of a result, by name, in the metric table's order.
-std::vector<std::pair<std::string, double>> scalars(const EvaluateResult& r) {
-  std::vector<std::pair<std::string, double>> out;
+/// The scalar metrics of a result by name (null where undefined: a split without samples).
+json scalars(const EvaluateResult& r) {
+  json out = json::object();
   const json m = metrics_json(r.ev.metrics, r.workspace);
   for (auto it = m.begin(); it != m.end(); ++it)
-    if (it->is_number()) out.emplace_back(it.key(), it->get<double>());
+    if (it->is_number() || it->is_null()) out[it.key()] = *it;
   return out;
+}
+
+/// Every scalar metric name of any of the designs, in the first one's order.
+std::vector<std::string> metric_names(const std::vector<EvaluateResult>& rs) {
+  std::vector<std::string> names;
+  for (const auto& r : rs) {
+    const json s = scalars(r);
+    for (auto it = s.begin(); it != s.end(); ++it)
+      if (std::find(names.begin(), names.end(), it.key()) == names.end()) names.push_back(it.key());
+  }
+  return names;
+}
+
+/// Metric `name` of `r`, or nothing (undefined).
+std::optional<double> metric_of(const EvaluateResult& r, const std::string& name) {
+  const json s = scalars(r);
+  if (!s.contains(name) || !s[name].is_number()) return std::nullopt;
+  return s[name].get<double>();
 }
 
 std::string report(const StudyConfig& cfg, const std::vector<Compared>& cs) {
@@ -75,12 +95,13 @@ std::string report(const StudyConfig& cfg, const std::vector<Compared>& cs) {
                           : "no: " + html::escape(c.r.ev.infeasibility.message())) +
          "</td>";
   h += "</tr>\n";
-  const auto names = scalars(cs.front().r);
-  for (std::size_t q = 0; q < names.size(); ++q) {
-    h += "<tr><td class=\"l\">" + names[q].first + "</td>";
+  std::vector<EvaluateResult> rs;
+  for (const auto& c : cs) rs.push_back(c.r);
+  for (const std::string& n : metric_names(rs)) {
+    h += "<tr><td class=\"l\">" + n + "</td>";
     for (const auto& c : cs) {
-      const auto s = scalars(c.r);
-      h += "<td>" + (q < s.size() ? fmtg(s[q].second, 6) : std::string("-")) + "</td>";
+      const auto v = metric_of(c.r, n);
+      h += "<td>" + (v ? fmtg(*v, 6) : std::string("-")) + "</td>";
     }
     h += "</tr>\n";
   }
@@ -164,11 +185,13 @@ int run_compare(const StudyConfig& cfg, const std::vector<std::string>& sources,
   });
   json designs = json::array();
   std::string csv = "design,source";
-  const auto names = scalars(cs.front().r);
+  std::vector<EvaluateResult> rs;
+  for (const auto& c : cs) rs.push_back(c.r);
+  const std::vector<std::string> names = metric_names(rs);
   for (auto it = cs.front().block.begin(); it != cs.front().block.end(); ++it)
     if (it->is_number()) csv += "," + it.key();
   csv += ",follows_trajectory,infeasible_reason";
-  for (const auto& [n, v] : names) csv += "," + n;
+  for (const auto& n : names) csv += "," + n;
   csv += "\n";
   for (std::size_t k = 0; k < cs.size(); ++k) {
     const Compared& c = cs[k];
@@ -183,9 +206,10 @@ int run_compare(const StudyConfig& cfg, const std::vector<std::string>& sources,
       if (it->is_number()) row += "," + fmt17(it->get<double>());
     row += std::string(",") + (c.r.ev.feasible ? "1" : "0") + "," +
            (c.r.ev.feasible ? std::string() : to_string(c.r.ev.infeasibility.reason));
-    const auto s = scalars(c.r);
-    for (std::size_t q = 0; q < names.size(); ++q)
-      row += "," + (q < s.size() && c.r.ev.feasible ? fmt17(s[q].second) : std::string());
+    for (const auto& n : names) {
+      const auto v = metric_of(c.r, n);
+      row += "," + (v && c.r.ev.feasible ? fmt17(*v) : std::string());
+    }
     csv += row + "\n";
   }
   const json out = {{"tool", tool_json()}, {"config", cfg.resolved}, {"designs", designs}};

@@ -21,6 +21,8 @@ std::pair<std::string, long> split_row(const std::string& source) {
   if (c == std::string::npos || c + 1 == source.size()) return {source, -1};
   for (std::size_t i = c + 1; i < source.size(); ++i)
     if (!std::isdigit(static_cast<unsigned char>(source[i]))) return {source, -1};
+  if (source.size() - c - 1 > 12)
+    refuse(source, "the row number " + source.substr(c + 1) + " is too large");
   return {source.substr(0, c), std::stol(source.substr(c + 1))};
 }
 

@@ -104,7 +104,7 @@ json mechanism_arcs(const Model& model) {
 
 /// A front design's curves (downsampled), metrics and drawing.
 json front_point(const StudyConfig& cfg, const optim::ProblemSpec& spec, const ParetoFrontView& fv,
-                 std::size_t k, std::vector<std::string>& metric_names) {
+                 std::size_t k, const std::vector<std::string>& metric_names) {
   const ParetoConfig& pc = *cfg.pareto;
   json p;
   p["k"] = k;
@@ -121,13 +121,11 @@ json front_point(const StudyConfig& cfg, const optim::ProblemSpec& spec, const P
   TimeSeries series;
   const optim::PointEval e = optim::model_point(s, fv.x[k], &series);
   const json all = metrics_json(e.metrics, std::nullopt);
-  // The scalar metrics, by the names of the first point (every point has the same ones).
-  std::vector<std::string> names;
-  for (auto it = all.begin(); it != all.end(); ++it)
-    if (it->is_number()) names.push_back(it.key());
-  if (k == 0) metric_names = names;
+  // The scalar metrics by the fixed list of names (null where one is undefined).
   json mv = json::array();
-  for (const auto& nme : names) mv.push_back(num(all[nme].get<double>()));
+  for (const auto& nme : metric_names)
+    mv.push_back(all.contains(nme) && all[nme].is_number() ? num(all[nme].get<double>())
+                                                           : json(nullptr));
   p["m"] = mv;
   p["feasible"] = e.design_feasible;
   const std::size_t n = series.t.size();
@@ -136,6 +134,16 @@ json front_point(const StudyConfig& cfg, const optim::ProblemSpec& spec, const P
   // The kept samples' times: t0 + i dt (a uniform grid of the trajectory's, every stride-th).
   p["t0"] = n ? series.t[0] : 0.0;
   p["dt"] = n > stride ? series.t[stride] - series.t[0] : 0.0;
+  bool uniform = true;
+  for (std::size_t i = 0, q = 0; i < n; i += stride, ++q)
+    uniform = uniform && std::abs(series.t[i] -
+                                  (series.t[0] + static_cast<double>(q) * p["dt"].get<double>())) <=
+                             1e-9 * std::max(1.0, std::abs(series.t[i]));
+  if (!uniform) {  // a CSV trajectory's own times
+    json t = json::array();
+    for (std::size_t i = 0; i < n; i += stride) t.push_back(sig(series.t[i], 8));
+    p["t"] = t;
+  }
   for (std::size_t i = 0; i < n; i += stride) {
     // Four digits: a curve's pixels need no more (the numbers are in the CSV outputs).
     cond.push_back(num(series.cond[i], 4));
@@ -216,7 +224,7 @@ const char* const kExploreJs = R"JS(
               elements: {point: {radius: 0}}, plugins: {legend: {display: false}},
               scales: {x: {display: false}, y: {display: false}}}
   });
-  const xy = (p, v) => v.map((y, i) => ({x: p.t0 + i * p.dt, y: y}));
+  const xy = (p, v) => v.map((y, i) => ({x: p.t ? p.t[i] : p.t0 + i * p.dt, y: y}));
   const legColours = ['#1f77b4', '#d62728', '#2ca02c'];
   function pick(i, shift) {
     if (shift && A !== null && i !== A) B = i; else { A = i; B = null; }
@@ -281,7 +289,13 @@ std::string pareto_explore_section(const StudyConfig& cfg, const optim::ProblemS
            "<p class=\"note\">Not shown: Chart.js is not installed (Debian libjs-chart.js; "
            "or SPM_CHARTJS names its chart.min.js).</p>\n";
   std::vector<json> pts(fv.points.size());
+  // The scalar metrics' names (numbers or null in metrics_json: the same keys for every design).
   std::vector<std::string> metric_names;
+  {
+    const json all = metrics_json(Metrics{}, std::nullopt);
+    for (auto it = all.begin(); it != all.end(); ++it)
+      if (it->is_number() || it->is_null()) metric_names.push_back(it.key());
+  }
   par::in_arena(threads, [&] {
     par::for_each(pts.size(),
                   [&](std::size_t k) { pts[k] = front_point(cfg, spec, fv, k, metric_names); });

@@ -109,7 +109,7 @@ std::string atlas_figure(Gnuplot& gp, const StudyConfig& cfg, const SweepSummary
       if (c < n2) ys[c] = sum.cell_center(c, 1);
       const bool ok = sum.cell_shown(c, m);
       vs[c] = ok ? sum.cell_value(c, m) : nan;
-      why[c] = ok ? "" : always ? "not finite" : "infeasible";
+      why[c] = ok ? "" : always ? "not finite" : "infeasible, or the metric is not defined";
     }
     explore = heatmap_explorer("spm-heat-" + std::string(mt.key),
                                mt.label + " (hover a cell for its value)", cfg.sweep[0].key, xs,

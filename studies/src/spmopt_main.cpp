@@ -215,7 +215,13 @@ int root_main(int argc, char** argv) {
         return 2;
       }
       const spm::Model model(cfg.design);
-      const nlohmann::json geometry = spm::studies::design_geometry_json(model);
+      nlohmann::json geometry;
+      try {
+        geometry = spm::studies::design_geometry_json(model);
+      } catch (const std::runtime_error& e) {  // no root at the home pose: the design's fault
+        std::cerr << "spmopt: " << cfg.name << ": " << printable_lines(e.what()) << "\n";
+        return 2;
+      }
       std::filesystem::create_directories(dir);
       spm::studies::write_file_atomic((dir / "design_geometry.json").string(),
                                       geometry.dump(2) + "\n");

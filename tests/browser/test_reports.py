@@ -92,8 +92,9 @@ def open_report(d, folder):
     t0 = time.time()
     d.get("file://" + os.path.join(folder, "report.html"))
     opened = time.time() - t0
-    if console_errors(d):
-        fail(f"{folder}/report.html: errors in the browser console: {console_errors(d)}")
+    errors = console_errors(d)  # reading the log empties it
+    if errors:
+        fail(f"{folder}/report.html: errors in the browser console: {errors}")
     return opened
 
 
@@ -197,6 +198,8 @@ def check_pareto(d, out):
           if (alone) return i;
         }}
         return -1;""")
+    if j < 0:
+        fail("no second front point stands apart to be shift-clicked")
     click_point(d, "spmExplore.front", j, shift=True)
     detail = d.find_element(By.ID, "spm-detail").text
     if f"front design #{k} against front design #{j}" not in detail:
@@ -216,8 +219,9 @@ def check_pareto(d, out):
     click_point(d, "spmExplore.charts[1]", q)
     if d.execute_script("return spmExplore.state().A") != q:
         fail(f"clicking point {q} of the design-variable chart did not pick that design")
-    if console_errors(d):
-        fail(f"errors in the browser console after the clicks: {console_errors(d)}")
+    errors = console_errors(d)
+    if errors:
+        fail(f"errors in the browser console after the clicks: {errors}")
     print(f"pareto: hover, click, shift-click and the linked chart work on a {len(front)}-point "
           "front")
 
@@ -230,7 +234,9 @@ def check_sweep(d, out):
         fail("the sweep report has no explorable heat map")
     hm = ids[0]
     meta = d.execute_script(f"return JSON.parse(document.getElementById('{hm}-data').textContent)")
-    i = next(q for q, v in enumerate(meta["v"]) if v is not None)
+    # A cell off the diagonal (x and y indices differ), so that swapped axes would show.
+    ny = len(meta["y"])
+    i = next(q for q, v in enumerate(meta["v"]) if v is not None and q // ny != q % ny)
     hit = hover_point(d, f"Chart.getChart('{hm}')", i)
     if not hit or hit[0] != i:
         fail(f"hovering heat-map cell {i} shows no tooltip: {hit}")

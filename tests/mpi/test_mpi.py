@@ -122,6 +122,21 @@ def volatile_tokens(a, b, name):
     return {i for i, (x, y) in enumerate(zip(ta, tb)) if x != y}
 
 
+def store_rows(folder):
+    """The store's evaluations by (task, seq), every column but the row's id, time and
+    checksum (which covers the time)."""
+    db = sqlite3.connect(f"file:{folder}/study.sqlite?mode=ro", uri=True)
+    cur = db.execute("SELECT * FROM evaluations")
+    names = [c[0] for c in cur.description]
+    keep = [i for i, n in enumerate(names) if n not in ("id", "seconds", "recorded_at", "checksum")]
+    rows = {}
+    for r in cur.fetchall():
+        rec = dict(zip(names, r))
+        rows[(rec["task"], rec["seq"])] = tuple(r[i] for i in keep)
+    db.close()
+    return rows
+
+
 def compare(a, b, what, volatile=None, resumed=False):
     # SQLite's write-ahead log of the store: left beside it when a connection to the store was
     # still open elsewhere as the run closed it (seen once in about 20 interrupted runs, after
@@ -150,6 +165,14 @@ def compare(a, b, what, volatile=None, resumed=False):
             if len(ta) != len(tb) or any(x != y and not short_decimal(x)
                                          for i, (x, y) in enumerate(zip(ta, tb)) if i not in skip):
                 fail(f"{what}: {name} differs beyond timings and paths")
+    if "study.sqlite" in fa:  # what a worker computed is stored as the single process stores it
+        ra, rb = store_rows(a), store_rows(b)
+        if ra.keys() != rb.keys():
+            fail(f"{what}: the stores hold different evaluations ({len(ra)} against {len(rb)})")
+        bad = [k for k in ra if ra[k] != rb[k]]
+        if bad:
+            fail(f"{what}: {len(bad)} stored evaluations differ, the first {bad[0]}:\n"
+                 f"{ra[bad[0]]}\n{rb[bad[0]]}")
     return [f for f in fa if f.endswith((".csv", ".json", ".html"))]
 
 

@@ -181,3 +181,4 @@ def test_run_gives_the_commands_files_and_the_store_reads_into_a_dataframe(tmp_p
         bad = json.loads(json.dumps(cfg))
         bad["study"]["vary"]["beta_deg"]["steps"] = 0
         spmopt.run(bad, out=str(tmp_path / "bad"))
+    assert not (tmp_path / "bad").exists() and not (tmp_path / ".bad.config.json").exists()
