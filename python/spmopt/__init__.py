@@ -85,8 +85,15 @@ def evaluate(design, trajectory=PAPER_TRAJECTORY, timeseries=False, gravity=None
     return r
 
 
-def _as_designs(designs):
-    """(keys, array of shape (n, len(keys))) from a dict of arrays or a structured array."""
+def _as_designs(designs, keys=None):
+    """(keys, array of shape (n, len(keys))) from a dict of arrays, a structured array, or a
+    2-D array whose columns are `keys`."""
+    if keys is not None:
+        a = np.asarray(designs, dtype=float)
+        if a.ndim != 2 or a.shape[1] != len(keys):
+            raise ValueError(f"evaluate_many: a 2-D array of {len(keys)} columns (one per key of "
+                             f"{list(keys)}) was expected, not one of shape {a.shape}")
+        return list(keys), a
     if isinstance(designs, dict):
         keys = list(designs)
         cols = [np.asarray(designs[k], dtype=float).reshape(-1) for k in keys]
@@ -98,14 +105,16 @@ def _as_designs(designs):
     if a.dtype.names:
         keys = list(a.dtype.names)
         return keys, np.stack([a[k].astype(float) for k in keys], axis=1)
-    raise ValueError("evaluate_many: designs must be a dict {design key: values} or a "
-                     "structured numpy array with design keys as field names")
+    raise ValueError("evaluate_many: designs must be a dict {design key: values}, a "
+                     "structured numpy array with design keys as field names, or a 2-D array "
+                     "with keys=[its columns' design keys]")
 
 
 def evaluate_many(base, trajectory, designs, threads=0, gravity=None, workspace=None,
-                  evaluation=None, base_dir="."):
+                  evaluation=None, base_dir=".", keys=None):
     """Evaluates a batch: the design `base` with the keys of `designs` (a dict {design key:
-    array} or a structured array; keys from DESIGN_KEYS, config units) set to each row, in
+    array}, a structured array, or a 2-D array with keys=[its columns' keys]; keys from
+    DESIGN_KEYS, config units) set to each row, in
     parallel on `threads` threads (0: all cores), without the GIL.
 
     Returns a dict of numpy arrays, one entry per design: feasible (bool), reason (str: "" or
@@ -116,7 +125,7 @@ def evaluate_many(base, trajectory, designs, threads=0, gravity=None, workspace=
     ...). NaN-free: the metrics are numpy masked arrays, masked (their data 0, never NaN) where
     a metric is not defined and on every row that is not feasible (an infeasible design's
     metrics cover only the samples before it failed: evaluate() gives them, named so)."""
-    keys, values = _as_designs(designs)
+    keys, values = _as_designs(designs, keys)
     cols, data, faults, reasons = _spmopt.evaluate_many(
         _text(_doc(base, trajectory, gravity, workspace, evaluation)), base_dir, keys,
         np.ascontiguousarray(values, dtype=float), int(threads))

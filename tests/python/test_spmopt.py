@@ -4,6 +4,7 @@ import json
 import os
 import re
 import subprocess
+import sys
 import threading
 import time
 
@@ -98,6 +99,11 @@ def test_a_batch_is_the_single_evaluations():
             assert m["t_s"][k] == inf["t_s"]
             assert m["leg"][k] == (inf["leg"] or 0)
             assert np.ma.is_masked(m["peak_torque_Nm"][k])  # never a number for it
+    # The same batch as a plain 2-D array with its columns' keys.
+    m2 = spmopt.evaluate_many(OWN, HOME, np.stack([a1, beta], axis=1),
+                              keys=["alpha1_deg", "beta_deg"], threads=1)
+    assert (m2["feasible"] == m["feasible"]).all()
+    assert (np.ma.getdata(m2["peak_torque_Nm"]) == np.ma.getdata(m["peak_torque_Nm"])).all()
     for name, v in m.items():  # NaN-free
         if isinstance(v, np.ndarray) and v.dtype == float:
             assert np.isfinite(np.ma.getdata(v)).all(), name
@@ -182,3 +188,15 @@ def test_run_gives_the_commands_files_and_the_store_reads_into_a_dataframe(tmp_p
         bad["study"]["vary"]["beta_deg"]["steps"] = 0
         spmopt.run(bad, out=str(tmp_path / "bad"))
     assert not (tmp_path / "bad").exists() and not (tmp_path / ".bad.config.json").exists()
+
+
+def test_the_example_runs(tmp_path):
+    """examples/designer_start.py, as a designer would start from it (in a folder of its own:
+    it writes out/)."""
+    here = os.path.dirname(os.path.dirname(os.path.abspath(spmopt.__file__)))
+    env = dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=here)
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "examples", "designer_start.py")],
+                       cwd=tmp_path, capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "paper design: peak torque" in r.stdout and "picked:" in r.stdout
+    assert (tmp_path / "out" / "designer_start" / "report.html").exists()
