@@ -93,6 +93,7 @@ spm_test(test_optim spm::optim
   optim/test_faults.cpp
   optim/test_home_pose.cpp
   optim/test_journal.cpp
+  optim/test_farms.cpp
   optim/test_metric_rows.cpp
   optim/test_exchange.cpp)
 

@@ -334,7 +334,7 @@ namespace {
 /// block's point and the objective's scale.
 const AlgorithmInfo& prepare(const ProblemSpec& spec, const SolverOptions& solver,
                              const MultiStartOptions& ms, const RunContext& ctx,
-                             OptimizeResult& out) {
+                             OptimizeResult& out, const PointEval* reference = nullptr) {
   // The rules the tests cover, enforced at the entry point.
   throw_if_invalid(spec.validate(), "ProblemSpec");
   throw_if_invalid(solver.validate(), "solver options");
@@ -344,7 +344,9 @@ const AlgorithmInfo& prepare(const ProblemSpec& spec, const SolverOptions& solve
     throw std::invalid_argument(*why);
   // The design block's point: from the journal when it holds it (a resume, or a start that ran
   // elsewhere began there: rank 0 of an MPI job evaluates nothing twice), else evaluated.
-  if (ctx.journal && ctx.journal->find(spec.start(), out.reference))
+  if (reference)
+    out.reference = *reference;
+  else if (ctx.journal && ctx.journal->find(spec.start(), out.reference))
     finish_point(spec, out.reference);
   else
     out.reference = evaluate_point(spec, spec.start(), nullptr, &ctx);
@@ -370,7 +372,7 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
     std::vector<std::size_t> todo;
     for (std::size_t s = 0; s < starts.size(); ++s)
       if (!ctx.journal->finished(start_task(ctx, s))) todo.push_back(s);
-    if (!todo.empty()) farm(todo);
+    if (!todo.empty()) farm(todo, out.reference);
     for (std::size_t s : todo) starts.ran_elsewhere(s);
   }
   starts.run_all();
@@ -382,12 +384,12 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
 
 struct StartRunner::Impl {
   Impl(const ProblemSpec& spec_, const SolverOptions& solver_, const MultiStartOptions& ms_,
-       const RunContext& ctx_)
+       const RunContext& ctx_, const PointEval* reference)
       : spec(spec_),
         solver(solver_),
         ms(ms_),
         ctx(ctx_),
-        algo(prepare(spec, solver, ms, ctx, out)),
+        algo(prepare(spec, solver, ms, ctx, out, reference)),
         starts(spec, solver, ms, ctx, algo, out) {}
   const ProblemSpec spec;
   const SolverOptions solver;
@@ -399,8 +401,9 @@ struct StartRunner::Impl {
 };
 
 StartRunner::StartRunner(const ProblemSpec& spec, const SolverOptions& solver,
-                         const MultiStartOptions& ms, const RunContext& ctx)
-    : impl_(std::make_unique<Impl>(spec, solver, ms, ctx)) {}
+                         const MultiStartOptions& ms, const RunContext& ctx,
+                         const PointEval* reference)
+    : impl_(std::make_unique<Impl>(spec, solver, ms, ctx, reference)) {}
 StartRunner::~StartRunner() = default;
 std::size_t StartRunner::starts() const { return impl_->starts.size(); }
 bool StartRunner::one_at_a_time() const { return impl_->starts.one_at_a_time(); }

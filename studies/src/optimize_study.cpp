@@ -302,11 +302,13 @@ void run_starts(optim::StartRunner& runner, const std::vector<std::size_t>& todo
 optim::StartFarm starts_on_ranks(const optim::ProblemSpec& spec, const OptimizeConfig& oc,
                                  const optim::MultiStartOptions& ms, const optim::RunContext& run,
                                  StudyStore& store, int threads) {
-  return [&spec, &oc, ms, run, &store, threads](const std::vector<std::size_t>& todo) {
+  return [&spec, &oc, ms, run, &store, threads](const std::vector<std::size_t>& todo,
+                                                const optim::PointEval& reference) {
     cluster::Writer w;
     w.put_vector(todo);
     cluster::order_farm(cluster::kFarmStarts, w.b);
-    optim::StartRunner mine(spec, oc.solver, ms, run);  // records into the store directly
+    // Rank 0's own starts record into the store directly (the reference as optimize() has it).
+    optim::StartRunner mine(spec, oc.solver, ms, run, &reference);
     const std::size_t chunk =
         mine.one_at_a_time() ? 1 : static_cast<std::size_t>(std::max(1, threads));
     std::size_t cursor = 0;

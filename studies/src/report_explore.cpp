@@ -361,8 +361,10 @@ function spmHeatmap(id) {
                        pointRadius: (ctx) => {
                          const a = ctx.chart.scales.x, b = ctx.chart.scales.y;
                          if (!a || !b) return 3;
-                         return Math.max(1, 0.5 * Math.max(Math.abs(a.getPixelForValue(dx) - a.getPixelForValue(0)),
-                                                           Math.abs(b.getPixelForValue(dy) - b.getPixelForValue(0))));
+                         // Chart.js draws a 'rect' point of half-side radius / sqrt(2): a
+                         // cell's square, as wide as the narrower of its two sides.
+                         return Math.max(1, 0.49 * Math.SQRT2 * Math.min(Math.abs(a.getPixelForValue(dx) - a.getPixelForValue(0)),
+                                                                         Math.abs(b.getPixelForValue(dy) - b.getPixelForValue(0))));
                        }}]},
     options: {animation: false, responsive: false,
               plugins: {legend: {display: false}, title: {display: true, text: D.title},

@@ -78,7 +78,10 @@ std::string start_task(const RunContext& ctx, std::size_t s);
 /// runs each (a StartRunner built from the same arguments, in whichever process) so that the
 /// journal holds it finished afterwards, or unfinished when the run was stopped. optimize() then
 /// takes those starts from the journal, as a resume does, but does not count them as resumed.
-using StartFarm = std::function<void(const std::vector<std::size_t>& starts)>;
+/// `reference` is the design block's point as optimize() evaluated it (a StartRunner built with
+/// it evaluates it no more).
+using StartFarm =
+    std::function<void(const std::vector<std::size_t>& starts, const PointEval& reference)>;
 
 /// Throws std::invalid_argument when the spec, the solver options or `ms` are invalid (their
 /// validate()), or the algorithm cannot take the problem. `farm` (with a journal only): where the
@@ -92,9 +95,10 @@ OptimizeResult optimize(const ProblemSpec& spec, const SolverOptions& solver,
 /// records each start's evaluations and its end in `ctx.journal`.
 class StartRunner {
  public:
-  /// Throws as optimize() does; evaluates the design block's point (the objective's scale).
+  /// Throws as optimize() does; evaluates the design block's point (the objective's scale),
+  /// unless `reference` gives it (optimize()'s, as a StartFarm receives it).
   StartRunner(const ProblemSpec& spec, const SolverOptions& solver, const MultiStartOptions& ms,
-              const RunContext& ctx);
+              const RunContext& ctx, const PointEval* reference = nullptr);
   ~StartRunner();
   StartRunner(const StartRunner&) = delete;
   StartRunner& operator=(const StartRunner&) = delete;
