@@ -32,6 +32,15 @@ Traffic g_traffic;
 
 Traffic traffic() { return g_traffic; }
 
+std::function<bool(Indices&)> in_chunks(std::size_t n, std::size_t chunk) {
+  return
+      [n, chunk = std::max<std::size_t>(1, chunk), cursor = std::size_t{0}](Indices& idx) mutable {
+        idx.clear();
+        while (idx.size() < chunk && cursor < n) idx.push_back(cursor++);
+        return !idx.empty();
+      };
+}
+
 bool WorkerStop::stop_requested() const { return stop_ordered() || stop_signal() != 0; }
 
 namespace {

@@ -101,12 +101,7 @@ WorkspaceResult workspace_spread(const Model& model, const WorkspaceRegion& regi
          it = pending.erase(it))
       sum.add(it->second);
   };
-  std::size_t cursor = 0;
-  auto next = [&](cluster::Indices& idx) {
-    idx.clear();
-    while (idx.size() < chunk && cursor < parts) idx.push_back(cursor++);
-    return !idx.empty();
-  };
+  const auto next = cluster::in_chunks(parts, chunk);
   if (on_ranks && cluster::size() > 1) {
     cluster::order_farm(cluster::kFarmWorkspace);
     cluster::farm_tasks(

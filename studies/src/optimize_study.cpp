@@ -311,13 +311,8 @@ optim::StartFarm starts_on_ranks(const optim::ProblemSpec& spec, const OptimizeC
     optim::StartRunner mine(spec, oc.solver, ms, run, &reference);
     const std::size_t chunk =
         mine.one_at_a_time() ? 1 : static_cast<std::size_t>(std::max(1, threads));
-    std::size_t cursor = 0;
     cluster::farm_tasks(
-        [&](cluster::Indices& idx) {
-          idx.clear();
-          while (idx.size() < chunk && cursor < todo.size()) idx.push_back(cursor++);
-          return !idx.empty();
-        },
+        cluster::in_chunks(todo.size(), chunk),
         [&](const cluster::Indices& idx) {
           run_starts(mine, todo, idx, threads);
           return cluster::Bytes{};

@@ -108,13 +108,8 @@ optim::DesignMultiObjective::ModelBatch batch_on_ranks(const optim::ProblemSpec&
     std::vector<optim::PointEval> out(xs.size());
     const std::size_t chunk =
         std::max<std::size_t>(1, xs.size() / (4 * static_cast<std::size_t>(cluster::size())));
-    std::size_t cursor = 0;
     cluster::farm(
-        [&](cluster::Indices& idx) {
-          idx.clear();
-          while (idx.size() < chunk && cursor < xs.size()) idx.push_back(cursor++);
-          return !idx.empty();
-        },
+        cluster::in_chunks(xs.size(), chunk),
         [&](const cluster::Indices& idx) { return model_points(spec, xs, idx, threads); },
         [&](std::uint64_t i, optim::PointEval&& p) {
           p.x = xs[static_cast<std::size_t>(i)];
@@ -238,13 +233,8 @@ optim::DesignMultiObjective::SolveFarm subproblems_on_ranks(const ParetoConfig& 
     optim::DesignMultiObjective mine(spec, pc.objectives, mc.algorithm.solver, threads, run);
     const std::size_t chunk =
         mine.concurrent() ? static_cast<std::size_t>(std::max(1, threads)) : 1;
-    std::size_t cursor = 0;
     cluster::farm_tasks(
-        [&](cluster::Indices& idx) {
-          idx.clear();
-          while (idx.size() < chunk && cursor < o.tasks.size()) idx.push_back(cursor++);
-          return !idx.empty();
-        },
+        cluster::in_chunks(o.tasks.size(), chunk),
         [&](const cluster::Indices& idx) {
           solve_chunk(mine, o.tasks, idx, threads);  // into the study's journal directly
           return cluster::Bytes{};

@@ -32,6 +32,12 @@ extern char** environ;
 
 namespace spm::studies {
 
+Eigen::Vector3d slerp(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double s) {
+  const double om = std::acos(std::clamp(a.dot(b), -1.0, 1.0));
+  if (om < 1e-9) return a;
+  return (std::sin((1 - s) * om) * a + std::sin(s * om) * b) / std::sin(om);
+}
+
 namespace fs = std::filesystem;
 
 /// How gnuplot's run ended.

@@ -38,12 +38,6 @@ std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> payload_box_edges(
 
 namespace {
 
-Eigen::Vector3d slerp(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double s) {
-  const double om = std::acos(std::clamp(a.dot(b), -1.0, 1.0));
-  if (om < 1e-9) return a;
-  return (std::sin((1 - s) * om) * a + std::sin(s * om) * b) / std::sin(om);
-}
-
 std::string pt(const Eigen::Vector3d& p) {
   return fmt17(p[0]) + ' ' + fmt17(p[1]) + ' ' + fmt17(p[2]) + '\n';
 }

@@ -12,6 +12,7 @@
 #include "spm/optim/parallel.hpp"
 #include "spm/studies/html.hpp"
 #include "spm/studies/output.hpp"
+#include "spm/studies/plot.hpp"
 #include "spm/studies/study_json.hpp"
 
 namespace spm::studies {
@@ -60,12 +61,6 @@ std::string script_json(const json& j) {
     }
   }
   return out;
-}
-
-Eigen::Vector3d slerp(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double s) {
-  const double om = std::acos(std::clamp(a.dot(b), -1.0, 1.0));
-  if (om < 1e-9) return a;
-  return (std::sin((1 - s) * om) * a + std::sin(s * om) * b) / std::sin(om);
 }
 
 /// The mechanism at the home pose seen as the evaluate report draws it (gnuplot's view 62, 32):

@@ -148,6 +148,22 @@ def hover_point(d, chart_expr, i):
     return hit
 
 
+def point_apart(d, chart_expr, other_than=None, from_middle=False):
+    """The first point of the Chart.js scatter `chart_expr` (from index 0, or from its middle)
+    at least 12 pixels from every other, not `other_than`; -1 when none is."""
+    return d.execute_script(f"""
+        const pts = {chart_expr}.getDatasetMeta(0).data, n = pts.length;
+        const skip = {-1 if other_than is None else int(other_than)};
+        for (let s = 0; s < n; ++s) {{
+          const i = {'(Math.floor(n / 2) + s) % n' if from_middle else 's'};
+          let alone = i !== skip;
+          for (let j = 0; j < n && alone; ++j)
+            if (j !== i && Math.hypot(pts[i].x - pts[j].x, pts[i].y - pts[j].y) < 12) alone = false;
+          if (alone) return i;
+        }}
+        return -1;""")
+
+
 def check_pareto(d, out):
     front = list(csv.DictReader(open(os.path.join(out, "front.csv"))))
     if len(front) < 3:
@@ -155,17 +171,8 @@ def check_pareto(d, out):
     n = d.execute_script("return window.spmExplore ? spmExplore.points.length : -1")
     if n != len(front):
         fail(f"the explorer holds {n} front points, front.csv {len(front)}")
-    # A point apart from the others (a click there hits it alone).
-    k = d.execute_script("""
-        const pts = spmExplore.front.getDatasetMeta(0).data, n = pts.length;
-        for (let s = 0; s < n; ++s) {
-          const i = (Math.floor(n / 2) + s) % n;
-          let alone = true;
-          for (let j = 0; j < n && alone; ++j)
-            if (j !== i && Math.hypot(pts[i].x - pts[j].x, pts[i].y - pts[j].y) < 12) alone = false;
-          if (alone) return i;
-        }
-        return -1;""")
+    # A point apart from the others (a click there hits it alone), from the front's middle.
+    k = point_apart(d, "spmExplore.front", from_middle=True)
     if k < 0:
         fail("no front point stands apart to be clicked")
     hit = hover_point(d, "spmExplore.front", k)
@@ -189,15 +196,7 @@ def check_pareto(d, out):
                               "Chart.getChart('spm-torque').data.datasets.map(s => s.label)")
     if labels[:3] != [f"#{k} tau1_Nm", f"#{k} tau2_Nm", f"#{k} tau3_Nm"]:
         fail(f"the torque chart does not draw design #{k}'s torques: {labels}")
-    j = d.execute_script(f"""
-        const pts = spmExplore.front.getDatasetMeta(0).data;
-        for (let i = 0; i < pts.length; ++i) {{
-          let alone = i !== {k};
-          for (let j = 0; j < pts.length && alone; ++j)
-            if (j !== i && Math.hypot(pts[i].x - pts[j].x, pts[i].y - pts[j].y) < 12) alone = false;
-          if (alone) return i;
-        }}
-        return -1;""")
+    j = point_apart(d, "spmExplore.front", other_than=k)
     if j < 0:
         fail("no second front point stands apart to be shift-clicked")
     click_point(d, "spmExplore.front", j, shift=True)
@@ -205,15 +204,8 @@ def check_pareto(d, out):
     if f"front design #{k} against front design #{j}" not in detail:
         fail(f"shift-clicking point {j} after {k} does not compare them:\n{detail}")
     # A design-variable chart picks the same design: a point of it apart from the others.
-    q = d.execute_script("""
-        const pts = spmExplore.charts[1].getDatasetMeta(0).data;
-        for (let i = 0; i < pts.length; ++i) {
-          let alone = true;
-          for (let j = 0; j < pts.length && alone; ++j)
-            if (j !== i && Math.hypot(pts[i].x - pts[j].x, pts[i].y - pts[j].y) < 12) alone = false;
-          if (alone && i !== spmExplore.state().A) return i;
-        }
-        return -1;""")
+    q = point_apart(d, "spmExplore.charts[1]",
+                    other_than=d.execute_script("return spmExplore.state().A"))
     if q < 0:
         fail("no point of the design-variable chart stands apart to be clicked")
     click_point(d, "spmExplore.charts[1]", q)

@@ -115,6 +115,10 @@ void farm(const std::function<bool(Indices&)>& next, const Evaluate& evaluate,
 /// A worker's side: serves farm() chunks with `evaluate` until rank 0 ends the farm.
 void serve_farm(const Evaluate& evaluate);
 
+/// A farm's `next` over the tasks 0..n-1 in order, `chunk` of them at a time (the last chunk
+/// shorter).
+std::function<bool(Indices&)> in_chunks(std::size_t n, std::size_t chunk);
+
 /// Runs the tasks `idx` of a farm, their results packed (a chunk's bytes).
 using RunChunk = std::function<Bytes(const Indices& idx)>;
 /// farm() for any task: `run` is rank 0's own run of a chunk, `receive` gets each chunk's bytes

@@ -81,6 +81,9 @@ std::string gp_num(double v);
 /// (5-7), tau_acc1..3 (8-10), tau_vel1..3 (11-13), tau_grav1..3 (14-16), cond (17). Cut short
 /// once a stop is requested (no plot is drawn then).
 std::string series_data(const TimeSeries& s);
+/// The point at share s in [0, 1] of the great-circle arc from unit vector a to unit vector b
+/// (a link's arc, as the reports draw mechanisms); a when they coincide.
+Eigen::Vector3d slerp(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double s);
 /// The colour of each joint's line.
 extern const char* const kJointColors[3];
 /// The three joints' columns first_col.. of `file` against time, solid; with dashed_first_col,
